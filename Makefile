@@ -1,0 +1,32 @@
+# Two entry points, both self-contained on a fresh clone with only Python and make:
+#   make run   -- create .venv, install granflow, run the default sweep into outputs/
+#   make test  -- create .venv, install granflow with its test extras, run the test suite
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: setup run test test-all bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+run: setup
+	$(BIN)/granflow sweep configs/default.toml --overwrite
+
+test: setup
+	$(BIN)/python -m pytest -m "not slow"
+
+test-all: setup
+	$(BIN)/python -m pytest
+
+bench: setup
+	$(BIN)/granflow bench
+
+clean:
+	rm -rf $(VENV) outputs/*.nc outputs/*.h5 .pytest_cache

@@ -1,0 +1,15 @@
+"""The analytic model: closures, volume fraction (7), C from (13), velocity (12).
+
+Pure functions on numpy arrays; no dask, xarray, click or files here.
+"""
+
+from .closures import (PHI_BAR_FIT, PHI_MAX_FIT, eta_from_material, eta_radicand,
+                       matching_point, phi_bar, phi_max, phi_regime)
+from .phi import phi_asymptotic
+from .status import FLAG_MEANINGS, FLAG_VALUES, MESSAGES, Status, is_usable
+
+__all__ = [
+    "PHI_BAR_FIT", "PHI_MAX_FIT", "eta_from_material", "eta_radicand", "matching_point",
+    "phi_bar", "phi_max", "phi_regime", "phi_asymptotic", "FLAG_MEANINGS", "FLAG_VALUES",
+    "MESSAGES", "Status", "is_usable",
+]

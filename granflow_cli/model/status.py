@@ -1,0 +1,67 @@
+"""Per-point status codes shared by every layer (physics, BVP, sweep, files).
+
+Physics functions return these codes as integer arrays rather than raising: a point
+without a solution is a status with a message, never an exception (the
+``scipy.integrate.solve_bvp`` habit).  The dataset writes them as a CF flag variable
+(``flag_values`` / ``flag_meanings``) built from :data:`FLAG_MEANINGS`.
+"""
+
+from enum import IntEnum
+
+import numpy as np
+
+
+class Status(IntEnum):
+    """Outcome of one sweep point or one solve.  ``0`` is the only fully valid value."""
+
+    VALID = 0
+    #: C was found, but ``|d ln C / d ln|R||`` is large: C has only a few digits.
+    VALID_ILL_CONDITIONED = 1
+    #: ``phi_bar >= phi_max`` (theta below ~18.07 deg with the paper's fits): y_m >= 1.
+    NO_COMPRESSIBLE_SOLUTION = 2
+    #: ``y_m <= 0`` (``2 phi_bar <= phi_max``): no inner region.
+    Y_M_OUT_OF_RANGE = 3
+    #: eta by (10b) undefined: ``tan theta <= mu_s`` or a non-positive radicand.
+    ETA_UNDEFINED = 4
+    #: no real C solves (13) for this ratio (e.g. ratio beyond the small-C limit R0).
+    NO_ROOT = 5
+    #: the root finder did not converge.
+    ROOT_NOT_CONVERGED = 6
+    #: the numerical phi solve did not converge (solve_bvp status != 0).
+    BVP_NOT_CONVERGED = 7
+    #: the numerical phi solve converged to an unphysical branch (phi outside
+    #: (0, phi_max), non-monotone, or wrong mass).
+    BVP_INVALID = 8
+    #: fixed_alpha mode: alpha* below the threshold alpha*_c(l*), no solution.
+    BVP_BELOW_THRESHOLD = 9
+    #: the task computing this point raised; the error text is in the diagnostics.
+    TASK_ERROR = 10
+    #: not computed (the variable was not requested, or the point was skipped).
+    NOT_COMPUTED = 11
+
+
+#: CF ``flag_meanings`` words, one per :class:`Status` value, in value order.
+FLAG_MEANINGS = tuple(s.name.lower() for s in Status)
+FLAG_VALUES = np.array([int(s) for s in Status], dtype=np.int8)
+
+#: Human-readable explanation per status, for messages and ``granflow info``.
+MESSAGES = {
+    Status.VALID: "valid",
+    Status.VALID_ILL_CONDITIONED: "valid, but C is ill-conditioned (few significant digits)",
+    Status.NO_COMPRESSIBLE_SOLUTION: "phi_bar >= phi_max: no compressible solution (y_m >= 1)",
+    Status.Y_M_OUT_OF_RANGE: "y_m <= 0: no inner region",
+    Status.ETA_UNDEFINED: "eta (10b) undefined: tan(theta) <= mu_s or radicand <= 0",
+    Status.NO_ROOT: "no real C solves (13) for this ratio",
+    Status.ROOT_NOT_CONVERGED: "root finder for C did not converge",
+    Status.BVP_NOT_CONVERGED: "numerical phi solve did not converge",
+    Status.BVP_INVALID: "numerical phi solve converged to an unphysical branch",
+    Status.BVP_BELOW_THRESHOLD: "fixed alpha* below the threshold alpha*_c(l*): no solution",
+    Status.TASK_ERROR: "the task raised an exception",
+    Status.NOT_COMPUTED: "not computed",
+}
+
+
+def is_usable(status):
+    """True where a status carries a number (valid or valid but ill-conditioned)."""
+    status = np.asarray(status)
+    return (status == Status.VALID) | (status == Status.VALID_ILL_CONDITIONED)
