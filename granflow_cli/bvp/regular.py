@@ -1,0 +1,101 @@
+r"""Regular mode: alpha* as the eigen-parameter of the well-posed problem.
+
+For given ``(l*, alpha*)`` the paper's three conditions ``phi'(0) = 0``, ``phi(1) = 0``,
+``int phi dy = phi_bar`` admit near the free surface a two-parameter family (surface slope
+and surface pressure ``p_c(1)``): with ``p_c(1) > 0`` the slope is infinite
+(``phi ~ s sqrt(2K ln(1/s))``), with ``p_c(1) < 0`` phi never reaches 0 (MODEL.md,
+"BVP notes").  ``y = 1`` is a singular point of (1b) (``Pi'(0) = 0``) and the solution that
+is regular there has ``p_c(1) = 0``.  The well-posed problem therefore has four conditions
+and one unknown parameter, ``q = ln alpha*``:
+
+* base ``y = 0``: ``phi' = 0`` and ``p_c = phi_bar`` (``p_c(0) - p_c(1) = int_0^1 phi dy`` by
+  (4a), so with ``p_c(1) = 0`` this *is* the mass condition ``mean phi = phi_bar``; the mass is
+  then re-checked independently by quadrature of the returned profile);
+* surface, at the truncation ``s0 = 1 - y``: the regular expansion
+  ``phi = c1 s + c3 s^3``, ``p_c = c1 s^2/2 + c3 s^4/4`` (``p_c(1) = 0``, ``phi(1) = 0``),
+  imposed on ``d xi/dt`` and on ``w``.
+
+Physically ``alpha* = alpha / (rho_s g H cos theta)``: solving for it is solving for the
+layer depth H that carries the given mean volume fraction (:func:`implied_depth`).
+"""
+
+import warnings
+
+import numpy as np
+from scipy.integrate import solve_bvp
+
+from .equations import ln_pi_closure, phi_from_xi, rhs, rhs_jacobian, surface_expansion
+from .guess import blended_guess, guess_alpha, layer_thickness_estimate
+
+#: Largest truncation distance s0 = 1 - y of the surface end (MODEL.md: [ln 1e-9, 0]).
+S0_MAX = 1e-9
+#: s0 is also kept below this fraction of the estimated layer thickness: the neglected
+#: terms of the surface expansion are O((s0/delta)^3) relative.
+S0_LAYER_FRACTION = 1e-4
+#: Fresh initial mesh per solve (reusing adaptive meshes made refinement run away).
+N_SURFACE_NODES = 150
+N_BULK_NODES = 150
+#: Where the initial mesh switches from uniform-in-t (surface) to uniform-in-y (bulk).
+S_SWITCH = 0.2
+
+
+def initial_mesh(s0, n_surface=N_SURFACE_NODES, n_bulk=N_BULK_NODES, s_switch=S_SWITCH):
+    """Initial mesh in t = ln(1 - y): uniform in t near the surface, uniform in y in the bulk.
+
+    Uniform t alone puts 10% of the nodes on 80% of the depth, where the base curvature
+    (a boundary layer of width ~l* at small l*) then forced refinement.
+    """
+    t_surface = np.linspace(np.log(s0), np.log(s_switch), n_surface, endpoint=False)
+    y_bulk = np.linspace(1.0 - s_switch, 0.0, n_bulk)
+    return np.concatenate((t_surface, np.log1p(-y_bulk)))
+
+
+def _max_nodes(tol):
+    # tol 1e-9 at l* = 1e-3 needs a few thousand nodes; 1e-10 at l* = 1e-3 runs away to
+    # 2e5+ (the residual is near its rounding floor): cap it so a solve fails in seconds.
+    return 20000 if tol >= 1e-8 else 100000
+
+
+def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1.0):
+    """Solve the regular problem with solve_bvp (inputs already validated).
+
+    ``alpha_guess`` and ``layer_scale`` (width of the guessed surface layer relative to
+    the estimate) override the first guess; they exist to test that perturbed first
+    guesses land on the same alpha*.
+
+    Returns
+    -------
+    res : scipy BVP result (``.p[0] = ln alpha*``), s0 : float, recorded : list of warnings
+    """
+    alpha0 = guess_alpha(phi_max, phi_bar, l_star) if alpha_guess is None else alpha_guess
+    q0 = np.log(alpha0)
+    s0 = min(S0_MAX, S0_LAYER_FRACTION * layer_thickness_estimate(alpha0, l_star, phi_max))
+    t = initial_mesh(s0)
+    y0 = blended_guess(t, alpha0, phi_max, l_star, layer_scale=layer_scale)
+    ln_phi_bar = np.log(phi_bar)
+
+    def fun(t, Y, p):
+        return rhs(t, Y, p[0], phi_max, l_star)
+
+    def fun_jac(t, Y, p):
+        return rhs_jacobian(t, Y, p[0], phi_max, l_star)
+
+    def bc(ya, yb, p):
+        q = p[0]
+        # ya: surface end (t0 = ln s0); yb: base (t = 0).
+        phi0, _, ln_phi0, ln_e0 = phi_from_xi(ya[0], phi_max)
+        z0, p0, _, _ = surface_expansion(phi0, s0, q, phi_max, l_star)
+        _, _, ln_phib, ln_eb = phi_from_xi(yb[0], phi_max)
+        return np.array([
+            ya[1] - z0,                                                  # phi regular, phi(1) = 0
+            ya[2] - (np.log(max(p0, 1e-300)) - ln_pi_closure(ln_phi0, ln_e0, q)),  # p_c(1) = 0
+            yb[1],                                                       # phi'(0) = 0
+            yb[2] - (ln_phi_bar - ln_pi_closure(ln_phib, ln_eb, q)),     # p_c(0) = phi_bar
+        ])
+
+    with warnings.catch_warnings(record=True) as recorded:
+        warnings.simplefilter("always")
+        with np.errstate(all="ignore"):
+            res = solve_bvp(fun, bc, t, y0, p=[q0], fun_jac=fun_jac, tol=tol,
+                            max_nodes=_max_nodes(tol))
+    return res, s0, [str(w.message) for w in recorded]

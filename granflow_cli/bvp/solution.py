@@ -1,0 +1,156 @@
+"""The result of one phi solve, its continuous form, and the implied layer depth."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .equations import phi_from_xi
+
+
+class DensePhi:
+    """Continuous phi(y), phi'(y) and p_c(y) of a converged solve.
+
+    Wraps solve_bvp's C1 cubic interpolant of the states (a scipy ``PPoly`` in
+    ``t = ln(1 - y)``, picklable) and the solver's surface treatment below the truncation
+    ``s0 = 1 - y``: there phi is the regular expansion ``c1 s + c3 s^3`` (regular mode) or
+    the straight line to ``phi(1) = 0`` (fixed_alpha mode; ``s0 <= 1e-9``, so this only
+    affects evaluations within 1e-9 of the surface).
+
+    Attributes
+    ----------
+    sol : scipy.interpolate.PPoly -- states [xi, dxi/dt, ln(p_c/Pi)] against t
+    t_nodes : ndarray -- final mesh in t
+    phi_max, alpha_star, l_star, s0 : float
+    c1, c3 : float -- surface expansion below s0
+    """
+
+    def __init__(self, sol, t_nodes, phi_max, alpha_star, l_star, s0, c1, c3):
+        self.sol = sol
+        self.t_nodes = np.asarray(t_nodes, float)
+        self.phi_max = float(phi_max)
+        self.alpha_star = float(alpha_star)
+        self.l_star = float(l_star)
+        self.s0 = float(s0)
+        self.c1 = float(c1)
+        self.c3 = float(c3)
+
+    def states_t(self, t):
+        """phi, d phi/dy and p_c at t = ln(1 - y) >= ln s0 (arrays)."""
+        xi, z, w = self.sol(np.asarray(t, float))
+        phi, e, ln_phi, ln_e = phi_from_xi(xi, self.phi_max)
+        s = np.exp(t)
+        # d phi/dy = -d phi/ds = -(phi e / phi_max) z / s
+        dphi_dy = -(phi * e / self.phi_max) * z / s
+        p_c = np.exp(np.log(self.alpha_star) + 2.0 * ln_phi - 5.0 * ln_e + w)  # Pi e^w
+        return phi, dphi_dy, p_c
+
+    def __call__(self, y):
+        """phi at depths y in [0, 1] (array)."""
+        return self.evaluate(y)[0]
+
+    def evaluate(self, y):
+        """phi, d phi/dy and p_c at depths y in [0, 1] (arrays of the shape of y)."""
+        y = np.asarray(y, float)
+        s = 1.0 - y
+        inner = s >= self.s0
+        phi = np.empty_like(y)
+        dphi = np.empty_like(y)
+        p_c = np.empty_like(y)
+        if np.any(inner):
+            phi[inner], dphi[inner], p_c[inner] = self.states_t(np.log(s[inner]))
+        tail = ~inner
+        if np.any(tail):
+            st = np.clip(s[tail], 0.0, None)
+            phi[tail] = self.c1 * st + self.c3 * st**3
+            dphi[tail] = -(self.c1 + 3.0 * self.c3 * st**2)
+            p_c[tail] = self.c1 * st**2 / 2.0 + self.c3 * st**4 / 4.0
+        return phi, dphi, p_c
+
+
+@dataclass(frozen=True, eq=False)
+class PhiSolution:
+    """Outcome of one numerical phi solve of (4a) + (1b) + (2).
+
+    Attributes
+    ----------
+    phi : ndarray (n_y,) -- volume fraction on the given y grid [1]; NaN unless status is VALID
+    alpha_star : float -- alpha* [1]: solved (mode "regular") or the given one ("fixed_alpha")
+    p_c_surface : float -- p_c*(1) [1]: 0 in regular mode by construction (the computed value
+        is reported: the surface boundary-condition residual); in fixed_alpha the surface
+        pressure the solution carries
+    surface_layer : float -- distance 1 - y from the surface at which phi = phi_max / 2 [1]
+    surface_slope : float -- -dphi/dy at y = 1 [1] (infinite in fixed_alpha above threshold)
+    l2_error : float -- ||phi - phi_asym||_2 / ||phi_asym||_2 on [0, 1], phi_asym from (7)
+    n_nodes : int -- final solve_bvp mesh size
+    status : int -- :class:`granflow_cli.model.status.Status` code
+    message : str -- why the solve stopped, and any validation failure
+    wall_time : float -- seconds spent in this call
+    mass_error : float -- int_0^1 phi dy - phi_bar by quadrature of the continuous solution
+    max_residual : float -- max of solve_bvp's rms collocation residuals
+    warnings : tuple of str -- warnings raised by the solver, recorded, never printed
+    niter : int -- solve_bvp iterations (the paper method: total over its shooting steps)
+    mode, method : str
+    tol : float
+    alpha_star_threshold : float -- alpha*_c(l*) (fixed_alpha mode only, NaN otherwise)
+    s_truncation : float -- s0: the surface end of the computational domain is y = 1 - s0
+    phi_last_iterate : ndarray (n_y,) -- the solver's final iterate on y whatever the status
+        (lets the benchmark measure the error of a method that never converges)
+    dense : DensePhi or None -- continuous solution (None without a usable solve)
+    """
+
+    phi: np.ndarray
+    alpha_star: float
+    p_c_surface: float
+    surface_layer: float
+    surface_slope: float
+    l2_error: float
+    n_nodes: int
+    status: int
+    message: str
+    wall_time: float
+    mass_error: float
+    max_residual: float
+    warnings: tuple = ()
+    niter: int = 0
+    mode: str = "regular"
+    method: str = "logit"
+    tol: float = np.nan
+    alpha_star_threshold: float = np.nan
+    s_truncation: float = np.nan
+    phi_last_iterate: np.ndarray = field(default=None, repr=False)
+    dense: DensePhi = field(default=None, repr=False)
+
+    @property
+    def success(self):
+        """True when status is VALID (0)."""
+        return self.status == 0
+
+
+def implied_depth(alpha_star, alpha, rho_s, g, theta_deg):
+    r"""Layer depth implied by alpha* (the definition below (4b)).
+
+    .. math:: \alpha^* = \frac{\alpha}{\rho_s g H \cos\theta}
+              \quad\Rightarrow\quad H = \frac{\alpha}{\alpha^* \rho_s g \cos\theta}
+
+    Parameters
+    ----------
+    alpha_star : float or ndarray -- alpha* [1]
+    alpha : float or ndarray -- material constant alpha of (2) [Pa]
+    rho_s : float or ndarray -- grain density rho_s [kg m^-3]
+    g : float or ndarray -- gravitational acceleration [m s^-2]
+    theta_deg : float or ndarray -- inclination theta [degree]
+
+    Returns
+    -------
+    H : float or ndarray -- layer depth [m]; NaN where alpha* is not positive and finite
+
+    References
+    ----------
+    Nondimensionalisation after (4b) of the paper.
+    """
+    alpha_star = np.asarray(alpha_star, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        depth = alpha / (alpha_star * rho_s * g * np.cos(np.deg2rad(theta_deg)))
+    ok = np.isfinite(alpha_star) & (alpha_star > 0)
+    depth = np.where(ok, depth, np.nan)
+    return depth[()] if depth.ndim == 0 else depth

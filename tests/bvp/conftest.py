@@ -1,0 +1,34 @@
+"""Shared helpers for the phi-solve tests."""
+
+import numpy as np
+import pytest
+
+from granflow_cli.model.closures import phi_bar, phi_max
+
+#: Sweep-like grid: uniform on [0, 1] with both ends.
+Y_GRID = np.linspace(0.0, 1.0, 201)
+
+
+def dense_check_points(layer):
+    """Uniform y plus log-spaced points into the surface layer (the sweep grid misses it)."""
+    s = np.logspace(np.log10(layer) - 3.0, -1.0, 400)
+    return np.sort(np.concatenate((np.linspace(0.0, 0.999, 1000), 1.0 - s)))
+
+
+def fits(theta):
+    return float(phi_max(theta)), float(phi_bar(theta))
+
+
+@pytest.fixture(scope="session")
+def solve_cache():
+    """Session cache of regular solves keyed by (theta, l*, tol): each is solved once."""
+    from granflow_cli.bvp import solve_phi
+    cache = {}
+
+    def get(theta, l_star, tol=1e-6):
+        key = (theta, l_star, tol)
+        if key not in cache:
+            cache[key] = solve_phi(*fits(theta), l_star, y=Y_GRID, tol=tol)
+        return cache[key]
+
+    return get
