@@ -1,0 +1,103 @@
+"""Reading result files back: the Dataset, and the summary ``granflow info`` prints.
+
+Only the file is consulted (its CF attributes, not granflow's tables), so a file written
+by another version is described by what it says about itself.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+
+FLAG_VARIABLES = ("status", "closure_status", "bvp_status")
+
+
+def open_result(path):
+    """The result file at ``path`` as an :class:`xarray.Dataset` (lazy), by its own format."""
+    import xarray as xr
+
+    path = Path(path)
+    if not path.is_file():
+        raise UserError("FILE", str(path), "no such file")
+    engine = "h5netcdf" if path.suffix.lower() in (".h5", ".hdf5") else "netcdf4"
+    try:
+        return xr.open_dataset(path, engine=engine)
+    except Exception as error:
+        raise UserError("FILE", str(path), f"cannot be read as NetCDF/HDF5: "
+                        f"{type(error).__name__}: {error}") from None
+
+
+def flag_counts(variable):
+    """``{meaning: count}`` of a CF flag variable, in flag_values order (zero counts kept)."""
+    values = np.asarray(variable.attrs["flag_values"]).astype(np.int64)
+    meanings = str(variable.attrs["flag_meanings"]).split()
+    data = np.asarray(variable.values).astype(np.int64).ravel()
+    counts = {meaning: int(np.count_nonzero(data == value))
+              for value, meaning in zip(values, meanings)}
+    other = data.size - sum(counts.values())
+    if other:
+        counts["(not a flag value)"] = other
+    return counts
+
+
+def summarize(path):
+    """A dict describing the file: axes, variables, flag counts, run timings, errors."""
+    with open_result(path) as ds:
+        axes = []
+        for name in ds.dims:
+            entry = {"name": name, "size": int(ds.sizes[name])}
+            if name in ds.coords:
+                values = np.asarray(ds[name].values)
+                entry.update(min=float(np.nanmin(values)), max=float(np.nanmax(values)),
+                             units=ds[name].attrs.get("units", ""))
+            axes.append(entry)
+        variables = [{"name": name, "dims": tuple(var.dims), "dtype": str(var.dtype),
+                      "units": var.attrs.get("units", ""),
+                      "long_name": var.attrs.get("long_name", "")}
+                     for name, var in ds.data_vars.items()]
+        flags = {name: flag_counts(ds[name]) for name in FLAG_VARIABLES
+                 if name in ds and "flag_values" in ds[name].attrs}
+        errors = []
+        if "task_error_message" in ds:
+            errors = [str(m) for m in np.asarray(ds["task_error_message"].values)]
+        run = {k: v for k, v in ds.attrs.items() if k.startswith("run_")}
+        return {"path": str(path), "title": ds.attrs.get("title", ""),
+                "source": ds.attrs.get("source", ""), "history": ds.attrs.get("history", ""),
+                "shard": ds.attrs.get("shard", ""), "axes": axes, "variables": variables,
+                "flags": flags, "run": run, "errors": errors}
+
+
+def format_summary(summary):
+    """The text ``granflow info`` prints."""
+    lines = [f"{summary['path']}: {summary['title']}", f"  source:  {summary['source']}",
+             f"  history: {summary['history']}"]
+    if summary["shard"]:
+        lines.append(f"  shard:   {summary['shard']}")
+    lines.append("axes:")
+    for axis in summary["axes"]:
+        if "min" in axis:
+            units = "" if axis["units"] in ("", "1") else f" {axis['units']}"
+            lines.append(f"  {axis['name']:<10} {axis['size']:>7}   {axis['min']:.6g} .. "
+                         f"{axis['max']:.6g}{units}")
+        else:
+            lines.append(f"  {axis['name']:<10} {axis['size']:>7}")
+    lines.append("variables:")
+    for var in summary["variables"]:
+        dims = ", ".join(var["dims"])
+        units = f" [{var['units']}]" if var["units"] else ""
+        lines.append(f"  {var['name']:<18} ({dims}){units}  {var['long_name']}")
+    for name, counts in summary["flags"].items():
+        total = sum(counts.values())
+        lines.append(f"flags of {name} ({total} values):")
+        for meaning, count in counts.items():
+            if count:
+                lines.append(f"  {meaning:<28} {count:>9}  {100.0 * count / total:6.2f} %")
+    if summary["run"]:
+        lines.append("run:")
+        for key, value in summary["run"].items():
+            lines.append(f"  {key[4:]:<22} {value}")
+    if summary["errors"]:
+        lines.append(f"task errors ({len(summary['errors'])}):")
+        lines.extend(f"  {message}" for message in summary["errors"])
+    return "\n".join(lines)

@@ -1,0 +1,89 @@
+"""What a result file holds, as plain data: dimensions, coordinates, variables, attributes.
+
+The sweep layer builds a :class:`FileSchema` from a plan; the writers in
+:mod:`granflow_cli.io.writer` create the same file from it in NetCDF and in HDF5.  The
+variable attributes come from :mod:`granflow_cli.glossary`, plus the CF flag attributes
+for status variables.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from granflow_cli import glossary
+
+#: numpy dtype per schema dtype name; "str" is a variable-length string.
+DTYPES = {"f8": np.float64, "i1": np.int8, "i4": np.int32, "i8": np.int64, "str": str}
+
+
+@dataclass(frozen=True)
+class VariableSpec:
+    """One variable of a result file."""
+
+    name: str
+    dims: tuple
+    dtype: str = "f8"
+    attrs: dict = field(default_factory=dict)   #: beyond the glossary's (e.g. CF flags)
+
+    @property
+    def itemsize(self):
+        return 8 if self.dtype == "str" else np.dtype(DTYPES[self.dtype]).itemsize
+
+    def all_attrs(self):
+        """Glossary attributes, then the extra ones (which win)."""
+        out = glossary.attrs(self.name)
+        out.update(self.attrs)
+        return out
+
+
+@dataclass(frozen=True)
+class FileSchema:
+    """Dimensions (name -> size), 1-D coordinate values, variables, global attributes."""
+
+    dims: dict
+    coords: dict
+    variables: tuple
+    attrs: dict = field(default_factory=dict)
+
+    def variable(self, name):
+        for spec in self.variables:
+            if spec.name == name:
+                return spec
+        raise KeyError(name)
+
+    def shape(self, spec):
+        return tuple(self.dims[d] for d in spec.dims)
+
+    def nbytes(self):
+        """Uncompressed size of all coordinates and variables [bytes]."""
+        total = sum(np.asarray(v).nbytes for v in self.coords.values())
+        for spec in self.variables:
+            total += math.prod(self.shape(spec)) * spec.itemsize
+        return total
+
+
+def flag_attrs(values, meanings):
+    """CF flag attributes of a status variable: ``flag_values``, ``flag_meanings``."""
+    return {"flag_values": np.asarray(values, dtype=np.int8), "flag_meanings": " ".join(meanings)}
+
+
+def storage_chunks(shape, itemsize, target_bytes=1 << 20):
+    """HDF5 chunk shape of about ``target_bytes``: whole trailing dimensions first.
+
+    The trailing dimension of a profile variable is y, and a task writes whole profiles of
+    consecutive points, so chunks that span the trailing axes keep each write within few
+    chunks.
+    """
+    if not shape:
+        return None
+    chunks = [1] * len(shape)
+    budget = max(1, target_bytes // itemsize)
+    for axis in range(len(shape) - 1, -1, -1):
+        size = max(1, shape[axis])
+        take = min(size, max(1, budget))
+        chunks[axis] = take
+        budget //= take
+        if take < size:
+            break
+    return tuple(chunks)

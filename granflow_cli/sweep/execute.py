@@ -1,0 +1,525 @@
+"""Run a plan: dask computes the tasks, the main process caches and writes the results.
+
+The flow of :func:`run_sweep`::
+
+    preflight (paths, size)  ->  open the output under a temporary name
+    -> write the per-theta closures (computed in the plan)
+    -> for every task of this run (numerical phi groups, then point chunks):
+         cached?  yes: read the cache entry              no: submit to dask
+       as results complete (at most a window of tasks in flight, so memory does not grow
+       with the sweep): save the cache entry, write the slab into the output
+    -> diagnostics and timings -> rename the output into place -> remove the cache
+
+Schedulers: ``synchronous`` (a plain loop in this process, for debugging), ``threads``
+and ``processes`` (a :class:`distributed.LocalCluster` on 127.0.0.1), ``distributed``
+(an existing scheduler at ``address``), ``slurm`` and ``pbs`` (dask-jobqueue).  A task
+that raises becomes ``task_error`` points with its error text; the sweep goes on.
+"""
+
+import logging
+import math
+import os
+import sys
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+
+import numpy as np
+
+from granflow_cli import __version__
+from granflow_cli.io.cache import ChunkCache, cache_dir_for
+from granflow_cli.io.paths import check_output_paths, check_size
+from granflow_cli.io.writer import ResultWriter
+from granflow_cli.model.status import MESSAGES, Status
+
+from . import tasks
+from .plan import (bvp_inputs, bvp_key, first_axis_values, make_plan, point_chunk_inputs,
+                   point_chunk_key)
+
+POINT_RESULT_NAMES = ("C", "C_sensitivity", "n_roots", "ratio_limit", "status")
+BVP_RESULT_NAMES = ("phi_bvp", "alpha_star", "phi_l2_error", "bvp_n_nodes", "bvp_wall_time",
+                    "bvp_mass_error", "bvp_max_residual", "bvp_status", "bvp_message", "depth")
+
+
+class SweepInterrupted(Exception):
+    """SIGINT/SIGTERM during a run: what was finished is in the cache."""
+
+    def __init__(self, done, total, cache_dir):
+        self.done, self.total, self.cache_dir = done, total, cache_dir
+        super().__init__(f"interrupted after {done} of {total} tasks; the finished ones are "
+                         f"kept in {cache_dir}; rerun the same command to resume")
+
+
+@dataclass
+class SweepStats:
+    """What a run did, for the file's attributes, the CLI's summary and the benchmark."""
+
+    n_points: int = 0
+    n_tasks: int = 0
+    tasks_computed: int = 0
+    tasks_from_cache: int = 0
+    task_errors: int = 0
+    c_solves: int = 0
+    bvp_solves: int = 0
+    compute_time_points: float = 0.0  #: summed inside the tasks [s]
+    compute_time_bvp: float = 0.0
+    write_time: float = 0.0           #: main process: cache + output writes [s]
+    wall_time: float = 0.0
+    setup_time: float = 0.0           #: cluster start-up [s]
+    slots: int = 1                    #: threads across all workers
+    scheduler: str = ""
+    paths: tuple = ()
+    cache_dir: str = ""
+    cache_kept: bool = False
+    errors: list = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------------------
+# Executors: iterate over results as they complete, with a bounded number in flight
+# ---------------------------------------------------------------------------------------
+class SynchronousExecutor:
+    """Runs each task in this process, in order: for debugging and tracebacks."""
+
+    slots = 1
+
+    def results(self, items):
+        """Yield ``(tag, result, error_text)`` for ``items`` of ``(tag, function, arg)``."""
+        for tag, function, arg in items:
+            try:
+                yield tag, function(arg), None
+            except Exception as error:
+                yield tag, None, tasks._error_text(error)
+
+    def close(self):
+        pass
+
+
+class DaskExecutor:
+    """A :class:`distributed.Client` streaming results with ``as_completed``."""
+
+    def __init__(self, client, cluster=None, window=None):
+        self.client = client
+        self.cluster = cluster
+        try:
+            self.slots = max(1, sum(client.nthreads().values()))
+        except Exception:  # a batch cluster may have no worker yet
+            self.slots = 1
+        # Enough in flight to keep every thread busy while the main process writes; few
+        # enough that results waiting to be written stay a bounded amount of memory.
+        self.window = window or max(4, 2 * self.slots)
+
+    def results(self, items):
+        from distributed import as_completed
+
+        items = iter(items)
+        pending = {}
+        completed = as_completed()
+
+        def submit_next():
+            try:
+                tag, function, arg = next(items)
+            except StopIteration:
+                return False
+            future = self.client.submit(function, arg, pure=False, key=f"{tag[0]}-{tag[1]}-"
+                                        f"{os.getpid()}-{time.monotonic_ns()}")
+            pending[future.key] = tag
+            completed.add(future)
+            return True
+
+        for _ in range(self.window):
+            if not submit_next():
+                break
+        for future in completed:
+            tag = pending.pop(future.key)
+            if future.status == "error":
+                error = future.exception()
+                text = " ".join(f"{type(error).__name__}: {error}".split())
+                yield tag, None, text
+            else:
+                try:
+                    result = future.result()
+                except Exception as error:  # cancelled, lost: flag it, go on
+                    yield tag, None, " ".join(f"{type(error).__name__}: {error}".split())
+                else:
+                    yield tag, result, None
+            future.release()
+            del future
+            submit_next()
+
+    def close(self):
+        try:
+            self.client.close(timeout=5)
+        finally:
+            if self.cluster is not None:
+                self.cluster.close(timeout=5)
+
+
+def default_workers():
+    """One worker (process or thread) per core available to this process."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def make_cluster(compute):
+    """The dask cluster object for ``compute`` (not yet scaled, nothing submitted).
+
+    ``threads``/``processes``: a LocalCluster on 127.0.0.1 without dashboard.
+    ``slurm``/``pbs``: a dask-jobqueue cluster configured from [compute]: ``cores`` and
+    ``memory`` per job, ``walltime``, ``queue``, ``account``, and ``workers`` worker
+    processes per job; the caller scales it to ``jobs`` jobs.
+    """
+    workers = compute.workers or default_workers()
+    if compute.scheduler in ("threads", "processes"):
+        from distributed import LocalCluster
+
+        processes = compute.scheduler == "processes"
+        return LocalCluster(n_workers=workers if processes else 1,
+                            threads_per_worker=1 if processes else workers,
+                            processes=processes, host="127.0.0.1", dashboard_address=None,
+                            silence_logs=logging.ERROR)
+    if compute.scheduler in ("slurm", "pbs"):
+        if compute.scheduler == "slurm":
+            from dask_jobqueue import SLURMCluster as Cluster
+        else:
+            from dask_jobqueue import PBSCluster as Cluster
+        cores = compute.cores or workers
+        kwargs = {"cores": cores, "memory": compute.memory or f"{2 * cores}GB",
+                  "processes": compute.workers or 1}
+        for key in ("walltime", "queue", "account"):
+            if getattr(compute, key) is not None:
+                kwargs[key] = getattr(compute, key)
+        return Cluster(**kwargs)
+    raise ValueError(f"no cluster for scheduler {compute.scheduler!r}")
+
+
+@contextmanager
+def executor_for(compute):
+    """The executor of ``compute.scheduler``, closed (cluster included) on exit."""
+    if compute.scheduler == "synchronous":
+        executor = SynchronousExecutor()
+    else:
+        from distributed import Client
+
+        if compute.scheduler == "distributed":
+            executor = DaskExecutor(Client(compute.address, timeout="20s"))
+        else:
+            cluster = make_cluster(compute)
+            if compute.scheduler in ("slurm", "pbs"):
+                cluster.scale(jobs=compute.jobs)
+            try:
+                client = Client(cluster)
+            except BaseException:
+                cluster.close()
+                raise
+            executor = DaskExecutor(client, cluster)
+    try:
+        yield executor
+    finally:
+        executor.close()
+
+
+# ---------------------------------------------------------------------------------------
+# The run
+# ---------------------------------------------------------------------------------------
+def output_targets(config):
+    """``[(format, path), ...]`` of the files a run writes."""
+    return [(fmt, path) for fmt, path in zip(config.output.formats, config.output.paths())]
+
+
+def preflight(config, plan, *, overwrite=False, yes=False, path_key="output.path",
+              create_folder=False):
+    """Every check on the output that can fail, before any solve (raises OutputError)."""
+    check_size(plan.output_bytes, yes=yes)
+    check_output_paths(config.output.paths(), key=path_key, overwrite=overwrite,
+                       create_folder=create_folder)
+
+
+def global_attrs(config, plan, command_line):
+    """Attributes known at the start: CF conventions, provenance, the config text."""
+    stamp = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    attrs = {
+        "Conventions": "CF-1.10",
+        "title": config.title or f"granflow sweep {os.path.basename(config.source)}",
+        "history": f"{stamp}: {command_line or 'granflow sweep ' + config.source}",
+        "source": f"granflow {__version__}",
+        "references": "compressible nonlocal model of dense granular flow on an incline; "
+                      "corrections in docs (MODEL.md)",
+        "config": config.text,
+        "sweep_hash": plan.sweep_hash,
+    }
+    attrs.update(plan.schema.attrs)
+    if plan.shard is not None:
+        attrs["shard"] = f"{plan.shard[0]}/{plan.shard[1]}"
+    return attrs
+
+
+def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=False, yes=False,
+              progress=False, command_line="", path_key="output.path", create_folder=False,
+              plan=None):
+    """Compute the sweep of ``config`` and write its files; returns :class:`SweepStats`.
+
+    Parameters
+    ----------
+    config : Config
+    shard : (K, N) or None -- compute only the K-th of N parts (the rest is not_computed)
+    overwrite : bool -- replace existing outputs (atomically, at the end)
+    resume : bool -- reuse finished tasks from the cache (False: clear the cache first)
+    keep_cache : bool -- keep the cache after a clean run
+    yes : bool -- accept an output above the size limit
+    progress : bool -- show a progress bar on stderr
+    command_line : str -- for the ``history`` attribute
+
+    Raises
+    ------
+    UserError -- a refused output (before any solve); SweepInterrupted -- on SIGINT.
+    """
+    started = time.perf_counter()
+    plan = plan or make_plan(config, shard=shard)
+    preflight(config, plan, overwrite=overwrite, yes=yes, path_key=path_key,
+              create_folder=create_folder)
+    stats = SweepStats(n_points=plan.n_points, scheduler=config.compute.scheduler)
+    cache = ChunkCache(cache_dir_for(config.output.path))
+    stats.cache_dir = str(cache.directory)
+    if not resume:
+        cache.clear()
+
+    writer = ResultWriter(output_targets(config), _schema_with_attrs(plan, command_line),
+                          point_dims=plan.point_dims)
+    try:
+        _write_fixed(writer, plan)
+        stats.n_tasks = len(plan.own_chunks) + sum(len(g) for g in plan.own_bvp_groups)
+        bar = _progress(progress, stats.n_tasks)
+        work = _work_items(plan, cache, writer, stats, bar)
+        setup = time.perf_counter()
+        try:
+            with executor_for(config.compute) as executor:
+                stats.setup_time = time.perf_counter() - setup
+                stats.slots = executor.slots
+                for tag, result, error in executor.results(work):
+                    _handle(tag, result, error, plan, cache, writer, stats)
+                    bar.update(len(tag[2]) if tag[0] == "bvp" else 1)
+        finally:
+            bar.close()
+        _write_errors(writer, stats)
+        stats.wall_time = time.perf_counter() - started
+        writer.set_attrs(_run_attrs(stats))
+        stats.paths = writer.publish()
+    except KeyboardInterrupt:
+        writer.abort()
+        raise SweepInterrupted(stats.tasks_computed + stats.tasks_from_cache, stats.n_tasks,
+                               cache.directory) from None
+    except BaseException:
+        writer.abort()
+        raise
+    if keep_cache or stats.task_errors:
+        stats.cache_kept = cache.directory.is_dir()
+    else:
+        cache.clear()
+    return stats
+
+
+def _schema_with_attrs(plan, command_line):
+    from dataclasses import replace
+
+    return replace(plan.schema, attrs=global_attrs(plan.config, plan, command_line))
+
+
+def _progress(enabled, total):
+    """A tqdm bar on stderr when asked and stderr is a terminal; a no-op otherwise."""
+    from tqdm import tqdm
+
+    disable = not (enabled and sys.stderr.isatty())
+    return tqdm(total=total, disable=disable, file=sys.stderr, unit="task",
+                desc="granflow", leave=False, dynamic_ncols=True)
+
+
+def _write_fixed(writer, plan):
+    """Everything known before any task: closures, the status of unsolved points."""
+    config = plan.config
+    for name, value in first_axis_values(plan).items():
+        writer.write(name, value)
+    n_first = len(plan.first.values)
+    if any(config.wants(name) for name in BVP_RESULT_NAMES):
+        # Inclinations that get no numerical solve carry the closure regime as their flag;
+        # those of other shards are not_computed.
+        regime = np.array(plan.first.status)
+        regime[regime == Status.ETA_UNDEFINED] = Status.VALID
+        bvp_status = np.where(regime == Status.VALID, Status.NOT_COMPUTED, regime).astype(np.int8)
+        owned = {i for group in plan.own_bvp_groups for i in group}
+        defaults = {name: np.full(n_first, value) for name, value in tasks.BVP_SCALARS.items()}
+        defaults["bvp_n_nodes"] = np.zeros(n_first, dtype=np.int32)
+        defaults["bvp_status"] = bvp_status
+        defaults["bvp_message"] = np.array([MESSAGES[Status(s)] if i not in owned else ""
+                                            for i, s in enumerate(bvp_status)], dtype=object)
+        for name, value in defaults.items():
+            if config.wants(name):
+                writer.write(name, value)
+    if config.wants("depth") and config.phi_bvp is None:
+        _write_depth_from_material(writer, plan)
+    # Point chunks of other shards: not computed.  Written chunk by chunk (bounded memory).
+    owned_chunks = set(plan.own_chunks)
+    for index, (start, stop) in enumerate(plan.chunks):
+        if index in owned_chunks:
+            continue
+        n = stop - start
+        writer.write_points("status", start, stop, np.full(n, Status.NOT_COMPUTED, np.int8))
+        if config.wants("n_roots"):
+            writer.write_points("n_roots", start, stop, np.zeros(n, np.int8))
+
+
+def _write_depth_from_material(writer, plan):
+    """H from the dimensional data and material.alpha (no numerical phi asked for)."""
+    from granflow_cli.bvp import implied_depth
+
+    m = plan.config.material
+    valid = plan.first.status != Status.NO_COMPRESSIBLE_SOLUTION
+    depth = np.where(valid, implied_depth(m.alpha, m.alpha_pa, m.rho_s, m.g, plan.first.values),
+                     np.nan)
+    writer.write("depth", depth)
+
+
+def _work_items(plan, cache, writer, stats, bar):
+    """Yield the tasks still to compute; write the cached ones on the way (lazily)."""
+    for group in plan.own_bvp_groups:
+        todo = []
+        for theta_index in group:
+            inputs = bvp_inputs(plan, theta_index)
+            key = bvp_key(inputs)
+            entry = cache.load("bvp", key)
+            if entry is not None:
+                _write_bvp(writer, plan, _bvp_from_entry(entry, theta_index))
+                stats.tasks_from_cache += 1
+                bar.update(1)
+            else:
+                todo.append((inputs, key))
+        if todo:
+            yield (("bvp", todo[0][0]["theta_index"], todo), tasks.solve_bvp_group,
+                   [inputs for inputs, _ in todo])
+    for index in plan.own_chunks:
+        inputs = point_chunk_inputs(plan, index)
+        key = point_chunk_key(inputs)
+        entry = cache.load("points", key)
+        if entry is not None:
+            _write_point_chunk(writer, plan, inputs["start"], inputs["stop"], entry[0])
+            stats.tasks_from_cache += 1
+            bar.update(1)
+            continue
+        yield ("points", index, (inputs, key)), tasks.solve_point_chunk, inputs
+
+
+def _handle(tag, result, error, plan, cache, writer, stats):
+    """Cache and write one finished task (or flag it if it raised)."""
+    t0 = time.perf_counter()
+    kind = tag[0]
+    if kind == "points":
+        inputs, key = tag[2]
+        if error is not None:
+            result = tasks.failed_point_chunk(inputs, error)
+            stats.task_errors += 1
+            stats.errors.append((inputs["start"], inputs["stop"] - 1, np.nan, error))
+        else:
+            arrays = {k: v for k, v in result.items() if isinstance(v, np.ndarray)}
+            cache.save("points", key, arrays)
+            stats.compute_time_points += result["compute_time"]
+            stats.c_solves += int(np.count_nonzero(inputs["status"] == Status.VALID))
+        _write_point_chunk(writer, plan, inputs["start"], inputs["stop"], result)
+    else:
+        todo = tag[2]
+        if error is not None:
+            results = tasks.failed_bvp_group([inputs for inputs, _ in todo], error)
+        else:
+            results = result
+        for (inputs, key), one in zip(todo, results):
+            if "error" in one:
+                stats.task_errors += 1
+                stats.errors.append((-1, -1, inputs["theta"], one["error"]))
+            else:
+                _save_bvp(cache, key, one)
+                stats.compute_time_bvp += one["bvp_wall_time"]
+                stats.bvp_solves += 1
+            _write_bvp(writer, plan, one)
+    stats.tasks_computed += len(tag[2]) if kind == "bvp" else 1
+    stats.write_time += time.perf_counter() - t0
+
+
+def _write_point_chunk(writer, plan, start, stop, result):
+    config = plan.config
+    for name in POINT_RESULT_NAMES:
+        if config.wants(name):
+            writer.write_points(name, start, stop, result[name])
+    if config.wants("u"):
+        writer.write_points("u", start, stop, result["u"])
+    if config.wants("u_normalized"):
+        from granflow_cli.model.velocity import u_normalized
+
+        with np.errstate(divide="ignore", invalid="ignore"):
+            writer.write_points("u_normalized", start, stop, u_normalized(result["u"]))
+
+
+def _save_bvp(cache, key, one):
+    arrays = {"phi_bvp": one["phi_bvp"]}
+    for name in tasks.BVP_SCALARS:
+        arrays[name] = np.asarray(one[name])
+    arrays["bvp_status"] = np.asarray(one["bvp_status"], dtype=np.int8)
+    cache.save("bvp", key, arrays, texts={"bvp_message": one["bvp_message"]})
+
+
+def _bvp_from_entry(entry, theta_index):
+    arrays, texts = entry
+    out = {"theta_index": theta_index, "bvp_message": texts.get("bvp_message", "")}
+    for name, value in arrays.items():
+        out[name] = value if value.ndim else value.item()
+    return out
+
+
+def _write_bvp(writer, plan, one):
+    config = plan.config
+    i = one["theta_index"]
+    for name in BVP_RESULT_NAMES:
+        if not config.wants(name) or (name == "depth" and config.phi_bvp is None):
+            continue
+        if name == "phi_bvp":
+            writer.write(name, one[name], index=(i, slice(None)))
+        else:
+            writer.write(name, np.asarray([one[name]], dtype=object if name == "bvp_message"
+                                          else None), index=slice(i, i + 1))
+
+
+def _write_errors(writer, stats):
+    """The table of failed tasks, if any: their point range or inclination, and the text."""
+    if not stats.errors:
+        return
+    first, last, theta, message = zip(*stats.errors)
+    writer.add_table("task_error", {
+        "task_error_first_point": ("i8", np.asarray(first, dtype=np.int64)),
+        "task_error_last_point": ("i8", np.asarray(last, dtype=np.int64)),
+        "task_error_theta": ("f8", np.asarray(theta, dtype=np.float64)),
+        "task_error_message": ("str", np.asarray(message, dtype=object)),
+    })
+
+
+def _run_attrs(stats):
+    """Attributes of this run (timings, scheduler): ``run_*``, they differ between runs."""
+    return {
+        "run_scheduler": stats.scheduler,
+        "run_slots": stats.slots,
+        "run_wall_time": round(stats.wall_time, 3),
+        "run_setup_time": round(stats.setup_time, 3),
+        "run_compute_time_points": round(stats.compute_time_points, 3),
+        "run_compute_time_bvp": round(stats.compute_time_bvp, 3),
+        "run_write_time": round(stats.write_time, 3),
+        "run_tasks": stats.n_tasks,
+        "run_tasks_computed": stats.tasks_computed,
+        "run_tasks_from_cache": stats.tasks_from_cache,
+        "run_task_errors": stats.task_errors,
+    }
+
+
+def dask_overhead(stats):
+    """Fraction of the slots' time not spent inside tasks: 1 - busy / (wall * slots)."""
+    busy = stats.compute_time_points + stats.compute_time_bvp
+    span = (stats.wall_time - stats.setup_time) * max(1, stats.slots)
+    return math.nan if span <= 0 else 1.0 - busy / span

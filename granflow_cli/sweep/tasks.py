@@ -1,0 +1,156 @@
+"""The units of work a sweep sends to dask: plain functions, plain arrays in and out.
+
+Each function takes the dict built by :mod:`granflow_cli.sweep.plan` and returns a dict
+of numpy arrays (and a few numbers and strings), so a task can run in a thread, a local
+process or a remote worker, and its result can be cached and written by the main
+process.  A point that has no solution comes back as NaN with its status; a solver that
+raises for one inclination flags that inclination only.  An exception escaping a whole
+task is turned into ``task_error`` points by the executor.
+"""
+
+import time
+import traceback
+
+import numpy as np
+
+from granflow_cli.model.status import MESSAGES, Status, is_usable
+
+
+def solve_point_chunk(inputs):
+    """C from (13) and, if asked, u(y) from (12) for one contiguous block of points.
+
+    Parameters
+    ----------
+    inputs : dict -- from :func:`granflow_cli.sweep.plan.point_chunk_inputs`: per-point
+        ``y_m``, ``eta``, ``ratio`` and pre-set ``status`` (points not VALID are not
+        solved), the grid ``y``, the velocity scale ``gamma_s_prime`` or ``gamma_b``, and
+        ``computes_u``.
+
+    Returns
+    -------
+    dict with ``C``, ``C_sensitivity``, ``ratio_limit`` (float64, NaN where unsolved),
+    ``n_roots``, ``status`` (int8), ``u`` (n_points, n_y; only if ``computes_u``),
+    ``compute_time`` [s].  ``u_normalized`` is derived from ``u`` by the writer, so it is
+    neither sent nor cached twice.
+    """
+    from granflow_cli.model.ratio import solve_c
+
+    started = time.perf_counter()
+    y_m, eta, ratio = inputs["y_m"], inputs["eta"], inputs["ratio"]
+    status = np.array(inputs["status"], dtype=np.int8)
+    n = len(ratio)
+    C = np.full(n, np.nan)
+    sensitivity = np.full(n, np.nan)
+    ratio_limit = np.full(n, np.nan)
+    n_roots = np.zeros(n, dtype=np.int8)
+    solve = status == Status.VALID
+    if solve.any():
+        solution = solve_c(eta[solve], y_m[solve], ratio[solve])
+        C[solve] = solution.C
+        sensitivity[solve] = solution.sensitivity
+        ratio_limit[solve] = solution.ratio_limit
+        n_roots[solve] = solution.n_roots
+        status[solve] = solution.status
+    out = {"C": C, "C_sensitivity": sensitivity, "ratio_limit": ratio_limit,
+           "n_roots": n_roots, "status": status}
+    if inputs["computes_u"]:
+        from granflow_cli.model.velocity import u_profile
+
+        y = inputs["y"]
+        u = np.full((n, len(y)), np.nan)
+        usable = is_usable(status)
+        if usable.any():
+            if inputs["gamma_b"] is not None:
+                gamma_s_prime = inputs["gamma_b"] / ratio[usable]  # R = gamma_b / gamma_s'
+            else:
+                gamma_s_prime = inputs["gamma_s_prime"]
+            u[usable] = u_profile(y, C[usable], eta[usable], y_m[usable],
+                                  gamma_s_prime=gamma_s_prime)
+        out["u"] = u
+    out["compute_time"] = time.perf_counter() - started
+    return out
+
+
+def failed_point_chunk(inputs, message):
+    """The result of a point chunk whose task raised: every point ``task_error``."""
+    n = inputs["stop"] - inputs["start"]
+    out = {"C": np.full(n, np.nan), "C_sensitivity": np.full(n, np.nan),
+           "ratio_limit": np.full(n, np.nan), "n_roots": np.zeros(n, dtype=np.int8),
+           "status": np.full(n, Status.TASK_ERROR, dtype=np.int8), "compute_time": 0.0}
+    if inputs["computes_u"]:
+        out["u"] = np.full((n, len(inputs["y"])), np.nan)
+    out["error"] = message
+    return out
+
+
+#: Scalar fields of a numerical-phi result, with their value when there is no solution.
+BVP_SCALARS = {"alpha_star": np.nan, "phi_l2_error": np.nan, "bvp_n_nodes": 0,
+               "bvp_wall_time": 0.0, "bvp_mass_error": np.nan, "bvp_max_residual": np.nan,
+               "depth": np.nan}
+
+
+def solve_bvp_group(group):
+    """The numerical phi at each inclination of ``group`` (a list of bvp_inputs dicts).
+
+    Returns a list of dicts: ``theta_index``, ``phi_bvp`` (n_y), the scalars of
+    :data:`BVP_SCALARS`, ``bvp_status`` (int), ``bvp_message`` (str).  A solver exception at
+    one inclination flags that inclination ``task_error`` with the error text; the others
+    are still solved.
+    """
+    from granflow_cli.bvp import implied_depth, solve_phi
+
+    results = []
+    for inputs in group:
+        out = {"theta_index": inputs["theta_index"],
+               "phi_bvp": np.full(len(inputs["y"]), np.nan), **BVP_SCALARS}
+        try:
+            solution = solve_phi(inputs["phi_max"], inputs["phi_bar"], inputs["l_star"],
+                                 y=inputs["y"], mode=inputs["mode"],
+                                 alpha_star=inputs["alpha_star"], tol=inputs["tol"],
+                                 method=inputs["method"])
+        except Exception as error:  # one bad inclination must not sink the sweep
+            out["bvp_status"] = int(Status.TASK_ERROR)
+            out["bvp_message"] = _error_text(error)
+            out["error"] = out["bvp_message"]
+            results.append(out)
+            continue
+        status = int(solution.status)
+        out["bvp_status"] = status
+        message = solution.message or MESSAGES[Status(status)]
+        if solution.warnings:
+            message += "; warnings: " + "; ".join(str(w) for w in solution.warnings)
+        out["bvp_message"] = message
+        out["bvp_n_nodes"] = int(solution.n_nodes)
+        out["bvp_wall_time"] = float(solution.wall_time)
+        out["alpha_star"] = _float(solution.alpha_star)
+        if is_usable(status):
+            out["phi_bvp"] = np.asarray(solution.phi, dtype=np.float64)
+            out["phi_l2_error"] = _float(solution.l2_error)
+            out["bvp_mass_error"] = _float(solution.mass_error)
+            out["bvp_max_residual"] = _float(solution.max_residual)
+            if inputs["depth"] is not None:
+                d = inputs["depth"]
+                out["depth"] = float(implied_depth(solution.alpha_star, d["alpha"], d["rho_s"],
+                                                   d["g"], inputs["theta"]))
+        results.append(out)
+    return results
+
+
+def failed_bvp_group(group, message):
+    """The results of a numerical-phi task that raised as a whole."""
+    return [{"theta_index": inputs["theta_index"],
+             "phi_bvp": np.full(len(inputs["y"]), np.nan), **BVP_SCALARS,
+             "bvp_status": int(Status.TASK_ERROR), "bvp_message": message, "error": message}
+            for inputs in group]
+
+
+def _float(value):
+    """A diagnostic as a float; None (not available) becomes NaN."""
+    return np.nan if value is None else float(value)
+
+
+def _error_text(error):
+    """One line: the exception type, its message and where it was raised."""
+    frames = traceback.extract_tb(error.__traceback__)
+    where = f" (at {frames[-1].filename.rsplit('/', 1)[-1]}:{frames[-1].lineno})" if frames else ""
+    return " ".join(f"{type(error).__name__}: {error}{where}".split())

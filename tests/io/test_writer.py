@@ -1,0 +1,103 @@
+"""The streaming writer: identical NetCDF and HDF5, dimension scales, atomic publication."""
+
+import h5py
+import numpy as np
+import pytest
+import xarray as xr
+
+from granflow_cli.io.schema import FileSchema, VariableSpec, flag_attrs, storage_chunks
+from granflow_cli.io.writer import ResultWriter, partial_path
+from granflow_cli.model.status import FLAG_MEANINGS, FLAG_VALUES
+
+
+def small_schema():
+    flags = flag_attrs(FLAG_VALUES, FLAG_MEANINGS)
+    return FileSchema(
+        dims={"theta": 2, "eta": 3, "ratio": 4, "y": 5},
+        coords={"theta": np.array([20.0, 25.0]), "eta": np.array([3.0, 7.3, 9.0]),
+                "ratio": np.array([-0.1, -1.0, -10.0, -100.0]), "y": np.linspace(0, 1, 5)},
+        variables=(VariableSpec("phi", ("theta", "y")),
+                   VariableSpec("bvp_message", ("theta",), "str"),
+                   VariableSpec("C", ("theta", "eta", "ratio")),
+                   VariableSpec("u", ("theta", "eta", "ratio", "y")),
+                   VariableSpec("status", ("theta", "eta", "ratio"), "i1", flags)),
+        attrs={"Conventions": "CF-1.10", "title": "test", "config": "[sweep]\ntheta = 1\n"})
+
+
+def write_small(tmp_path, formats=("netcdf", "hdf5")):
+    targets = [(f, tmp_path / ("r.nc" if f == "netcdf" else "r.h5")) for f in formats]
+    writer = ResultWriter(targets, small_schema(), point_dims=("theta", "eta", "ratio"))
+    writer.write("phi", np.arange(10.0).reshape(2, 5))
+    writer.write("bvp_message", np.array(["converged", "ü: no solution"], dtype=object))
+    values = np.arange(24.0)
+    # two "chunks" that split rows: [0, 7) and [7, 24)
+    for start, stop in ((7, 24), (0, 7)):
+        writer.write_points("C", start, stop, values[start:stop])
+        writer.write_points("u", start, stop, np.outer(values[start:stop], np.ones(5)))
+        writer.write_points("status", start, stop, np.zeros(stop - start, np.int8))
+    writer.set_attrs({"run_wall_time": 1.5})
+    return writer
+
+
+def test_netcdf_and_hdf5_open_to_identical_datasets(tmp_path):
+    writer = write_small(tmp_path)
+    paths = writer.publish()
+    with xr.open_dataset(paths[0], engine="netcdf4") as a, \
+            xr.open_dataset(paths[1], engine="h5netcdf") as b:
+        a.load(), b.load()
+        xr.testing.assert_identical(a, b)
+        np.testing.assert_array_equal(a.C.values.ravel(), np.arange(24.0))
+        np.testing.assert_array_equal(a.u.values[..., 3].ravel(), np.arange(24.0))
+        assert a.status.dtype == np.int8
+        np.testing.assert_array_equal(a.status.attrs["flag_values"], FLAG_VALUES)
+        assert a.status.attrs["flag_meanings"].split()[2] == "no_compressible_solution"
+        assert a.theta.attrs["units"] == "degree" and a.C.attrs["long_name"]
+        assert list(a.bvp_message.values) == ["converged", "ü: no solution"]
+        assert a.attrs["run_wall_time"] == 1.5 and a.attrs["Conventions"] == "CF-1.10"
+        assert a.C.encoding["zlib"] and a.C.encoding["shuffle"]
+
+
+def test_plain_h5py_sees_dimension_scales(tmp_path):
+    paths = write_small(tmp_path).publish()
+    with h5py.File(paths[1], "r") as f:
+        for axis in ("theta", "eta", "ratio", "y"):
+            assert f[axis].is_scale
+        dims = f["u"].dims
+        assert [dims[i][0].name for i in range(4)] == ["/theta", "/eta", "/ratio", "/y"]
+        np.testing.assert_array_equal(f["u"].dims[2][0][()], [-0.1, -1.0, -10.0, -100.0])
+        assert f["u"].compression == "gzip"
+
+
+def test_nothing_at_the_final_path_until_published(tmp_path):
+    final = tmp_path / "r.nc"
+    final.write_bytes(b"old")
+    writer = write_small(tmp_path, formats=("netcdf",))
+    assert final.read_bytes() == b"old" and partial_path(final).exists()
+    writer.publish()
+    assert final.read_bytes()[:4] == b"\x89HDF" and not partial_path(final).exists()
+
+
+def test_abort_removes_the_partial_file_and_keeps_the_old_one(tmp_path):
+    final = tmp_path / "r.nc"
+    final.write_bytes(b"old")
+    writer = write_small(tmp_path, formats=("netcdf",))
+    writer.abort()
+    assert final.read_bytes() == b"old" and not partial_path(final).exists()
+
+
+def test_unwritten_floats_read_as_nan(tmp_path):
+    writer = ResultWriter([("netcdf", tmp_path / "r.nc")], small_schema(),
+                          point_dims=("theta", "eta", "ratio"))
+    writer.write_points("C", 0, 3, np.ones(3))
+    path = writer.publish()[0]
+    with xr.open_dataset(path) as ds:
+        assert np.isnan(ds.C.values.ravel()[3:]).all() and (ds.C.values.ravel()[:3] == 1).all()
+
+
+@pytest.mark.parametrize("shape, itemsize, expected", [
+    ((40, 30, 100, 201), 8, (1, 6, 100, 201)),
+    ((3, 5), 8, (3, 5)),
+    ((10,), 1, (10,)),
+])
+def test_storage_chunks_span_trailing_axes(shape, itemsize, expected):
+    assert storage_chunks(shape, itemsize) == expected
