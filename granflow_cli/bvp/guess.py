@@ -41,11 +41,12 @@ def _ln_bracket(xi, phi_max):
     return np.log(phi_max / 4.0) + ln_x + np.log(poly) - 5.0 * ln_e
 
 
-def explicit_xi(s, alpha_star, phi_max, n_bisect=64):
+def explicit_xi(s, alpha_star, phi_max, n_bisect=48):
     """xi of the explicit l* = 0 solution at distances s = 1 - y from the surface.
 
     ``s = alpha* f(phi)`` is monotone in xi; bisection on xi in [-60, 60] (vectorised)
-    is robust where Newton would step past phi_max.
+    is robust where Newton would step past phi_max; 48 halvings of [-60, 60] leave 4e-13
+    in xi.
     """
     target = np.log(np.asarray(s, float)) - np.log(alpha_star)
     lo = np.full(target.shape, -60.0)

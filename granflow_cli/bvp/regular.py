@@ -39,14 +39,21 @@ N_BULK_NODES = 150
 S_SWITCH = 0.2
 
 
-def initial_mesh(s0, n_surface=N_SURFACE_NODES, n_bulk=N_BULK_NODES, s_switch=S_SWITCH):
+def initial_mesh(s0, l_star, n_surface=N_SURFACE_NODES, n_bulk=N_BULK_NODES,
+                 s_switch=S_SWITCH):
     """Initial mesh in t = ln(1 - y): uniform in t near the surface, uniform in y in the bulk.
 
     Uniform t alone puts 10% of the nodes on 80% of the depth, where the base curvature
-    (a boundary layer of width ~l* at small l*) then forced refinement.
+    then forced refinement; at small l* the base has a boundary layer of width ~l*
+    (phi'(0) = 0 against the explicit profile's finite slope), so a third of the bulk
+    nodes go to y in [0, 10 l*].
     """
     t_surface = np.linspace(np.log(s0), np.log(s_switch), n_surface, endpoint=False)
     y_bulk = np.linspace(1.0 - s_switch, 0.0, n_bulk)
+    if 10.0 * l_star < 0.5 * (1.0 - s_switch):
+        y_bulk = np.unique(np.concatenate((
+            np.linspace(1.0 - s_switch, 0.0, n_bulk - n_bulk // 3),
+            np.linspace(0.0, 10.0 * l_star, n_bulk // 3))))[::-1]
     return np.concatenate((t_surface, np.log1p(-y_bulk)))
 
 
@@ -70,7 +77,7 @@ def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1
     alpha0 = guess_alpha(phi_max, phi_bar, l_star) if alpha_guess is None else alpha_guess
     q0 = np.log(alpha0)
     s0 = min(S0_MAX, S0_LAYER_FRACTION * layer_thickness_estimate(alpha0, l_star, phi_max))
-    t = initial_mesh(s0)
+    t = initial_mesh(s0, l_star)
     y0 = blended_guess(t, alpha0, phi_max, l_star, layer_scale=layer_scale)
     ln_phi_bar = np.log(phi_bar)
 
