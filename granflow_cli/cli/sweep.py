@@ -71,8 +71,9 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, overwrite, 
             parsed = replace(parsed, output=replace(parsed.output, path=sharded))
     path_key = {"--output": "--output", "output.path": "output.path"}.get(
         parsed.output.path_from, "output.path")
-    create_folder = parsed.output.path_from == "default" and \
-        parsed.output.path.parent == Path("outputs")
+    # The default folder outputs/ is created when missing (a fresh clone has none); any
+    # other missing folder is refused: it is more likely a typo than a wish.
+    create_folder = parsed.output.path.parent == Path("outputs")
 
     previous = signal.getsignal(signal.SIGTERM)
 

@@ -128,6 +128,9 @@ class Compute:
     """Where and how the solves run."""
 
     scheduler: str = DEFAULT_SCHEDULER
+    #: False when the scheduler is the default: a run with a single task then runs in
+    #: this process (starting a cluster would cost more than the task).
+    scheduler_given: bool = False
     address: str | None = None
     workers: int | None = None      #: None: one per core
     chunk_size: int | None = None   #: points per task; None: chosen from the sweep size
@@ -562,7 +565,7 @@ def _compute(table):
         return Compute()
     scheduler = _choice("compute", "scheduler", table.get("scheduler", DEFAULT_SCHEDULER),
                         SCHEDULERS)
-    values = {"scheduler": scheduler}
+    values = {"scheduler": scheduler, "scheduler_given": "scheduler" in table}
     if "address" in table:
         if scheduler != "distributed":
             raise ConfigError("compute.address", table["address"],
@@ -688,7 +691,10 @@ def with_overrides(config, *, output_path=None, formats=None, scheduler=None, wo
                           "ends in .h5, which is where the hdf5 copy goes; use a .nc name")
     compute = config.compute
     if scheduler is not None or workers is not None or address is not None:
-        table = {k: v for k, v in vars(compute).items() if v is not None}
+        table = {k: v for k, v in vars(compute).items()
+                 if v is not None and k != "scheduler_given"}
+        if not compute.scheduler_given:
+            table.pop("scheduler")
         table = {k: v for k, v in table.items()
                  if k not in ("jobs",) or compute.scheduler in ("slurm", "pbs")}
         if scheduler is not None:

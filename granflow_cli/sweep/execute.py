@@ -175,10 +175,11 @@ def make_cluster(compute):
     if compute.scheduler in ("threads", "processes"):
         from distributed import LocalCluster
 
-        processes = compute.scheduler == "processes"
-        return LocalCluster(n_workers=workers if processes else 1,
-                            threads_per_worker=1 if processes else workers,
-                            processes=processes, host="127.0.0.1", dashboard_address=None,
+        if compute.scheduler == "threads":  # one in-process worker (inproc://, no sockets)
+            return LocalCluster(n_workers=1, threads_per_worker=workers, processes=False,
+                                dashboard_address=None, silence_logs=logging.ERROR)
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            host="127.0.0.1", dashboard_address=None,
                             silence_logs=logging.ERROR)
     if compute.scheduler in ("slurm", "pbs"):
         if compute.scheduler == "slurm":
@@ -196,9 +197,14 @@ def make_cluster(compute):
 
 
 @contextmanager
-def executor_for(compute):
-    """The executor of ``compute.scheduler``, closed (cluster included) on exit."""
-    if compute.scheduler == "synchronous":
+def executor_for(compute, n_tasks=None):
+    """The executor of ``compute.scheduler``, closed (cluster included) on exit.
+
+    With the default scheduler and at most one task (``n_tasks``), the task runs in this
+    process: a cluster's start-up (seconds) would cost more than it can save.
+    """
+    if compute.scheduler == "synchronous" or (
+            not compute.scheduler_given and n_tasks is not None and n_tasks <= 1):
         executor = SynchronousExecutor()
     else:
         from distributed import Client
@@ -295,9 +301,12 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
         work = _work_items(plan, cache, writer, stats, bar)
         setup = time.perf_counter()
         try:
-            with executor_for(config.compute) as executor:
+            n_task_units = len(plan.own_chunks) + len(plan.own_bvp_groups)
+            with executor_for(config.compute, n_task_units) as executor:
                 stats.setup_time = time.perf_counter() - setup
                 stats.slots = executor.slots
+                if isinstance(executor, SynchronousExecutor):
+                    stats.scheduler = "synchronous"
                 for tag, result, error in executor.results(work):
                     _handle(tag, result, error, plan, cache, writer, stats)
                     bar.update(len(tag[2]) if tag[0] == "bvp" else 1)

@@ -64,8 +64,10 @@ def solve_point_chunk(inputs):
                 gamma_s_prime = inputs["gamma_b"] / ratio[usable]  # R = gamma_b / gamma_s'
             else:
                 gamma_s_prime = inputs["gamma_s_prime"]
+            # ratio: u_profile then takes c1 from the base condition where the closed
+            # form of c1 cancels (velocity_coefficients' docstring).
             u[usable] = u_profile(y, C[usable], eta[usable], y_m[usable],
-                                  gamma_s_prime=gamma_s_prime)
+                                  gamma_s_prime=gamma_s_prime, ratio=ratio[usable])
         out["u"] = u
     out["compute_time"] = time.perf_counter() - started
     return out

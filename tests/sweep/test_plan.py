@@ -1,0 +1,132 @@
+"""The plan: distinct solves (never per grid point), chunks, shards, requested variables."""
+
+import numpy as np
+import pytest
+
+from granflow_cli.model.status import Status
+from granflow_cli.sweep.config import parse_config
+from granflow_cli.sweep.plan import (auto_chunk_size, bvp_inputs, bvp_key, make_plan,
+                                     parse_shard, point_chunk_inputs, point_chunk_key)
+
+THETA = """
+[sweep]
+theta = [15.0, 20.0, 25.0, 30.0]
+eta = [3.0, 7.3, 9.0]
+ratio = {start = -0.1, stop = -100.0, num = 7, spacing = "log"}
+[grid]
+n_y = 51
+"""
+
+
+def test_phi_solves_are_one_per_distinct_theta_never_per_grid_point():
+    plan = make_plan(parse_config(THETA + "[phi_bvp]\n"))
+    assert plan.n_points == 4 * 3 * 7
+    assert plan.n_theta_closures == 4
+    # theta 15 has no compressible solution (phi_bar >= phi_max): not solved at all
+    assert plan.bvp_indices == (1, 2, 3)
+    assert sorted(i for g in plan.bvp_groups for i in g) == [1, 2, 3]
+    # C per (y_m, eta, ratio) with a valid y_m: 3 valid thetas x 3 eta x 7 ratios
+    assert plan.n_c_solves == 3 * 3 * 7
+
+
+def test_first_axis_status_flags_theta_15():
+    plan = make_plan(parse_config(THETA))
+    assert plan.first.status.tolist() == [Status.NO_COMPRESSIBLE_SOLUTION] + [Status.VALID] * 3
+    assert plan.first.y_m[0] >= 1.0 and np.all((plan.first.y_m[1:] > 0) & (plan.first.y_m[1:] < 1))
+
+
+def test_chunks_tile_the_point_space_contiguously():
+    plan = make_plan(parse_config(THETA + "[compute]\nchunk_size = 10\n"))
+    starts = [a for a, _ in plan.chunks]
+    stops = [b for _, b in plan.chunks]
+    assert starts[0] == 0 and stops[-1] == plan.n_points
+    assert starts[1:] == stops[:-1] and all(b - a <= 10 for a, b in plan.chunks)
+    assert len(plan.chunks) == -(-plan.n_points // 10)
+
+
+def test_chunk_inputs_follow_c_order_of_the_axes():
+    config = parse_config(THETA + "[compute]\nchunk_size = 10\n")
+    plan = make_plan(config)
+    inputs = point_chunk_inputs(plan, 2)  # flat points 20..29
+    flat = np.arange(20, 30)
+    i_theta, i_eta, i_ratio = np.unravel_index(flat, (4, 3, 7))
+    np.testing.assert_array_equal(inputs["y_m"], plan.first.y_m[i_theta])
+    np.testing.assert_array_equal(inputs["eta"], np.array(config.eta.values)[i_eta])
+    np.testing.assert_array_equal(inputs["ratio"], np.array(config.ratio.values)[i_ratio])
+    np.testing.assert_array_equal(inputs["status"], plan.first.status[i_theta])
+
+
+def test_only_requested_variables_are_planned():
+    plan = make_plan(parse_config(THETA + '[output]\nvariables = ["C"]\n'))
+    assert [v.name for v in plan.schema.variables] == ["C", "status"]
+    assert not plan.computes_u and plan.bvp_indices == ()
+    assert "y" not in plan.schema.dims  # no profile requested: no y axis
+    phi_only = make_plan(parse_config('[sweep]\ntheta = [20.0, 25.0]\n[phi_bvp]\n'
+                                      '[output]\nvariables = ["phi_bvp"]\n'))
+    assert phi_only.n_points == 0 and phi_only.chunks == () and phi_only.n_bvp_solves == 2
+    assert [v.name for v in phi_only.schema.variables] == ["phi_bvp", "bvp_status"]
+
+
+def test_y_m_axis_plans_no_closures():
+    plan = make_plan(parse_config("[sweep]\ny_m = [0.9, 0.93]\neta = 7.3\nratio = [-1.0, -10.0]\n"))
+    assert plan.n_theta_closures == 0 and plan.n_bvp_solves == 0 and plan.n_c_solves == 4
+    assert plan.point_dims == ("y_m", "eta", "ratio")
+
+
+def test_eta_from_material_makes_theta_ratio_points():
+    plan = make_plan(parse_config("[sweep]\ntheta = [20.0, 30.0]\nratio = [-1.0, -10.0]\n"
+                                  "[material]\nmu_s = 0.38\nl = 0.01\nalpha = 1e-9\n"))
+    assert plan.point_dims == ("theta", "ratio") and plan.first.eta.shape == (2,)
+    assert plan.schema.variable("eta").dims == ("theta",)
+
+
+def test_output_size_estimate():
+    plan = make_plan(parse_config(THETA))
+    n_points, n_y = 84, 51
+    profile_bytes = 2 * n_points * n_y * 8 + 4 * n_y * 8  # u, u_normalized, phi
+    assert plan.output_bytes >= profile_bytes
+    assert plan.output_bytes < profile_bytes + 10_000
+
+
+def test_auto_chunk_size_depends_on_the_sweep_not_the_workers():
+    a = make_plan(parse_config(THETA + "[compute]\nworkers = 1\n"))
+    b = make_plan(parse_config(THETA + "[compute]\nworkers = 8\n"))
+    assert a.chunks == b.chunks and a.sweep_hash == b.sweep_hash
+    assert auto_chunk_size(120_000, 201, True) == 3750
+    assert auto_chunk_size(10, 201, True) == 256
+    assert auto_chunk_size(10**7, 201, True) == 4096
+
+
+def test_shards_are_disjoint_and_complete():
+    config = parse_config(THETA + "[compute]\nchunk_size = 8\n[phi_bvp]\n")
+    full = make_plan(config)
+    parts = [make_plan(config, shard=(k, 3)) for k in (1, 2, 3)]
+    chunks = sorted(i for p in parts for i in p.own_chunks)
+    assert chunks == list(full.own_chunks)
+    groups = [g for p in parts for g in p.own_bvp_groups]
+    assert sorted(groups) == sorted(full.bvp_groups)
+    assert parse_shard("2/3") == (2, 3)
+    for bad in ("0/3", "4/3", "a/b", "3"):
+        with pytest.raises(ValueError):
+            parse_shard(bad)
+
+
+def test_cache_keys_change_only_with_the_inputs():
+    base = make_plan(parse_config(THETA + "[compute]\nchunk_size = 21\n"))
+    # another velocity scale changes u at every point: every key changes
+    changed = make_plan(parse_config(THETA + "[compute]\nchunk_size = 21\n"
+                                     "[velocity]\ngamma_s_prime = -2.0\n"))
+    keys = [point_chunk_key(point_chunk_inputs(base, i)) for i in range(len(base.chunks))]
+    assert len(set(keys)) == len(keys)
+    assert keys == [point_chunk_key(point_chunk_inputs(base, i)) for i in range(len(base.chunks))]
+    assert all(point_chunk_key(point_chunk_inputs(changed, i)) != k for i, k in enumerate(keys))
+    # a new theta appended at the end leaves the chunks of the old thetas as they were
+    more = make_plan(parse_config(THETA.replace("30.0]", "30.0, 32.0]")
+                                  + "[compute]\nchunk_size = 21\n"))
+    assert [point_chunk_key(point_chunk_inputs(more, i)) for i in range(len(keys))] == keys
+    # the numerical phi key depends on its settings, not on the C/u part
+    bvp = make_plan(parse_config(THETA + "[phi_bvp]\n"))
+    tighter = make_plan(parse_config(THETA + "[phi_bvp]\ntol = 1e-8\n"))
+    assert bvp_key(bvp_inputs(bvp, 2)) != bvp_key(bvp_inputs(tighter, 2))
+    other_ratio = make_plan(parse_config(THETA.replace("-100.0", "-50.0") + "[phi_bvp]\n"))
+    assert bvp_key(bvp_inputs(bvp, 2)) == bvp_key(bvp_inputs(other_ratio, 2))
