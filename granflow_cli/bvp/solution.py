@@ -22,9 +22,10 @@ class DensePhi:
     t_nodes : ndarray -- final mesh in t
     phi_max, alpha_star, l_star, s0 : float
     c1, c3 : float -- surface expansion below s0
+    p_surface : float -- p_c(1) (0 in regular mode)
     """
 
-    def __init__(self, sol, t_nodes, phi_max, alpha_star, l_star, s0, c1, c3):
+    def __init__(self, sol, t_nodes, phi_max, alpha_star, l_star, s0, c1, c3, p_surface=0.0):
         self.sol = sol
         self.t_nodes = np.asarray(t_nodes, float)
         self.phi_max = float(phi_max)
@@ -33,6 +34,7 @@ class DensePhi:
         self.s0 = float(s0)
         self.c1 = float(c1)
         self.c3 = float(c3)
+        self.p_surface = float(p_surface)
 
     def states_t(self, t):
         """phi, d phi/dy and p_c at t = ln(1 - y) >= ln s0 (arrays)."""
@@ -63,7 +65,7 @@ class DensePhi:
             st = np.clip(s[tail], 0.0, None)
             phi[tail] = self.c1 * st + self.c3 * st**3
             dphi[tail] = -(self.c1 + 3.0 * self.c3 * st**2)
-            p_c[tail] = self.c1 * st**2 / 2.0 + self.c3 * st**4 / 4.0
+            p_c[tail] = self.p_surface + self.c1 * st**2 / 2.0 + self.c3 * st**4 / 4.0
         return phi, dphi, p_c
 
 
