@@ -454,7 +454,10 @@ def _parse(text, *, source, stem, output_path):
                               "eta from (10b) needs sweep.theta; with sweep.y_m give sweep.eta")
 
     output_table = tables["output"] or {}
-    variables = _variables(output_table, first_key, phi_bvp, material)
+    # A [sweep] without ratio (and eta) is a volume-fraction sweep: by default it writes
+    # the per-theta variables only.
+    phi_only = "ratio" not in sweep and "eta" not in sweep and first_key == "theta"
+    variables = _variables(output_table, first_key, phi_bvp, material, phi_only)
     wants_points = any(v in POINT_VARIABLES for v in variables)
 
     eta = ratio = None
@@ -606,7 +609,7 @@ def _compute(table):
     return Compute(**values)
 
 
-def _variables(table, first_key, phi_bvp, material):
+def _variables(table, first_key, phi_bvp, material, phi_only=False):
     """The variables to write: those asked for, or all that the config makes available."""
     available = list(POINT_VARIABLES)
     if first_key == "theta":
@@ -619,6 +622,8 @@ def _variables(table, first_key, phi_bvp, material):
             available.append("depth")
     requested = table.get("variables")
     if requested is None:
+        if phi_only:
+            return tuple(v for v in available if v not in POINT_VARIABLES)
         return tuple(available)
     if not isinstance(requested, list) or not requested or not all(
             isinstance(v, str) for v in requested):

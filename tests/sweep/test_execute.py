@@ -1,0 +1,217 @@
+"""run_sweep: numerical phi values, task errors, cache and resume, interruption, shards,
+dask-jobqueue configuration."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from granflow_cli.bvp import implied_depth, solve_phi
+from granflow_cli.model import closures
+from granflow_cli.model.status import Status
+from granflow_cli.sweep import execute, tasks
+from granflow_cli.sweep.config import parse_config
+from granflow_cli.sweep.execute import SweepInterrupted, run_sweep
+
+POINTS = """
+[sweep]
+theta = [15.0, 25.0, 28.0]
+eta = [3.0, 7.3]
+ratio = [-0.5, -1.0, -10.0, -100.0]
+[grid]
+n_y = 11
+[compute]
+scheduler = "synchronous"
+chunk_size = 5
+"""
+
+
+def config_at(tmp_path, text, name="out.nc"):
+    """``text`` writing to ``tmp_path/name``, given as -o would (the TOML text stays ``text``,
+    so that runs into different files have the same config attribute)."""
+    return parse_config(text, source="t.toml", output_path=tmp_path / name)
+
+
+def data_of(path):
+    """The Dataset without the attributes that describe the run, not the result."""
+    with xr.open_dataset(path) as ds:
+        ds = ds.load()
+    for key in [k for k in ds.attrs if k.startswith("run_") or k == "history"]:
+        del ds.attrs[key]
+    return ds
+
+
+def test_numerical_phi_equals_solve_phi_and_theta_15_is_flagged(tmp_path):
+    text = """
+    [sweep]
+    theta = [15.0, 25.0]
+    [grid]
+    n_y = 41
+    [phi_bvp]
+    [material]
+    alpha_pa = 50.0
+    rho_s = 2500.0
+    [compute]
+    scheduler = "synchronous"
+    """.replace("    ", "")
+    config = config_at(tmp_path, text)
+    assert "depth" in config.output.variables
+    stats = run_sweep(config)
+    assert stats.bvp_solves == 1 and stats.n_points == 0
+    y = np.linspace(0.0, 1.0, 41)
+    direct = solve_phi(closures.phi_max(25.0), closures.phi_bar(25.0), 0.01, y=y)
+    assert direct.status == Status.VALID
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        np.testing.assert_array_equal(ds.phi_bvp.sel(theta=25.0).values, direct.phi)
+        assert float(ds.alpha_star.sel(theta=25.0)) == direct.alpha_star
+        assert float(ds.phi_l2_error.sel(theta=25.0)) == direct.l2_error
+        assert int(ds.bvp_n_nodes.sel(theta=25.0)) == direct.n_nodes
+        assert float(ds.depth.sel(theta=25.0)) == implied_depth(direct.alpha_star, 50.0,
+                                                                2500.0, 9.81, 25.0)
+        assert ds.bvp_status.values.tolist() == [Status.NO_COMPRESSIBLE_SOLUTION, Status.VALID]
+        assert np.isnan(ds.phi_bvp.sel(theta=15.0).values).all()
+        assert int(ds.bvp_n_nodes.sel(theta=15.0)) == 0
+        assert "phi_bar >= phi_max" in str(ds.bvp_message.values[0])
+
+
+def test_a_raising_task_becomes_task_error_points(tmp_path, monkeypatch):
+    real = tasks.solve_point_chunk
+
+    def fails_on_second_chunk(inputs):
+        if inputs["start"] == 5:
+            raise RuntimeError("injected failure")
+        return real(inputs)
+
+    monkeypatch.setattr(tasks, "solve_point_chunk", fails_on_second_chunk)
+    stats = run_sweep(config_at(tmp_path, POINTS))
+    assert stats.task_errors == 1 and stats.cache_kept  # kept: a rerun redoes only the failure
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        flat = ds.status.values.ravel()
+        assert (flat[5:10] == Status.TASK_ERROR).all()
+        assert (flat[:5] != Status.TASK_ERROR).all() and (flat[10:] != Status.TASK_ERROR).all()
+        assert np.isnan(ds.C.values.ravel()[5:10]).all()
+        assert ds.task_error_first_point.values.tolist() == [5]
+        assert ds.task_error_last_point.values.tolist() == [9]
+        assert "RuntimeError: injected failure" in str(ds.task_error_message.values[0])
+        assert ds.attrs["run_task_errors"] == 1
+    # the rerun computes the failed chunk only and gives a complete file
+    monkeypatch.setattr(tasks, "solve_point_chunk", real)
+    again = run_sweep(config_at(tmp_path, POINTS), overwrite=True)
+    assert again.tasks_computed == 1 and again.task_errors == 0
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        assert not (ds.status.values == Status.TASK_ERROR).any() and "task_error" not in ds.dims
+
+
+def test_a_raising_task_under_dask_threads(tmp_path, monkeypatch):
+    real = tasks.solve_point_chunk
+
+    def fails(inputs):
+        if inputs["start"] == 0:
+            raise ValueError("boom")
+        return real(inputs)
+
+    monkeypatch.setattr(tasks, "solve_point_chunk", fails)
+    text = POINTS.replace('"synchronous"', '"threads"\nworkers = 2')
+    stats = run_sweep(config_at(tmp_path, text))
+    assert stats.task_errors == 1 and stats.tasks_computed == 5
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        assert (ds.status.values.ravel()[:5] == Status.TASK_ERROR).all()
+        assert "ValueError: boom" in str(ds.task_error_message.values[0])
+
+
+def test_resume_computes_only_missing_chunks_and_gives_the_same_data(tmp_path):
+    reference = run_sweep(config_at(tmp_path, POINTS, "ref.nc"))
+    # (the data and the attributes other than history and run_* must match)
+    assert reference.tasks_computed == 5 and not (tmp_path / "ref.nc.cache").exists()
+    first = run_sweep(config_at(tmp_path, POINTS), keep_cache=True)
+    entries = sorted((tmp_path / "out.nc.cache").glob("points-*.nc"))
+    assert len(entries) == 5 and first.cache_kept
+    (tmp_path / "out.nc").unlink()
+    entries[0].unlink()
+    entries[3].unlink()
+    resumed = run_sweep(config_at(tmp_path, POINTS))
+    assert resumed.tasks_computed == 2 and resumed.tasks_from_cache == 3
+    xr.testing.assert_identical(data_of(tmp_path / "ref.nc"), data_of(tmp_path / "out.nc"))
+    assert not (tmp_path / "out.nc.cache").exists()  # a clean run removes its cache
+
+
+def test_a_changed_config_recomputes_only_what_it_changes(tmp_path):
+    run_sweep(config_at(tmp_path, POINTS), keep_cache=True)
+    # one more theta at the end: the chunks of the first 3 thetas (0..23) keep their keys
+    more = POINTS.replace("28.0]", "28.0, 30.0]")
+    stats = run_sweep(config_at(tmp_path, more), overwrite=True, keep_cache=True)
+    assert stats.tasks_from_cache == 4  # chunks [0,5) .. [15,20); [20,25) now has a new point
+    assert stats.tasks_computed == 3
+
+
+def test_no_resume_recomputes_everything(tmp_path):
+    run_sweep(config_at(tmp_path, POINTS), keep_cache=True)
+    stats = run_sweep(config_at(tmp_path, POINTS), overwrite=True, resume=False)
+    assert stats.tasks_from_cache == 0 and stats.tasks_computed == 5
+
+
+def test_interrupt_keeps_finished_chunks_and_the_old_output(tmp_path, monkeypatch):
+    (tmp_path / "out.nc").write_bytes(b"previous")
+    real = tasks.solve_point_chunk
+
+    def interrupted_at_third(inputs):
+        if inputs["start"] == 10:
+            raise KeyboardInterrupt
+        return real(inputs)
+
+    monkeypatch.setattr(tasks, "solve_point_chunk", interrupted_at_third)
+    with pytest.raises(SweepInterrupted, match="rerun the same command"):
+        run_sweep(config_at(tmp_path, POINTS), overwrite=True)
+    assert (tmp_path / "out.nc").read_bytes() == b"previous"
+    assert not (tmp_path / ".out.nc.partial").exists()
+    assert len(list((tmp_path / "out.nc.cache").glob("points-*.nc"))) == 2
+    monkeypatch.setattr(tasks, "solve_point_chunk", real)
+    stats = run_sweep(config_at(tmp_path, POINTS), overwrite=True)
+    assert stats.tasks_from_cache == 2 and stats.tasks_computed == 3
+
+
+def test_shards_cover_the_sweep_once(tmp_path):
+    full_path = tmp_path / "full.nc"
+    run_sweep(config_at(tmp_path, POINTS, "full.nc"))
+    with xr.open_dataset(full_path) as full:
+        full = full.load()
+    seen = np.zeros(full.status.shape, dtype=int)
+    for k in (1, 2):
+        stats = run_sweep(config_at(tmp_path, POINTS, f"part{k}.nc"), shard=(k, 2))
+        assert stats.n_tasks == (3 if k == 1 else 2)
+        with xr.open_dataset(tmp_path / f"part{k}.nc") as part:
+            assert part.attrs["shard"] == f"{k}/2"
+            mine = part.status.values != Status.NOT_COMPUTED
+            seen += mine
+            np.testing.assert_array_equal(part.status.values[mine], full.status.values[mine])
+            np.testing.assert_array_equal(part.u.values[mine], full.u.values[mine])
+            assert np.isnan(part.C.values[~mine]).all()
+            np.testing.assert_array_equal(part.phi.values, full.phi.values)
+    assert (seen == 1).all()
+
+
+@pytest.mark.parametrize("scheduler, directive", [("slurm", "#SBATCH"), ("pbs", "#PBS")])
+def test_batch_cluster_is_configured_from_compute(scheduler, directive):
+    text = f"""
+    [sweep]
+    y_m = 0.9
+    eta = 3.0
+    ratio = -1.0
+    [compute]
+    scheduler = "{scheduler}"
+    cores = 4
+    memory = "8GB"
+    walltime = "01:30:00"
+    queue = "short"
+    account = "granular"
+    workers = 2
+    jobs = 3
+    """.replace("    ", "")
+    compute = parse_config(text).compute
+    cluster = execute.make_cluster(compute)  # configured, never scaled: nothing submitted
+    try:
+        script = cluster.job_script()
+    finally:
+        cluster.close()
+    assert directive in script and "short" in script and "granular" in script
+    assert "01:30:00" in script and "--nworkers 2" in script and "--nthreads 2" in script
+    assert compute.jobs == 3
