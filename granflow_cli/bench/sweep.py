@@ -1,0 +1,184 @@
+"""Benchmark of ``granflow sweep``: throughput, dask overhead, peak memory, schedulers.
+
+Each case runs the real command (``python -m granflow_cli.cli.main sweep``) in a
+subprocess on a generated config in a temporary folder, while a sampler sums the resident
+memory of the command and its worker processes.  The numbers come from the file's own
+``run_*`` attributes (wall time, time inside the tasks, cluster start-up) and the sampler.
+
+Cases:
+
+* ``analytic``: C (13) and u (12) at many points, n_y = 201 (``configs/large.toml``, 1.2e5
+  points; ``quick``: 1.2e4 points);
+* ``bvp``: the numerical phi at many inclinations and no points (40 thetas; ``quick``: 12);
+* each with the ``threads`` and the ``processes`` local scheduler, two workers;
+* ``memory``: peak RSS against the number of points at a fixed chunk size (issue 5: memory
+  must not grow with the sweep), 1e4 and 1e5 points (``sizes`` to change).
+
+Columns: points/s and distinct solves/s over the whole command (start-up and writing
+included); ``overhead_%`` = 1 - (time inside tasks) / ((wall - cluster start-up) x slots),
+the share of the workers' time not spent in the physics (scheduling, transfers, waiting
+for the single writer, and on a 2-core machine the writer's share of the CPU).
+
+Run: ``python -m granflow_cli.bench.sweep [--quick]``.
+"""
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+ANALYTIC = """\
+[sweep]
+theta = {{ start = 20.0, stop = 32.0, num = {n_theta} }}
+eta = {{ start = 2.0, stop = 10.0, num = 30 }}
+ratio = {{ start = -0.1, stop = -1000.0, num = 100, spacing = "log" }}
+[grid]
+n_y = 201
+[compute]
+scheduler = "{scheduler}"
+workers = {workers}
+{chunk}
+[output]
+path = "out.nc"
+"""
+
+BVP = """\
+[sweep]
+theta = {{ start = 19.0, stop = 33.0, num = {n_theta} }}
+[grid]
+n_y = 201
+[phi_bvp]
+[compute]
+scheduler = "{scheduler}"
+workers = {workers}
+[output]
+path = "out.nc"
+"""
+
+
+class _RssSampler(threading.Thread):
+    """Samples the summed RSS of a process and its descendants every ``period`` s."""
+
+    def __init__(self, pid, period=0.05):
+        super().__init__(daemon=True)
+        self.pid, self.period = pid, period
+        self.peak_tree = 0
+        self.peak_main = 0
+        self._stop_event = threading.Event()
+
+    def run(self):
+        import psutil
+
+        try:
+            main = psutil.Process(self.pid)
+        except psutil.Error:
+            return
+        while not self._stop_event.is_set():
+            try:
+                rss_main = main.memory_info().rss
+                tree = rss_main
+                for child in main.children(recursive=True):
+                    try:
+                        tree += child.memory_info().rss
+                    except psutil.Error:
+                        pass
+            except psutil.Error:
+                break
+            self.peak_main = max(self.peak_main, rss_main)
+            self.peak_tree = max(self.peak_tree, tree)
+            time.sleep(self.period)
+
+    def stop(self):
+        self._stop_event.set()
+        self.join()
+
+
+def run_case(name, text, kind):
+    """Run one config through the CLI; a row of measurements."""
+    import xarray as xr
+
+    with tempfile.TemporaryDirectory(prefix="granflow-bench-") as folder:
+        folder = Path(folder)
+        (folder / "bench.toml").write_text(text)
+        started = time.perf_counter()
+        process = subprocess.Popen([sys.executable, "-m", "granflow_cli.cli.main", "sweep",
+                                    "bench.toml", "--quiet"], cwd=folder,
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        sampler = _RssSampler(process.pid)
+        sampler.start()
+        _, stderr = process.communicate()
+        sampler.stop()
+        elapsed = time.perf_counter() - started
+        if process.returncode != 0:
+            raise RuntimeError(f"{name}: granflow sweep failed: {stderr.strip()}")
+        with xr.open_dataset(folder / "out.nc") as ds:
+            attrs = dict(ds.attrs)
+            n_points = int(ds["status"].size) if "status" in ds else 0
+            n_theta = int(ds.sizes["theta"])
+        size = (folder / "out.nc").stat().st_size
+    busy = attrs["run_compute_time_points"] + attrs["run_compute_time_bvp"]
+    span = (attrs["run_wall_time"] - attrs["run_setup_time"]) * attrs["run_slots"]
+    solves = n_points if kind == "analytic" else n_theta
+    return {
+        "case": name, "scheduler": attrs["run_scheduler"], "slots": attrs["run_slots"],
+        "points": n_points, "distinct_solves": solves, "tasks": attrs["run_tasks"],
+        "wall_s": round(elapsed, 2), "sweep_wall_s": attrs["run_wall_time"],
+        "setup_s": attrs["run_setup_time"], "write_s": attrs["run_write_time"],
+        "points_per_s": round(n_points / elapsed, 1),
+        "solves_per_s": round(solves / elapsed, 1),
+        "overhead_%": round(100.0 * (1.0 - busy / span), 1) if span > 0 else float("nan"),
+        "peak_rss_main_MiB": round(sampler.peak_main / 2**20, 1),
+        "peak_rss_tree_MiB": round(sampler.peak_tree / 2**20, 1),
+        "file_MiB": round(size / 2**20, 1),
+    }
+
+
+def run(quick=False, workers=2, sizes=None):
+    """All cases; ``quick`` shrinks them ~10x.  Returns a list of dict rows."""
+    rows = []
+    n_theta = 4 if quick else 40
+    for scheduler in ("threads", "processes"):
+        text = ANALYTIC.format(n_theta=n_theta, scheduler=scheduler, workers=workers, chunk="")
+        rows.append(run_case(f"analytic {n_theta * 3000} pts", text, "analytic"))
+    n_bvp = 12 if quick else 40
+    for scheduler in ("threads", "processes"):
+        text = BVP.format(n_theta=n_bvp, scheduler=scheduler, workers=workers)
+        rows.append(run_case(f"bvp {n_bvp} theta", text, "bvp"))
+    for n_points in sizes or ((3000, 30000) if quick else (12000, 120000)):
+        text = ANALYTIC.format(n_theta=n_points // 3000, scheduler="processes", workers=workers,
+                               chunk="chunk_size = 1500")
+        rows.append(run_case(f"memory {n_points} pts", text, "analytic"))
+    return rows
+
+
+def format_rows(rows):
+    """A plain-text table of the rows."""
+    columns = ["case", "scheduler", "slots", "points", "distinct_solves", "tasks", "wall_s",
+               "setup_s", "write_s", "points_per_s", "solves_per_s", "overhead_%",
+               "peak_rss_main_MiB", "peak_rss_tree_MiB", "file_MiB"]
+    widths = {c: max(len(c), *(len(str(r[c])) for r in rows)) for c in columns}
+    lines = ["  ".join(c.rjust(widths[c]) for c in columns)]
+    lines += ["  ".join(str(r[c]).rjust(widths[c]) for c in columns) for r in rows]
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="~10x smaller cases")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--sizes", type=int, nargs="*", default=None,
+                        help="points of the memory cases (multiples of 3000)")
+    args = parser.parse_args(argv)
+    print(f"granflow sweep benchmark on {os.cpu_count()} cores, load "
+          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    print(format_rows(run(quick=args.quick, workers=args.workers, sizes=args.sizes)))
+
+
+if __name__ == "__main__":
+    main()
