@@ -68,15 +68,19 @@ def main(traceback):
       granflow plan configs/default.toml     # what would be computed
       granflow sweep configs/default.toml    # compute it: outputs/default.nc
       granflow info outputs/default.nc       # what is in the file
+    
+    Batch job arrays: `granflow sweep CONFIG --shard K/N`, then `granflow merge`.
     """
 
 
 def _register():
-    from . import info, plan, sweep
+    from . import bench, info, merge, plan, sweep
 
     main.add_command(sweep.sweep)
     main.add_command(plan.plan)
     main.add_command(info.info)
+    main.add_command(merge.merge)
+    main.add_command(bench.bench)
 
 
 _register()

@@ -36,8 +36,13 @@ class ConfigError(UserError):
 
 
 SCHEDULERS = ("threads", "processes", "synchronous", "distributed", "slurm", "pbs")
-#: Local scheduler used when [compute] scheduler is absent (measured with bench/sweep.py).
-DEFAULT_SCHEDULER = "processes"
+#: Local scheduler used when [compute] scheduler is absent.  Measured with
+#: ``python -m granflow_cli.bench.sweep`` on the project's 2-core machine (loaded), two
+#: workers: 1.2e5 analytic points (n_y = 201) 35.1 s with threads against 45.7 s with
+#: processes; 40 numerical phi solves 3.8 s against 5.5 s; 160 solves 8.9 s against
+#: 10.0 s.  The physics spends its time in numpy/scipy, which release the GIL, and
+#: threads save the process start-up and the transfer of results.
+DEFAULT_SCHEDULER = "threads"
 FORMATS = ("netcdf", "hdf5")
 BVP_MODES = ("regular", "fixed_alpha")
 BVP_METHODS = ("logit", "paper")

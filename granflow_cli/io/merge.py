@@ -1,0 +1,166 @@
+"""Join the shards of one sweep (``granflow sweep --shard K/N``) into the file a single run
+would have written.
+
+Each shard file has the full layout, with its own points filled and the others flagged
+``not_computed``; the merge takes every value from the shard that computed it.  Parts of
+different sweeps (another ``sweep_hash``), repeated or missing parts are refused.  The
+merge streams block by block, so memory does not grow with the sweep.
+"""
+
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+from .schema import FileSchema, VariableSpec
+from .slabs import flat_slabs
+from .writer import ResultWriter
+
+#: The value of the status flags that marks a value as computed by another shard.
+_NOT_COMPUTED_MEANING = "not_computed"
+_BLOCK_POINTS = 4096
+#: Per-inclination variables written by the shard that solved the numerical phi there;
+#: the other per-inclination variables (closures) are the same in every shard.
+_BVP_NAMES = {"phi_bvp", "alpha_star", "phi_l2_error", "bvp_n_nodes", "bvp_wall_time",
+              "bvp_mass_error", "bvp_max_residual", "bvp_status", "bvp_message", "depth"}
+_DTYPE_CODES = {np.dtype(np.float64): "f8", np.dtype(np.int8): "i1", np.dtype(np.int32): "i4",
+                np.dtype(np.int64): "i8"}
+
+
+def _not_computed_value(variable):
+    meanings = str(variable.attrs["flag_meanings"]).split()
+    return int(np.asarray(variable.attrs["flag_values"])[meanings.index(_NOT_COMPUTED_MEANING)])
+
+
+def _open_parts(paths):
+    import xarray as xr
+
+    parts = []
+    for path in paths:
+        path = Path(path)
+        if not path.is_file():
+            raise UserError("PARTS", str(path), "no such file")
+        parts.append(xr.open_dataset(path, engine="h5netcdf" if path.suffix == ".h5"
+                                     else "netcdf4"))
+    return parts
+
+
+def check_parts(parts, paths):
+    """Refuse parts that are not exactly the N shards of one sweep."""
+    hashes = {part.attrs.get("sweep_hash") for part in parts}
+    if len(hashes) != 1 or None in hashes:
+        raise UserError("PARTS", [str(p) for p in paths],
+                        "are parts of different sweeps (their sweep_hash differs); merge only "
+                        "the shards of one config")
+    shards = []
+    for part, path in zip(parts, paths):
+        text = part.attrs.get("shard")
+        if not text:
+            raise UserError("PARTS", str(path), "is not a shard (written without --shard K/N)")
+        k, n = (int(x) for x in str(text).split("/"))
+        shards.append((k, n))
+    counts = {n for _, n in shards}
+    if len(counts) != 1:
+        raise UserError("PARTS", [p.attrs["shard"] for p in parts],
+                        "come from different splits (N differs)")
+    n = counts.pop()
+    ks = sorted(k for k, _ in shards)
+    if ks != list(range(1, n + 1)):
+        missing = sorted(set(range(1, n + 1)) - set(ks))
+        repeated = sorted({k for k in ks if ks.count(k) > 1})
+        what = "; ".join(
+            [f"missing {', '.join(f'{k}/{n}' for k in missing)}"] * bool(missing)
+            + [f"repeated {', '.join(f'{k}/{n}' for k in repeated)}"] * bool(repeated))
+        raise UserError("PARTS", [p.attrs["shard"] for p in parts],
+                        f"must be each of the {n} shards exactly once ({what})")
+
+
+def _schema_of(ds, extra_dims=("task_error",)):
+    dims = {d: int(s) for d, s in ds.sizes.items() if d not in extra_dims}
+    coords = {d: np.asarray(ds[d].values) for d in dims if d in ds.coords}
+    variables = []
+    for name, var in ds.data_vars.items():
+        if any(d in extra_dims for d in var.dims):
+            continue
+        dtype = "str" if var.dtype.kind in "OU" else _DTYPE_CODES[var.dtype]
+        variables.append(VariableSpec(name, tuple(var.dims), dtype, dict(var.attrs)))
+    return FileSchema(dims=dims, coords=coords, variables=tuple(variables))
+
+
+def merge_parts(paths, targets, command_line=""):
+    """Merge shard files ``paths`` into ``targets`` (``[(format, path), ...]``).
+
+    Returns the paths written.  Raises UserError for parts that do not belong together.
+    """
+    parts = _open_parts(paths)
+    try:
+        check_parts(parts, paths)
+        first = parts[0]
+        schema = _schema_of(first)
+        attrs = {k: v for k, v in first.attrs.items() if k != "shard"}
+        stamp = datetime.now(timezone.utc)
+        attrs["history"] = (f"{attrs.get('history', '')}\n{stamp:%Y-%m-%dT%H:%M:%SZ}: "
+                            f"{command_line or 'granflow merge'}").lstrip("\n")
+        point_dims = tuple(first["status"].dims) if "status" in first else ()
+        writer = ResultWriter(targets, FileSchema(schema.dims, schema.coords, schema.variables,
+                                                  attrs), point_dims=point_dims)
+        try:
+            _merge_into(writer, parts, schema, point_dims)
+            _merge_errors(writer, parts)
+            return writer.publish()
+        except BaseException:
+            writer.abort()
+            raise
+    finally:
+        for part in parts:
+            part.close()
+
+
+def _merge_into(writer, parts, schema, point_dims):
+    first = parts[0]
+    bvp_mask = None
+    if "bvp_status" in first:  # each inclination's numerical phi from the shard that solved it
+        flag = _not_computed_value(first["bvp_status"])
+        bvp_mask = [np.asarray(p["bvp_status"].values) != flag for p in parts]
+    for spec in schema.variables:
+        if point_dims and spec.dims[:len(point_dims)] == point_dims:
+            continue  # streamed below
+        values = np.asarray(first[spec.name].values)
+        if bvp_mask is not None and spec.name in _BVP_NAMES:
+            values = values.copy()
+            for part, mask in zip(parts[1:], bvp_mask[1:]):
+                values[mask] = np.asarray(part[spec.name].values)[mask]
+        writer.write(spec.name, values)
+    if not point_dims:
+        return
+    flag = _not_computed_value(first["status"])
+    shape = tuple(schema.dims[d] for d in point_dims)
+    total = int(np.prod(shape))
+    point_vars = [s for s in schema.variables if s.dims[:len(point_dims)] == point_dims]
+    for start in range(0, total, _BLOCK_POINTS):
+        stop = min(start + _BLOCK_POINTS, total)
+        for offset, slices in flat_slabs(start, stop, shape):
+            index = dict(zip(point_dims, slices))
+            status = [np.asarray(p["status"].isel(index).values) for p in parts]
+            for spec in point_vars:
+                merged = np.asarray(first[spec.name].isel(index).values).copy()
+                for part, part_status in zip(parts[1:], status[1:]):
+                    mask = part_status != flag
+                    if mask.any():
+                        merged[mask] = np.asarray(part[spec.name].isel(index).values)[mask]
+                for sink in writer.sinks:
+                    sink.ds.variables[spec.name][slices] = merged
+
+
+def _merge_errors(writer, parts):
+    columns = ("task_error_first_point", "task_error_last_point", "task_error_theta",
+               "task_error_message")
+    found = [p for p in parts if "task_error_message" in p]
+    if not found:
+        return
+    table = {}
+    for name, dtype in zip(columns, ("i8", "i8", "f8", "str")):
+        values = np.concatenate([np.asarray(p[name].values) for p in found])
+        table[name] = (dtype, values.astype(object) if dtype == "str" else values)
+    writer.add_table("task_error", table)
