@@ -81,6 +81,10 @@ def _register():
     main.add_command(info.info)
     main.add_command(merge.merge)
     main.add_command(bench.bench)
+    from . import plot, report
+
+    main.add_command(plot.plot)
+    main.add_command(report.report)
 
 
 _register()
