@@ -228,7 +228,11 @@ def test_real_subprocess_with_the_console_entry(tmp_path):
     run = subprocess.run([sys.executable, "-m", "granflow_cli.cli.main", "sweep", "s.toml"],
                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
-    assert "4 tasks computed" in run.stdout and run.stderr == ""  # no bar when not a TTY
+    assert "4 tasks computed" in run.stdout
+    # no progress bar when stderr is not a terminal (dask may still log a warning on a
+    # heavily loaded machine, e.g. an unresponsive event loop, so stderr is not asserted empty)
+    assert "granflow:" not in run.stderr and "task/s" not in run.stderr, run.stderr
+    assert "Traceback" not in run.stderr, run.stderr
     with xr.open_dataset(tmp_path / "res" / "small.nc") as ds:
         assert ds.attrs["run_scheduler"] == "threads" and ds.attrs["run_tasks"] == 4
         assert int((ds.status == Status.VALID).sum()) == 10
