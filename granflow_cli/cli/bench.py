@@ -10,7 +10,10 @@ import click
 @click.option("-o", "--output", "output_dir", type=click.Path(file_okay=False),
               default="outputs/bench", show_default=True,
               help="Folder for bench_<part>.csv, bench.png and bench.md (created if missing).")
-def bench(quick, output_dir):
+@click.option("--part", "parts", multiple=True,
+              type=click.Choice(["model", "bvp", "sweep"]),
+              help="Run only this part (repeatable) [default: all three].")
+def bench(quick, output_dir, parts):
     """Measure speed against error: C and u (float64, Meijer-G, mpmath), phi (BVP
     tolerances, the paper's method) and whole sweeps (threads, processes, dask overhead).
 
@@ -22,13 +25,17 @@ def bench(quick, output_dir):
     Examples:
       granflow bench --quick
       granflow bench -o outputs/bench-full
+      granflow bench --quick --part bvp --part model
     """
     import matplotlib
 
     matplotlib.use("Agg")
     from granflow_cli.bench.suite import run_suite, text_table, write_outputs
 
-    result = run_suite(quick=quick, progress=lambda text: click.echo(text, err=True))
+    from granflow_cli.bench.suite import PARTS
+
+    result = run_suite(quick=quick, parts=parts or tuple(PARTS),
+                       progress=lambda text: click.echo(text, err=True))
     for part in result.parts:
         click.echo(f"\n== {part.name}" + (f": {part.note}" if part.note else "")
                    + (f" ({part.seconds:.1f} s)" if part.rows else ""))

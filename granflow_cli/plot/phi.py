@@ -92,7 +92,8 @@ def figure_phi(ds, zoom_from=0.85):
     for ax in axes[:-1]:
         ax.set_ylim(0.0, 1.0)
     axes[0].set_ylabel(r"height above the base $y^*$ [-]")
-    ax_zoom.set_ylabel(r"$y^*$ [-]")
+    for ax in axes[1:]:
+        ax.set_ylabel(r"$y^*$ [-]")
     if notes:
         ax_asym.text(0.03, 0.62, "not drawn:\n" + "\n".join(notes), transform=ax_asym.transAxes,
                      va="top", fontsize=7, color="0.25")
