@@ -145,7 +145,7 @@ def claim_y_m_band(closure=Closure(), theta_range=PAPER_THETA_RANGE, band=PAPER_
               "band_theta_from": enter, "band_theta_to": leave, "y_m_at_23.75": at_fig7,
               "defined_from_deg": lo_theta}
     measured = (f"no y_m (y_m >= 1) for {theta_range[0]:g}-{threshold:.3f} deg; "
-                f"{y_max:.3f} down to {y_min:.3f} over {threshold:.2f}-{theta_range[1]:g} deg; "
+                f"{y_max:.3f} down to {y_min:.3f} over {threshold:.3f}-{theta_range[1]:g} deg; "
                 f"in {band[0]:.2f}-{band[1]:.2f} only for {enter:.2f}-{leave:.2f} deg; "
                 f"y_m({theta_fig7:g} deg) = {at_fig7:.3f}")
     reason = ("holds" if covers else
