@@ -84,7 +84,9 @@ def _schema_of(ds, extra_dims=("task_error",)):
         if any(d in extra_dims for d in var.dims):
             continue
         dtype = "str" if var.dtype.kind in "OU" else _DTYPE_CODES[var.dtype]
-        variables.append(VariableSpec(name, tuple(var.dims), dtype, dict(var.attrs)))
+        chunks = var.encoding.get("chunksizes") if dtype != "str" else None
+        variables.append(VariableSpec(name, tuple(var.dims), dtype, dict(var.attrs),
+                                      tuple(chunks) if chunks else None))
     return FileSchema(dims=dims, coords=coords, variables=tuple(variables))
 
 
@@ -138,8 +140,9 @@ def _merge_into(writer, parts, schema, point_dims):
     shape = tuple(schema.dims[d] for d in point_dims)
     total = int(np.prod(shape))
     point_vars = [s for s in schema.variables if s.dims[:len(point_dims)] == point_dims]
-    for start in range(0, total, _BLOCK_POINTS):
-        stop = min(start + _BLOCK_POINTS, total)
+    block = _block_points(schema.variable("status").chunks, len(point_dims))
+    for start in range(0, total, block):
+        stop = min(start + block, total)
         for offset, slices in flat_slabs(start, stop, shape):
             index = dict(zip(point_dims, slices))
             status = [np.asarray(p["status"].isel(index).values) for p in parts]
@@ -151,6 +154,15 @@ def _merge_into(writer, parts, schema, point_dims):
                         merged[mask] = np.asarray(part[spec.name].isel(index).values)[mask]
                 for sink in writer.sinks:
                     sink.ds.variables[spec.name][slices] = merged
+
+
+def _block_points(chunks, n_point_dims):
+    """Points per merged block: whole storage chunks (the shards' layout) when they tile
+    the flat point space (shape ``(1, ..., 1, c, n, ...)``), about :data:`_BLOCK_POINTS`."""
+    if not chunks:
+        return _BLOCK_POINTS
+    per_chunk = int(np.prod(chunks[:n_point_dims]))
+    return max(1, _BLOCK_POINTS // per_chunk) * per_chunk
 
 
 def _merge_errors(writer, parts):

@@ -25,6 +25,8 @@ class VariableSpec:
     dims: tuple
     dtype: str = "f8"
     attrs: dict = field(default_factory=dict)   #: beyond the glossary's (e.g. CF flags)
+    #: HDF5 storage chunk shape; None: :func:`storage_chunks` picks one.
+    chunks: tuple | None = None
 
     @property
     def itemsize(self):
@@ -87,3 +89,54 @@ def storage_chunks(shape, itemsize, target_bytes=1 << 20):
         if take < size:
             break
     return tuple(chunks)
+
+
+def aligned_point_chunks(point_shape, bytes_per_point, target_bytes=1 << 20, divides=None):
+    """Storage chunks of per-point variables that tile the flattened point space in blocks.
+
+    A task writes the flat point range ``[start, stop)`` (C order).  If the storage chunks
+    along the point dims have the shape ``(1, ..., 1, c, n_{j+1}, ..., n_last)`` and every
+    chunk covers a contiguous block of ``P = c * n_{j+1} * ... * n_last`` flat points
+    (true when ``c`` divides ``n_j``, or ``j`` is the first dim), then a task whose
+    ``start`` and ``stop`` are multiples of ``P`` writes whole chunks only: no chunk is
+    compressed, read back and recompressed because two tasks share it.
+
+    Parameters
+    ----------
+    point_shape : tuple of int -- the point dims' sizes
+    bytes_per_point : int -- bytes of the largest per-point variable at one point (a
+        profile: ``8 * n_y``)
+    target_bytes : int -- largest storage chunk of that variable
+    divides : int or None -- ``P`` must divide this (a task size given by the user)
+
+    Returns
+    -------
+    (chunk, P) -- ``chunk`` the shape over the point dims and ``P`` its flat size, the
+        largest such block within ``target_bytes``; ``(None, 0)`` when the best block is
+        under 1/8 of the target (a prime-sized axis): then no aligned layout is worth it.
+    """
+    shape = tuple(int(n) for n in point_shape)
+    if not shape or min(shape) < 1:
+        return None, 0
+    cap = max(1, target_bytes // max(1, bytes_per_point))
+    best = (0, None)
+    for j in range(len(shape) - 1, -1, -1):
+        inner = math.prod(shape[j + 1:])
+        if inner > cap:
+            break
+        limit = min(shape[j], cap // inner)
+        if j == 0:  # chunks along the first dim tile the flat space for any c
+            candidates = range(limit, 0, -1)
+        else:
+            candidates = (c for c in range(limit, 0, -1) if shape[j] % c == 0)
+        for c in candidates:
+            points = c * inner
+            if divides is not None and divides % points:
+                continue
+            if points > best[0]:
+                best = (points, (1,) * j + (c,) + shape[j + 1:])
+            break
+    points, chunk = best
+    if chunk is None or points * 8 < min(cap, math.prod(shape)):
+        return None, 0
+    return chunk, points

@@ -1,7 +1,7 @@
-"""Streaming writers: one result, written slab by slab into NetCDF and/or HDF5 at once.
+"""Streaming writer: one result, written slab by slab into one NetCDF-4 file.
 
 The main process is the only writer (tasks return arrays; many tasks writing into one
-NetCDF/HDF5 file is a race).  Each file is created under a temporary name next to its
+NetCDF/HDF5 file is a race).  The file is created under a temporary name next to its
 final path, filled as results arrive, and renamed into place by :meth:`ResultWriter.publish`
 (``os.replace``, atomic on POSIX): the final path holds either the previous file or the
 complete new one, never a partial file.
@@ -9,12 +9,21 @@ complete new one, never a partial file.
 * NetCDF: the netCDF4 library (format NETCDF4), zlib level ``complevel`` with shuffle
   (level 1 by default: on velocity profiles it compresses within 2 % of level 4 at
   80 % of the cost, and compression is most of the writing time of a large sweep).
-* HDF5: h5netcdf with ``invalid_netcdf=False``, so coordinates are real HDF5 dimension
-  scales attached to every variable, and ``xarray.open_dataset`` reads both files to an
-  identical Dataset.
+* HDF5: a NetCDF-4 file *is* an HDF5 file: its coordinates are HDF5 dimension scales
+  (``CLASS = "DIMENSION_SCALE"``) attached to every variable through ``DIMENSION_LIST``,
+  which is what plain h5py and h5dump users see, and h5netcdf reads it.  So the ``.h5``
+  file is a byte copy of the NetCDF-4 file, made before either is renamed into place:
+  the data are compressed once, not twice (the two writers used to compress every slab
+  each, in the main process).  ``xarray.open_dataset`` reads both to an identical
+  Dataset (tests/io/test_writer.py).
+
+Storage chunks: a variable's :attr:`~granflow_cli.io.schema.VariableSpec.chunks` when the
+plan aligned them with its tasks (every task writes whole chunks), else
+:func:`~granflow_cli.io.schema.storage_chunks`.
 """
 
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -23,9 +32,11 @@ from .schema import DTYPES, storage_chunks
 from .slabs import flat_slabs
 
 FORMATS = ("netcdf", "hdf5")
-#: Chunk cache per file/variable: large enough that the few storage chunks shared by two
-#: neighbouring tasks stay in memory until both have written them.
-CHUNK_CACHE_BYTES = 32 << 20
+#: HDF5 chunk cache per variable.  Tasks write whole chunks when the plan aligned them;
+#: the cache then only has to hold the chunks of one write.  Unaligned layouts (a
+#: [compute] chunk_size that no chunk shape divides) still work, at the cost of reading
+#: back the chunks two tasks share when they have left the cache.
+CHUNK_CACHE_BYTES = 8 << 20
 
 
 def partial_path(path):
@@ -35,26 +46,16 @@ def partial_path(path):
 
 
 class _Sink:
-    """One open file (netCDF4.Dataset or h5netcdf.legacyapi.Dataset) with the same API."""
+    """The open NetCDF-4 file (netCDF4.Dataset) being written."""
 
-    def __init__(self, fmt, final_path):
-        self.format = fmt
+    def __init__(self, final_path):
+        import netCDF4
+
         self.final_path = Path(final_path)
         self.temp_path = partial_path(final_path)
         if self.temp_path.exists():  # left by a killed run: it was never a result
             self.temp_path.unlink()
-        if fmt == "netcdf":
-            import netCDF4
-
-            self.ds = netCDF4.Dataset(self.temp_path, "w", format="NETCDF4")
-        elif fmt == "hdf5":
-            import h5netcdf.legacyapi
-
-            self.ds = h5netcdf.legacyapi.Dataset(self.temp_path, "w", invalid_netcdf=False,
-                                                 rdcc_nbytes=CHUNK_CACHE_BYTES,
-                                                 rdcc_nslots=100_003)
-        else:
-            raise ValueError(f"format {fmt!r}; allowed: {', '.join(FORMATS)}")
+        self.ds = netCDF4.Dataset(self.temp_path, "w", format="NETCDF4")
 
     def create(self, name, dtype, dims, *, chunks, complevel):
         kwargs = {}
@@ -63,12 +64,12 @@ class _Sink:
                           chunksizes=chunks)
         if dtype == "f8":
             kwargs["fill_value"] = np.nan  # unwritten (not computed) values read as NaN
-        elif self.format == "netcdf" and dtype != "str":
+        elif dtype != "str":
             # No _FillValue on integers: xarray would mask it and turn the flags into floats.
             # Every integer element is written explicitly.
             kwargs["fill_value"] = False
         var = self.ds.createVariable(name, DTYPES[dtype], dims, **kwargs)
-        if self.format == "netcdf" and dims and dtype != "str":
+        if dims and dtype != "str":
             var.set_var_chunk_cache(size=CHUNK_CACHE_BYTES)
         return var
 
@@ -78,7 +79,8 @@ class ResultWriter:
 
     Parameters
     ----------
-    targets : sequence of (format, path) -- ``"netcdf"`` or ``"hdf5"`` and the final path
+    targets : sequence of (format, path) -- ``"netcdf"`` or ``"hdf5"`` and the final path;
+        the first is written, the others are copies of it
     schema : FileSchema
     point_dims : tuple of str -- the leading dims of per-point variables, for
         :meth:`write_points`
@@ -91,11 +93,15 @@ class ResultWriter:
         self.point_shape = tuple(schema.dims[d] for d in self.point_dims)
         self.sinks = []
         self._closed = False
+        targets = list(targets)
+        for fmt, _ in targets:
+            if fmt not in FORMATS:
+                raise ValueError(f"format {fmt!r}; allowed: {', '.join(FORMATS)}")
+        self.copies = [Path(path) for _, path in targets[1:]]
         try:
-            for fmt, path in targets:
-                sink = _Sink(fmt, path)
-                self.sinks.append(sink)
-                self._create(sink, complevel)
+            sink = _Sink(targets[0][1])
+            self.sinks.append(sink)
+            self._create(sink, complevel)
         except BaseException:
             self.abort()
             raise
@@ -113,7 +119,7 @@ class ResultWriter:
                 var.setncattr(key, value)
         for spec in self.schema.variables:
             shape = self.schema.shape(spec)
-            chunks = storage_chunks(shape, spec.itemsize) if shape else None
+            chunks = (spec.chunks or storage_chunks(shape, spec.itemsize)) if shape else None
             var = sink.create(spec.name, spec.dtype, spec.dims, chunks=chunks,
                               complevel=complevel)
             for key, value in spec.all_attrs().items():
@@ -168,13 +174,24 @@ class ResultWriter:
 
     # -- ending -------------------------------------------------------------------------
     def publish(self):
-        """Close every file and rename it atomically into its final place."""
-        for sink in self.sinks:
-            sink.ds.close()
+        """Close the file, copy it for the other formats, rename each atomically into place.
+
+        Every copy is complete before the first rename, so a failure leaves every final
+        path as it was.
+        """
+        sink = self.sinks[0]
+        sink.ds.close()
         self._closed = True
-        for sink in self.sinks:
-            os.replace(sink.temp_path, sink.final_path)
-        return tuple(sink.final_path for sink in self.sinks)
+        try:
+            for path in self.copies:
+                shutil.copyfile(sink.temp_path, partial_path(path))
+        except BaseException:
+            self.abort()
+            raise
+        os.replace(sink.temp_path, sink.final_path)
+        for path in self.copies:
+            os.replace(partial_path(path), path)
+        return (sink.final_path, *self.copies)
 
     def abort(self):
         """Close and delete the temporary files; the final paths are not touched."""
@@ -184,8 +201,10 @@ class ResultWriter:
                     sink.ds.close()
                 except Exception:  # the file may already be broken; it is deleted anyway
                     pass
+        for path in [sink.temp_path for sink in self.sinks] + \
+                [partial_path(p) for p in self.copies]:
             try:
-                sink.temp_path.unlink()
+                path.unlink()
             except FileNotFoundError:
                 pass
         self._closed = True

@@ -14,6 +14,13 @@ Schedulers: ``synchronous`` (a plain loop in this process, for debugging), ``thr
 and ``processes`` (a :class:`distributed.LocalCluster` on 127.0.0.1), ``distributed``
 (an existing scheduler at ``address``), ``slurm`` and ``pbs`` (dask-jobqueue).  A task
 that raises becomes ``task_error`` points with its error text; the sweep goes on.
+
+Lost workers: when a worker process dies (killed, out of memory, a lost node), the
+scheduler reruns its tasks on the other workers (and a nanny restarts the worker), so the
+sweep completes with the same data.  A task whose workers died ``allowed-failures + 1``
+times (:data:`ALLOWED_FAILURES` on the clusters started here; the scheduler's own setting
+on an external one) comes back as ``KilledWorker``: its points are flagged ``task_error``
+with that text, the cache is kept, and a rerun computes only them.
 """
 
 import logging
@@ -36,6 +43,12 @@ from granflow_cli.model.status import MESSAGES, Status
 from . import tasks
 from .plan import (bvp_inputs, bvp_key, first_axis_values, make_plan, point_chunk_inputs,
                    point_chunk_key)
+
+#: ``distributed.scheduler.allowed-failures`` of the clusters started here: a task is
+#: given up (KilledWorker -> task_error points) after its worker died this many times + 1.
+#: Three is dask's default: a crash of the machine's worker is retried, a task that kills
+#: every worker it runs on (memory) is not retried for ever.
+ALLOWED_FAILURES = 3
 
 POINT_RESULT_NAMES = ("C", "C_sensitivity", "n_roots", "ratio_limit", "status")
 BVP_RESULT_NAMES = ("phi_bvp", "alpha_star", "phi_l2_error", "bvp_n_nodes", "bvp_wall_time",
@@ -64,7 +77,10 @@ class SweepStats:
     bvp_solves: int = 0
     compute_time_points: float = 0.0  #: summed inside the tasks [s]
     compute_time_bvp: float = 0.0
+    compute_phase_time: float = 0.0   #: wall time of the loop over the tasks [s]
+    wait_time: float = 0.0            #: main process: waiting for the next result [s]
     write_time: float = 0.0           #: main process: cache + output writes [s]
+    lost_tasks: int = 0               #: tasks given up because their workers died
     wall_time: float = 0.0
     setup_time: float = 0.0           #: cluster start-up [s]
     slots: int = 1                    #: threads across all workers
@@ -132,19 +148,17 @@ class DaskExecutor:
                 break
         for future in completed:
             tag = pending.pop(future.key)
-            if future.status == "error":
-                error = future.exception()
-                text = " ".join(f"{type(error).__name__}: {error}".split())
-                yield tag, None, text
+            try:
+                # A task that raised re-raises here; one whose workers all died raises
+                # KilledWorker; a cancelled one CancelledError: each flags its points.
+                result = future.result()
+            except Exception as error:
+                yield tag, None, " ".join(f"{type(error).__name__}: {error}".split())
             else:
-                try:
-                    result = future.result()
-                except Exception as error:  # cancelled, lost: flag it, go on
-                    yield tag, None, " ".join(f"{type(error).__name__}: {error}".split())
-                else:
-                    yield tag, result, None
+                yield tag, result, None
             future.release()
             del future
+            result = None
             submit_next()
 
     def close(self):
@@ -173,14 +187,16 @@ def make_cluster(compute):
     """
     workers = compute.workers or default_workers()
     if compute.scheduler in ("threads", "processes"):
+        import dask
         from distributed import LocalCluster
 
-        if compute.scheduler == "threads":  # one in-process worker (inproc://, no sockets)
-            return LocalCluster(n_workers=1, threads_per_worker=workers, processes=False,
-                                dashboard_address=None, silence_logs=logging.ERROR)
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                            host="127.0.0.1", dashboard_address=None,
-                            silence_logs=logging.ERROR)
+        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+            if compute.scheduler == "threads":  # one in-process worker (inproc://)
+                return LocalCluster(n_workers=1, threads_per_worker=workers, processes=False,
+                                    dashboard_address=None, silence_logs=logging.ERROR)
+            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                host="127.0.0.1", dashboard_address=None,
+                                silence_logs=logging.ERROR)
     if compute.scheduler in ("slurm", "pbs"):
         if compute.scheduler == "slurm":
             from dask_jobqueue import SLURMCluster as Cluster
@@ -307,9 +323,15 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
                 stats.slots = executor.slots
                 if isinstance(executor, SynchronousExecutor):
                     stats.scheduler = "synchronous"
+                phase = time.perf_counter()
+                waited = phase
                 for tag, result, error in executor.results(work):
+                    stats.wait_time += time.perf_counter() - waited
                     _handle(tag, result, error, plan, cache, writer, stats)
+                    result = None  # the loop holds no result while it waits for the next
                     bar.update(len(tag[2]) if tag[0] == "bvp" else 1)
+                    waited = time.perf_counter()
+                stats.compute_phase_time = time.perf_counter() - phase
         finally:
             bar.close()
         _write_errors(writer, stats)
@@ -428,9 +450,12 @@ def _handle(tag, result, error, plan, cache, writer, stats):
         if error is not None:
             result = tasks.failed_point_chunk(inputs, error)
             stats.task_errors += 1
+            stats.lost_tasks += error.startswith("KilledWorker")
             stats.errors.append((inputs["start"], inputs["stop"] - 1, np.nan, error))
         else:
-            arrays = {k: v for k, v in result.items() if isinstance(v, np.ndarray)}
+            # u_normalized is not cached: it is u / u(1), recomputed from u on a resume.
+            arrays = {k: v for k, v in result.items()
+                      if isinstance(v, np.ndarray) and k != "u_normalized"}
             cache.save("points", key, arrays)
             stats.compute_time_points += result["compute_time"]
             stats.c_solves += int(np.count_nonzero(inputs["status"] == Status.VALID))
@@ -439,6 +464,7 @@ def _handle(tag, result, error, plan, cache, writer, stats):
         todo = tag[2]
         if error is not None:
             results = tasks.failed_bvp_group([inputs for inputs, _ in todo], error)
+            stats.lost_tasks += error.startswith("KilledWorker")
         else:
             results = result
         for (inputs, key), one in zip(todo, results):
@@ -462,10 +488,11 @@ def _write_point_chunk(writer, plan, start, stop, result):
     if config.wants("u"):
         writer.write_points("u", start, stop, result["u"])
     if config.wants("u_normalized"):
-        from granflow_cli.model.velocity import u_normalized
-
-        with np.errstate(divide="ignore", invalid="ignore"):
-            writer.write_points("u_normalized", start, stop, u_normalized(result["u"]))
+        if "u_normalized" in result:  # computed by the task
+            normalized = result["u_normalized"]
+        else:  # a cache entry holds u only
+            normalized = tasks.normalized_profiles(result["u"])
+        writer.write_points("u_normalized", start, stop, normalized)
 
 
 def _save_bvp(cache, key, one):
@@ -519,16 +546,33 @@ def _run_attrs(stats):
         "run_setup_time": round(stats.setup_time, 3),
         "run_compute_time_points": round(stats.compute_time_points, 3),
         "run_compute_time_bvp": round(stats.compute_time_bvp, 3),
+        "run_compute_phase_time": round(stats.compute_phase_time, 3),
+        "run_wait_time": round(stats.wait_time, 3),
         "run_write_time": round(stats.write_time, 3),
         "run_tasks": stats.n_tasks,
         "run_tasks_computed": stats.tasks_computed,
         "run_tasks_from_cache": stats.tasks_from_cache,
         "run_task_errors": stats.task_errors,
+        "run_lost_tasks": stats.lost_tasks,
     }
 
 
-def dask_overhead(stats):
-    """Fraction of the slots' time not spent inside tasks: 1 - busy / (wall * slots)."""
-    busy = stats.compute_time_points + stats.compute_time_bvp
-    span = (stats.wall_time - stats.setup_time) * max(1, stats.slots)
-    return math.nan if span <= 0 else 1.0 - busy / span
+def dask_overhead(busy, phase_time, slots):
+    """Share of the workers' time in the compute phase not spent inside the tasks.
+
+    ``1 - (busy / slots) / phase_time``: ``busy`` the seconds summed inside the tasks,
+    ``slots`` the worker threads, ``phase_time`` the wall time of the loop over the tasks
+    (from the first submission to the last result; the cluster's start-up and the final
+    rename are outside).  What it includes: scheduling, serialisation and transfer of the
+    results, and workers idle because the bounded window is full while the single writer
+    catches up.  The writer's own time is reported separately (``run_write_time``).
+    """
+    if phase_time <= 0 or slots < 1:
+        return math.nan
+    return 1.0 - (busy / slots) / phase_time
+
+
+def overhead_of(stats):
+    """:func:`dask_overhead` of a run's :class:`SweepStats`."""
+    return dask_overhead(stats.compute_time_points + stats.compute_time_bvp,
+                         stats.compute_phase_time, stats.slots)

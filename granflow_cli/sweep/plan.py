@@ -23,7 +23,8 @@ import numpy as np
 
 from granflow_cli import __version__
 from granflow_cli.io.cache import cache_key
-from granflow_cli.io.schema import FileSchema, VariableSpec, flag_attrs
+from granflow_cli.io.schema import (FileSchema, VariableSpec, aligned_point_chunks,
+                                    flag_attrs)
 from granflow_cli.model import closures
 from granflow_cli.model.phi import phi_asymptotic
 from granflow_cli.model.status import FLAG_MEANINGS, FLAG_VALUES, Status
@@ -40,6 +41,8 @@ MAX_CHUNK_BYTES = 16 << 20
 #: Numerical-phi solves per task: a solve is ~30 ms, so a few per task keep dask's
 #: overhead small without serialising short sweeps.
 MAX_BVP_GROUP = 4
+#: Largest storage (compression) chunk of a variable [bytes].
+STORAGE_CHUNK_BYTES = 1 << 20
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,6 +138,31 @@ def auto_chunk_size(n_points, n_y, computes_u):
     return int(max(1, min(by_memory, MAX_CHUNK_POINTS, max(MIN_CHUNK_POINTS, target))))
 
 
+def point_layout(point_shape, n_y, computes_u, chunk_size=None):
+    """Points per task and the storage chunks of per-point variables, aligned.
+
+    Returns ``(chunk_size, storage)``: ``storage`` is the storage chunk shape over the
+    point dims from :func:`~granflow_cli.io.schema.aligned_point_chunks` (None: no aligned
+    layout, the writer's default chunks), and every task covers whole storage chunks
+    (``chunk_size`` a multiple of their flat size), so that no compressed chunk is
+    written by two tasks (read back, decompressed, recompressed).  A ``chunk_size`` given
+    in [compute] is kept; the storage chunks are then chosen to divide it if they can.
+    """
+    n_points = math.prod(point_shape)
+    per_point = 8 * n_y if computes_u else 8  # bytes of the largest variable per point
+    if chunk_size:
+        storage, _ = aligned_point_chunks(point_shape, per_point, divides=chunk_size)
+        return int(chunk_size), storage
+    target = auto_chunk_size(n_points, n_y, computes_u)
+    # Storage chunks no larger than a task, so that a task can hold whole chunks.
+    storage, block = aligned_point_chunks(point_shape, per_point,
+                                          target_bytes=min(STORAGE_CHUNK_BYTES,
+                                                           target * per_point))
+    if storage is None:
+        return target, None
+    return max(1, target // block) * block, storage
+
+
 def parse_shard(text):
     """``"2/8"`` -> ``(2, 8)``; ValueError with the rule otherwise."""
     try:
@@ -156,14 +184,14 @@ def make_plan(config, shard=None):
     computes_u = any(config.wants(v) for v in VELOCITY_VARIABLES)
 
     if n_points:
-        chunk_size = config.compute.chunk_size or auto_chunk_size(n_points, config.n_y,
-                                                                  computes_u)
+        chunk_size, storage = point_layout(point_shape, config.n_y, computes_u,
+                                           config.compute.chunk_size)
         chunks = tuple((start, min(start + chunk_size, n_points))
                        for start in range(0, n_points, chunk_size))
         per_first = n_points // len(first.values)
         n_c_solves = int(np.count_nonzero(first.status == Status.VALID)) * per_first
     else:
-        chunk_size, chunks, n_c_solves = 0, (), 0
+        chunk_size, chunks, n_c_solves, storage = 0, (), 0, None
 
     wants_bvp = config.phi_bvp is not None and any(config.wants(v) for v in BVP_VARIABLES)
     if wants_bvp:
@@ -183,7 +211,7 @@ def make_plan(config, shard=None):
         own_bvp = tuple(g for i, g in enumerate(bvp_groups) if i % n == k - 1)
 
     sweep_hash = _sweep_hash(config, chunk_size)
-    schema = build_schema(config, y, first, point_dims, point_shape)
+    schema = build_schema(config, y, first, point_dims, point_shape, storage)
     return Plan(config=config, y=y, first=first, point_dims=point_dims, point_shape=point_shape,
                 chunk_size=chunk_size, chunks=chunks, bvp_indices=bvp_indices,
                 bvp_groups=bvp_groups, n_c_solves=n_c_solves, schema=schema,
@@ -236,6 +264,7 @@ def point_chunk_inputs(plan, chunk_index):
         "gamma_s_prime": velocity.gamma_s_prime,
         "gamma_b": velocity.gamma_b,
         "computes_u": plan.computes_u,
+        "computes_u_normalized": config.wants("u_normalized"),
     }
 
 
@@ -288,8 +317,12 @@ def first_axis_values(plan):
 # ---------------------------------------------------------------------------------------
 # The file layout
 # ---------------------------------------------------------------------------------------
-def build_schema(config, y, first, point_dims, point_shape):
-    """The :class:`FileSchema` of the result: only the variables asked for."""
+def build_schema(config, y, first, point_dims, point_shape, storage=None):
+    """The :class:`FileSchema` of the result: only the variables asked for.
+
+    ``storage``: the storage chunk shape over the point dims of the per-point variables
+    (from :func:`point_layout`; None: the writer's default).
+    """
     dims = {first.name: len(first.values)}
     coords = {first.name: first.values}
     for name, size in zip(point_dims, point_shape):
@@ -314,7 +347,11 @@ def build_schema(config, y, first, point_dims, point_shape):
     variables = []
     for name in config.output.variables:
         extra = flags if name in ("closure_status", "bvp_status", "status") else {}
-        variables.append(VariableSpec(name, layout[name], dtypes.get(name, "f8"), extra))
+        chunks = None
+        if storage is not None and layout[name][:len(point_dims)] == point_dims:
+            chunks = tuple(storage) + tuple(len(y) for d in layout[name][len(point_dims):])
+        variables.append(VariableSpec(name, layout[name], dtypes.get(name, "f8"), extra,
+                                      chunks))
     if any("y" in spec.dims for spec in variables):  # no profile asked for: no y axis
         dims["y"] = len(y)
         coords["y"] = y

@@ -30,8 +30,8 @@ def solve_point_chunk(inputs):
     -------
     dict with ``C``, ``C_sensitivity``, ``ratio_limit`` (float64, NaN where unsolved),
     ``n_roots``, ``status`` (int8), ``u`` (n_points, n_y; only if ``computes_u``),
-    ``compute_time`` [s].  ``u_normalized`` is derived from ``u`` by the writer, so it is
-    neither sent nor cached twice.
+    ``u_normalized`` (u / u(1), only if ``computes_u_normalized``: computed here, in the
+    worker, not by the single writer), ``compute_time`` [s].
     """
     from granflow_cli.model.ratio import solve_c
 
@@ -69,8 +69,18 @@ def solve_point_chunk(inputs):
             u[usable] = u_profile(y, C[usable], eta[usable], y_m[usable],
                                   gamma_s_prime=gamma_s_prime, ratio=ratio[usable])
         out["u"] = u
+        if inputs.get("computes_u_normalized"):
+            out["u_normalized"] = normalized_profiles(u)
     out["compute_time"] = time.perf_counter() - started
     return out
+
+
+def normalized_profiles(u):
+    """u / u(1) of profiles ``u`` (n_points, n_y); NaN where u is NaN or u(1) = 0."""
+    from granflow_cli.model.velocity import u_normalized
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return u_normalized(u)
 
 
 def failed_point_chunk(inputs, message):
@@ -81,6 +91,8 @@ def failed_point_chunk(inputs, message):
            "status": np.full(n, Status.TASK_ERROR, dtype=np.int8), "compute_time": 0.0}
     if inputs["computes_u"]:
         out["u"] = np.full((n, len(inputs["y"])), np.nan)
+        if inputs.get("computes_u_normalized"):
+            out["u_normalized"] = out["u"].copy()
     out["error"] = message
     return out
 

@@ -130,3 +130,48 @@ def test_cache_keys_change_only_with_the_inputs():
     assert bvp_key(bvp_inputs(bvp, 2)) != bvp_key(bvp_inputs(tighter, 2))
     other_ratio = make_plan(parse_config(THETA.replace("-100.0", "-50.0") + "[phi_bvp]\n"))
     assert bvp_key(bvp_inputs(bvp, 2)) == bvp_key(bvp_inputs(other_ratio, 2))
+
+
+def _chunks_touched(start, stop, point_shape, chunk):
+    """{storage chunk index: number of points of [start, stop) in it}."""
+    index = np.unravel_index(np.arange(start, stop), point_shape)
+    blocks = np.stack([i // c for i, c in zip(index, chunk)], axis=1)
+    keys, counts = np.unique(blocks, axis=0, return_counts=True)
+    return {tuple(k): int(n) for k, n in zip(keys, counts)}
+
+
+@pytest.mark.parametrize("axes, chunk_size", [
+    # configs/large.toml's axes (40 x 30 x 100, n_y = 201), automatic chunk size
+    ('theta = {start = 20.0, stop = 32.0, num = 40}\neta = {start = 2.0, stop = 10.0, '
+     'num = 30}\nratio = {start = -0.1, stop = -1000.0, num = 100, spacing = "log"}', None),
+    # the memory benchmark's 1e5-point axes
+    ('theta = {start = 20.0, stop = 32.0, num = 100}\neta = {start = 2.0, stop = 10.0, '
+     'num = 10}\nratio = {start = -0.1, stop = -1000.0, num = 100, spacing = "log"}', None),
+    # a chunk size given in [compute] that a chunk shape can divide
+    ('theta = [22.0, 24.0, 26.0, 28.0]\neta = {start = 3.0, stop = 9.0, num = 9}\n'
+     'ratio = {start = -0.1, stop = -1000.0, num = 100, spacing = "log"}', 300),
+])
+def test_every_task_writes_whole_storage_chunks(axes, chunk_size):
+    """No compressed chunk is shared by two tasks (it would be read back and recompressed)."""
+    text = f"[sweep]\n{axes}\n[grid]\nn_y = 201\n"
+    if chunk_size:
+        text += f"[compute]\nchunk_size = {chunk_size}\n"
+    plan = make_plan(parse_config(text))
+    spec = plan.schema.variable("u")
+    assert spec.chunks is not None and spec.chunks[-1] == 201
+    point_chunk = spec.chunks[:-1]
+    assert plan.schema.variable("C").chunks == point_chunk
+    per_chunk = int(np.prod(point_chunk))
+    assert per_chunk * 201 * 8 <= 1 << 20  # at most 1 MiB per chunk of u
+    if chunk_size:
+        assert plan.chunk_size == chunk_size
+    assert plan.chunk_size % per_chunk == 0
+    for start, stop in plan.chunks:
+        touched = _chunks_touched(start, stop, plan.point_shape, point_chunk)
+        # every chunk the task writes, it writes whole
+        assert all(n == per_chunk for n in touched.values()), (start, stop)
+
+
+def test_an_unalignable_chunk_size_falls_back_to_default_chunks():
+    plan = make_plan(parse_config(THETA + "[compute]\nchunk_size = 5\n"))
+    assert plan.chunk_size == 5 and plan.schema.variable("u").chunks is None
