@@ -11,13 +11,17 @@ Cases:
   points; ``quick``: 1.2e4 points);
 * ``bvp``: the numerical phi at many inclinations and no points (40 thetas; ``quick``: 12);
 * each with the ``threads`` and the ``processes`` local scheduler, two workers;
-* ``memory``: peak RSS against the number of points at a fixed chunk size (issue 5: memory
-  must not grow with the sweep), 1e4 and 1e5 points (``sizes`` to change).
+* ``memory``: peak RSS against the number of points, from :mod:`granflow_cli.bench.memory`
+  (its ``run(quick)``: 1e4, 1e5, 1e6 points; ``quick``: 1e3, 1e4, 3e4), ``memory=False``
+  to leave it out.
 
 Columns: points/s and distinct solves/s over the whole command (start-up and writing
-included); ``overhead_%`` = 1 - (time inside tasks) / ((wall - cluster start-up) x slots),
-the share of the workers' time not spent in the physics (scheduling, transfers, waiting
-for the single writer, and on a 2-core machine the writer's share of the CPU).
+included); ``phase_s`` the wall time of the loop over the tasks (first submission to last
+result); ``overhead_%`` = 1 - (time inside tasks / slots) / phase_s, the share of the
+workers' time in that phase not spent in the physics (scheduling, transfers, and workers
+idle while the single writer catches up) -- the issue-4 "dask overhead", target < 5 %;
+``write_s`` the main process's time caching and writing results, and ``wait_s`` its time
+waiting for the next result, reported separately.
 
 Run: ``python -m granflow_cli.bench.sweep [--quick]``.
 """
@@ -122,25 +126,33 @@ def run_case(name, text, kind):
             n_points = int(ds["status"].size) if "status" in ds else 0
             n_theta = int(ds.sizes["theta"])
         size = (folder / "out.nc").stat().st_size
+    from granflow_cli.sweep.execute import dask_overhead
+
     busy = attrs["run_compute_time_points"] + attrs["run_compute_time_bvp"]
-    span = (attrs["run_wall_time"] - attrs["run_setup_time"]) * attrs["run_slots"]
+    phase = attrs.get("run_compute_phase_time", float("nan"))  # absent in files of older versions
+    overhead = dask_overhead(busy, phase, attrs["run_slots"])
     solves = n_points if kind == "analytic" else n_theta
     return {
         "case": name, "scheduler": attrs["run_scheduler"], "slots": attrs["run_slots"],
         "points": n_points, "distinct_solves": solves, "tasks": attrs["run_tasks"],
         "wall_s": round(elapsed, 2), "sweep_wall_s": attrs["run_wall_time"],
-        "setup_s": attrs["run_setup_time"], "write_s": attrs["run_write_time"],
+        "setup_s": attrs["run_setup_time"], "phase_s": phase, "busy_s": round(busy, 2),
+        "write_s": attrs["run_write_time"], "wait_s": attrs.get("run_wait_time", float("nan")),
         "points_per_s": round(n_points / elapsed, 1),
         "solves_per_s": round(solves / elapsed, 1),
-        "overhead_%": round(100.0 * (1.0 - busy / span), 1) if span > 0 else float("nan"),
+        "overhead_%": round(100.0 * overhead, 1),
         "peak_rss_main_MiB": round(sampler.peak_main / 2**20, 1),
         "peak_rss_tree_MiB": round(sampler.peak_tree / 2**20, 1),
         "file_MiB": round(size / 2**20, 1),
     }
 
 
-def run(quick=False, workers=2, sizes=None):
-    """All cases; ``quick`` shrinks them ~10x.  Returns a list of dict rows."""
+def run(quick=False, workers=2, sizes=None, memory=True):
+    """All cases; ``quick`` shrinks them ~10x.  Returns a list of dict rows.
+
+    ``sizes``: the numbers of points of the memory cases (default: those of
+    :func:`granflow_cli.bench.memory.run`); ``memory=False`` leaves them out.
+    """
     rows = []
     n_theta = 4 if quick else 40
     for scheduler in ("threads", "processes"):
@@ -150,21 +162,29 @@ def run(quick=False, workers=2, sizes=None):
     for scheduler in ("threads", "processes"):
         text = BVP.format(n_theta=n_bvp, scheduler=scheduler, workers=workers)
         rows.append(run_case(f"bvp {n_bvp} theta", text, "bvp"))
-    for n_points in sizes or ((3000, 30000) if quick else (12000, 120000)):
-        text = ANALYTIC.format(n_theta=n_points // 3000, scheduler="processes", workers=workers,
-                               chunk="chunk_size = 1500")
-        rows.append(run_case(f"memory {n_points} pts", text, "analytic"))
+    if memory:
+        from . import memory as memory_bench
+
+        for row in memory_bench.run(quick=quick, sizes=sizes):
+            rows.append({"case": f"memory {row['points']} pts", "scheduler": row["scheduler"],
+                         "points": row["points"], "tasks": row["tasks"],
+                         "wall_s": row["wall_s"], "write_s": row["write_s"],
+                         "peak_rss_main_MiB": row["peak_rss_main_MiB"],
+                         "peak_rss_tree_MiB": row["sampled_tree_MiB"],
+                         "file_MiB": row["files_MiB"], "vs_smallest": row["vs_smallest"]})
     return rows
 
 
 def format_rows(rows):
     """A plain-text table of the rows."""
     columns = ["case", "scheduler", "slots", "points", "distinct_solves", "tasks", "wall_s",
-               "setup_s", "write_s", "points_per_s", "solves_per_s", "overhead_%",
-               "peak_rss_main_MiB", "peak_rss_tree_MiB", "file_MiB"]
-    widths = {c: max(len(c), *(len(str(r[c])) for r in rows)) for c in columns}
+               "setup_s", "phase_s", "busy_s", "write_s", "wait_s", "points_per_s",
+               "solves_per_s", "overhead_%", "peak_rss_main_MiB", "peak_rss_tree_MiB",
+               "file_MiB", "vs_smallest"]
+    columns = [c for c in columns if any(c in r for r in rows)]
+    widths = {c: max(len(c), *(len(str(r.get(c, ""))) for r in rows)) for c in columns}
     lines = ["  ".join(c.rjust(widths[c]) for c in columns)]
-    lines += ["  ".join(str(r[c]).rjust(widths[c]) for c in columns) for r in rows]
+    lines += ["  ".join(str(r.get(c, "")).rjust(widths[c]) for c in columns) for r in rows]
     return "\n".join(lines)
 
 
@@ -173,11 +193,13 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="~10x smaller cases")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--sizes", type=int, nargs="*", default=None,
-                        help="points of the memory cases (multiples of 3000)")
+                        help="points of the memory cases (multiples of 1000)")
+    parser.add_argument("--no-memory", action="store_true", help="leave out the memory cases")
     args = parser.parse_args(argv)
     print(f"granflow sweep benchmark on {os.cpu_count()} cores, load "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
-    print(format_rows(run(quick=args.quick, workers=args.workers, sizes=args.sizes)))
+    print(format_rows(run(quick=args.quick, workers=args.workers, sizes=args.sizes,
+                          memory=not args.no_memory)))
 
 
 if __name__ == "__main__":

@@ -17,7 +17,8 @@ def merge(ctx, parts, output, format_, overwrite):
     single run would have written.  Parts of different configs are refused.
 
     \b
-    Example (a job array of 4):
+    Example (a job array of 4 with task ids 1..4; configs/batch/ has SLURM and PBS
+    scripts for 0-based arrays):
       granflow sweep configs/large.toml --shard $SLURM_ARRAY_TASK_ID/4
       granflow merge outputs/large.shard-*-of-4.nc -o outputs/large.nc
     """

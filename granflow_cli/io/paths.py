@@ -65,8 +65,10 @@ def _probe_writable(folder, key, path):
         raise OutputError(key, str(path), f"the folder {folder} is not writable")
 
 
-def check_size(nbytes, *, yes=False, limit=SIZE_LIMIT_BYTES):
-    """Refuse an output estimated above ``limit`` unless ``yes``."""
+def check_size(nbytes, *, yes=False, limit=None):
+    """Refuse an output estimated above ``limit`` (default :data:`SIZE_LIMIT_BYTES`) unless
+    ``yes``."""
+    limit = SIZE_LIMIT_BYTES if limit is None else limit
     if nbytes > limit and not yes:
         raise OutputError("output", human_bytes(nbytes),
                           f"the estimated size exceeds the limit of {human_bytes(limit)}; pass "

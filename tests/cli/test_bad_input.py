@@ -183,3 +183,22 @@ def test_real_process_one_line_exit_2(tmp_path):
     assert result.stdout == ""
     assert result.stderr.count("\n") == 1 and "sweep.ratio" in result.stderr
     assert (tmp_path / "out.nc").read_bytes() == PREVIOUS
+
+
+def test_size_limit_refuses_without_yes_and_accepts_with_it(cli, tmp_path, monkeypatch):
+    """The same sweep, above a (lowered) limit: refused before any solve, then written."""
+    from granflow_cli.io import paths
+    from granflow_cli.sweep.config import parse_config
+    from granflow_cli.sweep.plan import make_plan
+
+    (tmp_path / "cfg.toml").write_text(GOOD, encoding="utf-8")
+    size = make_plan(parse_config(GOOD)).output_bytes
+    monkeypatch.setattr(paths, "SIZE_LIMIT_BYTES", size - 1)
+    refused = cli("sweep", "cfg.toml", "--quiet")
+    assert refused.exit_code == 2 and "--yes" in refused.stderr and "output" in refused.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cfg.toml"]  # nothing written
+    accepted = cli("sweep", "cfg.toml", "--quiet", "--yes")
+    assert accepted.exit_code == 0, accepted.output
+    assert (tmp_path / "out.nc").is_file() and not (tmp_path / "out.nc.cache").exists()
+    monkeypatch.setattr(paths, "SIZE_LIMIT_BYTES", size)  # at the limit: no --yes needed
+    assert cli("sweep", "cfg.toml", "--quiet", "--overwrite").exit_code == 0
