@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 import xarray as xr
 
 CONFIG = """\
@@ -52,13 +53,32 @@ def data_of(path):
     return ds
 
 
-def reference(tmp_path):
-    ref = tmp_path / "ref"
-    ref.mkdir()
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The data of an uninterrupted run (computed once for the module's tests).
+
+    The config text differs from the interrupted runs' in the scheduler line only, which
+    does not change the numbers; the ``config`` attribute is compared without that line.
+    """
+    ref = tmp_path_factory.mktemp("ref")
     (ref / "s.toml").write_text(CONFIG.replace("SCHEDULER", "synchronous"))
     subprocess.run([sys.executable, "-m", "granflow_cli.cli.main", "sweep", "s.toml", "-q"],
                    cwd=ref, check=True, timeout=300)
-    return data_of(ref / "out.nc")
+    return without_scheduler(data_of(ref / "out.nc"))
+
+
+def without_scheduler(ds):
+    ds.attrs["config"] = "\n".join(line for line in ds.attrs["config"].splitlines()
+                                   if not line.startswith("scheduler = "))
+    return ds
+
+
+def computed_and_cached(stdout):
+    """``(tasks computed, tasks from the cache)`` from the summary line of a sweep."""
+    computed = int(stdout.split("(")[1].split(" tasks computed")[0])
+    cached = int(stdout.split(", ")[-2].split(" from the cache")[0]) \
+        if "from the cache" in stdout else 0
+    return computed, cached
 
 
 def rerun(tmp_path):
@@ -68,7 +88,7 @@ def rerun(tmp_path):
     return run.stdout
 
 
-def test_sigkill_then_rerun_resumes(tmp_path):
+def test_sigkill_then_rerun_resumes(tmp_path, reference):
     work = tmp_path / "run"
     work.mkdir()
     process = start(work, "synchronous")
@@ -79,13 +99,12 @@ def test_sigkill_then_rerun_resumes(tmp_path):
     kept = len(list((work / "out.nc.cache").glob("points-*.nc")))
     assert 2 <= kept < N_CHUNKS
     out = rerun(work)
-    computed = int(out.split("(")[1].split(" tasks computed")[0])
-    assert computed == N_CHUNKS - kept and f"{kept} from the cache" in out
-    xr.testing.assert_identical(reference(tmp_path), data_of(work / "out.nc"))
+    assert computed_and_cached(out) == (N_CHUNKS - kept, kept)
+    xr.testing.assert_identical(reference, without_scheduler(data_of(work / "out.nc")))
     assert not (work / "out.nc.cache").exists() and not (work / ".out.nc.partial").exists()
 
 
-def test_sigint_exits_promptly_and_says_how_to_resume(tmp_path):
+def test_sigint_exits_promptly_and_says_how_to_resume(tmp_path, reference):
     process = start(tmp_path, "processes")
     wait_for_entries(tmp_path, process, 1)
     sent = time.monotonic()
@@ -95,8 +114,11 @@ def test_sigint_exits_promptly_and_says_how_to_resume(tmp_path):
     assert time.monotonic() - sent < 30
     assert "rerun the same command to resume" in stderr and "Traceback" not in stderr
     assert not (tmp_path / "out.nc").exists() and not (tmp_path / ".out.nc.partial").exists()
+    kept = len(list((tmp_path / "out.nc.cache").glob("points-*.nc")))
+    assert 1 <= kept < N_CHUNKS
     out = rerun(tmp_path)
-    assert "from the cache" in out
+    assert computed_and_cached(out) == (N_CHUNKS - kept, kept)
+    xr.testing.assert_identical(reference, without_scheduler(data_of(tmp_path / "out.nc")))
 
 
 def test_sigterm_is_handled_like_sigint(tmp_path):
