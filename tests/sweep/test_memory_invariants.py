@@ -1,0 +1,103 @@
+"""What keeps the memory of a sweep independent of its size (issue 5), checked without
+timing: the executor keeps a bounded window of tasks in flight and pulls no task ahead of
+it; a task's result is bounded whatever the sweep; the plan of a huge sweep holds no
+per-point arrays; the writer's chunk caches are bounded."""
+
+import math
+import tracemalloc
+
+import pytest
+from distributed import Client, LocalCluster
+
+from granflow_cli.io import writer as writer_module
+from granflow_cli.sweep.config import parse_config
+from granflow_cli.sweep.execute import DaskExecutor, output_targets, run_sweep
+from granflow_cli.sweep.plan import (MAX_CHUNK_BYTES, MAX_CHUNK_POINTS, make_plan,
+                                     point_chunk_inputs)
+
+
+def sweep_text(n_theta, n_eta=100, n_ratio=100, n_y=201):
+    return f"""
+[sweep]
+theta = {{start = 20.0, stop = 32.0, num = {n_theta}}}
+eta = {{start = 2.0, stop = 10.0, num = {n_eta}}}
+ratio = {{start = -0.1, stop = -1000.0, num = {n_ratio}, spacing = "log"}}
+[grid]
+n_y = {n_y}
+"""
+
+
+def square(x):
+    return x * x
+
+
+def test_the_executor_keeps_at_most_a_window_of_tasks_in_flight():
+    pulled = []
+
+    def items():
+        for i in range(40):
+            pulled.append(i)
+            yield ("points", i, None), square, i
+
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        executor = DaskExecutor(client, window=3)
+        seen, in_flight = [], []
+        for tag, result, error in executor.results(items()):
+            assert error is None and result == tag[1] ** 2
+            seen.append(tag[1])
+            in_flight.append(len(pulled) - (len(seen) - 1))  # pulled, not yet handed over
+        assert sorted(seen) == list(range(40))
+        assert max(in_flight) <= 3  # never more than the window, whatever the sweep's size
+        assert executor.window == 3 and DaskExecutor(client).window == max(4, 2 * 2)
+
+
+@pytest.mark.parametrize("n_theta", [10, 1000, 10_000])  # 1e5 .. 1e8 points
+def test_a_task_result_is_bounded_whatever_the_size(n_theta):
+    plan = make_plan(parse_config(sweep_text(n_theta)))
+    per_point = 64 + 2 * 8 * 201  # C, flags, ... and u, u_normalized
+    assert plan.chunk_size <= MAX_CHUNK_POINTS
+    assert plan.chunk_size * per_point <= MAX_CHUNK_BYTES
+    assert len(plan.chunks) == math.ceil(plan.n_points / plan.chunk_size)
+
+
+def test_the_plan_of_1e8_points_holds_no_per_point_arrays():
+    config = parse_config(sweep_text(10_000))
+    tracemalloc.start()
+    try:
+        plan = make_plan(config)
+        inputs = point_chunk_inputs(plan, len(plan.chunks) - 1)  # built on demand, one chunk
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert plan.n_points == 10**8
+    # 1e8 points: one per-point float64 array would be 800 MB; the plan is its chunk table
+    # (ranges) and the axes.
+    assert peak < 32 << 20, peak
+    assert len(inputs["ratio"]) == plan.chunks[-1][1] - plan.chunks[-1][0]
+
+
+def test_writer_chunk_caches_are_bounded(tmp_path, monkeypatch):
+    config = parse_config(sweep_text(2, n_eta=3, n_ratio=10, n_y=21) +
+                          '[compute]\nscheduler = "synchronous"\n[output]\n'
+                          'formats = ["netcdf", "hdf5"]\n', output_path=tmp_path / "o.nc")
+    opened = []
+    real = writer_module._Sink
+
+    class Recording(real):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            opened.append(self)
+
+        def create(self, *args, **kwargs):
+            var = super().create(*args, **kwargs)
+            if var.chunking() != "contiguous":
+                opened.append(var.get_var_chunk_cache()[0])
+            return var
+
+    monkeypatch.setattr(writer_module, "_Sink", Recording)
+    run_sweep(config)
+    sinks = [o for o in opened if isinstance(o, Recording)]
+    caches = [o for o in opened if not isinstance(o, Recording)]
+    assert len(sinks) == 1 and len(output_targets(config)) == 2  # one file written, one copy
+    assert caches and max(caches) <= writer_module.CHUNK_CACHE_BYTES
