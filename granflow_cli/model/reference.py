@@ -36,6 +36,13 @@ GUARD_DPS = 15
 MAX_EXTRA_DPS = 3000
 
 
+def _mpf(x):
+    """An mpf from an mpf, a Python or numpy scalar or a 0-d array (``solve_c(...).C``)."""
+    if isinstance(x, (np.ndarray, np.generic)):
+        return mp.mpf(float(x))
+    return mp.mpf(x)
+
+
 def _work_dps(dps):
     """Working precision: the requested digits or the context's, whichever is higher, plus guard."""
     return max(int(dps), mp.mp.dps) + GUARD_DPS
@@ -121,8 +128,8 @@ def _outer_terms_mp(eta, y_m):
     -------
     (Wg, Dg) : mpf
     """
-    eta = mp.mpf(eta)
-    x = eta * (1 - mp.mpf(y_m))
+    eta = _mpf(eta)
+    x = eta * (1 - _mpf(y_m))
     extra = int(2 * mp.log10(1 / x)) + 5 if 0 < x < 1 else 0
     with mp.extradps(extra):
         wg = -mp.sin(x) / eta
@@ -156,9 +163,9 @@ def ratio_of_c_mp(C, eta, y_m, dps=40):
     Eq. (13) of the paper; MODEL.md, "Matching".
     """
     def compute():
-        c = mp.mpf(C)
+        c = _mpf(C)
         wg, dg = _outer_terms_mp(eta, y_m)
-        cs = c * mp.exp(-5 * mp.mpf(y_m) / 2)
+        cs = c * mp.exp(-5 * _mpf(y_m) / 2)
         i0c, _, k0c, _ = _bessel_mp(c)
         i0s, i1s, k0s, k1s = _bessel_mp(cs)
         terms = (wg * cs * i0c * k1s, wg * cs * i1s * k0c,  # first line of (13) over 5 eta
@@ -205,9 +212,11 @@ def roots_c_mp(eta, y_m, ratio, c_max, dps=40, c_min=1e-3, n_scan=400):
 
     The scan evaluates the sign of ``R(C) - ratio`` at ``n_scan + 1`` points evenly spaced
     in C in float64 (:func:`_scan_sign`; the scan only brackets) and refines each sign
-    change with the Anderson bracketing solver at ``dps`` digits.  Roots closer together than the grid step, or a
-    tangent (double) root, can be missed: pick ``n_scan`` for the case (the steep crossing
-    of MODEL.md at eta 12, y_m 0.85 is 0.04 wide near C = 27.77).
+    change with the Anderson bracketing solver at ``dps`` digits; a refined root is kept
+    only if R - ratio changes sign within 10^(5 - dps) of it (:func:`_is_root`).  Roots
+    closer together than the grid step, a tangent (double) root, or a crossing that float64
+    cannot see (its sums cancel below eps) can be missed: pick ``n_scan`` for the case (the
+    steep crossing of MODEL.md at eta 12, y_m 0.85 is 0.04 wide near C = 27.77).
 
     Parameters
     ----------
@@ -222,7 +231,7 @@ def roots_c_mp(eta, y_m, ratio, c_max, dps=40, c_min=1e-3, n_scan=400):
     -------
     roots : list of mpf, ascending
     """
-    ratio = mp.mpf(ratio)
+    ratio = _mpf(ratio)
     grid = np.linspace(float(c_min), float(c_max), int(n_scan) + 1)
     f = _scan_sign(grid, float(eta), float(y_m), float(ratio))
     roots = []
@@ -255,7 +264,7 @@ def _is_root(f, c, dps):
 def _refine_bracket(eta, y_m, ratio, a, b, dps):
     """One root of R(C) = ratio inside the sign-change bracket [a, b], at dps digits."""
     with mp.workdps(_work_dps(dps)):
-        a, b = mp.mpf(a), mp.mpf(b)
+        a, b = _mpf(a), _mpf(b)
         f = _residual(eta, y_m, ratio, dps, abs(ratio) > 1)
         if not (mp.isfinite(f(a)) and mp.isfinite(f(b))):
             # R also crosses zero inside the bracket, so ln(R/ratio) is undefined at an
@@ -277,10 +286,10 @@ def c_scan_bound(eta, y_m, ratio):
     Returns ``max(60, 1.5 C_ratio + 20, 1.5 C_c1 + 20)``.
     """
     with mp.workdps(20):
-        a = mp.exp(-5 * mp.mpf(y_m) / 2)
+        a = mp.exp(-5 * _mpf(y_m) / 2)
         bound = mp.mpf(60)
         if abs(ratio) > 1:
-            bound = max(bound, 1.5 * mp.log(abs(mp.mpf(ratio))) / (1 - a) + 20)
+            bound = max(bound, 1.5 * mp.log(abs(_mpf(ratio))) / (1 - a) + 20)
         wg, dg = _outer_terms_mp(eta, y_m)
         if wg != 0 and dg / wg > 0:
             bound = max(bound, 1.5 * (mp.mpf(2) / 5 * dg / wg) / a + 20)
@@ -313,7 +322,7 @@ def solve_c_mp(eta, y_m, ratio, C0=None, dps=40, c_max=None):
     ----------
     Eq. (13) of the paper.
     """
-    ratio = mp.mpf(ratio)
+    ratio = _mpf(ratio)
     if C0 is None:
         c_max = c_scan_bound(eta, y_m, ratio) if c_max is None else float(c_max)
         roots = roots_c_mp(eta, y_m, ratio, c_max, dps=dps, n_scan=max(400, int(20 * c_max)))
@@ -322,7 +331,7 @@ def solve_c_mp(eta, y_m, ratio, C0=None, dps=40, c_max=None):
         log_form = abs(ratio) > 1 and ratio_of_c_mp(C0, eta, y_m, dps) / ratio > 0
         f = _residual(eta, y_m, ratio, dps, log_form)
         try:
-            root = mp.findroot(f, mp.mpf(C0), verify=False)
+            root = mp.findroot(f, _mpf(C0), verify=False)
         except (ValueError, ZeroDivisionError):
             return mp.nan
         if not (mp.isfinite(root) and mp.im(root) == 0 and root > 0 and _is_root(f, root, dps)):
@@ -365,12 +374,12 @@ def velocity_coefficients_mp(C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
     ----------
     Paper eqs. (11)-(13); MODEL.md, "Matching".
     """
-    g = mp.mpf(gamma_s_prime)
+    g = _mpf(gamma_s_prime)
 
     def terms():
-        c = mp.mpf(C)
+        c = _mpf(C)
         wg, dg = _outer_terms_mp(eta, y_m)
-        cs = c * mp.exp(-5 * mp.mpf(y_m) / 2)
+        cs = c * mp.exp(-5 * _mpf(y_m) / 2)
         i0s, i1s, k0s, k1s = _bessel_mp(cs)
         return (c, (g * cs * wg * k1s, -g * mp.mpf(2) / 5 * dg * k0s),
                 (g * cs * wg * i1s, g * mp.mpf(2) / 5 * dg * i0s))
@@ -386,17 +395,17 @@ def velocity_coefficients_mp(C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
     c2 = _guarded(c2_of, dps)
     if ratio is not None:
         def c1_base():  # base condition: c1 = (gamma_b - c2 K0(C)) / I0(C)
-            c = mp.mpf(C)
-            gb, k_part = mp.mpf(ratio) * g, c2 * _k0_mp(c)
+            c = _mpf(C)
+            gb, k_part = _mpf(ratio) * g, c2 * _k0_mp(c)
             return (gb - k_part) / mp.besseli(0, c), _lost_digits(gb - k_part,
                                                                  max(abs(gb), abs(k_part)))
 
         with mp.workdps(_work_dps(dps)):
-            return _guarded(c1_base, dps), c2, mp.mpf(ratio) * g
+            return _guarded(c1_base, dps), c2, _mpf(ratio) * g
     c1 = _guarded(c1_of, dps)
 
     def gamma_b_of():  # w(0), the base shear rate
-        c = mp.mpf(C)
+        c = _mpf(C)
         t = (c1 * mp.besseli(0, c), c2 * _k0_mp(c))
         return t[0] + t[1], _lost_digits(t[0] + t[1], max(abs(t[0]), abs(t[1])))
 
@@ -494,7 +503,7 @@ def _inner_sum(y, C, parts):
     c1, c2, f_c, e_c = parts
     if y == 0:
         return mp.mpf(0), 0  # s = C: both brackets vanish exactly (no slip)
-    s = mp.mpf(C) * mp.exp(-5 * mp.mpf(y) / 2)
+    s = _mpf(C) * mp.exp(-5 * _mpf(y) / 2)
     f_s, e_s = f_i_mp(s), e_k_mp(s)
     value = mp.mpf(2) / 5 * (c1 * (f_c - f_s) + c2 * (e_s - e_c))
     scale = mp.mpf(2) / 5 * max(abs(c1 * f_c), abs(c1 * f_s), abs(c2 * e_s), abs(c2 * e_c))
@@ -527,8 +536,8 @@ def u_outer_mp(y, C, eta, y_m, gamma_s_prime=-1, dps=40, u_m=None, ratio=None):
     with mp.workdps(_work_dps(dps)):
         if u_m is None:
             u_m = u_inner_mp(y_m, C, eta, y_m, gamma_s_prime, dps, ratio)
-        eta, g, y_m = mp.mpf(eta), mp.mpf(gamma_s_prime), mp.mpf(y_m)
-        return u_m + g / eta**2 * (mp.cos(eta * (1 - y_m)) - mp.cos(eta * (1 - mp.mpf(y))))
+        eta, g, y_m = _mpf(eta), _mpf(gamma_s_prime), _mpf(y_m)
+        return u_m + g / eta**2 * (mp.cos(eta * (1 - y_m)) - mp.cos(eta * (1 - _mpf(y))))
 
 
 def u_profile_mpf(y, C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
@@ -588,7 +597,8 @@ def u_profile_meijerg(y, C, eta, y_m, gamma_s_prime=-1, dps=15, ratio=None):
         u_i(y) = \tfrac{2}{5} \{ \tfrac{c_1}{2} \Re[G_2(s) - G_2(C)]
                  + \tfrac{c_2}{4} [G_3(s) - G_3(C)] \}
 
-    with :math:`G_2(z) = G^{2,0}_{1,3}(-z^2/4 \,|\, 1; 0,0,0) = -2 F_I(z) + 2\ln 2 - 2\gamma_E - i\pi`
+    with :math:`G_2(z) = G^{2,0}_{1,3}(-z^2/4 \,|\, 1; 0,0,0)
+    = -2 F_I(z) + 2\ln 2 - 2\gamma_E - i\pi`
     and :math:`G_3(z) = G^{3,0}_{1,3}(z/2, r=1/2 \,|\, 1; 0,0,0) = 4 E_K(z)` (the generalised
     G with r = 1/2 at z/2 is the ordinary one at z^2/4), both by ``mpmath.meijerg``; the
     printed (12a) is ``G_2(s) + G_3(s)`` without c1, c2 and the constant that makes
@@ -603,7 +613,7 @@ def u_profile_meijerg(y, C, eta, y_m, gamma_s_prime=-1, dps=15, ratio=None):
     """
     y = np.asarray(y, float)
     with mp.workdps(dps):
-        C, eta_mp, y_m_mp, g = mp.mpf(C), mp.mpf(eta), mp.mpf(y_m), mp.mpf(gamma_s_prime)
+        C, eta_mp, y_m_mp, g = _mpf(C), _mpf(eta), _mpf(y_m), _mpf(gamma_s_prime)
         c1, c2, _ = velocity_coefficients_mp(C, eta, y_m, gamma_s_prime, dps, ratio)
 
         def g2(z):  # (12a) first function, argument -s^2/4
@@ -615,7 +625,7 @@ def u_profile_meijerg(y, C, eta, y_m, gamma_s_prime=-1, dps=15, ratio=None):
         g2c, g3c = g2(C), g3(C)
 
         def inner(yy):
-            s = C * mp.exp(-5 * mp.mpf(yy) / 2)
+            s = C * mp.exp(-5 * _mpf(yy) / 2)
             return mp.mpf(2) / 5 * (c1 / 2 * (g2(s) - g2c) + c2 / 4 * (g3(s) - g3c))
 
         u_m = inner(y_m_mp)
@@ -625,5 +635,5 @@ def u_profile_meijerg(y, C, eta, y_m, gamma_s_prime=-1, dps=15, ratio=None):
                 out.append(inner(yy))
             else:  # corrected (12b)
                 out.append(u_m + g / eta_mp**2 * (mp.cos(eta_mp * (1 - y_m_mp))
-                                                  - mp.cos(eta_mp * (1 - mp.mpf(yy)))))
+                                                  - mp.cos(eta_mp * (1 - _mpf(yy)))))
         return np.array([float(v) for v in out])
