@@ -85,7 +85,8 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, overwrite, 
         stats = run_sweep(parsed, shard=shard_parts, overwrite=overwrite, resume=resume,
                           keep_cache=keep_cache, yes=yes, progress=not quiet,
                           command_line=ctx.find_root().command.command_line(),
-                          path_key=path_key, create_folder=create_folder)
+                          path_key=path_key, create_folder=create_folder,
+                          interrupt_signals=(signal.SIGINT, signal.SIGTERM))
     except SweepInterrupted as interrupted:
         click.echo(f"granflow: {interrupted}", err=True)
         ctx.exit(130)

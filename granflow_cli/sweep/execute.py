@@ -26,7 +26,9 @@ with that text, the cache is kept, and a rerun computes only them.
 import logging
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -89,6 +91,81 @@ class SweepStats:
     cache_dir: str = ""
     cache_kept: bool = False
     errors: list = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------------------
+# Interruption: acted on between writes, never lost inside one
+# ---------------------------------------------------------------------------------------
+class Interrupts:
+    """SIGINT (and whatever other ``signums``) during a run, turned into KeyboardInterrupt.
+
+    Why not Python's default handler: a KeyboardInterrupt raised while the main thread is
+    inside netCDF4 (a slab written, a cache entry saved) can be lost there -- netCDF4
+    1.7.5 swallows it silently, and the run went on to complete with exit status 0 (2 of
+    15 SIGINTs in the setting of tests/cli/test_interrupt.py, where most of the main
+    thread's time is writing).  So the handler records the signal; it raises at once when
+    the main thread is outside a write (waiting for results: the usual, prompt case), and
+    otherwise when that write ends (:meth:`deferred`); :meth:`check` raises for a recorded
+    signal whatever swallowed the exception.  Installed only from the main thread (the only
+    one Python delivers signals to); elsewhere the process's handlers are left alone.
+    """
+
+    def __init__(self, signums=(signal.SIGINT,)):
+        self.signums = tuple(signums)
+        self.pending = None   #: the signal received and not yet acted on
+        self.depth = 0        #: nesting of :meth:`deferred`
+        self._previous = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for signum in self.signums:
+                self._previous[signum] = signal.signal(signum, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
+        self._previous = {}
+        return False
+
+    def _handler(self, signum, frame):
+        self.pending = signum
+        if not self.depth:
+            raise KeyboardInterrupt
+
+    @contextmanager
+    def deferred(self):
+        """A block (a write) that a signal does not cut: it raises when the block ends."""
+        self.depth += 1
+        try:
+            yield
+        finally:
+            self.depth -= 1
+            if not self.depth:
+                self.check()
+
+    def check(self):
+        """Raise KeyboardInterrupt if a signal was received."""
+        if self.pending is not None and not self.depth:
+            raise KeyboardInterrupt
+
+
+class _Deferring:
+    """``target`` (the writer, the cache) with each method call in :meth:`Interrupts.deferred`."""
+
+    def __init__(self, target, interrupts):
+        self._target, self._interrupts = target, interrupts
+
+    def __getattr__(self, name):
+        attr = getattr(self._target, name)
+        if not callable(attr):
+            return attr
+
+        def call(*args, **kwargs):
+            with self._interrupts.deferred():
+                return attr(*args, **kwargs)
+
+        return call
 
 
 # ---------------------------------------------------------------------------------------
@@ -280,7 +357,7 @@ def global_attrs(config, plan, command_line):
 
 def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=False, yes=False,
               progress=False, command_line="", path_key="output.path", create_folder=False,
-              plan=None):
+              plan=None, interrupt_signals=(signal.SIGINT,)):
     """Compute the sweep of ``config`` and write its files; returns :class:`SweepStats`.
 
     Parameters
@@ -293,6 +370,8 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
     yes : bool -- accept an output above the size limit
     progress : bool -- show a progress bar on stderr
     command_line : str -- for the ``history`` attribute
+    interrupt_signals : signals that interrupt the run like Ctrl-C (see :class:`Interrupts`;
+        the CLI adds SIGTERM)
 
     Raises
     ------
@@ -308,43 +387,58 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
     if not resume:
         cache.clear()
 
-    writer = ResultWriter(output_targets(config), _schema_with_attrs(plan, command_line),
-                          point_dims=plan.point_dims)
-    try:
-        _write_fixed(writer, plan)
-        stats.n_tasks = len(plan.own_chunks) + sum(len(g) for g in plan.own_bvp_groups)
-        bar = _progress(progress, stats.n_tasks)
-        work = _work_items(plan, cache, writer, stats, bar)
-        setup = time.perf_counter()
+    interrupts = Interrupts(interrupt_signals)
+    raw_writer = None
+    with interrupts:
         try:
-            n_task_units = len(plan.own_chunks) + len(plan.own_bvp_groups)
-            with executor_for(config.compute, n_task_units) as executor:
-                stats.setup_time = time.perf_counter() - setup
-                stats.slots = executor.slots
-                if isinstance(executor, SynchronousExecutor):
-                    stats.scheduler = "synchronous"
-                phase = time.perf_counter()
-                waited = phase
-                for tag, result, error in executor.results(work):
-                    stats.wait_time += time.perf_counter() - waited
-                    _handle(tag, result, error, plan, cache, writer, stats)
-                    result = None  # the loop holds no result while it waits for the next
-                    bar.update(len(tag[2]) if tag[0] == "bvp" else 1)
-                    waited = time.perf_counter()
-                stats.compute_phase_time = time.perf_counter() - phase
-        finally:
-            bar.close()
-        _write_errors(writer, stats)
-        stats.wall_time = time.perf_counter() - started
-        writer.set_attrs(_run_attrs(stats))
-        stats.paths = writer.publish()
-    except KeyboardInterrupt:
-        writer.abort()
-        raise SweepInterrupted(stats.tasks_computed + stats.tasks_from_cache, stats.n_tasks,
-                               cache.directory) from None
-    except BaseException:
-        writer.abort()
-        raise
+            with interrupts.deferred():
+                raw_writer = ResultWriter(output_targets(config),
+                                          _schema_with_attrs(plan, command_line),
+                                          point_dims=plan.point_dims)
+            writer = _Deferring(raw_writer, interrupts)
+            cache = _Deferring(cache, interrupts)
+            _write_fixed(writer, plan)
+            stats.n_tasks = len(plan.own_chunks) + sum(len(g) for g in plan.own_bvp_groups)
+            bar = _progress(progress, stats.n_tasks)
+            work = _work_items(plan, cache, writer, stats, bar)
+            setup = time.perf_counter()
+            try:
+                n_task_units = len(plan.own_chunks) + len(plan.own_bvp_groups)
+                with executor_for(config.compute, n_task_units) as executor:
+                    stats.setup_time = time.perf_counter() - setup
+                    stats.slots = executor.slots
+                    if isinstance(executor, SynchronousExecutor):
+                        stats.scheduler = "synchronous"
+                    phase = time.perf_counter()
+                    waited = phase
+                    for tag, result, error in executor.results(work):
+                        stats.wait_time += time.perf_counter() - waited
+                        _handle(tag, result, error, plan, cache, writer, stats)
+                        result = None  # the loop holds no result while it waits for the next
+                        bar.update(len(tag[2]) if tag[0] == "bvp" else 1)
+                        interrupts.check()
+                        waited = time.perf_counter()
+                    stats.compute_phase_time = time.perf_counter() - phase
+            finally:
+                bar.close()
+            _write_errors(writer, stats)
+            stats.wall_time = time.perf_counter() - started
+            writer.set_attrs(_run_attrs(stats))
+            interrupts.check()
+            with interrupts.deferred():
+                stats.paths = raw_writer.publish()
+                # The files are in place: the run is complete, a signal from here on is
+                # too late to interrupt it.
+                interrupts.pending = None
+        except KeyboardInterrupt:
+            if raw_writer is not None:
+                raw_writer.abort()
+            raise SweepInterrupted(stats.tasks_computed + stats.tasks_from_cache,
+                                   stats.n_tasks, cache.directory) from None
+        except BaseException:
+            if raw_writer is not None:
+                raw_writer.abort()
+            raise
     if keep_cache or stats.task_errors:
         stats.cache_kept = cache.directory.is_dir()
     else:

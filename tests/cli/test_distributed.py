@@ -92,6 +92,9 @@ def test_distributed_two_workers_equals_local_run(cli, tmp_path, two_workers):
 def _kill_a_busy_worker(client, process, cache, min_entries, timeout=60):
     """Once ``min_entries`` chunks are cached, SIGKILL a worker that is running a task.
 
+    The sweep is frozen (SIGSTOP) while the test looks and kills, so what it sees holds at
+    the kill: the sweep is part-way, and the tasks the worker held have not reached the
+    sweep (it fetches no result while stopped), so they must be rerun elsewhere.
     Returns ``(pid, keys it was processing, cache entries at the kill)``.
     """
     deadline = time.monotonic() + timeout
@@ -99,12 +102,18 @@ def _kill_a_busy_worker(client, process, cache, min_entries, timeout=60):
         assert process.poll() is None, "the sweep ended before a worker could be killed"
         done = len(list(cache.glob("points-*.nc"))) if cache.is_dir() else 0
         if done >= min_entries:
-            busy = {addr: keys for addr, keys in client.processing().items() if keys}
-            if busy:
-                address, keys = next(iter(busy.items()))
-                pid = client.run(os.getpid, workers=[address])[address]
-                os.kill(pid, signal.SIGKILL)
-                return pid, keys, done
+            os.kill(process.pid, signal.SIGSTOP)
+            try:
+                assert process.poll() is None, "the sweep ended before a worker was killed"
+                done = len(list(cache.glob("points-*.nc")))
+                busy = {addr: keys for addr, keys in client.processing().items() if keys}
+                if busy:
+                    address, keys = next(iter(busy.items()))
+                    pid = client.run(os.getpid, workers=[address])[address]
+                    os.kill(pid, signal.SIGKILL)
+                    return pid, keys, done
+            finally:
+                os.kill(process.pid, signal.SIGCONT)
         time.sleep(0.005)
     raise AssertionError("no worker was busy part-way through the sweep")
 

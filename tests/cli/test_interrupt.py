@@ -1,5 +1,12 @@
-"""Interrupted sweeps (issue 5): SIGKILL or SIGINT part-way, then the same command again
-computes only what is missing and writes the data of an uninterrupted run."""
+"""Interrupted sweeps (issue 5): SIGKILL, SIGINT or SIGTERM part-way, then the same command
+again computes only what is missing and writes the data of an uninterrupted run.
+
+No sleeps decide anything here: the test waits until some chunks are cached, freezes the
+sweep with SIGSTOP (a still picture: nothing finishes while the test looks), checks that
+the sweep is part-way, sends the signal and lets the sweep go on with SIGCONT.  The sweep
+is long enough (24 chunks, seconds of work after the first one) that it cannot end before
+the test has looked; if it did, the test fails with that message rather than passing.
+"""
 
 import os
 import signal
@@ -12,7 +19,7 @@ import xarray as xr
 
 CONFIG = """\
 [sweep]
-theta = [22.0, 24.0, 26.0, 28.0]
+theta = {start = 21.0, stop = 28.0, num = 8}
 eta = {start = 3.0, stop = 9.0, num = 9}
 ratio = {start = -0.1, stop = -1000.0, num = 100, spacing = "log"}
 [grid]
@@ -23,7 +30,7 @@ chunk_size = 300
 [output]
 path = "out.nc"
 """
-N_CHUNKS = 12  # 3600 points / 300
+N_CHUNKS = 24  # 7200 points / 300
 
 
 def start(tmp_path, scheduler):
@@ -33,16 +40,39 @@ def start(tmp_path, scheduler):
                             text=True)
 
 
+def cached(tmp_path):
+    """Number of finished chunks in the cache."""
+    cache = tmp_path / "out.nc.cache"
+    return len(list(cache.glob("points-*.nc"))) if cache.is_dir() else 0
+
+
 def wait_for_entries(tmp_path, process, n, timeout=120):
     """Wait until the cache holds ``n`` finished chunks (the run is part-way)."""
-    cache = tmp_path / "out.nc.cache"
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if cache.is_dir() and len(list(cache.glob("points-*.nc"))) >= n:
+        if cached(tmp_path) >= n:
             return
         assert process.poll() is None, "the sweep ended before it could be interrupted"
         time.sleep(0.01)
     raise AssertionError("no chunk finished in time")
+
+
+def signal_part_way(tmp_path, process, signum, n):
+    """Once ``n`` chunks are cached, send ``signum`` to the sweep while it is part-way.
+
+    Returns the number of cached chunks when the signal was sent (the sweep stopped, so
+    that number is exact).
+    """
+    wait_for_entries(tmp_path, process, n)
+    os.kill(process.pid, signal.SIGSTOP)
+    try:
+        assert process.poll() is None, "the sweep ended before it could be interrupted"
+        at_signal = cached(tmp_path)
+        assert n <= at_signal <= N_CHUNKS - 2, f"{at_signal} of {N_CHUNKS} chunks cached"
+        process.send_signal(signum)
+    finally:
+        os.kill(process.pid, signal.SIGCONT)
+    return at_signal
 
 
 def data_of(path):
@@ -92,12 +122,12 @@ def test_sigkill_then_rerun_resumes(tmp_path, reference):
     work = tmp_path / "run"
     work.mkdir()
     process = start(work, "synchronous")
-    wait_for_entries(work, process, 2)
-    process.kill()  # SIGKILL: no cleanup at all
+    at_kill = signal_part_way(work, process, signal.SIGKILL, 2)  # no cleanup at all
     process.wait(timeout=30)
+    assert process.returncode == -signal.SIGKILL
     assert not (work / "out.nc").exists()  # never a partial file at the final path
-    kept = len(list((work / "out.nc.cache").glob("points-*.nc")))
-    assert 2 <= kept < N_CHUNKS
+    kept = cached(work)
+    assert kept == at_kill  # killed while stopped: nothing was written after
     out = rerun(work)
     assert computed_and_cached(out) == (N_CHUNKS - kept, kept)
     xr.testing.assert_identical(reference, without_scheduler(data_of(work / "out.nc")))
@@ -106,16 +136,16 @@ def test_sigkill_then_rerun_resumes(tmp_path, reference):
 
 def test_sigint_exits_promptly_and_says_how_to_resume(tmp_path, reference):
     process = start(tmp_path, "processes")
-    wait_for_entries(tmp_path, process, 1)
+    at_signal = signal_part_way(tmp_path, process, signal.SIGINT, 1)
     sent = time.monotonic()
-    process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130
+    assert process.returncode == 130, stderr
     assert time.monotonic() - sent < 30
     assert "rerun the same command to resume" in stderr and "Traceback" not in stderr
     assert not (tmp_path / "out.nc").exists() and not (tmp_path / ".out.nc.partial").exists()
-    kept = len(list((tmp_path / "out.nc.cache").glob("points-*.nc")))
-    assert 1 <= kept < N_CHUNKS
+    kept = cached(tmp_path)
+    # Promptly: at most the cache entry being saved when the signal came is finished.
+    assert at_signal <= kept <= at_signal + 1
     out = rerun(tmp_path)
     assert computed_and_cached(out) == (N_CHUNKS - kept, kept)
     xr.testing.assert_identical(reference, without_scheduler(data_of(tmp_path / "out.nc")))
@@ -123,8 +153,8 @@ def test_sigint_exits_promptly_and_says_how_to_resume(tmp_path, reference):
 
 def test_sigterm_is_handled_like_sigint(tmp_path):
     process = start(tmp_path, "synchronous")
-    wait_for_entries(tmp_path, process, 1)
-    process.send_signal(signal.SIGTERM)
+    at_signal = signal_part_way(tmp_path, process, signal.SIGTERM, 1)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130 and "rerun the same command" in stderr
-    assert os.listdir(tmp_path / "out.nc.cache")
+    assert process.returncode == 130 and "rerun the same command" in stderr, stderr
+    assert at_signal <= cached(tmp_path) <= at_signal + 1
+    assert not (tmp_path / "out.nc").exists() and not (tmp_path / ".out.nc.partial").exists()

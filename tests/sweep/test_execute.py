@@ -1,6 +1,8 @@
 """run_sweep: numerical phi values, task errors, cache and resume, interruption, shards,
 dask-jobqueue configuration."""
 
+import signal
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -215,3 +217,57 @@ def test_batch_cluster_is_configured_from_compute(scheduler, directive):
     assert directive in script and "short" in script and "granular" in script
     assert "01:30:00" in script and "--nworkers 2" in script and "--nthreads 2" in script
     assert compute.jobs == 3
+
+
+def test_a_signal_inside_a_write_interrupts_when_the_write_ends():
+    interrupts = execute.Interrupts((signal.SIGUSR1,))
+    previous = signal.getsignal(signal.SIGUSR1)
+    steps = []
+    with interrupts:
+        with pytest.raises(KeyboardInterrupt):
+            with interrupts.deferred():
+                signal.raise_signal(signal.SIGUSR1)  # the handler runs before this returns
+                steps.append("the write went on to its end")
+            steps.append("never reached")
+        with pytest.raises(KeyboardInterrupt):  # outside a write: at once
+            signal.raise_signal(signal.SIGUSR1)
+    assert steps == ["the write went on to its end"]
+    assert signal.getsignal(signal.SIGUSR1) is previous
+
+
+def test_a_swallowed_keyboard_interrupt_is_still_acted_on():
+    interrupts = execute.Interrupts((signal.SIGUSR1,))
+    with interrupts:
+        interrupts.check()  # nothing received: no-op
+        try:
+            signal.raise_signal(signal.SIGUSR1)
+        except KeyboardInterrupt:
+            pass  # what netCDF4 1.7.5 can do to it inside a write
+        with pytest.raises(KeyboardInterrupt):
+            interrupts.check()
+
+
+def test_sigint_during_a_netcdf_write_that_swallows_it_still_interrupts(tmp_path, monkeypatch):
+    from granflow_cli.io import writer as writer_module
+
+    (tmp_path / "out.nc").write_bytes(b"previous")
+    real = writer_module.ResultWriter.write_points
+
+    def write_points(self, name, start, stop, data):
+        if name == "C" and start == 10:
+            try:
+                signal.raise_signal(signal.SIGINT)  # Ctrl-C inside the third chunk's write
+            except KeyboardInterrupt:
+                pass  # lost in netCDF4, as measured with netCDF4 1.7.5
+        return real(self, name, start, stop, data)
+
+    monkeypatch.setattr(writer_module.ResultWriter, "write_points", write_points)
+    with pytest.raises(SweepInterrupted, match="rerun the same command"):
+        run_sweep(config_at(tmp_path, POINTS), overwrite=True)
+    assert (tmp_path / "out.nc").read_bytes() == b"previous"
+    assert not (tmp_path / ".out.nc.partial").exists()
+    # the third chunk was cached before its write: the rerun computes the last two only
+    assert len(list((tmp_path / "out.nc.cache").glob("points-*.nc"))) == 3
+    monkeypatch.setattr(writer_module.ResultWriter, "write_points", real)
+    stats = run_sweep(config_at(tmp_path, POINTS), overwrite=True)
+    assert stats.tasks_from_cache == 3 and stats.tasks_computed == 2
