@@ -1,0 +1,625 @@
+r"""The constant C of the inner velocity from the implicit relation (13), in float64.
+
+The relation, in MODEL.md's form (the paper's (13) exactly: its denominator is ``5 eta``):
+
+.. math::
+    R(C) = W_g C^* [I_0(C) K_1(C^*) + I_1(C^*) K_0(C)]
+         + \tfrac{2}{5} D_g [I_0(C^*) K_0(C) - I_0(C) K_0(C^*)],
+    \qquad C^* = C e^{-5 y_m/2},
+
+with ``Wg``, ``Dg`` from :func:`granflow_cli.model.special.outer_factors`.  Every product
+pairs an ``I`` at one argument with a ``K`` at the other, so with exponentially scaled
+Bessel functions ``R = e^{D} S`` with ``D = C - C* = C (1 - e^{-5 y_m/2})`` and
+
+.. math::
+    S(C) = W_g C^* [i_0(C) k_1(C^*) + i_1(C^*) k_0(C) e^{-2D}]
+         + \tfrac{2}{5} D_g [i_0(C^*) k_0(C) e^{-2D} - i_0(C) k_0(C^*)]
+
+(``i_n = I_n e^{-z}``, ``k_n = K_n e^{z}``) finite for every C > 0.  The root finder works
+on ``S`` and ``D`` only, never on ``R`` itself, so ratios down to -1e300 (C near 800) are
+solved without overflow (MODEL.md, hard case "very negative R").
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import i0e, i1e, k0e, k1e
+
+from .special import _DG_COEFFS, DG_SERIES_BELOW, outer_factors
+from .status import Status
+
+#: Length of the last axis of :attr:`CSolution.roots`.
+MAX_ROOTS = 4
+
+#: Points are flagged ``VALID_ILL_CONDITIONED`` when either C (given the ratio to float64
+#: precision) or the ratio reproduced by the float64 C has fewer than this many digits.
+ILL_CONDITIONED_DIGITS = 8
+
+_EPS = np.finfo(float).eps
+#: |d ln C / d ln|R|| above this: C has fewer than ILL_CONDITIONED_DIGITS digits.
+SENSITIVITY_LIMIT = 10.0 ** -ILL_CONDITIONED_DIGITS / _EPS  # about 4.5e7
+
+_MAX_ITER = 200
+
+
+def _decay(y_m):
+    """``a = e^{-5 y_m/2} = C*/C`` and ``1 - a = dD/dC`` (expm1: accurate for small y_m)."""
+    return np.exp(-2.5 * y_m), -np.expm1(-2.5 * y_m)
+
+
+def _scaled_relation(C, Wg, Dg, a):
+    """``S = R e^{-D}`` of (13) and ``P = R'(C) e^{-D}`` on arrays (4 Bessel calls).
+
+    ``R'`` is the C-derivative of (13), from ``I0' = I1``, ``K0' = -K1``,
+    ``I1'(z) = I0 - I1/z``, ``K1'(z) = -K0 - K1/z`` and ``dC*/dC = a``.
+    """
+    Cs = C * a
+    E2 = np.exp(-2.0 * (C - Cs))
+    i0, i1, k0, k1 = (f(np.stack((C, Cs))) for f in (i0e, i1e, k0e, k1e))
+    i0c, i0s, i1c, i1s = i0[0], i0[1], i1[0], i1[1]
+    k0c, k0s, k1c, k1s = k0[0], k0[1], k1[0], k1[1]
+    wc = Wg * Cs
+    dg = 0.4 * Dg
+    S = wc * (i0c * k1s + i1s * k0c * E2) + dg * (i0s * k0c * E2 - i0c * k0s)  # (13) / e^D
+    P = (wc * (i1c * k1s - a * i0c * k0s + E2 * (a * i0s * k0c - i1s * k1c))
+         + dg * (a * i0c * k1s - i1c * k0s + E2 * (a * i1s * k0c - i0s * k1c)))
+    return S, P
+
+
+def _scaled_relation_scalar(C, Wg, Dg, a):
+    """:func:`_scaled_relation` for one Python float (the single-point fast path)."""
+    Cs = C * a
+    E2 = math.exp(-2.0 * (C - Cs))
+    i0c, i0s, i1c, i1s = float(i0e(C)), float(i0e(Cs)), float(i1e(C)), float(i1e(Cs))
+    k0c, k0s, k1c, k1s = float(k0e(C)), float(k0e(Cs)), float(k1e(C)), float(k1e(Cs))
+    wc = Wg * Cs
+    dg = 0.4 * Dg
+    S = wc * (i0c * k1s + i1s * k0c * E2) + dg * (i0s * k0c * E2 - i0c * k0s)
+    P = (wc * (i1c * k1s - a * i0c * k0s + E2 * (a * i0s * k0c - i1s * k1c))
+         + dg * (a * i0c * k1s - i1c * k0s + E2 * (a * i1s * k0c - i0s * k1c)))
+    return S, P
+
+
+def _scaled_relation_only(C, Wg, Dg, a):
+    """``S = R e^{-D}`` alone (the scan needs no derivative): 6 Bessel values, 4 calls."""
+    Cs = C * a
+    E2 = np.exp(-2.0 * (C - Cs))
+    i0 = i0e(np.stack((C, Cs)))
+    k0 = k0e(np.stack((C, Cs)))
+    return (Wg * Cs * (i0[0] * k1e(Cs) + i1e(Cs) * k0[0] * E2)
+            + 0.4 * Dg * (i0[1] * k0[0] * E2 - i0[0] * k0[1]))
+
+
+def _inputs(C, eta, y_m):
+    C, eta, y_m = np.broadcast_arrays(*(np.asarray(v, float) for v in (C, eta, y_m)))
+    bad = ~((eta > 0) & np.isfinite(eta) & (y_m > 0) & (y_m < 1) & (C >= 0) & np.isfinite(C))
+    return C, eta, y_m, bad
+
+
+def log_ratio_of_c(C, eta, y_m):
+    r"""``ln|R(C)|`` and ``sign R(C)`` of (13), finite for any C > 0 (no overflow).
+
+    .. math:: \ln|R| = C (1 - e^{-5y_m/2}) + \ln|S(C)|
+
+    Parameters
+    ----------
+    C : float or ndarray -- constant C of the inner solution [1], > 0
+    eta : float or ndarray -- outer parameter eta [1], > 0
+    y_m : float or ndarray -- matching point y*_m [1], in (0, 1)
+
+    Returns
+    -------
+    log_abs : ndarray -- ln|R| [1] (-inf where R = 0; NaN for invalid input)
+    sign : ndarray -- sign of R (-1, 0, 1; NaN for invalid input)
+
+    References
+    ----------
+    Eq. (13) of the paper in MODEL.md's form; the log form is MODEL.md's remedy for
+    ratios down to -1e300.
+    """
+    C, eta, y_m, bad = _inputs(C, eta, y_m)
+    _, Wg, Dg = outer_factors(eta, y_m)
+    a, d1 = _decay(y_m)
+    with np.errstate(all="ignore"):
+        S, _ = _scaled_relation(C, Wg, Dg, a)
+        log_abs = np.log(np.abs(S)) + C * d1
+    return np.where(bad, np.nan, log_abs), np.where(bad, np.nan, np.sign(S))
+
+
+def ratio_of_c(C, eta, y_m):
+    r"""The ratio ``R = gamma_b / gamma_s'`` as a function of C, relation (13).
+
+    .. math::
+        R = W_g C^* [I_0(C) K_1(C^*) + I_1(C^*) K_0(C)]
+          + \tfrac{2}{5} D_g [I_0(C^*) K_0(C) - I_0(C) K_0(C^*)]
+
+    Parameters
+    ----------
+    C : float or ndarray -- constant C of the inner solution [1], >= 0 (C = 0 gives the
+        limit :func:`ratio_limit_small_c`)
+    eta : float or ndarray -- outer parameter eta of (10a) [1], > 0
+    y_m : float or ndarray -- matching point y*_m [1], in (0, 1)
+
+    Returns
+    -------
+    R : ndarray -- gamma_b / gamma_s' [1]; +-inf where ``|R|`` exceeds the float64 range
+        (C above about 790 at y_m = 0.9; use :func:`log_ratio_of_c` there); NaN for invalid
+        input (eta <= 0, y_m outside (0, 1), C < 0, NaN).
+
+    References
+    ----------
+    Eq. (13) of the paper; MODEL.md "Matching" (``Wg = -sin(x)/eta``,
+    ``Dg = cos x - sin x / x``, denominator 5 eta).  Evaluated as ``e^{D} S`` with scaled
+    Bessel functions.
+    """
+    C, eta, y_m, bad = _inputs(C, eta, y_m)
+    _, Wg, Dg = outer_factors(eta, y_m)
+    a, d1 = _decay(y_m)
+    with np.errstate(all="ignore"):
+        S = _scaled_relation_only(C, Wg, Dg, a)
+        R = S * np.exp(C * d1)
+    R = np.where(C == 0, Wg - y_m * Dg, R)  # the C -> 0 limit; K0(0) is infinite
+    return np.where(bad, np.nan, R)
+
+
+def ratio_limit_small_c(eta, y_m):
+    r"""Small-C limit of (13): ``R0 = Wg - y_m Dg``.
+
+    .. math:: R_0 = \lim_{C \to 0} R(C) = W_g - y_m D_g
+
+    (from ``C* I0(C) K1(C*) -> 1`` and ``K0(C) - K0(C*) -> -5 y_m/2``).  Ratios beyond it
+    (e.g. in (R0, 0) at eta = 3, y_m = 0.9, where R0 = -0.0717) have no real C where R(C)
+    is monotone; they need the oscillatory A < 0 inner solution (MODEL.md).
+
+    Parameters
+    ----------
+    eta : float or ndarray -- outer parameter eta [1], > 0
+    y_m : float or ndarray -- matching point y*_m [1], in (0, 1)
+
+    Returns
+    -------
+    R0 : ndarray -- [1]; NaN for invalid input
+
+    References
+    ----------
+    Eq. (13) of the paper; MODEL.md "Where float64 breaks", "R beyond the small-C limit".
+    """
+    eta, y_m = np.broadcast_arrays(np.asarray(eta, float), np.asarray(y_m, float))
+    _, Wg, Dg = outer_factors(eta, y_m)
+    bad = ~((eta > 0) & np.isfinite(eta) & (y_m > 0) & (y_m < 1))
+    return np.where(bad, np.nan, Wg - y_m * Dg)
+
+
+@dataclass(frozen=True)
+class CSolution:
+    """Result of :func:`solve_c`; every field has the broadcast shape S of the inputs.
+
+    Attributes
+    ----------
+    C : ndarray (S) -- the reported root (rule in :func:`solve_c`) [1]; NaN without one
+    roots : ndarray (S + (MAX_ROOTS,)) -- all roots found in C > 0, ascending, NaN-padded
+        (if more than MAX_ROOTS were found, the largest MAX_ROOTS)
+    n_roots : ndarray (S) of int -- number of roots found
+    status : ndarray (S) of int8 -- :class:`~granflow_cli.model.status.Status` code
+    sensitivity : ndarray (S) -- ``d ln C / d ln|R|`` at the reported root [1]
+    ratio_limit : ndarray (S) -- the small-C limit R0 = Wg - y_m Dg [1]
+    """
+
+    C: np.ndarray
+    roots: np.ndarray
+    n_roots: np.ndarray
+    status: np.ndarray
+    sensitivity: np.ndarray
+    ratio_limit: np.ndarray
+
+
+# Scan grid in C (per point): fixed small-C points where R(C) ~ R0, a dense log grid over
+# the range where R(C) has its structure, and a tail out to the asymptotic root estimates.
+_SMALL_C = np.array([1e-30, 1e-15, 1e-8, 1e-5, 1e-3])
+_MAIN = np.geomspace(1e-2, 1.0, 41)  # times C_main: 10 points per decade
+_N_TAIL = 14
+_CLUSTER = np.array([0.8, 0.9, 0.95, 1.0, 1.05, 1.1, 1.25])
+_C_CAP = 1e250
+_TAIL_T = np.linspace(0.0, 1.0, _N_TAIL)[1:]
+
+
+def _scan_grid(R, Wg, Dg, a, d1):
+    """Per-point grid (N, G) of C values, ascending."""
+    n = R.size
+    # R(C) changes on the scale of D = C (1 - a): stretch the dense part for small y_m.
+    c_main = 100.0 * np.maximum(1.0, 0.9 / d1)
+    with np.errstate(all="ignore"):
+        # Root for large |R|: ln|R| ~ D + ln(|Wg| sqrt(a C)/2) (MODEL.md: C ~ ln|R|/(1-a)).
+        c_r = 1.5 * (np.log1p(np.abs(R)) + 2.0 * np.abs(np.log(np.abs(Wg))) + 10.0) / d1
+        # Zero of S at large C (the steep crossing, and the roots that run to large C as
+        # eta L -> pi): Wg C* (1 + 3/(8C*)) ~ (2/5) Dg, from the large-argument Bessel series.
+        q = 0.4 * Dg / Wg
+        c_s = np.where(q > 0, (q - 0.375) / a, 0.0)
+    c_r = np.minimum(np.nan_to_num(c_r, nan=_C_CAP, posinf=_C_CAP), _C_CAP)
+    c_s = np.minimum(np.nan_to_num(c_s, nan=0.0, posinf=_C_CAP), _C_CAP)
+    c_hi = np.maximum(np.maximum(c_r, 1.3 * c_s), c_main)
+    t = np.linspace(0.0, 1.0, _N_TAIL)[1:]
+    tail = c_main[:, None] * (c_hi / c_main)[:, None] ** t
+    cluster = np.where(c_s[:, None] > 1.0, c_s[:, None] * _CLUSTER, c_main[:, None])
+    grid = np.concatenate((np.broadcast_to(_SMALL_C, (n, _SMALL_C.size)),
+                           c_main[:, None] * _MAIN, tail, cluster), axis=1)
+    return np.sort(grid, axis=1)
+
+
+def _residual(C, S, R, d1):
+    """Scaled residual ``F = S - R e^{-D} = e^{-D} (R(C) - R)``: finite for any R, C."""
+    return S - R * np.exp(-C * d1)
+
+
+def _fold_brackets(lo, hi, f_lo, f_mid, R, Wg, Dg, a, d1, rounds=6, m=8):
+    """Look for two roots hidden in (lo, hi) around a discrete extremum of F.
+
+    A near-tangent pair of roots (a ratio close to a maximum of R(C), e.g. a positive
+    ratio near the top of R(C) at eta = 9, y_m = 0.9) can fall between two scan points;
+    F then dips towards zero without changing sign at the grid.  The dip is narrowed by
+    sampling ``m`` interior points per round.  Returns arrays (owner, lo, hi, S_lo, S_hi,
+    F_lo) of the brackets found.
+    """
+    owner = np.arange(lo.size)
+    sigma = np.where(f_mid > 0, 1.0, -1.0)
+    found = []
+    t = np.linspace(0.0, 1.0, m + 2)
+    for _ in range(rounds):
+        if owner.size == 0:
+            break
+        cs = lo[:, None] * (hi / lo)[:, None] ** t  # log spacing, ends included
+        S = _scaled_relation_only(cs, Wg[owner, None], Dg[owner, None], a[owner, None])
+        F = _residual(cs, S, R[owner, None], d1[owner, None])
+        pos = F > 0
+        change = pos[:, :-1] != pos[:, 1:]
+        has = change.any(axis=1)
+        if has.any():
+            rows, cols = np.nonzero(change & has[:, None])
+            found.append((owner[rows], cs[rows, cols], cs[rows, cols + 1],
+                          S[rows, cols], S[rows, cols + 1], F[rows, cols]))
+        keep = ~has
+        owner, cs, F, sg = owner[keep], cs[keep], F[keep], sigma[keep]
+        lo, hi, sigma = lo[keep], hi[keep], sg
+        if owner.size == 0:
+            break
+        j = np.argmin(sg[:, None] * F[:, 1:-1], axis=1) + 1
+        r = np.arange(owner.size)
+        lo, hi = cs[r, j - 1], cs[r, j + 1]
+    if not found:
+        e = np.empty(0)
+        return np.empty(0, int), e, e, e, e, e
+    return tuple(np.concatenate(parts) for parts in zip(*found))
+
+
+def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
+    """Safeguarded Newton (rtsafe) for one bracket; returns (C, converged, S, P)."""
+    log_r = math.log(abs(R)) if use_log else 0.0
+    x = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
+    S = P = math.nan
+    for _ in range(_MAX_ITER):
+        S, P = _scaled_relation_scalar(x, Wg, Dg, a)
+        if use_log:  # g = ln|S| + D - ln|R|, g' = P / S
+            v, dv = math.log(abs(S)) + x * d1 - log_r, P / S
+        else:  # F = S - R e^{-D}, F' = P - (1 - a) F
+            v = S - R * math.exp(-x * d1)
+            dv = P - d1 * v
+        if v == 0.0:
+            return x, True, S, P
+        if (v > 0.0) == lo_pos:
+            lo = x
+        else:
+            hi = x
+        xn = x - v / dv if dv != 0.0 else math.nan
+        if not (lo < xn < hi):
+            xn = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
+        elif abs(xn - x) <= 4.0 * _EPS * x:
+            S, P = _scaled_relation_scalar(xn, Wg, Dg, a)
+            return xn, True, S, P
+        if hi - lo <= 4.0 * _EPS * hi:
+            S, P = _scaled_relation_scalar(xn, Wg, Dg, a)
+            return xn, True, S, P
+        x = xn
+    return x, False, S, P
+
+
+def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
+    """Vectorised safeguarded Newton over many brackets at once (the sweep path)."""
+    nb = lo.size
+    root = np.full(nb, np.nan)
+    conv = np.zeros(nb, bool)
+    with np.errstate(all="ignore"):
+        log_r = np.where(use_log, np.log(np.abs(R)), 0.0)
+    x = np.where(hi > 2.0 * lo, np.sqrt(lo * hi), 0.5 * (lo + hi))
+    act = np.arange(nb)
+    with np.errstate(all="ignore"):
+        for _ in range(_MAX_ITER):
+            if act.size == 0:
+                break
+            S, P = _scaled_relation(x, Wg[act], Dg[act], a[act])
+            ul = use_log[act]
+            F = S - R[act] * np.exp(-x * d1[act])
+            v = np.where(ul, np.log(np.abs(S)) + x * d1[act] - log_r[act], F)
+            dv = np.where(ul, P / S, P - d1[act] * F)
+            same = (v > 0) == lo_pos[act]
+            lo_a = np.where(same, x, lo[act])
+            hi_a = np.where(same, hi[act], x)
+            lo[act], hi[act] = lo_a, hi_a
+            xn = x - v / dv
+            newton_ok = (xn > lo_a) & (xn < hi_a)
+            mid = np.where(hi_a > 2.0 * lo_a, np.sqrt(lo_a * hi_a), 0.5 * (lo_a + hi_a))
+            done = ((v == 0) | (newton_ok & (np.abs(xn - x) <= 4.0 * _EPS * x))
+                    | (hi_a - lo_a <= 4.0 * _EPS * hi_a))
+            xn = np.where(newton_ok, xn, mid)
+            xn = np.where(v == 0, x, xn)
+            root[act[done]] = xn[done]
+            conv[act[done]] = True
+            act, x = act[~done], xn[~done]
+    S, P = _scaled_relation(np.where(conv, root, 1.0), Wg, Dg, a)
+    return root, conv, S, P
+
+
+def _solve_valid(eta, y_m, R):
+    """All roots and the reported one for N valid points (1-D arrays)."""
+    n = R.size
+    _, Wg, Dg = outer_factors(eta, y_m)
+    a, d1 = _decay(y_m)
+    grid = _scan_grid(R, Wg, Dg, a, d1)
+    with np.errstate(all="ignore"):
+        Sg = _scaled_relation_only(grid, Wg[:, None], Dg[:, None], a[:, None])
+        Fg = _residual(grid, Sg, R[:, None], d1[:, None])
+    pos = Fg > 0
+    rows, cols = np.nonzero(pos[:, :-1] != pos[:, 1:])
+    owner = [rows]
+    lo, hi = [grid[rows, cols]], [grid[rows, cols + 1]]
+    s_lo, s_hi, f_lo = [Sg[rows, cols]], [Sg[rows, cols + 1]], [Fg[rows, cols]]
+    # Discrete extrema of F towards zero without a sign change: possible hidden root pairs.
+    same = (pos[:, :-2] == pos[:, 1:-1]) & (pos[:, 1:-1] == pos[:, 2:])
+    sig = np.where(pos[:, 1:-1], 1.0, -1.0)
+    dip = same & (sig * Fg[:, 1:-1] < sig * Fg[:, :-2]) & (sig * Fg[:, 1:-1] < sig * Fg[:, 2:])
+    if dip.any():
+        dr, dc = np.nonzero(dip)
+        with np.errstate(all="ignore"):
+            fo, flo, fhi, fslo, fshi, fflo = _fold_brackets(
+                grid[dr, dc], grid[dr, dc + 2], Fg[dr, dc], Fg[dr, dc + 1], R[dr],
+                Wg[dr], Dg[dr], a[dr], d1[dr])
+        owner.append(dr[fo])
+        lo.append(flo), hi.append(fhi), s_lo.append(fslo), s_hi.append(fshi), f_lo.append(fflo)
+    owner, lo, hi, s_lo, s_hi, f_lo = (np.concatenate(v) for v in
+                                       (owner, lo, hi, s_lo, s_hi, f_lo))
+    Rb = R[owner]
+    # Log form where R(C) keeps the sign of R across the bracket (large |R|: Newton on
+    # ln|R(C)| - ln|R| is nearly linear in C); the scaled residual elsewhere (steep
+    # crossings through R = 0, where ln|R(C)| has a singularity).
+    sr = np.sign(Rb)
+    use_log = (np.sign(s_lo) == sr) & (np.sign(s_hi) == sr) & (sr != 0)
+    lo_pos = np.where(use_log, (f_lo > 0) == (Rb > 0), f_lo > 0)
+    args = (Rb, Wg[owner], Dg[owner], a[owner], d1[owner])
+    if owner.size <= 8:  # few brackets: scalar iterations beat numpy call overhead
+        out = [_newton_bracketed_scalar(float(lo[i]), float(hi[i]), bool(lo_pos[i]),
+                                        bool(use_log[i]), *(float(v[i]) for v in args))
+               for i in range(owner.size)]
+        root = np.array([o[0] for o in out])
+        conv = np.array([o[1] for o in out], bool)
+        S = np.array([o[2] for o in out])
+        P = np.array([o[3] for o in out])
+    else:
+        root, conv, S, P = _newton_bracketed(lo.copy(), hi.copy(), lo_pos, use_log, *args)
+    with np.errstate(all="ignore"):
+        kappa = S / (root * P)  # d ln C / d ln|R| = R / (C R'), R = e^D S, R' = e^D P
+        # The ratio the float64 root reproduces: |dR| = eps C |R'|, relative to |R| + |R0|.
+        r0 = (Wg - y_m * Dg)[owner]
+        # (in logs: e^D alone overflows for |R| near 1e300)
+        backward = np.exp(np.log(_EPS * root * np.abs(P)) + root * d1[owner]
+                          - np.log(np.abs(Rb) + np.abs(r0)))
+    return owner, root, conv, kappa, backward, n
+
+
+def _outer_factors_scalar(eta, y_m):
+    """:func:`~granflow_cli.model.special.outer_factors` for Python floats."""
+    L = 1.0 - y_m
+    x = eta * L
+    Wg = -math.sin(x) / eta
+    if x < DG_SERIES_BELOW:  # y_m -> 1: the direct difference cancels
+        z = x * x
+        Dg = _DG_COEFFS[-1]
+        for coeff in _DG_COEFFS[-2::-1]:
+            Dg = Dg * z + coeff
+        Dg *= z
+    else:
+        Dg = math.cos(x) - math.sin(x) / x
+    return Wg, Dg
+
+
+def _solve_one(eta, y_m, R):
+    """:func:`_solve_valid` for one point, with Python floats where numpy overhead dominates.
+
+    Returns lists (roots ascending, converged, kappa, backward) and R0.
+    """
+    Wg, Dg = _outer_factors_scalar(eta, y_m)
+    a = math.exp(-2.5 * y_m)
+    d1 = -math.expm1(-2.5 * y_m)
+    r0 = Wg - y_m * Dg
+    # The grid of _scan_grid, built with floats.
+    c_main = 100.0 * max(1.0, 0.9 / d1)
+    c_r = _C_CAP if Wg == 0.0 else min(
+        _C_CAP, 1.5 * (math.log1p(abs(R)) + 2.0 * abs(math.log(abs(Wg))) + 10.0) / d1)
+    q = 0.4 * Dg / Wg if Wg != 0.0 else -1.0
+    c_s = min(_C_CAP, (q - 0.375) / a) if q > 0 else 0.0
+    c_hi = max(c_r, 1.3 * c_s, c_main)
+    grid = np.concatenate((_SMALL_C, c_main * _MAIN, c_main * (c_hi / c_main) ** _TAIL_T,
+                           (c_s if c_s > 1.0 else c_main) * _CLUSTER))
+    grid.sort()
+    n = grid.size
+    z = np.concatenate((grid, grid * a))
+    with np.errstate(all="ignore"):
+        i0, k0 = i0e(z), k0e(z)
+        Cs = z[n:]
+        ED = np.exp(-d1 * grid)  # e^{-D}; its square may underflow harmlessly
+        E2 = ED * ED
+        Sg = (Wg * Cs * (i0[:n] * k1e(Cs) + i1e(Cs) * k0[:n] * E2)
+              + 0.4 * Dg * (i0[n:] * k0[:n] * E2 - i0[:n] * k0[n:]))
+        Fg = Sg - R * ED
+    pos = Fg > 0
+    ks = np.flatnonzero(pos[:-1] != pos[1:]).tolist()
+    gl, sl, fl = grid.tolist(), Sg.tolist(), Fg.tolist()
+    brackets = [(gl[k], gl[k + 1], sl[k], sl[k + 1], fl[k]) for k in ks]
+    sig = np.where(pos[1:-1], 1.0, -1.0)
+    dip = ((pos[:-2] == pos[1:-1]) & (pos[1:-1] == pos[2:])
+           & (sig * Fg[1:-1] < sig * Fg[:-2]) & (sig * Fg[1:-1] < sig * Fg[2:]))
+    if dip.any():
+        dc = np.flatnonzero(dip)
+        one = np.ones(dc.size)
+        with np.errstate(all="ignore"):
+            _, flo, fhi, fslo, fshi, fflo = _fold_brackets(
+                grid[dc], grid[dc + 2], Fg[dc], Fg[dc + 1], R * one, Wg * one, Dg * one,
+                a * one, d1 * one)
+        brackets += list(zip(*(v.tolist() for v in (flo, fhi, fslo, fshi, fflo))))
+    out = []
+    sr = (R > 0) - (R < 0)
+    for lo, hi, slo, shi, flo in brackets:
+        use_log = sr != 0 and ((slo > 0) - (slo < 0)) == sr and ((shi > 0) - (shi < 0)) == sr
+        lo_pos = ((flo > 0) == (R > 0)) if use_log else bool(flo > 0)
+        C, conv, S, P = _newton_bracketed_scalar(float(lo), float(hi), lo_pos, use_log,
+                                                 R, Wg, Dg, a, d1)
+        if not conv:
+            kappa, backward = math.nan, math.nan
+        elif P == 0.0:  # a fold of R(C): C infinitely sensitive
+            kappa, backward = math.inf, 0.0
+        else:
+            kappa = S / (C * P)
+            expo = math.log(_EPS * C * abs(P)) + C * d1 - math.log(abs(R) + abs(r0))
+            backward = math.exp(min(expo, 700.0))
+        out.append((C, conv, kappa, backward))
+    out.sort()
+    return out, r0
+
+
+def solve_c(eta, y_m, ratio):
+    r"""Every root C > 0 of the relation (13) ``R(C) = ratio``, vectorised.
+
+    Method: for each point, the scaled residual ``F(C) = e^{-D}(R(C) - ratio)`` is scanned
+    on a log grid of about 70 values of C (dense from 1e-2 to 100 and out to the larger of
+    the asymptotic root ``C ~ (ln|R| + ...)/(1 - e^{-5 y_m/2})`` and the large-C zero of
+    ``S``, ``C* ~ (2/5) Dg/Wg``, which is where the roots go as ``eta L -> pi``).  Each sign
+    change is refined by safeguarded Newton (bisection fallback) on ``ln|R(C)| - ln|ratio|``
+    where R(C) keeps the sign of the ratio across the bracket, on ``F`` otherwise.  A
+    discrete extremum of F towards zero is searched for a hidden pair of roots.
+
+    Root reported in ``C``: the **largest** root.  For ``eta L < pi``, ``Wg < 0`` and
+    ``R -> -inf`` as ``C -> inf``; the largest root is the one on the branch that reaches
+    the Bagnold limit ``R -> -inf`` of the paper, and it moves continuously with the ratio
+    along that branch (the other root, for a ratio between R0 and the maximum of R(C),
+    lies on the branch that starts at R0 as C -> 0).  The same rule is applied for
+    ``eta L >= pi``; all roots are in ``roots``.
+
+    Parameters
+    ----------
+    eta : float or ndarray -- outer parameter eta of (10a) [1], > 0
+    y_m : float or ndarray -- matching point y*_m [1], in (0, 1)
+    ratio : float or ndarray -- R = gamma_b / gamma_s' [1], finite
+
+    Returns
+    -------
+    CSolution -- arrays of the broadcast shape S of the inputs.  ``status``:
+
+        * ``VALID``;
+        * ``VALID_ILL_CONDITIONED``: ``|sensitivity| > SENSITIVITY_LIMIT`` (about 4.5e7:
+          C has fewer than 8 digits given the ratio to float64 precision; near R0 and near
+          folds of R(C)), or the float64 C reproduces the ratio only to
+          ``eps C |R'(C)| > 1e-8 (|ratio| + |R0|)`` (the steep crossings of MODEL.md, e.g.
+          eta = 12, y_m = 0.85 at C = 27.77, where ``|sensitivity|`` is about 1e-9 and c1
+          cannot be recovered from C alone);
+        * ``NO_ROOT``: no C > 0 solves (13) (ratio beyond R0 on a monotone R(C); the
+          oscillatory A < 0 branch is not solved), or the ratio is not finite; C is NaN and
+          ``ratio_limit`` holds R0;
+        * ``ROOT_NOT_CONVERGED``: the refinement of the reported root failed (C is NaN);
+        * ``Y_M_OUT_OF_RANGE`` (y_m <= 0 or NaN), ``NO_COMPRESSIBLE_SOLUTION`` (y_m >= 1),
+          ``ETA_UNDEFINED`` (eta <= 0 or not finite): C and ratio_limit NaN.
+
+    References
+    ----------
+    Eq. (13) of the paper in MODEL.md's form; MODEL.md "Where float64 breaks".
+    """
+    if np.ndim(eta) == 0 and np.ndim(y_m) == 0 and np.ndim(ratio) == 0:
+        single = _solve_c_scalar(float(eta), float(y_m), float(ratio))
+        if single is not None:
+            return single
+    eta, y_m, ratio = np.broadcast_arrays(*(np.asarray(v, float) for v in (eta, y_m, ratio)))
+    shape = eta.shape
+    eta, y_m, ratio = eta.ravel(), y_m.ravel(), ratio.ravel()
+    n = eta.size
+    status = np.full(n, Status.VALID, np.int8)
+    ok_y = (y_m > 0) & (y_m < 1)
+    status[~(y_m > 0)] = Status.Y_M_OUT_OF_RANGE
+    status[y_m >= 1] = Status.NO_COMPRESSIBLE_SOLUTION
+    ok_eta = np.isfinite(eta) & (eta > 0)
+    status[ok_y & ~ok_eta] = Status.ETA_UNDEFINED
+    ok_geom = ok_y & ok_eta
+    status[ok_geom & ~np.isfinite(ratio)] = Status.NO_ROOT
+    valid = ok_geom & np.isfinite(ratio)
+    ratio_limit = ratio_limit_small_c(np.where(ok_geom, eta, 1.0), np.where(ok_geom, y_m, 0.5))
+    ratio_limit = np.where(ok_geom, ratio_limit, np.nan)
+
+    C = np.full(n, np.nan)
+    roots = np.full((n, MAX_ROOTS), np.nan)
+    n_roots = np.zeros(n, np.int64)
+    sensitivity = np.full(n, np.nan)
+    idx = np.flatnonzero(valid)
+    if idx.size:
+        owner, root, conv, kappa, backward, _ = _solve_valid(eta[idx], y_m[idx], ratio[idx])
+        # Sort brackets by (point, root) so that the last of each point is its largest root.
+        order = np.lexsort((root, owner))
+        owner, root, conv, kappa, backward = (v[order] for v in
+                                              (owner, root, conv, kappa, backward))
+        counts = np.bincount(owner, minlength=idx.size)
+        n_roots[idx] = counts
+        start = np.cumsum(counts) - counts
+        rank_from_end = counts[owner] - 1 - (np.arange(owner.size) - start[owner])
+        keep = rank_from_end < MAX_ROOTS
+        slot = MAX_ROOTS - 1 - rank_from_end[keep]
+        # Ascending and left-aligned: shift so that a point's smallest kept root is slot 0.
+        slot = slot - (MAX_ROOTS - np.minimum(counts, MAX_ROOTS))[owner[keep]]
+        block = np.full((idx.size, MAX_ROOTS), np.nan)
+        block[owner[keep], slot] = np.where(conv[keep], root[keep], np.nan)
+        roots[idx] = block
+        has = counts > 0
+        last = (start + counts - 1)[has]
+        pts = idx[has]
+        ok = conv[last]
+        C[pts] = np.where(ok, root[last], np.nan)
+        sensitivity[pts] = np.where(ok, kappa[last], np.nan)
+        ill = (np.abs(kappa[last]) > SENSITIVITY_LIMIT) | (backward[last] > 1e-8)
+        status[pts] = np.where(ok, np.where(ill, Status.VALID_ILL_CONDITIONED, Status.VALID),
+                               Status.ROOT_NOT_CONVERGED)
+        status[idx[~has]] = Status.NO_ROOT
+    return CSolution(C=C.reshape(shape), roots=roots.reshape(shape + (MAX_ROOTS,)),
+                     n_roots=n_roots.reshape(shape), status=status.reshape(shape),
+                     sensitivity=sensitivity.reshape(shape),
+                     ratio_limit=ratio_limit.reshape(shape))
+
+
+def _solve_c_scalar(eta, y_m, ratio):
+    """One valid point (0-d inputs): the low-overhead path of :func:`solve_c`.
+
+    Returns None for invalid input, which the array path then classifies.
+    """
+    if not (0.0 < y_m < 1.0 and 0.0 < eta < math.inf and math.isfinite(ratio)):
+        return None
+    out, r0 = _solve_one(eta, y_m, ratio)
+    roots = np.full(MAX_ROOTS, np.nan)
+    kept = out[-MAX_ROOTS:]
+    roots[:len(kept)] = [c if ok else np.nan for c, ok, _, _ in kept]
+    if not out:
+        C, kappa, status = np.nan, np.nan, Status.NO_ROOT
+    else:
+        C, ok, kappa, backward = out[-1]
+        if not ok:
+            C, kappa, status = np.nan, np.nan, Status.ROOT_NOT_CONVERGED
+        elif abs(kappa) > SENSITIVITY_LIMIT or backward > 1e-8:
+            status = Status.VALID_ILL_CONDITIONED
+        else:
+            status = Status.VALID
+    return CSolution(C=np.array(C), roots=roots, n_roots=np.array(len(out)),
+                     status=np.array(status, np.int8), sensitivity=np.array(kappa),
+                     ratio_limit=np.array(r0))

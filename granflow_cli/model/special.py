@@ -1,0 +1,89 @@
+"""Small numerical helpers for (13) and (12): outer factors with their small-x series,
+exponentially scaled Bessel products.
+
+Nothing here is a physics formula on its own; :mod:`.ratio` and :mod:`.velocity` use these
+to evaluate the relation (13) and the profile (12) without overflow (C > 700) and without
+cancellation (y_m -> 1), the hard cases of MODEL.md.
+"""
+
+import numpy as np
+from scipy.special import i0e, i1e, k0e, k1e
+
+#: Below this |x| = eta L, ``cos x - sin x / x`` is taken from its series (hard case y_m -> 1:
+#: at x = 1e-8 the direct form returns pure rounding noise).
+DG_SERIES_BELOW = 0.75
+
+# Series of Dg(x) = cos x - sin x / x = sum_{n>=1} (-1)^n 2n x^{2n} / (2n+1)!, in z = x^2;
+# at |x| < 0.75 the first omitted term (n = 10) is below 1e-18 relative.
+_DG_COEFFS = tuple((-1.0) ** n * 2.0 * n / float(np.prod(np.arange(1, 2 * n + 2, dtype=float)))
+                   for n in range(1, 10))
+
+
+def dg_factor(x):
+    r"""The shear-work factor of the matching, ``Dg = cos x - sin x / x``.
+
+    .. math:: D_g(x) = \cos x - \frac{\sin x}{x}
+              = -\frac{x^2}{3} + \frac{x^4}{30} - \frac{x^6}{840} + \dots
+
+    Parameters
+    ----------
+    x : float or ndarray -- eta (1 - y_m) [1], > 0
+
+    Returns
+    -------
+    Dg : ndarray -- [1]; the series is used for |x| < :data:`DG_SERIES_BELOW`, because the
+        direct difference cancels catastrophically as y_m -> 1 (MODEL.md, hard case
+        ``y_m -> 1``).
+
+    References
+    ----------
+    MODEL.md, "Matching" (the ``u_o'(y_m)/L + u_o''(y_m)`` of (11), divided by gamma_s').
+    """
+    x = np.asarray(x, float)
+    z = x * x
+    series = _DG_COEFFS[-1]
+    for coeff in _DG_COEFFS[-2::-1]:  # Horner in z
+        series = series * z + coeff
+    series = series * z
+    with np.errstate(divide="ignore", invalid="ignore"):
+        direct = np.cos(x) - np.sin(x) / x
+    return np.where(np.abs(x) < DG_SERIES_BELOW, series, direct)
+
+
+def outer_factors(eta, y_m):
+    r"""``x = eta L``, ``Wg = -sin(x)/eta`` and ``Dg = cos x - sin x / x`` of the matching.
+
+    .. math:: L = 1 - y_m, \quad x = \eta L, \quad W_g = -\frac{\sin x}{\eta}
+              = -L\,\mathrm{sinc}(x), \quad D_g = \cos x - \frac{\sin x}{x}
+
+    ``gamma_s' Wg`` is ``u_o'(y_m)`` and ``gamma_s' Dg`` is ``u_o'(y_m)/L + u_o''(y_m)``,
+    the right-hand sides of the two matching conditions.
+
+    Parameters
+    ----------
+    eta : float or ndarray -- outer parameter eta of (10a) [1]
+    y_m : float or ndarray -- matching point y*_m [1]
+
+    Returns
+    -------
+    x, Wg, Dg : ndarray -- [1]
+
+    References
+    ----------
+    MODEL.md, "Matching"; (12b) as corrected there.
+    """
+    eta = np.asarray(eta, float)
+    L = 1.0 - np.asarray(y_m, float)  # exact in float64 for y_m near 1 (Sterbenz)
+    x = eta * L
+    # -L sin(x)/x would need a 0/0 guard; sin(x)/eta has no cancellation at small x.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        Wg = -np.sin(x) / eta
+    return x, Wg, dg_factor(x)
+
+
+def scaled_bessels(z):
+    """``i0e, i1e, k0e, k1e`` of ``z`` (one call each): ``I_n(z) = i_ne(z) e^{z}``,
+    ``K_n(z) = k_ne(z) e^{-z}``.  Finite for all z > 0, so products like ``I0(C) K1(C*)``
+    can be formed as ``i0e(C) k1e(C*) e^{C - C*}`` with the exponent kept apart.
+    """
+    return i0e(z), i1e(z), k0e(z), k1e(z)
