@@ -33,14 +33,32 @@ from .status import Status
 MAX_ROOTS = 4
 
 #: Points are flagged ``VALID_ILL_CONDITIONED`` when either C (given the ratio to float64
-#: precision) or the ratio reproduced by the float64 C has fewer than this many digits.
-ILL_CONDITIONED_DIGITS = 8
+#: precision) or the ratio reproduced by the float64 C is estimated to have a relative
+#: error above this (fewer than ~8 digits); see :func:`_conditioning`.
+ILL_CONDITIONED_ERROR = 1e-8
 
 _EPS = np.finfo(float).eps
-#: |d ln C / d ln|R|| above this: C has fewer than ILL_CONDITIONED_DIGITS digits.
-SENSITIVITY_LIMIT = 10.0 ** -ILL_CONDITIONED_DIGITS / _EPS  # about 4.5e7
 
 _MAX_ITER = 200
+
+
+def _conditioning(C, S, P, T, r0, d1):
+    """(kappa, forward, backward) at a root; arrays or floats.
+
+    ``kappa = d ln C / d ln|R| = S / (C P)``.  With the relative size of the rounding
+    error of the evaluated R, ``noise = eps T / (|S| + |R0| e^{-D})`` (T: magnitudes of the
+    four products; the ratio's natural scale |R| + |R0| keeps R = 0 meaningful):
+    ``forward = |kappa| (eps + noise)``, the relative error of C;
+    ``backward = eps C |P| / (|S| + |R0| e^{-D}) + noise``, the relative error to which the
+    float64 C reproduces the ratio (large at the steep crossings).
+    """
+    with np.errstate(all="ignore"):
+        denom = np.abs(S) + np.abs(r0) * np.exp(-C * d1)
+        noise = _EPS * T / denom
+        kappa = S / (C * P)
+        forward = np.abs(kappa) * (_EPS + noise)
+        backward = _EPS * C * np.abs(P) / denom + noise
+    return kappa, forward, backward
 
 
 def _decay(y_m):
@@ -49,7 +67,8 @@ def _decay(y_m):
 
 
 def _scaled_relation(C, Wg, Dg, a):
-    """``S = R e^{-D}`` of (13) and ``P = R'(C) e^{-D}`` on arrays (4 Bessel calls).
+    """``S = R e^{-D}`` of (13), ``P = R'(C) e^{-D}`` and ``T``, the sum of the magnitudes
+    of the four products of S (the scale of its rounding error), on arrays (4 Bessel calls).
 
     ``R'`` is the C-derivative of (13), from ``I0' = I1``, ``K0' = -K1``,
     ``I1'(z) = I0 - I1/z``, ``K1'(z) = -K0 - K1/z`` and ``dC*/dC = a``.
@@ -64,7 +83,8 @@ def _scaled_relation(C, Wg, Dg, a):
     S = wc * (i0c * k1s + i1s * k0c * E2) + dg * (i0s * k0c * E2 - i0c * k0s)  # (13) / e^D
     P = (wc * (i1c * k1s - a * i0c * k0s + E2 * (a * i0s * k0c - i1s * k1c))
          + dg * (a * i0c * k1s - i1c * k0s + E2 * (a * i1s * k0c - i0s * k1c)))
-    return S, P
+    T = np.abs(wc) * (i0c * k1s + i1s * k0c * E2) + np.abs(dg) * (i0s * k0c * E2 + i0c * k0s)
+    return S, P, T
 
 
 def _scaled_relation_scalar(C, Wg, Dg, a):
@@ -78,7 +98,8 @@ def _scaled_relation_scalar(C, Wg, Dg, a):
     S = wc * (i0c * k1s + i1s * k0c * E2) + dg * (i0s * k0c * E2 - i0c * k0s)
     P = (wc * (i1c * k1s - a * i0c * k0s + E2 * (a * i0s * k0c - i1s * k1c))
          + dg * (a * i0c * k1s - i1c * k0s + E2 * (a * i1s * k0c - i0s * k1c)))
-    return S, P
+    T = abs(wc) * (i0c * k1s + i1s * k0c * E2) + abs(dg) * (i0s * k0c * E2 + i0c * k0s)
+    return S, P, T
 
 
 def _scaled_relation_only(C, Wg, Dg, a):
@@ -122,7 +143,7 @@ def log_ratio_of_c(C, eta, y_m):
     _, Wg, Dg = outer_factors(eta, y_m)
     a, d1 = _decay(y_m)
     with np.errstate(all="ignore"):
-        S, _ = _scaled_relation(C, Wg, Dg, a)
+        S, _, _ = _scaled_relation(C, Wg, Dg, a)
         log_abs = np.log(np.abs(S)) + C * d1
     return np.where(bad, np.nan, log_abs), np.where(bad, np.nan, np.sign(S))
 
@@ -293,19 +314,19 @@ def _fold_brackets(lo, hi, f_lo, f_mid, R, Wg, Dg, a, d1, rounds=6, m=8):
 
 
 def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
-    """Safeguarded Newton (rtsafe) for one bracket; returns (C, converged, S, P)."""
+    """Safeguarded Newton (rtsafe) for one bracket; returns (C, converged, S, P, T)."""
     log_r = math.log(abs(R)) if use_log else 0.0
     x = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
-    S = P = math.nan
+    S = P = T = math.nan
     for _ in range(_MAX_ITER):
-        S, P = _scaled_relation_scalar(x, Wg, Dg, a)
+        S, P, T = _scaled_relation_scalar(x, Wg, Dg, a)
         if use_log:  # g = ln|S| + D - ln|R|, g' = P / S
             v, dv = math.log(abs(S)) + x * d1 - log_r, P / S
         else:  # F = S - R e^{-D}, F' = P - (1 - a) F
             v = S - R * math.exp(-x * d1)
             dv = P - d1 * v
         if v == 0.0:
-            return x, True, S, P
+            return x, True, S, P, T
         if (v > 0.0) == lo_pos:
             lo = x
         else:
@@ -314,13 +335,11 @@ def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
         if not (lo < xn < hi):
             xn = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
         elif abs(xn - x) <= 4.0 * _EPS * x:
-            S, P = _scaled_relation_scalar(xn, Wg, Dg, a)
-            return xn, True, S, P
+            return (xn, True) + _scaled_relation_scalar(xn, Wg, Dg, a)
         if hi - lo <= 4.0 * _EPS * hi:
-            S, P = _scaled_relation_scalar(xn, Wg, Dg, a)
-            return xn, True, S, P
+            return (xn, True) + _scaled_relation_scalar(xn, Wg, Dg, a)
         x = xn
-    return x, False, S, P
+    return x, False, S, P, T
 
 
 def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
@@ -336,7 +355,7 @@ def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
         for _ in range(_MAX_ITER):
             if act.size == 0:
                 break
-            S, P = _scaled_relation(x, Wg[act], Dg[act], a[act])
+            S, P, _ = _scaled_relation(x, Wg[act], Dg[act], a[act])
             ul = use_log[act]
             F = S - R[act] * np.exp(-x * d1[act])
             v = np.where(ul, np.log(np.abs(S)) + x * d1[act] - log_r[act], F)
@@ -355,8 +374,8 @@ def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
             root[act[done]] = xn[done]
             conv[act[done]] = True
             act, x = act[~done], xn[~done]
-    S, P = _scaled_relation(np.where(conv, root, 1.0), Wg, Dg, a)
-    return root, conv, S, P
+    S, P, T = _scaled_relation(np.where(conv, root, 1.0), Wg, Dg, a)
+    return root, conv, S, P, T
 
 
 def _solve_valid(eta, y_m, R):
@@ -395,24 +414,9 @@ def _solve_valid(eta, y_m, R):
     use_log = (np.sign(s_lo) == sr) & (np.sign(s_hi) == sr) & (sr != 0)
     lo_pos = np.where(use_log, (f_lo > 0) == (Rb > 0), f_lo > 0)
     args = (Rb, Wg[owner], Dg[owner], a[owner], d1[owner])
-    if owner.size <= 8:  # few brackets: scalar iterations beat numpy call overhead
-        out = [_newton_bracketed_scalar(float(lo[i]), float(hi[i]), bool(lo_pos[i]),
-                                        bool(use_log[i]), *(float(v[i]) for v in args))
-               for i in range(owner.size)]
-        root = np.array([o[0] for o in out])
-        conv = np.array([o[1] for o in out], bool)
-        S = np.array([o[2] for o in out])
-        P = np.array([o[3] for o in out])
-    else:
-        root, conv, S, P = _newton_bracketed(lo.copy(), hi.copy(), lo_pos, use_log, *args)
-    with np.errstate(all="ignore"):
-        kappa = S / (root * P)  # d ln C / d ln|R| = R / (C R'), R = e^D S, R' = e^D P
-        # The ratio the float64 root reproduces: |dR| = eps C |R'|, relative to |R| + |R0|.
-        r0 = (Wg - y_m * Dg)[owner]
-        # (in logs: e^D alone overflows for |R| near 1e300)
-        backward = np.exp(np.log(_EPS * root * np.abs(P)) + root * d1[owner]
-                          - np.log(np.abs(Rb) + np.abs(r0)))
-    return owner, root, conv, kappa, backward, n
+    root, conv, S, P, T = _newton_bracketed(lo.copy(), hi.copy(), lo_pos, use_log, *args)
+    kappa, forward, backward = _conditioning(root, S, P, T, (Wg - y_m * Dg)[owner], d1[owner])
+    return owner, root, conv, kappa, np.fmax(forward, backward), n
 
 
 def _outer_factors_scalar(eta, y_m):
@@ -480,16 +484,10 @@ def _solve_one(eta, y_m, R):
     for lo, hi, slo, shi, flo in brackets:
         use_log = sr != 0 and ((slo > 0) - (slo < 0)) == sr and ((shi > 0) - (shi < 0)) == sr
         lo_pos = ((flo > 0) == (R > 0)) if use_log else bool(flo > 0)
-        C, conv, S, P = _newton_bracketed_scalar(float(lo), float(hi), lo_pos, use_log,
-                                                 R, Wg, Dg, a, d1)
-        if not conv:
-            kappa, backward = math.nan, math.nan
-        elif P == 0.0:  # a fold of R(C): C infinitely sensitive
-            kappa, backward = math.inf, 0.0
-        else:
-            kappa = S / (C * P)
-            expo = math.log(_EPS * C * abs(P)) + C * d1 - math.log(abs(R) + abs(r0))
-            backward = math.exp(min(expo, 700.0))
+        C, conv, S, P, T = _newton_bracketed_scalar(float(lo), float(hi), lo_pos, use_log,
+                                                    R, Wg, Dg, a, d1)
+        kappa, forward, backward = _conditioning(C, S, P, T, r0, d1)
+        kappa, backward = float(kappa), float(max(forward, backward))
         out.append((C, conv, kappa, backward))
     out.sort()
     return out, r0
@@ -524,12 +522,15 @@ def solve_c(eta, y_m, ratio):
     CSolution -- arrays of the broadcast shape S of the inputs.  ``status``:
 
         * ``VALID``;
-        * ``VALID_ILL_CONDITIONED``: ``|sensitivity| > SENSITIVITY_LIMIT`` (about 4.5e7:
-          C has fewer than 8 digits given the ratio to float64 precision; near R0 and near
-          folds of R(C)), or the float64 C reproduces the ratio only to
-          ``eps C |R'(C)| > 1e-8 (|ratio| + |R0|)`` (the steep crossings of MODEL.md, e.g.
-          eta = 12, y_m = 0.85 at C = 27.77, where ``|sensitivity|`` is about 1e-9 and c1
-          cannot be recovered from C alone);
+        * ``VALID_ILL_CONDITIONED``: the estimated relative error of C, or of the ratio
+          that the float64 C reproduces, exceeds ``ILL_CONDITIONED_ERROR = 1e-8`` (fewer
+          than ~8 digits).  With ``noise = eps T / (|R| + |R0|)`` the rounding error of the
+          evaluated R (T: magnitudes of its four products), C's error is
+          ``|sensitivity| (eps + noise)`` (large near R0 and near folds of R(C)) and the
+          ratio's is ``eps C |R'(C)| / (|R| + |R0|) + noise`` (large at the steep crossings
+          of MODEL.md, e.g. eta 12, y_m 0.85 at C = 27.77, where ``|sensitivity|`` is only
+          ~1e-9: C is well determined but does not carry c1, so pass ``ratio`` on to
+          :func:`~granflow_cli.model.velocity.u_profile` there);
         * ``NO_ROOT``: no C > 0 solves (13) (ratio beyond R0 on a monotone R(C); the
           oscillatory A < 0 branch is not solved), or the ratio is not finite; C is NaN and
           ``ratio_limit`` holds R0;
@@ -589,7 +590,7 @@ def solve_c(eta, y_m, ratio):
         ok = conv[last]
         C[pts] = np.where(ok, root[last], np.nan)
         sensitivity[pts] = np.where(ok, kappa[last], np.nan)
-        ill = (np.abs(kappa[last]) > SENSITIVITY_LIMIT) | (backward[last] > 1e-8)
+        ill = ~(backward[last] <= ILL_CONDITIONED_ERROR)
         status[pts] = np.where(ok, np.where(ill, Status.VALID_ILL_CONDITIONED, Status.VALID),
                                Status.ROOT_NOT_CONVERGED)
         status[idx[~has]] = Status.NO_ROOT
@@ -616,7 +617,7 @@ def _solve_c_scalar(eta, y_m, ratio):
         C, ok, kappa, backward = out[-1]
         if not ok:
             C, kappa, status = np.nan, np.nan, Status.ROOT_NOT_CONVERGED
-        elif abs(kappa) > SENSITIVITY_LIMIT or backward > 1e-8:
+        elif not backward <= ILL_CONDITIONED_ERROR:
             status = Status.VALID_ILL_CONDITIONED
         else:
             status = Status.VALID

@@ -14,9 +14,9 @@ panel) on the Bessel form, with panels sized to the local scale ``1/(2.5 s + 5)`
 integrand, and barycentric interpolation of the cumulative integral to the requested y.
 ``scipy.special.it2i0k0`` is not used: it is wrong above arguments of about 12-15 (MODEL.md).
 
-Scaling: ``c1 = gamma_s' e^{-C*} a1`` and ``c2 = gamma_s' e^{C*} a2`` are carried through
-``a1``, ``a2`` so that ``c1 I0(s) = gamma_s' a1 i0e(s) e^{s - C*}`` never overflows, even at
-C > 700 (ratios near -1e300).
+Scaling: c1 is carried as a sign and ``ln|c1 e^{C*}/gamma_s'|``, c2 as
+``a2 = c2 e^{-C*}/gamma_s'``, so that ``c1 I0(s) = gamma_s' sign i0e(s) e^{s - C* + ln|.|}``
+neither overflows nor underflows, even at C > 700 (ratios near -1e300).
 """
 
 import numpy as np
@@ -50,14 +50,20 @@ _Q = _integration_matrix()
 
 
 def _coefficients_scaled(C, eta, y_m, ratio):
-    """Scaled c1, c2 (``a1``, ``a2``), ``C*``, ``D`` and ``R e^{-D}`` on broadcast arrays.
+    """c1, c2 in scaled form on broadcast arrays.
+
+    Returns ``(sign1, log1, a2, Cs, D, base)`` with ``c1 = gamma_s' sign1 e^{log1 - C*}``,
+    ``c2 = gamma_s' a2 e^{C*}`` and ``base = gamma_b / gamma_s'``.  c1 is carried as a sign
+    and a log-magnitude because at C > 700 it is below the float64 range in every linear
+    scaling that also keeps c2 representable (ratio -1e300, and the roots near eta L = pi).
 
     The matching conditions at y_m (MODEL.md) solved with the Wronskian
     ``I0 K1 + I1 K0 = 1/z``:  ``c1 = gamma_s' [C* Wg K1(C*) - (2/5) Dg K0(C*)]``,
     ``c2 = gamma_s' [C* Wg I1(C*) + (2/5) Dg I0(C*)]``.  With ``ratio`` given, c1 is taken
     from the base condition ``c1 I0(C) + c2 K0(C) = ratio gamma_s'`` wherever that
-    subtraction cancels less than the formula's (hard cases: eta 9, y_m 0.9, ratio -0.1,
-    and the steep crossing eta 12, y_m 0.85, where the formula keeps only ~8 digits of c1).
+    subtraction cancels less than the formula's (hard cases: eta 9, y_m 0.9, ratio -0.1;
+    the steep crossings, e.g. eta 12, y_m 0.85 and eta L = 3 at y_m 0.9, where the float64
+    C does not carry c1 and the formula returns rounding noise for it).
     """
     _, Wg, Dg = outer_factors(eta, y_m)
     a = np.exp(-2.5 * y_m)
@@ -65,21 +71,23 @@ def _coefficients_scaled(C, eta, y_m, ratio):
     D = C - Cs
     i0s, i1s, k0s, k1s = i0e(Cs), i1e(Cs), k0e(Cs), k1e(Cs)
     i0c, k0c = i0e(C), k0e(C)
-    E2 = np.exp(-2.0 * D)
+    ED = np.exp(-D)
     t1, t4 = Cs * Wg * k1s, 0.4 * Dg * k0s
     a1 = t1 - t4  # c1 e^{C*} / gamma_s'
     a2 = Cs * Wg * i1s + 0.4 * Dg * i0s  # c2 e^{-C*} / gamma_s'
-    k_part = a2 * k0c * E2  # c2 K0(C) e^{-D} / gamma_s'
+    k_part = a2 * k0c * ED  # c2 K0(C) / gamma_s'
+    sign1, log1 = np.sign(a1), np.log(np.abs(a1))
     if ratio is None:
-        S = a1 * i0c + k_part  # gamma_b e^{-D} / gamma_s', the base condition
+        base = sign1 * np.exp(log1 + D) * i0c + k_part  # R(C): the base condition
     else:
-        S = ratio * np.exp(-D)
-        a1_base = (S - k_part) / i0c
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cond_formula = (np.abs(t1) + np.abs(t4)) / np.abs(a1)
-            cond_base = (np.abs(S) + np.abs(k_part)) / np.abs(S - k_part)
-        a1 = np.where(cond_base < cond_formula, a1_base, a1)
-    return a1, a2, Cs, D, S
+        base = ratio
+        b1 = (ratio - k_part) / i0c  # c1 e^{C} / gamma_s' from the base condition
+        cond_formula = (np.abs(t1) + np.abs(t4)) / np.abs(a1)
+        cond_base = (np.abs(ratio) + np.abs(k_part)) / np.abs(ratio - k_part)
+        use = cond_base < cond_formula
+        sign1 = np.where(use, np.sign(b1), sign1)
+        log1 = np.where(use, np.log(np.abs(b1)) - D, log1)
+    return sign1, log1, a2, Cs, D, base
 
 
 def _inputs(C, eta, y_m, gamma_s_prime, ratio):
@@ -126,10 +134,10 @@ def velocity_coefficients(C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
     """
     C, eta, y_m, g, ratio, bad = _inputs(C, eta, y_m, gamma_s_prime, ratio)
     with np.errstate(all="ignore"):
-        a1, a2, Cs, D, S = _coefficients_scaled(C, eta, y_m, ratio)
-        c1 = g * a1 * np.exp(-Cs)
+        sign1, log1, a2, Cs, D, base = _coefficients_scaled(C, eta, y_m, ratio)
+        c1 = g * sign1 * np.exp(log1 - Cs)
         c2 = g * a2 * np.exp(Cs)
-        gamma_b = g * ratio if ratio is not None else g * S * np.exp(D)
+        gamma_b = g * base
     nan = np.nan
     return np.where(bad, nan, c1), np.where(bad, nan, c2), np.where(bad, nan, gamma_b)
 
@@ -183,7 +191,7 @@ def _barycentric(t):
     return B
 
 
-def _inner_profile(y, C, y_m, g, a1, a2, Cs):
+def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs):
     """u_i on the grid y for N points (shape (N, n_y)), and u_i(y_m) (shape (N,)).
 
     Values at y > y_m are the inner form continued analytically; the caller replaces them.
@@ -192,9 +200,7 @@ def _inner_profile(y, C, y_m, g, a1, a2, Cs):
     out = np.empty((n, y.size))
     u_ym = np.empty(n)
     k_all = _panel_level(C)
-    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        la1 = np.log(np.abs(a1))
-    sa1 = np.sign(a1)
+    la1, sa1 = log1, sign1
     for k in np.unique(k_all):
         e_nodes, panel, B, h = _layout(y, k)
         group = np.flatnonzero(k_all == k)
@@ -266,8 +272,8 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
         y_m = np.where(bad, 0.5, y_m)
         ratio = np.where(bad, -1.0, ratio) if ratio is not None else None
     with np.errstate(all="ignore"):
-        a1, a2, Cs, _, _ = _coefficients_scaled(C, eta, y_m, ratio)
-    u, u_ym, _ = _inner_profile(y, C, y_m, g, a1, a2, Cs)
+        sign1, log1, a2, Cs, _, _ = _coefficients_scaled(C, eta, y_m, ratio)
+    u, u_ym, _ = _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs)
     # Outer region (columns past the smallest y_m).  Corrected (12b), with
     # cos(eta L) - cos(eta(1-y)) = -2 sin(eta(2-y_m-y)/2) sin(eta(y-y_m)/2).
     j0 = int(np.searchsorted(y, y_m.min(), side="right"))

@@ -34,21 +34,37 @@ def _dense_root_cells(eta, y_m, ratio, c_hi, n=40000):
     return list(zip(C[k], C[k + 1]))
 
 
+def _noise(C, eta, y_m):
+    """Relative rounding error of the evaluated R(C): eps * (sum of |terms|) / |R|,
+    from scipy's iv/kv (moderate C only)."""
+    L = 1.0 - y_m
+    x = eta * L
+    Wg, Dg = -np.sin(x) / eta, np.cos(x) - np.sin(x) / x
+    Cs = C * np.exp(-2.5 * y_m)
+    terms = [Wg * Cs * iv(0, C) * kv(1, Cs), Wg * Cs * iv(1, Cs) * kv(0, C),
+             0.4 * Dg * iv(0, Cs) * kv(0, C), -0.4 * Dg * iv(0, C) * kv(0, Cs)]
+    return EPS * sum(abs(t) for t in terms) / abs(sum(terms))
+
+
 def _crosses(C, eta, y_m, ratio, rel=1e-11, sensitivity=0.0):
     """R(C) - ratio changes sign across [C (1 - rel), C (1 + rel)].
 
     Where C is sensitive to the ratio (|d ln C / d ln R| large, near R0) the interval is
-    widened to what float64 can resolve there, 100 eps |sensitivity|.
+    widened to what float64 can resolve there, 100 |sensitivity| (eps + noise of R).
     """
-    rel = rel + 100 * EPS * abs(sensitivity)
+    if sensitivity:
+        rel = rel + 100 * abs(sensitivity) * (EPS + _noise(C, eta, y_m))
     f = _scaled_residual_independent(np.array([C * (1 - rel), C * (1 + rel)]), eta, y_m, ratio)
     return np.sign(f[0]) != np.sign(f[1])
 
 
-def _reproduces(sol, eta, y_m, ratio, digits_margin=64):
-    """ln|R(C)| = ln|ratio| to the accuracy the conditioning allows: eps (1 + 1/|kappa|)."""
-    log_abs, sign = log_ratio_of_c(sol.C, eta, y_m)
-    tol = digits_margin * EPS * (1.0 + 1.0 / abs(float(sol.sensitivity)))
+def _reproduces(sol, eta, y_m, ratio, margin=64):
+    """ln|R(C)| = ln|ratio| to what the conditioning allows: eps / |kappa| (the float64 C)
+    plus the rounding noise of R itself (C < 700 only for the noise estimate)."""
+    C = float(sol.C)
+    log_abs, sign = log_ratio_of_c(C, eta, y_m)
+    noise = _noise(C, eta, y_m) if C < 700 else EPS
+    tol = margin * (EPS * (1.0 + 1.0 / abs(float(sol.sensitivity))) + noise)
     return sign == np.sign(ratio) and abs(float(log_abs) - np.log(abs(ratio))) <= tol
 
 
