@@ -19,6 +19,8 @@ Scaling: c1 is carried as a sign and ``ln|c1 e^{C*}/gamma_s'|``, c2 as
 neither overflows nor underflows, even at C > 700 (ratios near -1e300).
 """
 
+import math
+
 import numpy as np
 from numpy.polynomial import chebyshev as _cheb
 from scipy.special import i0e, i1e, k0e, k1e
@@ -149,6 +151,9 @@ def _panel_level(C):
     like ``e^{+-s}`` and ``ds/dy = -2.5 s``; ``e^{-5y}`` where s is small); it is largest
     at the base, s = C.
     """
+    if C.size == 1 and math.isfinite(C.flat[0]):  # one profile: skip the numpy overhead
+        k = math.ceil(math.log2(max((2.5 * float(C.flat[0]) + 5.0) / PANEL_LAMBDA_H, 2.0)))
+        return np.full(C.shape, k, np.int64)
     with np.errstate(divide="ignore", invalid="ignore"):
         k = np.ceil(np.log2((2.5 * C + 5.0) / PANEL_LAMBDA_H))
     return np.clip(np.nan_to_num(k, nan=1.0), 1, None).astype(np.int64)
@@ -191,7 +196,7 @@ def _barycentric(t):
     return B
 
 
-def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs):
+def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all):
     """u_i on the grid y for N points (shape (N, n_y)), and u_i(y_m) (shape (N,)).
 
     Values at y > y_m are the inner form continued analytically; the caller replaces them.
@@ -199,7 +204,6 @@ def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs):
     n = C.size
     out = np.empty((n, y.size))
     u_ym = np.empty(n)
-    k_all = _panel_level(C)
     la1, sa1 = log1, sign1
     for k in np.unique(k_all):
         e_nodes, panel, B, h = _layout(y, k)
@@ -266,14 +270,17 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
     shape = C.shape
     C, eta, y_m, g = (v.ravel() for v in (C, eta, y_m, g))
     ratio = ratio.ravel() if ratio is not None else None
-    bad = bad.ravel() | (_panel_level(np.where(bad.ravel(), 1.0, C)) > MAX_LEVEL)
+    bad = bad.ravel()
+    level = _panel_level(np.where(bad, 1.0, C) if bad.any() else C)
+    bad = bad | (level > MAX_LEVEL)
     if bad.any():  # computed with harmless stand-ins, set to NaN at the end
         C, eta, g = np.where(bad, 1.0, C), np.where(bad, 1.0, eta), np.where(bad, -1.0, g)
         y_m = np.where(bad, 0.5, y_m)
         ratio = np.where(bad, -1.0, ratio) if ratio is not None else None
+        level = np.where(bad, 1, level)
     with np.errstate(all="ignore"):
         sign1, log1, a2, Cs, _, _ = _coefficients_scaled(C, eta, y_m, ratio)
-    u, u_ym, _ = _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs)
+    u, u_ym, _ = _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, level)
     # Outer region (columns past the smallest y_m).  Corrected (12b), with
     # cos(eta L) - cos(eta(1-y)) = -2 sin(eta(2-y_m-y)/2) sin(eta(y-y_m)/2).
     j0 = int(np.searchsorted(y, y_m.min(), side="right"))

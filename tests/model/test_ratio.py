@@ -95,7 +95,8 @@ def test_relation_agrees_with_40_digit_evaluation():
         x = em * (1 - ym)
         Wg, Dg = -mp.sin(x) / em, mp.cos(x) - mp.sin(x) / x
         Cs = Cm * mp.exp(-5 * ym / 2)
-        R = (Wg * Cs * (mp.besseli(0, Cm) * mp.besselk(1, Cs) + mp.besseli(1, Cs) * mp.besselk(0, Cm))
+        R = (Wg * Cs * (mp.besseli(0, Cm) * mp.besselk(1, Cs)
+                        + mp.besseli(1, Cs) * mp.besselk(0, Cm))
              + mp.mpf(2) / 5 * Dg * (mp.besseli(0, Cs) * mp.besselk(0, Cm)
                                      - mp.besseli(0, Cm) * mp.besselk(0, Cs)))
         log_abs, sign = log_ratio_of_c(C, eta, y_m)
