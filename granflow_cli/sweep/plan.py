@@ -8,7 +8,8 @@ From a :class:`~granflow_cli.sweep.config.Config`:
   per grid point), batched in small groups;
 * C and u are one solve per (y_m, eta, ratio) point with a valid y_m and eta, batched in
   chunks: contiguous blocks of the C-order flattened point space ``(theta|y_m, eta,
-  ratio)``, large enough that dask's per-task cost is a few percent of the task;
+  ratio)``, of a fixed size in bytes (:data:`TASK_BYTES`: the memory of a run does not grow
+  with the sweep), large enough that dask's per-task cost is a few percent of the task;
 * only the variables in ``config.output.variables`` are planned.
 
 Nothing here runs a solver or touches a file; :func:`make_plan` is cheap even for 1e6
@@ -31,12 +32,18 @@ from granflow_cli.model.status import FLAG_MEANINGS, FLAG_VALUES, Status
 
 from .config import BVP_VARIABLES, CLOSURE_VARIABLES, POINT_VARIABLES, VELOCITY_VARIABLES
 
-#: Bounds of the automatic chunk size [points].  A chunk of C + u at n_y = 201 is
-#: ~3 kB per point; 4096 points is ~13 MB of results in flight per task, and a few
-#: seconds of work, against dask's ~1 ms per task.
+#: Automatic chunk size: a fixed amount of results per task [bytes], whatever the size of
+#: the sweep, so that what is in flight (a bounded window of tasks) and the size of every
+#: allocation are the same at 1e4 and at 1e8 points: peak memory does not grow with the
+#: sweep (issue 5).  8 MiB is ~2500 points of C + u + u_normalized at n_y = 201 (under a
+#: second of work on one core, against dask's ~1 ms per task).
+TASK_BYTES = 8 << 20
+#: Bounds of the automatic chunk size [points]: at least a few hundred points per task
+#: (dask's per-task cost), at most 4096 (sweeps without profiles, ~64 bytes per point).
 MIN_CHUNK_POINTS = 256
 MAX_CHUNK_POINTS = 4096
-#: Largest result of one task [bytes] when choosing the chunk size automatically.
+#: Largest result of one task [bytes] when choosing the chunk size automatically (wins
+#: over MIN_CHUNK_POINTS for very long profiles).
 MAX_CHUNK_BYTES = 16 << 20
 #: Numerical-phi solves per task: a solve is ~30 ms, so a few per task keep dask's
 #: overhead small without serialising short sweeps.
@@ -126,16 +133,17 @@ def first_axis(config):
                      phi_bar=phi_bar, eta=eta)
 
 
-def auto_chunk_size(n_points, n_y, computes_u):
-    """Points per task when [compute] chunk_size is not given.
+def auto_chunk_size(n_y, computes_u):
+    """Points per task when [compute] chunk_size is not given: :data:`TASK_BYTES` of results.
 
-    Depends on the sweep only (never on the number of workers), so that a rerun with other
-    workers finds the same chunks in the cache.
+    Depends on the grid and the variables only: never on the number of points (memory in
+    flight independent of the sweep's size) nor on the number of workers (a rerun with
+    other workers finds the same chunks in the cache).
     """
     per_point = 64 + (2 * 8 * n_y if computes_u else 0)  # bytes of results per point
     by_memory = max(1, MAX_CHUNK_BYTES // per_point)
-    target = math.ceil(n_points / 32)  # ~32 tasks: enough to balance over a few workers
-    return int(max(1, min(by_memory, MAX_CHUNK_POINTS, max(MIN_CHUNK_POINTS, target))))
+    target = max(MIN_CHUNK_POINTS, TASK_BYTES // per_point)
+    return int(min(by_memory, MAX_CHUNK_POINTS, target))
 
 
 def point_layout(point_shape, n_y, computes_u, chunk_size=None):
@@ -153,7 +161,7 @@ def point_layout(point_shape, n_y, computes_u, chunk_size=None):
     if chunk_size:
         storage, _ = aligned_point_chunks(point_shape, per_point, divides=chunk_size)
         return int(chunk_size), storage
-    target = auto_chunk_size(n_points, n_y, computes_u)
+    target = min(auto_chunk_size(n_y, computes_u), n_points)
     # Storage chunks no larger than a task, so that a task can hold whole chunks.
     storage, block = aligned_point_chunks(point_shape, per_point,
                                           target_bytes=min(STORAGE_CHUNK_BYTES,

@@ -19,6 +19,8 @@ from granflow_cli.sweep import execute, tasks
 from granflow_cli.sweep.config import parse_config, with_overrides
 from granflow_cli.sweep.execute import run_sweep
 
+from .frozen import frozen
+
 CONFIG = """\
 [sweep]
 theta = [15.0, 22.0, 25.0, 28.0]
@@ -102,8 +104,7 @@ def _kill_a_busy_worker(client, process, cache, min_entries, timeout=60):
         assert process.poll() is None, "the sweep ended before a worker could be killed"
         done = len(list(cache.glob("points-*.nc"))) if cache.is_dir() else 0
         if done >= min_entries:
-            os.kill(process.pid, signal.SIGSTOP)
-            try:
+            with frozen(process):
                 assert process.poll() is None, "the sweep ended before a worker was killed"
                 done = len(list(cache.glob("points-*.nc")))
                 busy = {addr: keys for addr, keys in client.processing().items() if keys}
@@ -112,8 +113,6 @@ def _kill_a_busy_worker(client, process, cache, min_entries, timeout=60):
                     pid = client.run(os.getpid, workers=[address])[address]
                     os.kill(pid, signal.SIGKILL)
                     return pid, keys, done
-            finally:
-                os.kill(process.pid, signal.SIGCONT)
         time.sleep(0.005)
     raise AssertionError("no worker was busy part-way through the sweep")
 

@@ -2,13 +2,12 @@
 again computes only what is missing and writes the data of an uninterrupted run.
 
 No sleeps decide anything here: the test waits until some chunks are cached, freezes the
-sweep with SIGSTOP (a still picture: nothing finishes while the test looks), checks that
+sweep with SIGSTOP (:mod:`tests.cli.frozen`) (a still picture: nothing finishes while the test looks), checks that
 the sweep is part-way, sends the signal and lets the sweep go on with SIGCONT.  The sweep
 is long enough (24 chunks, seconds of work after the first one) that it cannot end before
 the test has looked; if it did, the test fails with that message rather than passing.
 """
 
-import os
 import signal
 import subprocess
 import sys
@@ -16,6 +15,8 @@ import time
 
 import pytest
 import xarray as xr
+
+from .frozen import frozen
 
 CONFIG = """\
 [sweep]
@@ -64,14 +65,11 @@ def signal_part_way(tmp_path, process, signum, n):
     that number is exact).
     """
     wait_for_entries(tmp_path, process, n)
-    os.kill(process.pid, signal.SIGSTOP)
-    try:
+    with frozen(process):
         assert process.poll() is None, "the sweep ended before it could be interrupted"
         at_signal = cached(tmp_path)
         assert n <= at_signal <= N_CHUNKS - 2, f"{at_signal} of {N_CHUNKS} chunks cached"
         process.send_signal(signum)
-    finally:
-        os.kill(process.pid, signal.SIGCONT)
     return at_signal
 
 

@@ -61,6 +61,13 @@ def test_a_task_result_is_bounded_whatever_the_size(n_theta):
     assert len(plan.chunks) == math.ceil(plan.n_points / plan.chunk_size)
 
 
+def test_the_chunk_size_does_not_depend_on_the_number_of_points():
+    plans = [make_plan(parse_config(sweep_text(n_theta))) for n_theta in (1, 10, 1000, 10_000)]
+    assert [p.n_points for p in plans] == [10**4, 10**5, 10**7, 10**8]
+    assert len({p.chunk_size for p in plans}) == 1  # what is in flight: the same at any size
+    assert len({p.schema.variable("u").chunks for p in plans}) == 1
+
+
 def test_the_plan_of_1e8_points_holds_no_per_point_arrays():
     config = parse_config(sweep_text(10_000))
     tracemalloc.start()

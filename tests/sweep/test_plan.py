@@ -5,8 +5,9 @@ import pytest
 
 from granflow_cli.model.status import Status
 from granflow_cli.sweep.config import parse_config
-from granflow_cli.sweep.plan import (auto_chunk_size, bvp_inputs, bvp_key, make_plan,
-                                     parse_shard, point_chunk_inputs, point_chunk_key)
+from granflow_cli.sweep.plan import (MAX_CHUNK_POINTS, auto_chunk_size, bvp_inputs, bvp_key,
+                                     make_plan, parse_shard, point_chunk_inputs,
+                                     point_chunk_key)
 
 THETA = """
 [sweep]
@@ -92,9 +93,10 @@ def test_auto_chunk_size_depends_on_the_sweep_not_the_workers():
     a = make_plan(parse_config(THETA + "[compute]\nworkers = 1\n"))
     b = make_plan(parse_config(THETA + "[compute]\nworkers = 8\n"))
     assert a.chunks == b.chunks and a.sweep_hash == b.sweep_hash
-    assert auto_chunk_size(120_000, 201, True) == 3750
-    assert auto_chunk_size(10, 201, True) == 256
-    assert auto_chunk_size(10**7, 201, True) == 4096
+    # TASK_BYTES of results: 8 MiB // (64 + 2 * 8 * 201) bytes per point
+    assert auto_chunk_size(201, True) == (8 << 20) // 3280 == 2557
+    assert auto_chunk_size(201, False) == MAX_CHUNK_POINTS  # 64 bytes per point: capped
+    assert auto_chunk_size(100_001, True) == (16 << 20) // (64 + 16 * 100_001)  # memory cap
 
 
 def test_shards_are_disjoint_and_complete():
