@@ -129,8 +129,15 @@ def solve_phi(phi_max, phi_bar, l_star, *, y, mode="regular", alpha_star=None, t
 
 
 def _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start):
+    from .guess import GuessError
     from .regular import solve_regular
-    res, s0, recorded = solve_regular(phi_max, phi_bar, l_star, tol)
+    try:
+        res, s0, recorded = solve_regular(phi_max, phi_bar, l_star, tol)
+    except GuessError as error:
+        # Very dilute layers (theta above ~59 deg with the fits): reported, never raised.
+        return _empty(y, Status.BVP_NOT_CONVERGED,
+                      f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: {error}", start,
+                      mode="regular", method="logit", tol=tol)
     q = float(res.p[0])
     alpha = float(np.exp(q))
     phi0 = float(phi_from_xi(res.y[0, 0], phi_max)[0])

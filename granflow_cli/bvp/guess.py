@@ -23,6 +23,10 @@ from .equations import ln_pi_closure, log_sigmoid
 LAYER_COEFF = 112.0
 
 
+
+class GuessError(ValueError):
+    """No explicit first guess carries the requested mass (reported as a status, not raised)."""
+
 def layer_thickness_estimate(alpha_star, l_star, phi_max):
     """Surface-layer thickness estimate ``(112 alpha* l*^2 / phi_max^4)^(1/3)`` [1]."""
     return (LAYER_COEFF * alpha_star * l_star**2 / phi_max**4) ** (1.0 / 3.0)
@@ -94,6 +98,13 @@ def guess_alpha(phi_max, phi_bar, l_star):
         # phi_max to float64 precision; take alpha* from the layer term alone.
         alpha = (deficit / phi_max) ** 3 * phi_max**4 / (LAYER_COEFF * l_star**2)
         return float(alpha)
+    if mismatch(hi) < 0.0:
+        # Very dilute layers (phi_bar well below phi_max / 2, theta above ~59 deg with the
+        # fits): the base deficit e_b must approach phi_max itself to hold the mass.
+        hi = np.log(phi_max * (1.0 - 1e-12))
+        if mismatch(hi) < 0.0:
+            raise GuessError(f"no first guess holds the mass phi_bar = {phi_bar:.6g} "
+                             f"below phi_max = {phi_max:.6g} (layer too dilute)")
     ln_eb = brentq(mismatch, lo, hi, xtol=1e-10)
     return float(_explicit_deficit(np.exp(ln_eb), phi_max)[0])
 

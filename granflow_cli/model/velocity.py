@@ -266,6 +266,10 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
     y = np.asarray(y, float)
     if y.ndim != 1:
         raise ValueError(f"y must be one-dimensional, got shape {y.shape}")
+    # The inner/outer split below locates y_m by bisection of y: an unsorted grid would
+    # give silently wrong values, so it is refused.
+    if y.size > 1 and not np.all(np.diff(y) >= 0):
+        raise ValueError("y must be ascending (base 0 to surface 1)")
     C, eta, y_m, g, ratio, bad = _inputs(C, eta, y_m, gamma_s_prime, ratio)
     shape = C.shape
     C, eta, y_m, g = (v.ravel() for v in (C, eta, y_m, g))

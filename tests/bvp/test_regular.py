@@ -194,3 +194,14 @@ def test_surface_layer_matches_the_scaling_estimate(solve_cache):
             sol = solve_cache(theta, l_star)
             est = layer_thickness_estimate(sol.alpha_star, l_star, fits(theta)[0])
             assert 0.1 < sol.surface_layer / est < 10.0
+
+
+def test_very_dilute_layer_returns_a_status_not_an_exception():
+    # theta 59.5 deg with the fits: phi_bar < phi_max / 2 (y_m < 0); the first-guess bracket
+    # once failed here with brentq's ValueError.  The solve must report, never raise.
+    from granflow_cli.model import phi_bar as phi_bar_fit, phi_max as phi_max_fit
+    sol = solve_phi(phi_max_fit(59.5), phi_bar_fit(59.5), 0.01, y=np.linspace(0, 1, 11))
+    assert sol.status in (Status.VALID, Status.BVP_NOT_CONVERGED, Status.BVP_INVALID)
+    if sol.status == Status.VALID:
+        assert np.all((sol.phi[:-1] > 0) & (sol.phi[:-1] < phi_max_fit(59.5)))
+        assert abs(sol.mass_error) < 1e-5

@@ -91,9 +91,12 @@ def test_profile_satisfies_odes_boundary_and_matching_conditions(eta, y_m, ratio
         assert abs(float(d3 + eta**2 * d1)) <= 1e-10 * abs(g)
     assert abs(float(mp.diff(uo, mp.mpf(1), 1))) <= 1e-12
     assert float(mp.diff(uo, mp.mpf(1), 2)) == pytest.approx(g, rel=1e-12)
-    # continuity of u at y_m: the outer form just above y_m meets the inner value
-    u_near = u_profile(np.array([y_m, y_m + 1e-9]), C, eta, y_m, g)
-    assert u_near[1] == pytest.approx(u_near[0], rel=1e-8)
+    # continuity of u at y_m: just above y_m the outer form differs from the inner value
+    # only by the first-order step u'(y_m) delta (u' is continuous), up to O(delta^2)
+    delta = 1e-9
+    u_near = u_profile(np.array([y_m, y_m + delta]), C, eta, y_m, g)
+    slope = -(g / eta) * np.sin(eta * L)  # u_o'(y_m), equal to u_i'(y_m)
+    assert abs(u_near[1] - u_near[0] - slope * delta) <= 1e-10 * abs(u_near[0])
 
 
 @pytest.mark.parametrize("eta, y_m, ratio", [(3.0, 0.9, -0.1), (7.3, 0.92, -10.0),
@@ -102,7 +105,7 @@ def test_quadrature_agrees_with_scipy_quad(eta, y_m, ratio):
     C = float(solve_c(eta, y_m, ratio).C)
     c1, c2, _ = velocity_coefficients(C, eta, y_m)
     w = lambda t: c1 * iv(0, C * np.exp(-2.5 * t)) + c2 * kv(0, C * np.exp(-2.5 * t))
-    y = np.array([0.05, 0.2, 0.5, 0.8 * y_m, y_m])
+    y = np.sort([0.05, 0.2, 0.5, 0.8 * y_m, y_m])
     u = u_profile(y, C, eta, y_m)
     ref = [quad(w, 0.0, yi, epsabs=0, epsrel=2e-14, limit=200)[0] for yi in y]
     np.testing.assert_allclose(u, ref, rtol=1e-12)
@@ -210,3 +213,10 @@ def test_invalid_points_give_nan_rows():
     assert np.isnan(u[:3]).all() and np.isfinite(u[3]).all()
     with pytest.raises(ValueError, match="one-dimensional"):
         u_profile(np.zeros((2, 2)), 2.0, 3.0, 0.9)
+
+
+def test_unsorted_y_grid_is_refused():
+    # The inner/outer split assumes ascending y; a shuffled grid must not give wrong numbers.
+    C = solve_c(7.3, 0.92, -1.0).C
+    with pytest.raises(ValueError, match="ascending"):
+        u_profile(np.array([0.95, 0.1, 1.0, 0.5]), C, 7.3, 0.92)
