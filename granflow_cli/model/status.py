@@ -38,6 +38,9 @@ class Status(IntEnum):
     TASK_ERROR = 10
     #: not computed (the variable was not requested, or the point was skipped).
     NOT_COMPUTED = 11
+    #: C was found, but u(y) could not be resolved: C is beyond the inner quadrature's
+    #: reach (above ~2e5, only within ~1e-4 of eta L = pi).
+    U_NOT_RESOLVED = 12
 
 
 #: CF ``flag_meanings`` words, one per :class:`Status` value, in value order.
@@ -58,6 +61,7 @@ MESSAGES = {
     Status.BVP_BELOW_THRESHOLD: "fixed alpha* below the threshold alpha*_c(l*): no solution",
     Status.TASK_ERROR: "the task raised an exception",
     Status.NOT_COMPUTED: "not computed",
+    Status.U_NOT_RESOLVED: "C found but u(y) not resolved (C too large, eta L within ~1e-4 of pi)",
 }
 
 

@@ -66,8 +66,13 @@ def solve_point_chunk(inputs):
                 gamma_s_prime = inputs["gamma_s_prime"]
             # ratio: u_profile then takes c1 from the base condition where the closed
             # form of c1 cancels (velocity_coefficients' docstring).
-            u[usable] = u_profile(y, C[usable], eta[usable], y_m[usable],
-                                  gamma_s_prime=gamma_s_prime, ratio=ratio[usable])
+            with np.errstate(invalid="ignore", over="ignore"):
+                u[usable] = u_profile(y, C[usable], eta[usable], y_m[usable],
+                                      gamma_s_prime=gamma_s_prime, ratio=ratio[usable])
+            # A usable C whose profile the quadrature cannot resolve (C above ~2e5, next to
+            # eta L = pi) must not stay flagged valid with NaN profiles.
+            unresolved = usable & ~np.isfinite(u).all(axis=1)
+            status[unresolved] = Status.U_NOT_RESOLVED
         out["u"] = u
         if inputs.get("computes_u_normalized"):
             out["u_normalized"] = normalized_profiles(u)
