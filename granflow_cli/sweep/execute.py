@@ -306,9 +306,9 @@ def make_cluster(compute):
         with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
             if compute.scheduler == "threads":  # one in-process worker (inproc://)
                 return LocalCluster(n_workers=1, threads_per_worker=workers, processes=False,
-                                    dashboard_address=None, silence_logs=logging.ERROR)
+                                    dashboard_address=":0", silence_logs=logging.ERROR)
             return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                host="127.0.0.1", dashboard_address=None,
+                                host="127.0.0.1", dashboard_address=":0",
                                 silence_logs=logging.ERROR)
     if compute.scheduler in ("slurm", "pbs"):
         if compute.scheduler == "slurm":
