@@ -49,8 +49,8 @@ class GranflowGroup(click.Group):
             if show_traceback:
                 raise
             text = " ".join(f"{type(error).__name__}: {error}".split())
-            raise click.ClickException(f"internal error: {text} (rerun with --traceback for "
-                                       "the details, and report it)") from None
+            raise click.ClickException(f"internal error: {text} (rerun as 'granflow --traceback "
+                                       "...' for the details, and report it)") from None
 
     def command_line(self):
         """``granflow <args>`` as typed, for the history attribute."""

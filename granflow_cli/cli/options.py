@@ -6,7 +6,7 @@ SCHEDULER_CHOICES = ("threads", "processes", "synchronous", "distributed", "slur
 
 
 def output_option(function):
-    return click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
+    return click.option("-o", "--output", "output", type=click.Path(),
                         default=None, help="Output file (overrides [output] path).")(function)
 
 

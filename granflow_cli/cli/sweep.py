@@ -75,6 +75,11 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, overwrite, 
     # other missing folder is refused: it is more likely a typo than a wish.
     create_folder = parsed.output.path.parent == Path("outputs")
 
+    import logging
+
+    # distributed's event loop can log a stray callback traceback while a cluster shuts
+    # down after Ctrl-C; the interruption itself is reported in one line below.
+    logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
     previous = signal.getsignal(signal.SIGTERM)
 
     def terminate(signum, frame):  # SIGTERM (batch systems, kill): stop like Ctrl-C
@@ -89,7 +94,7 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, overwrite, 
                           interrupt_signals=(signal.SIGINT, signal.SIGTERM))
     except SweepInterrupted as interrupted:
         click.echo(f"granflow: {interrupted}", err=True)
-        ctx.exit(130)
+        ctx.exit(128 + interrupted.signum)  # 130 after Ctrl-C, 143 after SIGTERM
     finally:
         signal.signal(signal.SIGTERM, previous)
     if not quiet:

@@ -41,8 +41,14 @@ def _open_parts(paths):
         path = Path(path)
         if not path.is_file():
             raise UserError("PARTS", str(path), "no such file")
-        parts.append(xr.open_dataset(path, engine="h5netcdf" if path.suffix == ".h5"
-                                     else "netcdf4"))
+        try:
+            parts.append(xr.open_dataset(path, engine="h5netcdf" if path.suffix == ".h5"
+                                         else "netcdf4"))
+        except (OSError, ValueError) as error:
+            for part in parts:
+                part.close()
+            raise UserError("PARTS", str(path), "is not a NetCDF/HDF5 file written by "
+                            f"granflow sweep --shard ({type(error).__name__})") from None
     return parts
 
 

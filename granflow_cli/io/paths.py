@@ -47,6 +47,9 @@ def check_output_paths(paths, *, key="output.path", overwrite=False, create_fold
             raise OutputError(key, str(path), f"{folder} is not a folder")
         if path.is_dir():
             raise OutputError(key, str(path), "is a folder; give a file name such as out.nc")
+        if path.exists() and not path.is_file():
+            raise OutputError(key, str(path), "exists and is not a regular file (a device, "
+                              "socket or pipe); choose another path")
         if path.exists() and not overwrite:
             raise OutputError(key, str(path), "exists; pass --overwrite to replace it (the old "
                               "file stays until the new one is complete)")

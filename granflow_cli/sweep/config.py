@@ -30,6 +30,10 @@ import numpy as np
 from granflow_cli.io.errors import NO_VALUE, UserError
 from granflow_cli.model.closures import PHI_BAR_FIT, PHI_MAX_FIT
 
+#: Largest y grid accepted: beyond this a single profile row is ~8 MB and more nodes
+#: only multiply the file size.
+MAX_N_Y = 1_000_000
+
 
 class ConfigError(UserError):
     """A config value that granflow refuses; the message names key, value and fix."""
@@ -445,6 +449,9 @@ def _parse(text, *, source, stem, output_path):
     compute = _compute(tables["compute"])
     grid = tables["grid"] or {}
     n_y = _integer("grid", "n_y", grid.get("n_y", 201), 3)
+    if n_y > MAX_N_Y:
+        raise ConfigError("grid.n_y", n_y, f"must be at most {MAX_N_Y} (a uniform grid that "
+                          "fine resolves nothing more of the profiles)")
 
     if first_key == "y_m":
         if phi_bvp is not None:

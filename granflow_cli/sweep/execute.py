@@ -62,8 +62,10 @@ BVP_RESULT_NAMES = ("phi_bvp", "alpha_star", "phi_l2_error", "bvp_n_nodes", "bvp
 class SweepInterrupted(Exception):
     """SIGINT/SIGTERM during a run: what was finished is in the cache."""
 
-    def __init__(self, done, total, cache_dir):
+    def __init__(self, done, total, cache_dir, signum=signal.SIGINT):
         self.done, self.total, self.cache_dir = done, total, cache_dir
+        #: the signal that stopped the run (the CLI exits with 128 + signum)
+        self.signum = int(signum)
         super().__init__(f"interrupted after {done} of {total} tasks; the finished ones are "
                          f"kept in {cache_dir}; rerun the same command to resume")
 
@@ -325,6 +327,22 @@ def make_cluster(compute):
     raise ValueError(f"no cluster for scheduler {compute.scheduler!r}")
 
 
+def _require_submit_command(scheduler):
+    """Refuse a batch scheduler whose submit command is missing, before any job is made.
+
+    dask-jobqueue would otherwise retry the submission forever, logging tracebacks.
+    """
+    import shutil
+
+    from granflow_cli.io.errors import UserError
+
+    submit = {"slurm": "sbatch", "pbs": "qsub"}[scheduler]
+    if shutil.which(submit) is None:
+        raise UserError("compute.scheduler", scheduler,
+                        f"needs {submit!r} on PATH: run on the cluster's login node, or "
+                        "choose threads or processes")
+
+
 @contextmanager
 def executor_for(compute, n_tasks=None):
     """The executor of ``compute.scheduler``, closed (cluster included) on exit.
@@ -339,8 +357,18 @@ def executor_for(compute, n_tasks=None):
         from distributed import Client
 
         if compute.scheduler == "distributed":
-            executor = DaskExecutor(Client(compute.address, timeout="20s"))
+            from granflow_cli.io.errors import UserError
+
+            try:
+                client = Client(compute.address, timeout="20s")
+            except (OSError, TimeoutError) as error:
+                raise UserError("compute.address", compute.address,
+                                f"no dask scheduler answered ({type(error).__name__}); check "
+                                "the address and that the scheduler is running") from None
+            executor = DaskExecutor(client)
         else:
+            if compute.scheduler in ("slurm", "pbs"):
+                _require_submit_command(compute.scheduler)
             cluster = make_cluster(compute)
             if compute.scheduler in ("slurm", "pbs"):
                 cluster.scale(jobs=compute.jobs)
@@ -470,7 +498,8 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
             if raw_writer is not None:
                 raw_writer.abort()
             raise SweepInterrupted(stats.tasks_computed + stats.tasks_from_cache,
-                                   stats.n_tasks, cache.directory) from None
+                                   stats.n_tasks, cache.directory,
+                                   interrupts.pending or signal.SIGINT) from None
         except BaseException:
             if raw_writer is not None:
                 raw_writer.abort()

@@ -149,10 +149,11 @@ def test_sigint_exits_promptly_and_says_how_to_resume(tmp_path, reference):
     xr.testing.assert_identical(reference, without_scheduler(data_of(tmp_path / "out.nc")))
 
 
-def test_sigterm_is_handled_like_sigint(tmp_path):
+def test_sigterm_is_handled_like_sigint_and_exits_143(tmp_path):
+    # 128 + SIGTERM, as batch systems expect: a scheduler kill must not look like Ctrl-C.
     process = start(tmp_path, "synchronous")
     at_signal = signal_part_way(tmp_path, process, signal.SIGTERM, 1)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130 and "rerun the same command" in stderr, stderr
+    assert process.returncode == 143 and "rerun the same command" in stderr, stderr
     assert at_signal <= cached(tmp_path) <= at_signal + 1
     assert not (tmp_path / "out.nc").exists() and not (tmp_path / ".out.nc.partial").exists()
