@@ -17,6 +17,17 @@ complete new one, never a partial file.
   each, in the main process).  ``xarray.open_dataset`` reads both to an identical
   Dataset (tests/io/test_writer.py).
 
+Phases of the one file: netCDF4 creates it (dimensions, coordinates, variables with their
+filters and fill values, attributes) and is closed; h5py reopens it ("r+") for the
+streamed point data -- never both handles open at once.  In that phase the profiles (u,
+u_normalized) arrive as storage chunks the tasks compressed themselves
+(:func:`encode_chunks`: the file's own filters, shuffle then deflate, read back from the
+file by :meth:`ResultWriter.direct_chunk_specs`) and are stored as they are
+(``write_direct_chunk``), so the single writer no longer spends a large sweep compressing;
+anything else (the per-point scalars, cached or failed chunks) is written through h5py and
+the same filters.  Small per-theta writes and attributes go through netCDF4, which reopens
+the file ("a") for them after h5py has closed it.
+
 Storage chunks: a variable's :attr:`~granflow_cli.io.schema.VariableSpec.chunks` when the
 plan aligned them with its tasks (every task writes whole chunks), else
 :func:`~granflow_cli.io.schema.storage_chunks`.
@@ -56,6 +67,45 @@ class _Sink:
         if self.temp_path.exists():  # left by a killed run: it was never a result
             self.temp_path.unlink()
         self.ds = netCDF4.Dataset(self.temp_path, "w", format="NETCDF4")
+        self.h5 = None       #: the h5py handle of the streaming phase (ds closed then)
+        self.pending = []    #: write() calls of the streaming phase, for the next netCDF4 phase
+
+    def points(self):
+        """The file open with h5py for the streamed point data (the netCDF4 handle closed).
+
+        Never both open: the netCDF4 Dataset (variables, attributes, fill values) is closed
+        first, and reopened by :meth:`netcdf` after this handle is closed.
+        """
+        if self.h5 is None:
+            import h5py
+
+            if self.ds is not None:
+                self.ds.close()
+                self.ds = None
+            self.h5 = h5py.File(self.temp_path, "r+", rdcc_nbytes=CHUNK_CACHE_BYTES)
+        return self.h5
+
+    def netcdf(self):
+        """The file open with netCDF4 (the h5py handle closed), pending writes applied."""
+        if self.ds is None:
+            import netCDF4
+
+            if self.h5 is not None:
+                self.h5.close()
+                self.h5 = None
+            self.ds = netCDF4.Dataset(self.temp_path, "a")
+            pending, self.pending = self.pending, []
+            for name, data, index in pending:
+                self.ds.variables[name][index] = data
+        return self.ds
+
+    def close(self):
+        if self.pending:
+            self.netcdf()
+        for handle in (self.h5, self.ds):
+            if handle is not None:
+                handle.close()
+        self.h5 = self.ds = None
 
     def create(self, name, dtype, dims, *, chunks, complevel):
         kwargs = {}
@@ -132,7 +182,10 @@ class ResultWriter:
         data = np.asarray(data) if self.schema.variable(name).dtype != "str" else \
             np.asarray(data, dtype=object)
         for sink in self.sinks:
-            sink.ds.variables[name][index] = data
+            if sink.ds is None:  # streaming phase: applied when netCDF4 reopens the file
+                sink.pending.append((name, data, index))
+            else:
+                sink.ds.variables[name][index] = data
 
     def write_points(self, name, start, stop, data):
         """Write the values of the flat point range ``[start, stop)`` of a per-point variable.
@@ -147,7 +200,61 @@ class ResultWriter:
             size = int(np.prod(block))
             piece = data[offset:offset + size].reshape(block + trailing)
             for sink in self.sinks:
-                sink.ds.variables[name][slices] = piece
+                sink.points()[name][slices] = piece
+
+    def direct_chunk_specs(self, names):
+        """How tasks may compress whole storage chunks of ``names`` themselves.
+
+        Opens the streaming phase (h5py).  Returns ``{name: spec}`` for the variables whose
+        storage chunks the plan aligned with the tasks and whose HDF5 filter pipeline is
+        one :func:`encode_chunk` reproduces exactly (shuffle then deflate, either or
+        none); ``spec``: ``chunk`` (storage chunk shape), ``point_shape``, ``dtype``,
+        ``shuffle`` (bool), ``level`` (zlib level or None), ``fill``.  The bytes a task
+        makes go to :meth:`write_chunks`.
+        """
+        import h5py
+
+        specs = {}
+        n_point = len(self.point_dims)
+        if not n_point or len(self.sinks) != 1:
+            return specs
+        h5 = self.sinks[0].points()
+        for name in names:
+            try:
+                spec = self.schema.variable(name)
+            except KeyError:
+                continue
+            if spec.chunks is None or spec.dtype == "str" or \
+                    spec.dims[:n_point] != self.point_dims or name not in h5:
+                continue
+            dset = h5[name]
+            shape = self.schema.shape(spec)
+            if dset.chunks != tuple(spec.chunks) or dset.shape != shape or \
+                    tuple(spec.chunks[n_point:]) != shape[n_point:]:
+                continue
+            dcpl = dset.id.get_create_plist()
+            filters = [dcpl.get_filter(i) for i in range(dcpl.get_nfilters())]
+            codes = [f[0] for f in filters]
+            shuffle = h5py.h5z.FILTER_SHUFFLE in codes
+            level = None
+            if h5py.h5z.FILTER_DEFLATE in codes:
+                level = int(filters[codes.index(h5py.h5z.FILTER_DEFLATE)][2][0])
+            expected = ([h5py.h5z.FILTER_SHUFFLE] if shuffle else []) + \
+                ([h5py.h5z.FILTER_DEFLATE] if level is not None else [])
+            if codes != expected:  # another filter, or deflate before shuffle
+                continue
+            fill = np.nan if spec.dtype == "f8" else 0
+            specs[name] = {"chunk": tuple(int(c) for c in dset.chunks),
+                           "point_shape": self.point_shape,
+                           "dtype": np.dtype(DTYPES[spec.dtype]).str,
+                           "shuffle": shuffle, "level": level, "fill": fill}
+        return specs
+
+    def write_chunks(self, name, chunks):
+        """Write chunks encoded by :func:`encode_chunks` (``[(offset, bytes), ...]``)."""
+        dset = self.sinks[0].points()[name]
+        for offset, data in chunks:
+            dset.id.write_direct_chunk(offset, data, filter_mask=0)
 
     def add_table(self, dim, columns):
         """A new dimension ``dim`` with 1-D variables ``columns`` (name -> (dtype, values)).
@@ -158,7 +265,7 @@ class ResultWriter:
 
         n = len(next(iter(columns.values()))[1])
         for sink in self.sinks:
-            sink.ds.createDimension(dim, n)
+            sink.netcdf().createDimension(dim, n)
             for name, (dtype, values) in columns.items():
                 var = sink.create(name, dtype, (dim,), chunks=None, complevel=0)
                 for key, value in glossary.attrs(name).items():
@@ -168,9 +275,10 @@ class ResultWriter:
     def set_attrs(self, attrs, sinks=None):
         """Set global attributes (None values are skipped)."""
         for sink in sinks or self.sinks:
+            ds = sink.netcdf()
             for key, value in attrs.items():
                 if value is not None:
-                    sink.ds.setncattr(key, value)
+                    ds.setncattr(key, value)
 
     # -- ending -------------------------------------------------------------------------
     def publish(self):
@@ -180,7 +288,7 @@ class ResultWriter:
         path as it was.
         """
         sink = self.sinks[0]
-        sink.ds.close()
+        sink.close()
         self._closed = True
         try:
             for path in self.copies:
@@ -197,8 +305,9 @@ class ResultWriter:
         """Close and delete the temporary files; the final paths are not touched."""
         for sink in self.sinks:
             if not self._closed:
+                sink.pending = []
                 try:
-                    sink.ds.close()
+                    sink.close()
                 except Exception:  # the file may already be broken; it is deleted anyway
                     pass
         for path in [sink.temp_path for sink in self.sinks] + \
@@ -208,3 +317,47 @@ class ResultWriter:
             except FileNotFoundError:
                 pass
         self._closed = True
+
+
+def encode_chunks(name, spec, start, stop, data):
+    """The storage chunks of ``name`` over the flat point range ``[start, stop)``, encoded.
+
+    Runs in the task.  ``data`` (``(stop - start,) + trailing``) covers whole chunks of
+    ``spec`` (:meth:`ResultWriter.direct_chunk_specs`); the last chunk of the variable may
+    be cut by the end of the point space, and is padded with the fill value to the full
+    chunk shape, as HDF5 stores it.  Each chunk gets HDF5's filters in their order:
+    shuffle (the byte transpose), then deflate (zlib at ``level``).  Returns
+    ``[(offset, bytes), ...]`` for ``dset.id.write_direct_chunk``.
+    """
+    import math
+    import zlib
+
+    chunk = spec["chunk"]
+    point_shape = tuple(spec["point_shape"])
+    n_point = len(point_shape)
+    per_chunk = math.prod(chunk[:n_point])
+    total = math.prod(point_shape)
+    data = np.ascontiguousarray(data, dtype=np.dtype(spec["dtype"]))
+    trailing = data.shape[1:]
+    if tuple(chunk[n_point:]) != trailing or start % per_chunk or \
+            (stop % per_chunk and stop != total):
+        raise ValueError(f"{name}: points [{start}, {stop}) are not whole chunks {chunk}")
+    out = []
+    for first in range(start, stop, per_chunk):
+        offset = tuple(int(i) for i in np.unravel_index(first, point_shape)) + \
+            (0,) * len(trailing)
+        if any(o % c for o, c in zip(offset, chunk)):
+            raise ValueError(f"{name}: point {first} does not start a chunk {chunk}")
+        piece = data[first - start:min(first + per_chunk, stop) - start]
+        if len(piece) < per_chunk:  # the edge chunk: HDF5 stores full-size chunks
+            padded = np.full((per_chunk,) + trailing, spec["fill"], dtype=data.dtype)
+            padded[:len(piece)] = piece
+            piece = padded
+        raw = piece.reshape(-1)
+        if spec["shuffle"] and raw.dtype.itemsize > 1:
+            raw = raw.view(np.uint8).reshape(-1, raw.dtype.itemsize).T.copy()
+        raw = raw.tobytes()
+        if spec["level"] is not None:
+            raw = zlib.compress(raw, spec["level"])
+        out.append((offset, raw))
+    return out

@@ -462,9 +462,13 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
             writer = _Deferring(raw_writer, interrupts)
             cache = _Deferring(cache, interrupts)
             _write_fixed(writer, plan)
+            # The tasks compress whole storage chunks of the point variables themselves
+            # (the writer would otherwise spend most of a large sweep compressing).
+            with interrupts.deferred():
+                direct = raw_writer.direct_chunk_specs(_point_variables(plan))
             stats.n_tasks = len(plan.own_chunks) + sum(len(g) for g in plan.own_bvp_groups)
             bar = _progress(progress, stats.n_tasks)
-            work = _work_items(plan, cache, writer, stats, bar)
+            work = _work_items(plan, cache, writer, stats, bar, direct)
             setup = time.perf_counter()
             try:
                 n_task_units = len(plan.own_chunks) + len(plan.own_bvp_groups)
@@ -571,7 +575,23 @@ def _write_depth_from_material(writer, plan):
     writer.write("depth", depth)
 
 
-def _work_items(plan, cache, writer, stats, bar):
+def _point_variables(plan):
+    """The per-point variables whose chunks the tasks compress: the profiles (n_y values
+    per point, nearly all of the bytes); the per-point scalars stay with the writer."""
+    return [n for n in ("u", "u_normalized") if plan.config.wants(n)]
+
+
+def _direct_for(direct, start, stop, n_points):
+    """The chunk specs of ``direct`` whose chunks the range ``[start, stop)`` covers whole."""
+    out = {}
+    for name, spec in direct.items():
+        per_chunk = math.prod(spec["chunk"][:len(spec["point_shape"])])
+        if start % per_chunk == 0 and (stop % per_chunk == 0 or stop == n_points):
+            out[name] = spec
+    return out
+
+
+def _work_items(plan, cache, writer, stats, bar, direct=None):
     """Yield the tasks still to compute; write the cached ones on the way (lazily)."""
     for group in plan.own_bvp_groups:
         todo = []
@@ -597,6 +617,9 @@ def _work_items(plan, cache, writer, stats, bar):
             stats.tasks_from_cache += 1
             bar.update(1)
             continue
+        if direct:
+            inputs["direct_chunks"] = _direct_for(direct, inputs["start"], inputs["stop"],
+                                                  plan.n_points)
         yield ("points", index, (inputs, key)), tasks.solve_point_chunk, inputs
 
 
@@ -644,12 +667,19 @@ def _handle(tag, result, error, plan, cache, writer, stats):
 
 def _write_point_chunk(writer, plan, start, stop, result):
     config = plan.config
+    encoded = result.get("chunks", {})  # compressed by the task: written as they are
     for name in POINT_RESULT_NAMES:
-        if config.wants(name):
+        if name in encoded:
+            writer.write_chunks(name, encoded[name])
+        elif config.wants(name):
             writer.write_points(name, start, stop, result[name])
-    if config.wants("u"):
+    if "u" in encoded:
+        writer.write_chunks("u", encoded["u"])
+    elif config.wants("u"):
         writer.write_points("u", start, stop, result["u"])
-    if config.wants("u_normalized"):
+    if "u_normalized" in encoded:
+        writer.write_chunks("u_normalized", encoded["u_normalized"])
+    elif config.wants("u_normalized"):
         if "u_normalized" in result:  # computed by the task
             normalized = result["u_normalized"]
         else:  # a cache entry holds u only

@@ -76,8 +76,31 @@ def solve_point_chunk(inputs):
         out["u"] = u
         if inputs.get("computes_u_normalized"):
             out["u_normalized"] = normalized_profiles(u)
+    encode_result_chunks(inputs, out)
     out["compute_time"] = time.perf_counter() - started
     return out
+
+
+def encode_result_chunks(inputs, out):
+    """Compress the result's storage chunks here, in the worker, not in the single writer.
+
+    ``inputs["direct_chunks"]`` (from the writer's
+    :meth:`~granflow_cli.io.writer.ResultWriter.direct_chunk_specs`): for each variable
+    named there, ``out["chunks"][name]`` is the list of ``(offset, bytes)`` of its chunks,
+    encoded with the file's own HDF5 filters, written as they are by the main process.
+    ``u_normalized`` is then dropped (it is not cached); ``u`` stays for the cache.
+    """
+    specs = inputs.get("direct_chunks") or {}
+    if not specs:
+        return
+    from granflow_cli.io.writer import encode_chunks
+
+    chunks = {}
+    for name, spec in specs.items():
+        if name in out:
+            chunks[name] = encode_chunks(name, spec, inputs["start"], inputs["stop"], out[name])
+    out["chunks"] = chunks
+    out.pop("u_normalized", None)
 
 
 def normalized_profiles(u):

@@ -271,3 +271,76 @@ def test_sigint_during_a_netcdf_write_that_swallows_it_still_interrupts(tmp_path
     monkeypatch.setattr(writer_module.ResultWriter, "write_points", real)
     stats = run_sweep(config_at(tmp_path, POINTS), overwrite=True)
     assert stats.tasks_from_cache == 3 and stats.tasks_computed == 2
+
+
+EDGE = """
+[sweep]
+theta = {start = 20.0, stop = 32.0, num = 50}
+eta = [3.0, 5.0, 7.3]
+ratio = {start = -0.1, stop = -1000.0, num = 10, spacing = "log"}
+[grid]
+n_y = 201
+[compute]
+scheduler = "SCHEDULER"
+[output]
+variables = ["C", "status", "u", "u_normalized"]
+formats = ["netcdf", "hdf5"]
+"""
+
+
+@pytest.mark.parametrize("scheduler", ["synchronous", "threads"])
+def test_profiles_compressed_in_the_tasks_read_back_as_computed(tmp_path, scheduler,
+                                                               monkeypatch):
+    """u and u_normalized: chunks compressed by the tasks (shuffle + deflate, the file's
+    own filters), the edge chunk of the theta axis padded; both engines read the values
+    the tasks computed, uncompressed, exactly."""
+    import h5py
+
+    from granflow_cli.sweep.plan import make_plan, point_chunk_inputs
+
+    config = config_at(tmp_path, EDGE.replace("SCHEDULER", scheduler))
+    plan = make_plan(config)
+    storage = plan.schema.variable("u").chunks
+    assert storage[0] > 1 and 50 % storage[0]  # chunks along theta, the last one cut
+    seen = []
+    real = execute.ResultWriter.write_chunks
+
+    def write_chunks(self, name, chunks):
+        seen.append(name)
+        return real(self, name, chunks)
+
+    monkeypatch.setattr(execute.ResultWriter, "write_chunks", write_chunks)
+    run_sweep(config, keep_cache=True)
+    assert set(seen) == {"u", "u_normalized"} and len(seen) == 2 * len(plan.chunks)
+
+    expected = {"u": [], "u_normalized": []}
+    for index in range(len(plan.chunks)):
+        out = tasks.solve_point_chunk(point_chunk_inputs(plan, index))
+        for name in expected:
+            expected[name].append(out[name])
+    shape = plan.point_shape + (201,)
+    expected = {k: np.concatenate(v).reshape(shape) for k, v in expected.items()}
+    assert np.isfinite(expected["u"]).any()
+
+    path = tmp_path / "out.nc"
+    with h5py.File(path, "r") as f:
+        for name in expected:
+            dset = f[name]
+            assert dset.compression == "gzip" and dset.shuffle and dset.compression_opts == 1
+            plist = dset.id.get_create_plist()
+            assert [plist.get_filter(i)[0] for i in range(plist.get_nfilters())] == \
+                [h5py.h5z.FILTER_SHUFFLE, h5py.h5z.FILTER_DEFLATE]
+            assert dset.id.get_num_chunks() == -(-50 // storage[0])
+            np.testing.assert_array_equal(dset[...], expected[name])
+    for file, engine in [(path, "netcdf4"), (path, "h5netcdf"),
+                         (tmp_path / "out.h5", "netcdf4"), (tmp_path / "out.h5", "h5netcdf")]:
+        with xr.open_dataset(file, engine=engine) as ds:
+            for name in expected:
+                np.testing.assert_array_equal(ds[name].values, expected[name])
+            assert ds["u"].dims == plan.point_dims + ("y",)
+    # a resume writes the cached (uncompressed) profiles through the writer's own filters
+    computed = data_of(path)
+    seen.clear()
+    stats = run_sweep(config, overwrite=True)
+    assert stats.tasks_from_cache == len(plan.chunks) and not seen
+    xr.testing.assert_identical(data_of(path), computed)
