@@ -6,8 +6,11 @@ subprocess on a generated config of ``N`` analytic points (C and u, n_y = 201; t
 scheduler, chunk size and formats (NetCDF and HDF5), as a user would run it.  Peak memory
 is measured three ways:
 
-* ``peak_rss_main_MiB``: the kernel's high-water mark of the command's process
-  (``ru_maxrss`` from ``os.wait4``: exact, not sampled);
+* ``peak_rss_main_MiB``: the kernel's high-water mark of the command's own address space
+  (``VmHWM`` of /proc/<pid>/status, read every 50 ms; it is monotone, so it misses at most
+  the last 50 ms).  ``ru_maxrss_MiB`` from ``os.wait4`` is kept beside it, but it is not
+  the command's peak: across fork + exec Linux keeps the pre-exec high-water mark, so
+  a child of a large parent (``granflow report``) reads at least the parent's RSS;
 * ``sampled_main_MiB`` and ``sampled_tree_MiB``: the largest RSS of the process, and the
   largest sum of the RSS of the process and all its descendants (worker processes, if
   any), sampled every 50 ms with psutil.
@@ -86,7 +89,10 @@ def run_case(n_points, n_y=N_Y):
         "points": n_points, "n_y": n_y, "tasks": attrs["run_tasks"],
         "scheduler": attrs["run_scheduler"], "wall_s": round(elapsed, 1),
         "write_s": attrs["run_write_time"],
-        "peak_rss_main_MiB": round(usage.ru_maxrss / 1024, 1),  # ru_maxrss is in KiB
+        # VmHWM, not wait4's ru_maxrss: the latter carries the parent's RSS at fork time
+        # (it read 260 MiB at every size when run inside `granflow report`).
+        "peak_rss_main_MiB": round((sampler.hwm_main or usage.ru_maxrss * 1024) / 2**20, 1),
+        "ru_maxrss_MiB": round(usage.ru_maxrss / 1024, 1),  # ru_maxrss is in KiB
         "sampled_main_MiB": round(sampler.peak_main / 2**20, 1),
         "sampled_tree_MiB": round(sampler.peak_tree / 2**20, 1),
         "files_MiB": round(sum(sizes) / 2**20, 1),

@@ -66,6 +66,18 @@ path = "out.nc"
 """
 
 
+def _vm_hwm(pid):
+    """Peak resident set (bytes) of ``pid``'s address space from /proc, 0 if unavailable."""
+    try:
+        with open(f"/proc/{pid}/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 0
+
+
 class _RssSampler(threading.Thread):
     """Samples the summed RSS of a process and its descendants every ``period`` s."""
 
@@ -74,6 +86,11 @@ class _RssSampler(threading.Thread):
         self.pid, self.period = pid, period
         self.peak_tree = 0
         self.peak_main = 0
+        #: VmHWM of the process (Linux): the kernel's high-water mark of its own address
+        #: space, monotone, so the last sample is exact up to the final ~period.  Unlike
+        #: wait4's ru_maxrss it does not include the parent's RSS at fork time (exec keeps
+        #: the pre-exec peak in ru_maxrss, so a child of a large process reads large).
+        self.hwm_main = 0
         self._stop_event = threading.Event()
 
     def run(self):
@@ -96,6 +113,7 @@ class _RssSampler(threading.Thread):
                 break
             self.peak_main = max(self.peak_main, rss_main)
             self.peak_tree = max(self.peak_tree, tree)
+            self.hwm_main = max(self.hwm_main, _vm_hwm(self.pid))
             time.sleep(self.period)
 
     def stop(self):
