@@ -19,7 +19,9 @@ from granflow_cli.sweep import execute, tasks
 from granflow_cli.sweep.config import parse_config, with_overrides
 from granflow_cli.sweep.execute import run_sweep
 
+from ..results import data_of
 from .frozen import frozen
+
 
 CONFIG = """\
 [sweep]
@@ -66,17 +68,6 @@ def two_workers(cluster):
     return cluster
 
 
-def data_of(path):
-    with xr.open_dataset(path) as ds:
-        ds = ds.load()
-    # what describes the run, not the result: when, where, how long
-    for key in [k for k in ds.attrs if k.startswith("run_") or k == "history"]:
-        del ds.attrs[key]
-    if "bvp_wall_time" in ds:
-        ds = ds.drop_vars("bvp_wall_time")  # seconds measured in the solve, differ by run
-    return ds
-
-
 def test_distributed_two_workers_equals_local_run(cli, tmp_path, two_workers):
     (tmp_path / "s.toml").write_text(CONFIG)
     local = cli("sweep", "s.toml", "-o", "local.nc", "--scheduler", "synchronous", "--quiet")
@@ -88,7 +79,7 @@ def test_distributed_two_workers_equals_local_run(cli, tmp_path, two_workers):
     with xr.open_dataset(tmp_path / "remote.nc") as ds:
         assert ds.attrs["run_slots"] == 2 and ds.attrs["run_scheduler"] == "distributed"
         assert ds.attrs["run_tasks"] == 11  # 8 point chunks + 3 numerical phi solves
-    xr.testing.assert_identical(data_of(tmp_path / "local.nc"), data_of(tmp_path / "remote.nc"))
+    xr.testing.assert_identical(data_of(tmp_path / "local.nc", without_wall_time=True), data_of(tmp_path / "remote.nc", without_wall_time=True))
 
 
 def _kill_a_busy_worker(client, process, cache, min_entries, timeout=60):
@@ -149,7 +140,7 @@ def test_a_worker_killed_mid_run_is_replaced_and_the_data_are_unchanged(tmp_path
         assert ds.attrs["run_task_errors"] == 0 and ds.attrs["run_lost_tasks"] == 0
         assert not (ds.status.values == Status.TASK_ERROR).any()
     assert len(list((work / "out.nc.cache").glob("points-*.nc"))) == N_KILL_CHUNKS
-    xr.testing.assert_identical(data_of(ref / "out.nc"), data_of(work / "out.nc"))
+    xr.testing.assert_identical(data_of(ref / "out.nc", without_wall_time=True), data_of(work / "out.nc", without_wall_time=True))
 
 
 POINTS = """
@@ -201,7 +192,7 @@ def test_a_task_that_kills_its_workers_is_flagged_and_the_run_goes_on(tmp_path, 
     again = run_sweep(config, overwrite=True)
     assert again.tasks_computed == stats.task_errors and again.task_errors == 0
     assert again.tasks_from_cache == 4 - stats.task_errors
-    xr.testing.assert_identical(data_of(tmp_path / "ref.nc"), data_of(tmp_path / "o.nc"))
+    xr.testing.assert_identical(data_of(tmp_path / "ref.nc", without_wall_time=True), data_of(tmp_path / "o.nc", without_wall_time=True))
 
 
 def test_local_clusters_get_the_allowed_failures_setting():

@@ -16,6 +16,7 @@ import time
 import pytest
 import xarray as xr
 
+from ..results import data_of
 from .frozen import frozen
 
 CONFIG = """\
@@ -71,14 +72,6 @@ def signal_part_way(tmp_path, process, signum, n):
         assert n <= at_signal <= N_CHUNKS - 2, f"{at_signal} of {N_CHUNKS} chunks cached"
         process.send_signal(signum)
     return at_signal
-
-
-def data_of(path):
-    with xr.open_dataset(path) as ds:
-        ds = ds.load()
-    for key in [k for k in ds.attrs if k.startswith("run_") or k == "history"]:
-        del ds.attrs[key]
-    return ds
 
 
 @pytest.fixture(scope="module")

@@ -2,6 +2,9 @@
 
 import xarray as xr
 
+from ..results import data_of
+
+
 CONFIG = """\
 [sweep]
 theta = [15.0, 22.0, 25.0, 28.0, 30.0]
@@ -18,14 +21,6 @@ path = "out.nc"
 """
 
 
-def data_of(path):
-    with xr.open_dataset(path) as ds:
-        ds = ds.load()
-    for key in [k for k in ds.attrs if k.startswith("run_") or k == "history"]:
-        del ds.attrs[key]
-    return ds.drop_vars("bvp_wall_time")  # measured seconds: differ between runs
-
-
 def test_shards_merge_into_the_single_run(cli, tmp_path):
     (tmp_path / "s.toml").write_text(CONFIG)
     assert cli("sweep", "s.toml", "-q").exit_code == 0
@@ -35,10 +30,10 @@ def test_shards_merge_into_the_single_run(cli, tmp_path):
     parts = [f"out.shard-{k}-of-3.nc" for k in (3, 1, 2)]  # any order
     result = cli("merge", *parts, "-o", "merged.nc", "--format", "both")
     assert result.exit_code == 0, result.output
-    single = data_of(tmp_path / "out.nc")
-    merged = data_of(tmp_path / "merged.nc")
+    single = data_of(tmp_path / "out.nc", without_wall_time=True)
+    merged = data_of(tmp_path / "merged.nc", without_wall_time=True)
     xr.testing.assert_identical(single, merged)
-    xr.testing.assert_identical(merged, data_of(tmp_path / "merged.h5"))
+    xr.testing.assert_identical(merged, data_of(tmp_path / "merged.h5", without_wall_time=True))
     with xr.open_dataset(tmp_path / "merged.nc") as ds:
         assert "shard" not in ds.attrs and "granflow merge" in ds.attrs["history"]
 

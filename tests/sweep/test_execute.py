@@ -14,6 +14,8 @@ from granflow_cli.sweep import execute, tasks
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import SweepInterrupted, run_sweep
 
+from ..results import data_of
+
 POINTS = """
 [sweep]
 theta = [15.0, 25.0, 28.0]
@@ -31,15 +33,6 @@ def config_at(tmp_path, text, name="out.nc"):
     """``text`` writing to ``tmp_path/name``, given as -o would (the TOML text stays ``text``,
     so that runs into different files have the same config attribute)."""
     return parse_config(text, source="t.toml", output_path=tmp_path / name)
-
-
-def data_of(path):
-    """The Dataset without the attributes that describe the run, not the result."""
-    with xr.open_dataset(path) as ds:
-        ds = ds.load()
-    for key in [k for k in ds.attrs if k.startswith("run_") or k == "history"]:
-        del ds.attrs[key]
-    return ds
 
 
 def test_numerical_phi_equals_solve_phi_and_theta_15_is_flagged(tmp_path):
