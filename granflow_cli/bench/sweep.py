@@ -159,7 +159,8 @@ def run_case(name, text, kind):
         "points_per_s": round(n_points / elapsed, 1),
         "solves_per_s": round(solves / elapsed, 1),
         "overhead_%": round(100.0 * overhead, 1),
-        "peak_rss_main_MiB": round(sampler.peak_main / 2**20, 1),
+        # VmHWM, the same measure as bench/memory.py (exact peak, not a sampled RSS)
+        "peak_rss_main_MiB": round((sampler.hwm_main or sampler.peak_main) / 2**20, 1),
         "peak_rss_tree_MiB": round(sampler.peak_tree / 2**20, 1),
         "file_MiB": round(size / 2**20, 1),
     }

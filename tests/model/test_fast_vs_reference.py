@@ -101,20 +101,12 @@ def test_c_at_very_negative_ratios(ratio):
     assert _rel(sol.C, c_ref) <= RTOL, (float(sol.C), float(c_ref))
 
 
-def test_profile_at_ratio_minus_1e12():
+@pytest.mark.parametrize("ratio", [-1e12, pytest.param(-1e300, marks=pytest.mark.slow)])
+def test_profile_at_huge_negative_ratio(ratio):
     y = np.linspace(0.0, 1.0, 11)
-    sol = solve_c(7.3, 0.9, -1e12)
-    u_ref = u_profile_mp(y, solve_c_mp(7.3, 0.9, -1e12, dps=40), 7.3, 0.9, ratio=-1e12)
-    err, u0 = _profile_error(u_profile(y, sol.C, 7.3, 0.9, ratio=-1e12), u_ref)
-    assert err <= RTOL and u0 <= RTOL, (err, u0)
-
-
-@pytest.mark.slow
-def test_profile_at_ratio_minus_1e300():
-    y = np.linspace(0.0, 1.0, 11)
-    sol = solve_c(7.3, 0.9, -1e300)
-    u_ref = u_profile_mp(y, solve_c_mp(7.3, 0.9, -1e300, dps=40), 7.3, 0.9, ratio=-1e300)
-    err, u0 = _profile_error(u_profile(y, sol.C, 7.3, 0.9, ratio=-1e300), u_ref)
+    sol = solve_c(7.3, 0.9, ratio)
+    u_ref = u_profile_mp(y, solve_c_mp(7.3, 0.9, ratio, dps=40), 7.3, 0.9, ratio=ratio)
+    err, u0 = _profile_error(u_profile(y, sol.C, 7.3, 0.9, ratio=ratio), u_ref)
     assert err <= RTOL and u0 <= RTOL, (err, u0)
 
 
