@@ -6,23 +6,38 @@ solution carries a surface pressure ``P = p_c(1)`` (MODEL.md "BVP notes"):
 * ``alpha* < alpha*_c(l*)``: no solution (``P < 0`` would be needed, and then phi never
   reaches 0): status BVP_BELOW_THRESHOLD, with alpha*_c from a regular solve in the message;
 * ``alpha* = alpha*_c`` (within 10 tol): the regular solution, ``P = 0``;
-* ``alpha* > alpha*_c``: ``P > 0`` and an infinite surface slope.  Near the surface
-  ``p_c ~ P`` and (1b) reduces to ``phi phi'' = -K`` with
-  ``K = p_c e^6 / (alpha* l*^2 (2 phi_max + 3 phi)) - phi^2 e / (l*^2 (2 phi_max + 3 phi))``
-  (``~ P phi_max^5 / (2 alpha* l*^2)``).  Its first integral ``phi'^2/2 + K ln phi = E``
-  with ``phi(1) = 0`` gives, exactly for constant K,
+* ``alpha* > alpha*_c``: ``P > 0`` and an infinite surface slope.
 
-  .. math:: s_0 = \phi_0 \sqrt{\pi / (2K)}\ \mathrm{erfcx}\!\left(\phi_s(s_0)/\sqrt{2K}\right)
+**The surface condition.**  Near the surface ``p_c ~ P`` and (1b) reduces to
+``phi phi'' = -K`` with
+``K = p_c e^6 / (alpha* l*^2 (2 phi_max + 3 phi)) - phi^2 e / (l*^2 (2 phi_max + 3 phi))``
+(``~ P phi_max^5 / (2 alpha* l*^2)``).  Its first integral ``phi'^2/2 + K ln phi = E``
+with ``phi(1) = 0`` gives, exactly for constant K,
 
-  (``phi ~ s sqrt(2K ln(1/s))`` as ``s -> 0``; for ``K -> 0`` it is the linear
-  ``s0 = phi0/phi_s``).  This is the surface condition at the truncation s0, with
-  ``p_c(s0) = P + phi0 s0/2``; the unknown parameter is ``r = ln P``.
+.. math:: s_0 = \phi_0 \sqrt{\pi / (2K)}\ \mathrm{erfcx}\!\left(\phi_s(s_0)/\sqrt{2K}\right)
 
-Status of the above-threshold solve (measured, docs/bvp.md): it converges, and passes the
-validation, only in part of the cases tried (for example theta 30 deg, l* 0.01, alpha* =
-2 alpha*_c: P = 0.1086); elsewhere solve_bvp exhausts its mesh or meets a singular
-Jacobian and the result is BVP_NOT_CONVERGED with solve_bvp's message: an honest status,
-never an unvalidated number.  A robust above-threshold solve is open work.
+(``phi ~ s sqrt(2K ln(1/s))`` as ``s -> 0``; for ``K -> 0`` it is the linear
+``s0 = phi0/phi_s`` of the regular problem).  It is imposed at the truncation s0, with the
+mass above s0 ``M(s0) = phi0 s0/2``; s0 is kept far below both the threshold solution's
+layer and the singular layer ``phi_max / sqrt(2K)``.
+
+**The solve: a root-find along the family of surface pressures.**  Posed directly, with
+``ln P`` as the unknown at the given alpha*, the problem is badly conditioned near the
+threshold (alpha*/alpha*_c - 1 = 1e-4 needs P = 1e-8, so d ln P / d ln alpha* ~ 1e4) and
+solve_bvp converged from a cold start in 77 of 135 cases (docs/bvp.md).  The transposed
+problem is well conditioned: given P, solve for alpha* as the eigen-parameter, exactly as
+in regular mode (which is its member P = 0), with the base condition ``M(0) = phi_bar``.
+Along that family ``h(P) = ln(alpha*(P)/alpha*_c - 1)`` is increasing and close to linear
+in ``ln P`` (slope 0.7-0.9 over P in 1e-8..1e3), so the given alpha* is reached by a
+safeguarded secant iteration on ``ln P`` (bracketing once the target is bracketed, steps
+capped at a factor 30 in P).  Each family solve starts from the converged family member
+nearest in ``ln P`` (the first from the regular solution), on a fresh initial mesh: a
+step of the iteration, not a continuation schedule fixed in advance.  It stops when
+``|ln alpha*(P) - ln alpha*| <= tol``: the returned profile solves the problem at an
+alpha* within tol of the given one, the accuracy of the solve itself.  ``P`` inherits the
+conditioning of the problem: its relative accuracy is about
+``p_c_surface_condition * tol``, with the condition number ``d ln P / d ln alpha*`` from
+the last secant slope.
 """
 
 import time
@@ -30,88 +45,139 @@ import warnings
 
 import numpy as np
 from scipy.integrate import solve_bvp
-from scipy.optimize import brentq
 from scipy.special import erfcx
 
 from granflow_cli.model.status import MESSAGES, Status
 
-from .equations import ln_pi_closure, log_sigmoid, phi_from_xi, rhs, rhs_jacobian
-from .guess import _explicit_deficit, explicit_xi
-from .regular import initial_mesh
+from .equations import ln_pi_closure, phi_from_xi, rhs, rhs_jacobian
+from .regular import S0_LAYER_FRACTION, S0_MAX, _max_nodes, initial_mesh
 from .solution import DensePhi, PhiSolution
 from .validate import check_solution, half_value_depth, l2_relative_error
 
 #: alpha* within this multiple of tol of alpha*_c is the threshold (regular) solution.
 THRESHOLD_BAND = 10.0
-#: Node cap above threshold: where it does not converge, it fails in ~1 s, not 10 s.
-MAX_NODES = 10000
+#: First surface pressure tried: cold starts from the regular solution converged up to
+#: P ~ 1e-3 in every case measured, beyond it not always.
+FIRST_PRESSURE = 1e-4
+#: Largest step of one iteration in ln P (a factor 30 in P).
+MAX_LOG_STEP = np.log(30.0)
+#: Slope d h / d ln P assumed until two family members give a secant.
+DEFAULT_SLOPE = 0.75
+#: Family solves allowed per fixed_alpha solve (measured: 4-15).
+MAX_SOLVES = 30
 
 
-def _bracket(e, phi_max):
-    """f(e) = phi_max/e^5 - 3/(4e^4) - 1/(4 phi_max^4) (the explicit l* = 0 solution)."""
-    return phi_max / e**5 - 0.75 / e**4 - 0.25 / phi_max**4
+def surface_truncation(p_surface, alpha_star, phi_max, l_star, layer):
+    """s0 of a family solve: far below the regular layer and the singular layer width.
 
-
-_GL64 = np.polynomial.legendre.leggauss(64)
-
-
-def _deficit_with_surface(e_s, alpha, phi_max):
-    r"""Mass deficit ``int_0^1 e dy`` of the l* = 0 profile with surface pressure Pi(phi_s).
-
-    ``s(e) = alpha* [f(e) - f(e_s)]``, base value e_b from ``alpha* [f(e_b) - f(e_s)] = 1``;
-    ``int_0^1 e ds = e_b + int_{e_b}^{e_s} s(e) de``, the last integral by 64-point
-    Gauss-Legendre in ln e (the closed form cancels catastrophically for small e_s).
+    The singular layer ``phi phi'' = -K`` lifts phi to O(phi_max) within about
+    ``phi_max / sqrt(2K)`` of the surface; the local solution behind the surface condition
+    assumes constant K, so s0 is a small fraction of that width.
     """
-    target = 1.0 / alpha + _bracket(e_s, phi_max)
-    e_b = np.exp(brentq(lambda u: np.log(_bracket(np.exp(u), phi_max)) - np.log(target),
-                        np.log(1e-15), np.log(e_s), xtol=1e-13))
-    a, b = np.log(e_b), np.log(e_s)
-    u = 0.5 * (a + b) + 0.5 * (b - a) * _GL64[0]
-    e = np.exp(u)
-    s = np.clip(alpha * (_bracket(e, phi_max) - _bracket(e_s, phi_max)), 0.0, 1.0)
-    return float(e_b + 0.5 * (b - a) * np.sum(_GL64[1] * s * e))
-
-
-def _guess_surface_pressure(alpha, alpha_c, phi_max, phi_bar):
-    """e_s, P of the l* = 0 profile with a surface pressure carrying the mass at alpha*.
-
-    The surface layer's share of the deficit is taken from the threshold solution
-    (``alpha*_c``, ``P = 0``), so that the guess gives ``P -> 0`` as ``alpha* -> alpha*_c``.
-    """
-    e_b_c = brentq(lambda e: _bracket(e, phi_max) - 1.0 / alpha_c, 1e-15, phi_max)
-    layer_share = (phi_max - phi_bar) - _explicit_deficit(e_b_c, phi_max)[1]
-    target = (phi_max - phi_bar) - max(layer_share, 0.0)
-    lo, hi = 1e-3 * (phi_max - phi_bar), phi_max * (1.0 - 1e-12)
-    if _deficit_with_surface(hi, alpha, phi_max) <= target:
-        e_s = hi
-    else:
-        e_s = brentq(lambda e: _deficit_with_surface(e, alpha, phi_max) - target, lo, hi,
-                     xtol=1e-14)
-    p_surf = alpha * (phi_max - e_s) ** 2 / e_s**5
-    return e_s, p_surf
-
-
-def _guess(t, alpha, phi_max, l_star, e_s, p_surf, delta):
-    """States [xi, z, w] and the layer width used: l* = 0 profile with P, times a layer."""
-    s = np.exp(t)
-    shift = alpha * _bracket(e_s, phi_max)
-    xi0 = explicit_xi(s + shift, alpha, phi_max)
-    ln_phi = np.log(phi_max) + log_sigmoid(xi0) + np.log(-np.expm1(-s / delta))
-    phi = np.exp(ln_phi)
-    xi = ln_phi - np.log(phi_max - phi)
-    z = np.gradient(xi, t)
-    integrand = phi * s
-    weight = np.concatenate(([0.0], np.cumsum(0.5 * (integrand[1:] + integrand[:-1])
-                                              * np.diff(t))))
-    p = p_surf + phi[0] * s[0] / 2.0 + weight
-    w = np.log(p) - ln_pi_closure(ln_phi, np.log(phi_max - phi), np.log(alpha))
-    return np.vstack((xi, z, w))
+    k = p_surface * phi_max**5 / (2.0 * alpha_star * l_star**2)
+    width = min(layer, phi_max / np.sqrt(2.0 * k))
+    return min(S0_MAX, S0_LAYER_FRACTION * width)
 
 
 def _k_local(p, phi, e, alpha, phi_max, l_star):
     """K of phi phi'' = -K at the truncation, from (1b) with the local values."""
     den = l_star**2 * (2.0 * phi_max + 3.0 * phi)
     return (p * e**6 / alpha - phi**2 * e) / den
+
+
+def solve_given_pressure(phi_max, phi_bar, l_star, p_surface, guess, q_guess, layer, tol):
+    """One member of the family: ``p_c(1) = P`` given, ``q = ln alpha*`` solved for.
+
+    Parameters
+    ----------
+    p_surface : float -- P = p_c(1) > 0 [1]
+    guess : callable -- states [xi, z, w] as a function of t (a converged member's ``sol``)
+    q_guess : float -- first guess of ln alpha*
+    layer : float -- surface-layer thickness of the threshold solution (bounds s0)
+
+    Returns
+    -------
+    res : scipy BVP result (``.p[0] = ln alpha*``), s0 : float, recorded : list of str
+    """
+    ln_p = np.log(p_surface)
+    s0 = surface_truncation(p_surface, np.exp(q_guess), phi_max, l_star, layer)
+    t = initial_mesh(s0, l_star)
+    ln_phi_bar = np.log(phi_bar)
+
+    def fun(t, Y, p):
+        return rhs(t, Y, p[0], phi_max, l_star, ln_p)
+
+    def fun_jac(t, Y, p):
+        return rhs_jacobian(t, Y, p[0], phi_max, l_star, ln_p)
+
+    def bc(ya, yb, p):
+        q = p[0]
+        # ya: surface end (t0 = ln s0); yb: base (t = 0).
+        phi0, e0, ln_phi0, ln_e0 = phi_from_xi(ya[0], phi_max)
+        mass0 = phi0 * s0 / 2.0
+        k = max(_k_local(p_surface + mass0, phi0, e0, np.exp(q), phi_max, l_star), 1e-300)
+        slope = phi0 / s0 * ya[1] * e0 / phi_max         # d phi/ds at s0
+        _, _, ln_phib, ln_eb = phi_from_xi(yb[0], phi_max)
+        return np.array([
+            np.log(s0) - ln_phi0 - 0.5 * np.log(np.pi / (2.0 * k))
+            - np.log(erfcx(slope / np.sqrt(2.0 * k))),               # phi(1) = 0, p_c(1) = P
+            ya[2] - (np.log(mass0) - ln_pi_closure(ln_phi0, ln_e0, q)),  # mass above s0
+            yb[1],                                                   # phi'(0) = 0
+            yb[2] - (ln_phi_bar - ln_pi_closure(ln_phib, ln_eb, q)),     # mass = phi_bar
+        ])
+
+    with warnings.catch_warnings(record=True) as recorded:
+        warnings.simplefilter("always")
+        with np.errstate(all="ignore"):
+            res = solve_bvp(fun, bc, t, guess(t), p=[q_guess], fun_jac=fun_jac, tol=tol,
+                            max_nodes=_max_nodes(tol))
+    return res, s0, [str(w.message) for w in recorded]
+
+
+class _Member:
+    """A converged family member: ln P, h = ln(alpha*/alpha*_c - 1), the solve."""
+
+    def __init__(self, ln_p, q, q_c, res, s0, recorded):
+        self.ln_p = ln_p
+        self.q = q
+        excess = np.expm1(q - q_c)
+        self.h = np.log(excess) if excess > 0.0 else -np.inf
+        self.res = res
+        self.s0 = s0
+        self.recorded = recorded
+
+
+def _next_log_pressure(members, target):
+    """Safeguarded secant step on h(ln P) = target; returns (ln P, nearest member)."""
+    finite = sorted((m for m in members if np.isfinite(m.h)), key=lambda m: abs(m.h - target))
+    if not finite:
+        # every member so far is at alpha*_c within rounding: P is still far too small
+        ref = max(members, key=lambda m: m.ln_p)
+        return ref.ln_p + MAX_LOG_STEP, ref
+    ref = finite[0]
+    slope = DEFAULT_SLOPE
+    if len(finite) >= 2 and finite[1].ln_p != ref.ln_p:
+        secant = (finite[1].h - ref.h) / (finite[1].ln_p - ref.ln_p)
+        if secant > 0.05:    # h is increasing; a flat or negative secant is rounding noise
+            slope = secant
+    ln_p = ref.ln_p + np.clip((target - ref.h) / slope, -MAX_LOG_STEP, MAX_LOG_STEP)
+    below = [m.ln_p for m in finite if m.h < target]
+    above = [m.ln_p for m in finite if m.h > target]
+    if below and above and not max(below) < ln_p < min(above):
+        ln_p = 0.5 * (max(below) + min(above))     # keep inside the bracket
+    return ln_p, ref
+
+
+def _condition_number(members, q_c):
+    """d ln P / d ln alpha* at the last member, from the secant of its nearest neighbour."""
+    finite = [m for m in members if np.isfinite(m.h)]
+    if len(finite) < 2:
+        return np.nan
+    last = finite[-1]
+    other = min(finite[:-1], key=lambda m: abs(m.ln_p - last.ln_p))
+    if other.q == last.q:
+        return np.nan
+    return float((last.ln_p - other.ln_p) / (last.q - other.q))
 
 
 def solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start):
@@ -134,74 +200,60 @@ def solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start):
                       message=f"valid: alpha* is the threshold alpha*_c = {alpha_c:.6g} "
                               "within 10 tol: the regular solution, p_c(1) = 0")
         return PhiSolution(**fields)
-    return _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha_star, alpha_c,
-                                  reg.surface_layer, tol, start, base)
+    return _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha_star, reg, tol, start,
+                                  base)
 
 
-def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, alpha_c, layer_c, tol,
-                           start, base):
+def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, base):
     from .api import _empty
-    q = np.log(alpha)
-    try:
-        e_s, p_guess = _guess_surface_pressure(alpha, alpha_c, phi_max, phi_bar)
-    except ValueError:
-        # the guess's root brackets fail for large P (l* = 0 profile nearly uniform):
-        # uniform e = phi_max - phi_bar, P = Pi(phi_bar)
-        e_s = phi_max - phi_bar
-        p_guess = alpha * phi_bar**2 / e_s**5
-    k_guess = p_guess * phi_max**5 / (2.0 * alpha * l_star**2)
-    # singular layer: phi falls from ~phi_max over ~phi_max / sqrt(2K); never wider than
-    # the threshold solution's layer
-    delta = 1.0 / (1.0 / layer_c + np.sqrt(2.0 * k_guess) / phi_max)
-    s0 = min(1e-9, 1e-4 * delta)
-    t = initial_mesh(s0, l_star)
-    y0 = _guess(t, alpha, phi_max, l_star, e_s, p_guess, delta)
-    ln_phi_bar_plus = phi_bar
-
-    def fun(t, Y, p):
-        return rhs(t, Y, q, phi_max, l_star)
-
-    def fun_jac(t, Y, p):
-        jac, _ = rhs_jacobian(t, Y, q, phi_max, l_star)
-        return jac, np.zeros((3, 1, t.size))
-
-    def bc(ya, yb, p):
-        big_p = np.exp(p[0])
-        phi0, e0, ln_phi0, ln_e0 = phi_from_xi(ya[0], phi_max)
-        p0 = big_p + phi0 * s0 / 2.0
-        k = max(_k_local(p0, phi0, e0, alpha, phi_max, l_star), 1e-300)
-        slope = phi0 / s0 * ya[1] * e0 / phi_max         # d phi/ds at s0
-        x = slope / np.sqrt(2.0 * k)
-        _, _, ln_phib, ln_eb = phi_from_xi(yb[0], phi_max)
-        return np.array([
-            np.log(s0) - ln_phi0 - 0.5 * np.log(np.pi / (2.0 * k)) - np.log(erfcx(x)),
-            ya[2] - (np.log(p0) - ln_pi_closure(ln_phi0, ln_e0, q)),
-            yb[1],
-            yb[2] - (np.log(ln_phi_bar_plus + big_p) - ln_pi_closure(ln_phib, ln_eb, q)),
-        ])
-
-    with warnings.catch_warnings(record=True) as recorded:
-        warnings.simplefilter("always")
-        with np.errstate(all="ignore"):
-            res = solve_bvp(fun, bc, t, y0, p=[np.log(p_guess)], fun_jac=fun_jac, tol=tol,
-                            max_nodes=MAX_NODES)
-            big_p = float(np.exp(res.p[0]))
-    phi0 = float(phi_from_xi(res.y[0, 0], phi_max)[0])
-    dense = DensePhi(res.sol, res.x, phi_max, alpha, l_star, s0, phi0 / s0, 0.0,
-                     p_surface=big_p)
-    with np.errstate(all="ignore"):
-        phi_last = dense(y)
-    max_res = float(np.max(res.rms_residuals)) if res.rms_residuals is not None else np.nan
-    common = dict(base, n_nodes=int(res.x.size), max_residual=max_res,
-                  warnings=tuple(str(w.message) for w in recorded), niter=int(res.niter),
-                  s_truncation=s0, phi_last_iterate=phi_last)
-    if res.status != 0:
+    q_target, q_c = np.log(alpha), np.log(reg.alpha_star)
+    target = np.log(np.expm1(q_target - q_c))
+    layer = reg.surface_layer
+    members, failures, niter, n_solves = [], [], 0, 0
+    ln_p, ref = np.log(FIRST_PRESSURE), None
+    found = None
+    while n_solves < MAX_SOLVES:
+        guess, q_guess = ((reg.dense.sol, np.log(reg.alpha_star)) if ref is None
+                          else (ref.res.sol, ref.q))
+        res, s0, recorded = solve_given_pressure(phi_max, phi_bar, l_star, np.exp(ln_p),
+                                                 guess, q_guess, layer, tol)
+        n_solves += 1
+        niter += int(res.niter)
+        if res.status != 0:
+            failures.append(f"P = {np.exp(ln_p):.4g}: solve_bvp status {res.status}")
+            # step back towards the nearest converged member (or to smaller P at the start)
+            ln_p = ln_p - np.log(10.0) if ref is None else 0.5 * (ln_p + ref.ln_p)
+            continue
+        member = _Member(ln_p, float(res.p[0]), q_c, res, s0, recorded)
+        members.append(member)
+        if abs(member.q - q_target) <= tol:
+            found = member
+            break
+        new_ln_p, ref = _next_log_pressure(members, target)
+        if abs(new_ln_p - ln_p) <= 1e-14 * max(1.0, abs(ln_p)):
+            break           # no further progress possible in float64
+        ln_p = new_ln_p
+    summary = (f"{n_solves} family solves ({len(failures)} failed"
+               + (f": {'; '.join(failures[-3:])}" if failures else "") + ")")
+    if found is None:
+        best = min(members, key=lambda m: abs(m.q - q_target), default=None)
+        detail = ("no family member converged" if best is None else
+                  f"closest: P = {np.exp(best.ln_p):.6g} gives |ln alpha* mismatch| = "
+                  f"{abs(best.q - q_target):.3g} > tol")
         return _empty(y, Status.BVP_NOT_CONVERGED,
                       f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: fixed_alpha above threshold "
-                      f"(alpha*_c = {alpha_c:.6g}): solve_bvp status {res.status}: "
-                      f"{res.message}", start, **common)
-    with np.errstate(all="ignore"):
-        mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol, res.rms_residuals)
+                      f"(alpha*_c = {reg.alpha_star:.6g}): {detail}; {summary}", start,
+                      niter=niter, **base)
+    res, s0, big_p = found.res, found.s0, float(np.exp(found.ln_p))
+    phi0 = float(phi_from_xi(res.y[0, 0], phi_max)[0])
+    dense = DensePhi(res.sol, res.x, phi_max, np.exp(found.q), l_star, s0, phi0 / s0, 0.0,
+                     p_surface=big_p)
+    phi_last = dense(y)
+    condition = _condition_number(members, q_c)
+    common = dict(base, n_nodes=int(res.x.size), max_residual=float(np.max(res.rms_residuals)),
+                  warnings=tuple(found.recorded), niter=niter, s_truncation=s0,
+                  phi_last_iterate=phi_last, p_c_surface_condition=condition)
+    mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol, res.rms_residuals)
     if reasons:
         return _empty(y, Status.BVP_INVALID, f"{MESSAGES[Status.BVP_INVALID]}: "
                       + "; ".join(reasons), start, mass_error=mass_error, **common)
@@ -209,6 +261,8 @@ def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, alpha_c, layer_c,
                        surface_slope=np.inf, l2_error=l2_relative_error(dense, phi_max, phi_bar),
                        status=int(Status.VALID),
                        message=f"valid: p_c(1) = {big_p:.6g} > 0 (alpha* above alpha*_c = "
-                               f"{alpha_c:.6g}); {res.message}",
+                               f"{reg.alpha_star:.6g}; matched to |ln alpha* mismatch| = "
+                               f"{abs(found.q - q_target):.2g} after {summary}; "
+                               f"d ln P / d ln alpha* = {condition:.3g})",
                        wall_time=time.perf_counter() - start, mass_error=mass_error,
                        dense=dense, **common)

@@ -18,7 +18,8 @@ class DensePhi:
 
     Attributes
     ----------
-    sol : scipy.interpolate.PPoly -- states [xi, dxi/dt, ln(p_c/Pi)] against t
+    sol : scipy.interpolate.PPoly -- states [xi, dxi/dt, ln(M/Pi)] against t, where
+        ``M = p_c - p_surface`` is the mass above
     t_nodes : ndarray -- final mesh in t
     phi_max, alpha_star, l_star, s0 : float
     c1, c3 : float -- surface expansion below s0
@@ -43,8 +44,8 @@ class DensePhi:
         s = np.exp(t)
         # d phi/dy = -d phi/ds = -(phi e / phi_max) z / s
         dphi_dy = -(phi * e / self.phi_max) * z / s
-        p_c = np.exp(np.log(self.alpha_star) + 2.0 * ln_phi - 5.0 * ln_e + w)  # Pi e^w
-        return phi, dphi_dy, p_c
+        mass_above = np.exp(np.log(self.alpha_star) + 2.0 * ln_phi - 5.0 * ln_e + w)
+        return phi, dphi_dy, self.p_surface + mass_above
 
     def __call__(self, y):
         """phi at depths y in [0, 1] (array)."""
@@ -94,6 +95,8 @@ class PhiSolution:
     mode, method : str
     tol : float
     alpha_star_threshold : float -- alpha*_c(l*) (fixed_alpha mode only, NaN otherwise)
+    p_c_surface_condition : float -- d ln p_c(1) / d ln alpha* (fixed_alpha above the
+        threshold, NaN otherwise): p_c(1) is accurate to about this times tol, relative
     s_truncation : float -- s0: the surface end of the computational domain is y = 1 - s0
     phi_last_iterate : ndarray (n_y,) -- the solver's final iterate on y whatever the status
         (lets the benchmark measure the error of a method that never converges)
@@ -118,6 +121,7 @@ class PhiSolution:
     method: str = "logit"
     tol: float = np.nan
     alpha_star_threshold: float = np.nan
+    p_c_surface_condition: float = np.nan
     s_truncation: float = np.nan
     phi_last_iterate: np.ndarray = field(default=None, repr=False)
     dense: DensePhi = field(default=None, repr=False)

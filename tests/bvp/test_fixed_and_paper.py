@@ -1,4 +1,5 @@
-"""fixed_alpha mode (threshold alpha*_c) and the paper's method (baseline, never status 0)."""
+"""fixed_alpha mode at and below the threshold alpha*_c, and the paper's method (baseline,
+never status 0).  Above the threshold: test_fixed_alpha.py."""
 
 import numpy as np
 import pytest
@@ -24,36 +25,6 @@ def test_at_threshold_is_the_regular_solution(solve_cache):
     assert sol.status == Status.VALID
     assert sol.mode == "fixed_alpha" and abs(sol.p_c_surface) < 1e-20
     np.testing.assert_allclose(sol.phi, reg.phi, atol=1e-8)
-
-
-def test_above_threshold_carries_surface_pressure(solve_cache):
-    # A case where the above-threshold solve converges (30 deg, l* = 1, 2 alpha*_c):
-    # p_c(1) = P > 0, the base pressure is phi_bar + P (4a), and the mass holds.
-    phi_m, phi_b = fits(30.0)
-    alpha_c = solve_cache(30.0, 1.0).alpha_star
-    sol = solve_phi(phi_m, phi_b, 1.0, y=Y_GRID, mode="fixed_alpha", alpha_star=2 * alpha_c)
-    assert sol.status == Status.VALID, sol.message
-    assert sol.p_c_surface > 1e-3
-    p_base = sol.dense.evaluate(np.array([0.0]))[2][0]
-    assert p_base == pytest.approx(phi_b + sol.p_c_surface, rel=1e-6)
-    assert abs(sol.mass_error) < 1e-8
-    assert np.isinf(sol.surface_slope)
-    # larger alpha* needs a larger surface pressure to hold the same mass
-    more = solve_phi(phi_m, phi_b, 1.0, y=Y_GRID, mode="fixed_alpha", alpha_star=10 * alpha_c)
-    assert more.status == Status.VALID and more.p_c_surface > sol.p_c_surface
-
-
-def test_above_threshold_failure_is_an_honest_status(solve_cache):
-    # 25 deg, l* = 1, 2 alpha*_c: the above-threshold solve does not converge (docs/bvp.md);
-    # it must say so, and return no numbers.
-    alpha_c = solve_cache(25.0, 1.0).alpha_star
-    sol = solve_phi(*fits(25.0), 1.0, y=Y_GRID, mode="fixed_alpha", alpha_star=2 * alpha_c)
-    if sol.status == Status.VALID:   # if a future change makes it converge, it must validate
-        assert sol.p_c_surface > 0 and abs(sol.mass_error) < 1e-8
-    else:
-        assert sol.status == Status.BVP_NOT_CONVERGED
-        assert "solve_bvp status" in sol.message
-        assert np.all(np.isnan(sol.phi)) and np.isnan(sol.p_c_surface)
 
 
 def test_paper_method_reports_that_it_does_not_converge(solve_cache):
