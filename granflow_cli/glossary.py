@@ -21,8 +21,8 @@ class Entry(NamedTuple):
     description: str   #: one sentence: what it is and where it comes from
 
 
-#: The table.  Order is the order variables are written in.
-GLOSSARY = (
+# The table, in sections; GLOSSARY joins them in this order.
+_COORDINATES = (
     # -- coordinates (sweep axes and the depth grid) ------------------------------------
     Entry("theta", "theta", "degree", "inclination of the incline",
           "Angle of the rough incline to the horizontal; sets phi_max and phi_bar by the fits (8a), (8b)."),
@@ -34,6 +34,8 @@ GLOSSARY = (
           "R = gamma_b / gamma_s' = u'(0) / u''(1); negative for physical profiles."),
     Entry("y", "y*", "1", "dimensionless height above the base",
           "Uniform grid on [0, 1]: 0 at the base, 1 at the free surface."),
+)
+_CLOSURES = (
     # -- per-theta closures and the asymptotic volume fraction --------------------------
     Entry("phi_max", "phi_max", "1", "densest packing fraction",
           "Fit (8a): phi_max = a tan(theta) + b."),
@@ -45,13 +47,25 @@ GLOSSARY = (
     Entry("phi", "phi", "1", "volume fraction, matched-asymptotic solution",
           "Profile (7b), (7c): phi_max below y*_m and a linear decrease to 0 above it; NaN without a "
           "compressible solution."),
-    # -- numerical phi ------------------------------------------------------------------
+)
+_NUMERICAL_PHI = (
+    # -- numerical phi: the per-theta results of one solve_phi call ---------------------
     Entry("phi_bvp", "phi", "1", "volume fraction, numerical solution",
           "Solution of (4a)+(1b)+(2) by granflow_cli.bvp.solve_phi, interpolated to y; NaN where the "
           "solve failed."),
     Entry("alpha_star", "alpha*", "1", "dimensionless pressure scale",
           "alpha* = alpha / (rho_s g H cos theta); the eigen-parameter in regular mode, the input in "
           "fixed_alpha mode."),
+    Entry("p_c_surface", "p_c*(1)", "1", "surface pressure p_c*(1) carried by the numerical phi",
+          "Contact pressure at the free surface: about 0 in regular mode (the computed residual of "
+          "the surface condition), the positive pressure of the solution in fixed_alpha mode above "
+          "the threshold alpha*_c; NaN where the solve failed."),
+    Entry("p_c_surface_condition", "", "1", "sensitivity of the surface pressure to alpha*",
+          "d ln p_c*(1) / d ln alpha*: p_c*(1) is accurate to about this times the solver "
+          "tolerance, relative; NaN unless fixed_alpha mode above the threshold."),
+    Entry("surface_layer", "", "1", "thickness of the surface layer of the numerical phi",
+          "Distance 1 - y* from the free surface at which phi_bvp = phi_max / 2; NaN where the "
+          "solve failed."),
     Entry("phi_l2_error", "", "1", "relative L2 difference between numerical and asymptotic phi",
           "||phi_bvp - phi|| / ||phi|| in the integral norm on [0, 1]."),
     Entry("bvp_n_nodes", "", "1", "mesh nodes of the numerical phi solve",
@@ -66,8 +80,12 @@ GLOSSARY = (
           "valid, bvp_not_converged, bvp_invalid, bvp_below_threshold, ... (flag values)."),
     Entry("bvp_message", "", "", "message of the numerical phi solve",
           "The solver's own explanation of its status, and any warnings."),
+)
+_DEPTH = (
     Entry("depth", "H", "m", "implied layer depth",
           "H from alpha* = alpha / (rho_s g H cos theta) with the dimensional [material] data."),
+)
+_POINTS = (
     # -- per point: C and the velocity ---------------------------------------------------
     Entry("C", "C", "1", "inner-region velocity constant",
           "Root of the implicit relation (13) R(C; eta, y*_m) = gamma_b / gamma_s'."),
@@ -83,6 +101,8 @@ GLOSSARY = (
           "u(y) / u(1)."),
     Entry("status", "", "1", "status of the sweep point",
           "Why a point has or has no value: valid, no_compressible_solution, no_root, task_error, ..."),
+)
+_TASK_ERRORS = (
     # -- diagnostics of failed tasks -----------------------------------------------------
     Entry("task_error_message", "", "", "error raised by a sweep task",
           "Text of the exception of a task whose points are flagged task_error."),
@@ -93,6 +113,13 @@ GLOSSARY = (
     Entry("task_error_theta", "theta", "degree", "inclination of a failed numerical-phi task",
           "NaN for a point task."),
 )
+
+#: The table.
+GLOSSARY = _COORDINATES + _CLOSURES + _NUMERICAL_PHI + _DEPTH + _POINTS + _TASK_ERRORS
+
+#: The per-theta results of one numerical phi solve, in table order: the one list of
+#: them that the config, plan, tasks, executor and merge derive theirs from.
+NUMERICAL_PHI_NAMES = tuple(e.name for e in _NUMERICAL_PHI)
 
 _BY_NAME = {entry.name: entry for entry in GLOSSARY}
 

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from granflow_cli.glossary import NUMERICAL_PHI_NAMES
+
 from .errors import UserError
 from .schema import FileSchema, VariableSpec
 from .slabs import flat_slabs
@@ -22,8 +24,7 @@ _NOT_COMPUTED_MEANING = "not_computed"
 _BLOCK_POINTS = 4096
 #: Per-inclination variables written by the shard that solved the numerical phi there;
 #: the other per-inclination variables (closures) are the same in every shard.
-_BVP_NAMES = {"phi_bvp", "alpha_star", "phi_l2_error", "bvp_n_nodes", "bvp_wall_time",
-              "bvp_mass_error", "bvp_max_residual", "bvp_status", "bvp_message", "depth"}
+_BVP_NAMES = set(NUMERICAL_PHI_NAMES) | {"depth"}
 _DTYPE_CODES = {np.dtype(np.float64): "f8", np.dtype(np.int8): "i1", np.dtype(np.int32): "i4",
                 np.dtype(np.int64): "i8"}
 

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from granflow_cli import glossary
 from granflow_cli.io.errors import NO_VALUE, UserError
 from granflow_cli.model.closures import PHI_BAR_FIT, PHI_MAX_FIT
 
@@ -54,8 +55,8 @@ SPACINGS = ("linear", "log")
 
 #: Variables a sweep can write, by the part of the config that makes them available.
 CLOSURE_VARIABLES = ("phi_max", "phi_bar", "y_m", "closure_status", "phi")
-BVP_VARIABLES = ("phi_bvp", "alpha_star", "phi_l2_error", "bvp_n_nodes", "bvp_wall_time",
-                 "bvp_mass_error", "bvp_max_residual", "bvp_status", "bvp_message")
+#: The per-theta results of the numerical phi, from the glossary (the one list of them).
+BVP_VARIABLES = glossary.NUMERICAL_PHI_NAMES
 POINT_VARIABLES = ("C", "C_sensitivity", "n_roots", "ratio_limit", "u", "u_normalized", "status")
 #: Written whenever their group is: a value without its flag cannot be interpreted.
 ALWAYS_WITH_GROUP = {"closure_status", "bvp_status", "status"}

@@ -45,6 +45,7 @@ from granflow_cli.io.writer import ResultWriter
 from granflow_cli.model.status import MESSAGES, Status
 
 from . import tasks
+from .config import BVP_VARIABLES
 from .plan import (bvp_inputs, bvp_key, first_axis_values, make_plan, point_chunk_inputs,
                    point_chunk_key)
 
@@ -55,8 +56,8 @@ from .plan import (bvp_inputs, bvp_key, first_axis_values, make_plan, point_chun
 ALLOWED_FAILURES = 3
 
 POINT_RESULT_NAMES = ("C", "C_sensitivity", "n_roots", "ratio_limit", "status")
-BVP_RESULT_NAMES = ("phi_bvp", "alpha_star", "phi_l2_error", "bvp_n_nodes", "bvp_wall_time",
-                    "bvp_mass_error", "bvp_max_residual", "bvp_status", "bvp_message", "depth")
+#: What a numerical-phi task writes per theta: the glossary's numerical-phi results and H.
+BVP_RESULT_NAMES = BVP_VARIABLES + ("depth",)
 
 
 class SweepInterrupted(Exception):
@@ -599,8 +600,9 @@ def _work_items(plan, cache, writer, stats, bar, direct=None):
             inputs = bvp_inputs(plan, theta_index)
             key = bvp_key(inputs)
             entry = cache.load("bvp", key)
-            if entry is not None:
-                _write_bvp(writer, plan, _bvp_from_entry(entry, theta_index))
+            one = None if entry is None else _bvp_from_entry(entry, theta_index)
+            if one is not None:
+                _write_bvp(writer, plan, one)
                 stats.tasks_from_cache += 1
                 bar.update(1)
             else:
@@ -696,10 +698,14 @@ def _save_bvp(cache, key, one):
 
 
 def _bvp_from_entry(entry, theta_index):
+    """The result dict of a cached solve; None for an entry that lacks a result (written by
+    a version with fewer of them): the solve is redone."""
     arrays, texts = entry
     out = {"theta_index": theta_index, "bvp_message": texts.get("bvp_message", "")}
     for name, value in arrays.items():
         out[name] = value if value.ndim else value.item()
+    if any(name not in out for name in BVP_RESULT_NAMES):
+        return None
     return out
 
 

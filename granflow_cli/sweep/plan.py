@@ -342,9 +342,7 @@ def build_schema(config, y, first, point_dims, point_shape, storage=None):
     layout = {
         "phi_max": first_dim, "phi_bar": first_dim, "y_m": first_dim,
         "closure_status": first_dim, "phi": first_dim + ("y",), "eta": first_dim,
-        "phi_bvp": first_dim + ("y",), "alpha_star": first_dim, "phi_l2_error": first_dim,
-        "bvp_n_nodes": first_dim, "bvp_wall_time": first_dim, "bvp_mass_error": first_dim,
-        "bvp_max_residual": first_dim, "bvp_status": first_dim, "bvp_message": first_dim,
+        **{name: first_dim for name in BVP_VARIABLES}, "phi_bvp": first_dim + ("y",),
         "depth": first_dim,
         "C": point_dims, "C_sensitivity": point_dims, "n_roots": point_dims,
         "ratio_limit": point_dims, "u": point_dims + ("y",),

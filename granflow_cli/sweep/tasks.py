@@ -13,6 +13,7 @@ import traceback
 
 import numpy as np
 
+from granflow_cli.glossary import NUMERICAL_PHI_NAMES
 from granflow_cli.model.status import MESSAGES, Status, is_usable
 
 
@@ -125,10 +126,20 @@ def failed_point_chunk(inputs, message):
     return out
 
 
-#: Scalar fields of a numerical-phi result, with their value when there is no solution.
-BVP_SCALARS = {"alpha_star": np.nan, "phi_l2_error": np.nan, "bvp_n_nodes": 0,
-               "bvp_wall_time": 0.0, "bvp_mass_error": np.nan, "bvp_max_residual": np.nan,
-               "depth": np.nan}
+#: Per-theta results of a numerical-phi solve that are not scalars (the profile) or not
+#: numbers (the flag and the message).
+BVP_NON_SCALARS = ("phi_bvp", "bvp_status", "bvp_message")
+#: Scalar fields of a numerical-phi result, with their value when there is no solution:
+#: NaN, but 0 nodes and 0 s where no solve ran.  The names come from the glossary's
+#: numerical-phi section (plus the implied depth), the one list of them.
+BVP_SCALARS = {name: {"bvp_n_nodes": 0, "bvp_wall_time": 0.0}.get(name, np.nan)
+               for name in NUMERICAL_PHI_NAMES + ("depth",) if name not in BVP_NON_SCALARS}
+#: Results read from the :class:`~granflow_cli.bvp.PhiSolution` where its status is usable
+#: (NaN otherwise): result name -> solution field.
+_FROM_SOLUTION = {"phi_l2_error": "l2_error", "bvp_mass_error": "mass_error",
+                  "bvp_max_residual": "max_residual", "p_c_surface": "p_c_surface",
+                  "p_c_surface_condition": "p_c_surface_condition",
+                  "surface_layer": "surface_layer"}
 
 
 def solve_bvp_group(group):
@@ -167,9 +178,8 @@ def solve_bvp_group(group):
         out["alpha_star"] = _float(solution.alpha_star)
         if is_usable(status):
             out["phi_bvp"] = np.asarray(solution.phi, dtype=np.float64)
-            out["phi_l2_error"] = _float(solution.l2_error)
-            out["bvp_mass_error"] = _float(solution.mass_error)
-            out["bvp_max_residual"] = _float(solution.max_residual)
+            for name, field in _FROM_SOLUTION.items():
+                out[name] = _float(getattr(solution, field))
             if inputs["depth"] is not None:
                 d = inputs["depth"]
                 out["depth"] = float(implied_depth(solution.alpha_star, d["alpha"], d["rho_s"],

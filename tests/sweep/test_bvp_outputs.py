@@ -1,0 +1,152 @@
+"""Per-theta numerical-phi outputs of a sweep: p_c_surface, p_c_surface_condition and
+surface_layer next to the older ones, equal to direct solve_phi calls, NaN where there is
+no solution, and the one list of names every module derives its own from."""
+
+import numpy as np
+import xarray as xr
+
+from granflow_cli import glossary
+from granflow_cli.bvp import solve_phi
+from granflow_cli.io import merge
+from granflow_cli.io.cache import ChunkCache, cache_dir_for
+from granflow_cli.model import closures
+from granflow_cli.model.status import Status
+from granflow_cli.sweep import config as config_module
+from granflow_cli.sweep import execute, tasks
+from granflow_cli.sweep.config import parse_config
+from granflow_cli.sweep.execute import run_sweep
+from granflow_cli.sweep.plan import make_plan
+
+from ..results import data_of
+
+NEW = ("p_c_surface", "p_c_surface_condition", "surface_layer")
+N_Y = 11
+
+REGULAR = """
+[sweep]
+theta = [15.0, 25.0]
+[grid]
+n_y = 11
+[phi_bvp]
+[compute]
+scheduler = "synchronous"
+"""
+
+# alpha*_c(l* = 0.01) is 1.02e-9 at 25 degrees and 2.09e-8 at 30 (regular solves, checked
+# in the test): 5e-9 is above the threshold at 25 and below it at 30.
+FIXED = """
+[sweep]
+theta = [25.0, 30.0]
+[grid]
+n_y = 11
+[phi_bvp]
+mode = "fixed_alpha"
+alpha = 5e-9
+[compute]
+scheduler = "synchronous"
+"""
+
+
+def run(tmp_path, text, name="out.nc", **kwargs):
+    config = parse_config(text, source="t.toml", output_path=tmp_path / name)
+    stats = run_sweep(config, **kwargs)
+    with xr.open_dataset(tmp_path / name) as ds:
+        return stats, ds.load()
+
+
+def direct(theta, **kwargs):
+    return solve_phi(closures.phi_max(theta), closures.phi_bar(theta), 0.01,
+                     y=np.linspace(0.0, 1.0, N_Y), **kwargs)
+
+
+def test_the_new_outputs_are_written_with_their_attributes(tmp_path):
+    _, ds = run(tmp_path, REGULAR)
+    for name in NEW:
+        assert ds[name].dims == ("theta",) and ds[name].dtype == np.float64
+        assert ds[name].attrs["units"] == "1"
+        assert ds[name].attrs["long_name"] == glossary.entry(name).long_name
+        assert ds[name].attrs["description"]
+    assert ds.p_c_surface.attrs["symbol"] == "p_c*(1)"
+    assert ds.p_c_surface.attrs["long_name"] == \
+        "surface pressure p_c*(1) carried by the numerical phi"
+    assert "d ln p_c*(1) / d ln alpha*" in ds.p_c_surface_condition.attrs["description"]
+    assert "phi_max / 2" in ds.surface_layer.attrs["description"]
+
+
+def test_regular_mode_equals_solve_phi_and_no_solution_is_nan(tmp_path):
+    _, ds = run(tmp_path, REGULAR)
+    reference = direct(25.0)
+    assert reference.status == Status.VALID
+    at = ds.sel(theta=25.0)
+    assert int(at.bvp_status) == Status.VALID
+    assert float(at.p_c_surface) == reference.p_c_surface  # the surface-condition residual
+    assert abs(reference.p_c_surface) < 1e-20
+    assert float(at.surface_layer) == reference.surface_layer
+    assert 0 < reference.surface_layer < 0.01
+    assert np.isnan(float(at.p_c_surface_condition))  # regular mode: NaN by definition
+    assert np.isnan(reference.p_c_surface_condition)
+    # theta 15: no compressible solution, nothing solved
+    assert int(ds.bvp_status.sel(theta=15.0)) == Status.NO_COMPRESSIBLE_SOLUTION
+    for name in NEW:
+        assert np.isnan(float(ds[name].sel(theta=15.0))), name
+
+
+def test_fixed_alpha_above_and_below_the_threshold_equals_solve_phi(tmp_path):
+    above, below = (direct(t, mode="fixed_alpha", alpha_star=5e-9) for t in (25.0, 30.0))
+    assert above.alpha_star_threshold < 5e-9 < below.alpha_star_threshold
+    assert above.status == Status.VALID and below.status == Status.BVP_BELOW_THRESHOLD
+    _, ds = run(tmp_path, FIXED)
+    assert ds.bvp_status.values.tolist() == [Status.VALID, Status.BVP_BELOW_THRESHOLD]
+    at = ds.sel(theta=25.0)
+    assert float(at.p_c_surface) == above.p_c_surface and above.p_c_surface > 0.1
+    assert float(at.p_c_surface_condition) == above.p_c_surface_condition
+    assert np.isfinite(above.p_c_surface_condition)
+    assert float(at.surface_layer) == above.surface_layer
+    assert float(at.alpha_star) == 5e-9
+    np.testing.assert_array_equal(at.phi_bvp.values, above.phi)
+    # below the threshold: flagged, no numbers, the message gives alpha*_c
+    at = ds.sel(theta=30.0)
+    for name in NEW + ("phi_l2_error", "bvp_mass_error"):
+        assert np.isnan(float(at[name])), name
+    assert np.isnan(at.phi_bvp.values).all()
+    assert "threshold" in str(at.bvp_message.values)
+
+
+def test_a_resume_writes_the_same_values_and_an_older_cache_entry_is_solved_again(tmp_path):
+    run(tmp_path, FIXED, keep_cache=True)
+    first = data_of(tmp_path / "out.nc")
+    stats, _ = run(tmp_path, FIXED, overwrite=True, keep_cache=True)
+    assert stats.tasks_from_cache == 2 and stats.tasks_computed == 0  # a solve per theta
+    xr.testing.assert_identical(data_of(tmp_path / "out.nc"), first)
+    # an entry written before p_c_surface existed is solved again, not a KeyError
+    cache = ChunkCache(cache_dir_for(tmp_path / "out.nc"))
+    path = [p for p in cache.entries() if p.name.startswith("bvp-")][0]
+    key = path.stem[len("bvp-"):]
+    arrays, texts = cache.load("bvp", key)
+    del arrays["p_c_surface"]
+    cache.save("bvp", key, arrays, texts=texts)
+    stats, again = run(tmp_path, FIXED, overwrite=True)
+    assert stats.tasks_computed == 1 and stats.tasks_from_cache == 1
+    for name in NEW:
+        np.testing.assert_array_equal(again[name].values, first[name].values)
+
+
+def test_a_failed_solve_has_nan_outputs():
+    plan = make_plan(parse_config(FIXED))
+    inputs = [{"theta_index": 0, "y": plan.y}]
+    (one,) = tasks.failed_bvp_group(inputs, "RuntimeError: x")
+    assert one["bvp_status"] == Status.TASK_ERROR
+    for name in NEW:
+        assert np.isnan(one[name])
+
+
+def test_every_module_derives_its_bvp_names_from_the_glossary():
+    names = glossary.NUMERICAL_PHI_NAMES
+    assert set(NEW) <= set(names)
+    assert config_module.BVP_VARIABLES == names
+    assert execute.BVP_RESULT_NAMES == names + ("depth",)
+    assert set(tasks.BVP_SCALARS) | set(tasks.BVP_NON_SCALARS) == set(execute.BVP_RESULT_NAMES)
+    assert merge._BVP_NAMES == set(execute.BVP_RESULT_NAMES)
+    plan = make_plan(parse_config(REGULAR))
+    assert {spec.name: spec.dims for spec in plan.schema.variables
+            if spec.name in NEW} == {name: ("theta",) for name in NEW}
