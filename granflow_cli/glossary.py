@@ -3,7 +3,8 @@
 Every attribute of a coordinate or variable in a result file is built from this table
 (the pvlib habit: ``pvlib/data/variables_style_rules.csv``), so that a name means the
 same thing in the config, the dataset, ``granflow info`` and the docs.  Units follow
-UDUNITS/CF: ``"1"`` for a dimensionless quantity, ``"degree"`` for angles.
+UDUNITS/CF: ``"1"`` for a dimensionless quantity, ``"degree"`` for angles, and no
+units attribute on flag variables (CF) and text.
 
 Nothing here imports physics, xarray or files; :func:`attrs` is all the writers need.
 """
@@ -16,12 +17,13 @@ class Entry(NamedTuple):
 
     name: str          #: variable or coordinate name in the file
     symbol: str        #: the paper's symbol (LaTeX-free, as in MODEL.md)
-    units: str         #: UDUNITS string; "1" for dimensionless
+    units: str         #: UDUNITS string; "1" for dimensionless, "" for none (flags, text)
     long_name: str     #: CF long_name
     description: str   #: one sentence: what it is and where it comes from
 
 
-# The table, in sections; GLOSSARY joins them in this order.
+# The table, in sections; GLOSSARY joins them in this order.  Flag variables (the
+# *status ones) have no units: CF flags are not quantities.
 _COORDINATES = (
     # -- coordinates (sweep axes and the depth grid) ------------------------------------
     Entry("theta", "theta", "degree", "inclination of the incline",
@@ -41,7 +43,7 @@ _CLOSURES = (
           "Fit (8a): phi_max = a tan(theta) + b."),
     Entry("phi_bar", "phi_bar", "1", "mean volume fraction of the layer",
           "Fit (8b): phi_bar = a tan(theta) + b."),
-    Entry("closure_status", "", "1", "status of the closures at this inclination",
+    Entry("closure_status", "", "", "status of the closures at this inclination",
           "Regime of (7) and (10b): valid, no_compressible_solution (phi_bar >= phi_max), "
           "y_m_out_of_range, or eta_undefined."),
     Entry("phi", "phi", "1", "volume fraction, matched-asymptotic solution",
@@ -76,7 +78,7 @@ _NUMERICAL_PHI = (
           "int_0^1 phi_bvp dy - phi_bar."),
     Entry("bvp_max_residual", "", "1", "largest relative residual of the numerical phi solve",
           "Maximum relative residual of the collocation equations reported by solve_bvp."),
-    Entry("bvp_status", "", "1", "status of the numerical phi solve",
+    Entry("bvp_status", "", "", "status of the numerical phi solve",
           "valid, bvp_not_converged, bvp_invalid, bvp_below_threshold, ... (flag values)."),
     Entry("bvp_message", "", "", "message of the numerical phi solve",
           "The solver's own explanation of its status, and any warnings."),
@@ -99,7 +101,7 @@ _POINTS = (
           "Velocity profile (12) as corrected in MODEL.md, with u(0) = 0 and u''(1) = gamma_s'."),
     Entry("u_normalized", "u/u(1)", "1", "velocity normalized by the surface velocity",
           "u(y) / u(1)."),
-    Entry("status", "", "1", "status of the sweep point",
+    Entry("status", "", "", "status of the sweep point",
           "Why a point has or has no value: valid, no_compressible_solution, no_root, task_error, ..."),
 )
 _TASK_ERRORS = (

@@ -1,5 +1,8 @@
 """The streaming writer: identical NetCDF and HDF5, dimension scales, atomic publication."""
 
+import shutil
+import subprocess
+
 import h5py
 import numpy as np
 import pytest
@@ -51,6 +54,7 @@ def test_netcdf_and_hdf5_open_to_identical_datasets(tmp_path):
         assert a.status.dtype == np.int8
         np.testing.assert_array_equal(a.status.attrs["flag_values"], FLAG_VALUES)
         assert a.status.attrs["flag_meanings"].split()[2] == "no_compressible_solution"
+        assert "units" not in a.status.attrs  # CF: flags have no units
         assert a.theta.attrs["units"] == "degree" and a.C.attrs["long_name"]
         assert list(a.bvp_message.values) == ["converged", "ü: no solution"]
         assert a.attrs["run_wall_time"] == 1.5 and a.attrs["Conventions"] == "CF-1.10"
@@ -66,6 +70,15 @@ def test_plain_h5py_sees_dimension_scales(tmp_path):
         assert [dims[i][0].name for i in range(4)] == ["/theta", "/eta", "/ratio", "/y"]
         np.testing.assert_array_equal(f["u"].dims[2][0][()], [-0.1, -1.0, -10.0, -100.0])
         assert f["u"].compression == "gzip"
+
+
+@pytest.mark.skipif(shutil.which("ncdump") is None, reason="ncdump (netcdf-bin) not installed")
+def test_ncdump_shows_flags_without_units(tmp_path):
+    for path in write_small(tmp_path).publish():
+        out = subprocess.run(["ncdump", "-h", str(path)], capture_output=True, text=True,
+                             timeout=60, check=True).stdout
+        assert "status:flag_meanings" in out and "status:units" not in out
+        assert 'C:units = "1"' in out
 
 
 def test_nothing_at_the_final_path_until_published(tmp_path):

@@ -177,3 +177,16 @@ def test_every_task_writes_whole_storage_chunks(axes, chunk_size):
 def test_an_unalignable_chunk_size_falls_back_to_default_chunks():
     plan = make_plan(parse_config(THETA + "[compute]\nchunk_size = 5\n"))
     assert plan.chunk_size == 5 and plan.schema.variable("u").chunks is None
+
+
+def test_flag_variables_have_flag_attributes_and_no_units():
+    """CF: a flag variable carries flag_values / flag_meanings, not units."""
+    plan = make_plan(parse_config(THETA + "[phi_bvp]\n"))
+    attrs = {spec.name: spec.all_attrs() for spec in plan.schema.variables}
+    flags = {name for name, a in attrs.items() if "flag_values" in a}
+    assert flags == {"closure_status", "bvp_status", "status"}
+    for name in flags:
+        assert "units" not in attrs[name] and attrs[name]["flag_meanings"], name
+    for name in ("phi", "phi_bvp", "C", "u", "p_c_surface"):
+        assert attrs[name]["units"] == "1", name
+    assert attrs["bvp_wall_time"]["units"] == "s"
