@@ -16,7 +16,7 @@ class Entry(NamedTuple):
     """One row of the glossary."""
 
     name: str          #: variable or coordinate name in the file
-    symbol: str        #: the paper's symbol (LaTeX-free, as in MODEL.md)
+    symbol: str        #: the paper's symbol (LaTeX-free, as in docs/model.md)
     units: str         #: UDUNITS string; "1" for dimensionless, "" for none (flags, text)
     long_name: str     #: CF long_name
     description: str   #: one sentence: what it is and where it comes from
@@ -98,7 +98,7 @@ _POINTS = (
     Entry("ratio_limit", "R0", "1", "small-C limit of the ratio",
           "R0 = Wg - y*_m Dg: ratios beyond it have no real root C."),
     Entry("u", "u", "1", "downslope velocity",
-          "Velocity profile (12) as corrected in MODEL.md, with u(0) = 0 and u''(1) = gamma_s'."),
+          "Velocity profile (12) as corrected in docs/model.md, with u(0) = 0 and u''(1) = gamma_s'."),
     Entry("u_normalized", "u/u(1)", "1", "velocity normalized by the surface velocity",
           "u(y) / u(1)."),
     Entry("status", "", "", "status of the sweep point",

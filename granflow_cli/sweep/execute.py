@@ -55,6 +55,13 @@ from .plan import (bvp_inputs, bvp_key, first_axis_values, make_plan, point_chun
 #: every worker it runs on (memory) is not retried for ever.
 ALLOWED_FAILURES = 3
 
+#: The global ``references`` attribute: the paper, and granflow's own documents of what
+#: it computes (in the granflow repository).
+REFERENCES = ("Revisiting dense granular flow dynamics: Compressibility and nonlocality on "
+              "inclined surfaces (the paper; equation numbers are its own). granflow's account "
+              "of the model, with its corrections to the paper: docs/model.md; the numerical "
+              "volume fraction phi_bvp: docs/bvp.md (both in the granflow repository).")
+
 POINT_RESULT_NAMES = ("C", "C_sensitivity", "n_roots", "ratio_limit", "status")
 #: What a numerical-phi task writes per theta: the glossary's numerical-phi results and H.
 BVP_RESULT_NAMES = BVP_VARIABLES + ("depth",)
@@ -409,8 +416,7 @@ def global_attrs(config, plan, command_line):
         "title": config.title or f"granflow sweep {os.path.basename(config.source)}",
         "history": f"{stamp}: {command_line or 'granflow sweep ' + config.source}",
         "source": f"granflow {__version__}",
-        "references": "compressible nonlocal model of dense granular flow on an incline; "
-                      "corrections in docs (MODEL.md)",
+        "references": REFERENCES,
         "config": config.text,
         "sweep_hash": plan.sweep_hash,
     }

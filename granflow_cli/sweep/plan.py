@@ -381,7 +381,8 @@ def solver_attrs(config):
         attrs["velocity_scale"] = (f"gamma_s' = {v.gamma_s_prime!r}" if v.gamma_b is None
                                    else f"gamma_b = {v.gamma_b!r} (gamma_s' = gamma_b / ratio)")
         attrs["C_solver"] = "granflow_cli.model.ratio.solve_c (13)"
-        attrs["velocity_solver"] = "granflow_cli.model.velocity.u_profile (12), MODEL.md form"
+        attrs["velocity_solver"] = ("granflow_cli.model.velocity.u_profile (12), as corrected "
+                                    "in docs/model.md")
     if config.phi_bvp is not None:
         b = config.phi_bvp
         attrs["phi_bvp_solver"] = (

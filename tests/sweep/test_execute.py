@@ -337,3 +337,27 @@ def test_profiles_compressed_in_the_tasks_read_back_as_computed(tmp_path, schedu
     stats = run_sweep(config, overwrite=True)
     assert stats.tasks_from_cache == len(plan.chunks) and not seen
     xr.testing.assert_identical(data_of(path), computed)
+
+
+def test_references_point_to_the_paper_and_the_project_docs(tmp_path):
+    text = """
+    [sweep]
+    theta = 25.0
+    eta = 3.0
+    ratio = -1.0
+    [grid]
+    n_y = 11
+    [phi_bvp]
+    [compute]
+    scheduler = "synchronous"
+    """.replace("    ", "")
+    run_sweep(config_at(tmp_path, text))
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        references = ds.attrs["references"]
+        assert "docs/model.md" in references and "docs/bvp.md" in references
+        assert "Compressibility and nonlocality on inclined surfaces" in references
+        assert "docs/model.md" in ds.attrs["velocity_solver"]
+        # MODEL.md is the developers' file, not shipped to users: no attribute names it
+        texts = [str(v) for v in ds.attrs.values()] + [
+            str(v) for name in ds.variables for v in ds[name].attrs.values()]
+        assert not [t for t in texts if "MODEL.md" in t]
