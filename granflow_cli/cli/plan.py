@@ -4,6 +4,9 @@ import click
 
 from .options import format_option, formats_from, output_option, scheduler_option, workers_option
 
+#: Units of the first axis in the axes table.
+_UNITS = {"theta": " deg"}
+
 
 @click.command("plan")
 @click.argument("config", type=click.Path(dir_okay=False))
@@ -12,9 +15,11 @@ from .options import format_option, formats_from, output_option, scheduler_optio
 @scheduler_option
 @workers_option
 def plan(config, output, format_, scheduler, workers):
-    """Validate CONFIG and print its axes, points, distinct solves, chunks and output size.
+    """Validate CONFIG and print its axes, points, distinct solves, tasks and output size.
 
-    Nothing is computed and nothing is written.
+    Nothing is computed and nothing is written.  The tasks are counted as `granflow
+    sweep` counts them (its progress bar, its summary, an interruption): one per
+    numerical phi solve and one per point chunk.
 
     \b
     Example:
@@ -24,6 +29,8 @@ def plan(config, output, format_, scheduler, workers):
     from granflow_cli.sweep.config import load_config, with_overrides
     from granflow_cli.sweep.plan import make_plan
 
+    from .words import plural, task_parts
+
     parsed = with_overrides(load_config(config), output_path=output,
                             formats=formats_from(format_), scheduler=scheduler, workers=workers)
     p = make_plan(parsed)
@@ -32,30 +39,67 @@ def plan(config, output, format_, scheduler, workers):
         if axis is None:
             continue
         values = axis.array()
-        lines.append(f"  {axis.name:<6} {len(axis):>6} values  {values.min():.6g} .. "
-                     f"{values.max():.6g}  ({axis.given_as})")
+        span = f"{values[0]:.6g}" if len(axis) == 1 else \
+            f"{values.min():.6g} .. {values.max():.6g}"
+        lines.append(f"  {axis.name:<6} {plural(len(axis), 'value'):<11} "
+                     f"{span}{_UNITS.get(axis.name, '')}  ({axis.given_as})")
     if parsed.eta_from_material:
         lines.append("  eta    from [material] by (10b), one value per theta")
-    lines.append(f"  y      {parsed.n_y:>6} nodes   0 .. 1")
+    lines.append(f"  {'y':<6} {plural(parsed.n_y, 'node'):<11} 0 .. 1")
     lines.append(f"points: {p.n_points} ({' x '.join(map(str, p.point_shape)) or 'none'})")
     lines.append("distinct solves:")
     if p.n_theta_closures:
         lines.append(f"  phi closures (8a, 8b, 7)   {p.n_theta_closures:>8}  (one per theta)")
     if parsed.phi_bvp is not None:
         lines.append(f"  numerical phi (BVP)        {p.n_bvp_solves:>8}  (one per theta with a "
-                     f"compressible solution, in {len(p.bvp_groups)} tasks)")
+                     "compressible solution)")
     if p.computes_points:
         lines.append(f"  C (13)                     {p.n_c_solves:>8}  (one per (y_m, eta, ratio) "
                      "with valid y_m and eta)")
         lines.append(f"  u (12)                     {p.n_c_solves if p.computes_u else 0:>8}")
-        lines.append(f"chunks: {len(p.chunks)} of up to {p.chunk_size} points")
+    chunks = f", chunks of up to {plural(p.chunk_size, 'point')}" if p.chunks else ""
+    lines.append(f"tasks: {p.n_bvp_solves + len(p.chunks)} "
+                 f"({task_parts(p.n_bvp_solves, len(p.chunks))}){chunks}")
     lines.append("variables: " + ", ".join(parsed.output.variables))
     size = p.output_bytes
     note = "" if size <= SIZE_LIMIT_BYTES else "  (above the limit: sweep needs --yes)"
     lines.append(f"output: {', '.join(str(x) for x in parsed.output.paths())}, about "
                  f"{human_bytes(size)} uncompressed{note}")
-    compute = parsed.compute
-    lines.append(f"scheduler: {compute.scheduler}"
-                 + (f" at {compute.address}" if compute.address else "")
-                 + (f", {compute.workers} workers" if compute.workers else ""))
+    lines.append(f"scheduler: {scheduler_description(parsed.compute, p)}")
     click.echo("\n".join(lines))
+
+
+def runs_in_this_process(compute, plan):
+    """Whether ``granflow sweep`` runs the tasks of ``plan`` in its own process, one by one.
+
+    The rule of :func:`granflow_cli.sweep.execute.executor_for`, as run_sweep applies it:
+    ``synchronous`` asked for, or the default scheduler (not given) and at most one task
+    unit (a point chunk or a group of numerical phi solves) -- a cluster's start-up would
+    cost more than it saves.  tests/cli/test_plan.py runs the sweep to check that the two
+    agree.
+    """
+    units = len(plan.own_chunks) + len(plan.own_bvp_groups)
+    return compute.scheduler == "synchronous" or (not compute.scheduler_given and units <= 1)
+
+
+def scheduler_description(compute, plan):
+    """What ``granflow sweep`` will run the tasks on, in words."""
+    from granflow_cli.sweep.execute import default_workers
+
+    from .words import plural
+
+    if runs_in_this_process(compute, plan):
+        if compute.scheduler == "synchronous":
+            return "synchronous (in this process, one task after the other)"
+        return (f"synchronous (a single task runs in this process; the default, "
+                f"{compute.scheduler}, is started for 2 tasks or more)")
+    workers = compute.workers or default_workers()
+    per_core = "" if compute.workers else ", one per core"
+    if compute.scheduler == "threads":
+        return f"threads ({plural(workers, 'worker thread')} in this process{per_core})"
+    if compute.scheduler == "processes":
+        return f"processes ({plural(workers, 'worker process', 'worker processes')}{per_core})"
+    if compute.scheduler == "distributed":
+        return f"distributed (the dask scheduler at {compute.address})"
+    return (f"{compute.scheduler} ({plural(compute.jobs, 'batch job')}, "
+            f"{plural(compute.workers or 1, 'worker process', 'worker processes')} per job)")
