@@ -15,8 +15,8 @@ from granflow_cli import __version__
 
 #: Exit status of refused input (bad config, bad output path): nothing was computed.
 EXIT_USER_ERROR = 2
-#: Exit status after SIGINT/SIGTERM (128 + SIGINT), with the finished work kept.
-EXIT_INTERRUPTED = 130
+# A sweep stopped by a signal exits with 128 + the signal (130 after Ctrl-C, 143 after
+# SIGTERM), with the finished work kept: see granflow_cli/cli/sweep.py.
 
 
 class UserFacingError(click.ClickException):

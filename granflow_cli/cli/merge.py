@@ -28,10 +28,11 @@ def merge(ctx, parts, output, format_, overwrite):
     from granflow_cli.io.paths import check_output_paths
 
     from .options import formats_from
+    from .words import plural
 
     path = Path(output)
     formats = formats_from(format_) or ("netcdf",)
     targets = [(f, path if f == "netcdf" else path.with_suffix(".h5")) for f in formats]
     check_output_paths([p for _, p in targets], key="--output", overwrite=overwrite)
     written = merge_parts(parts, targets, command_line=ctx.find_root().command.command_line())
-    click.echo(f"merged {len(parts)} parts into {' and '.join(str(p) for p in written)}")
+    click.echo(f"merged {plural(len(parts), 'part')} into {' and '.join(str(p) for p in written)}")

@@ -1,5 +1,7 @@
 """``granflow sweep CONFIG``: compute a sweep and write its files."""
 
+import logging
+import os
 import signal
 import sys
 
@@ -7,6 +9,10 @@ import click
 
 from .options import (address_option, format_option, formats_from, output_option, quiet_option,
                       scheduler_option, workers_option)
+from .words import own_task_counts, plural, seconds, signal_name
+
+#: What stops a sweep: Ctrl-C, and SIGTERM (kill, a batch system at the walltime).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 @click.command("sweep")
@@ -46,11 +52,65 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, overwrite, 
       granflow sweep configs/large.toml --scheduler processes --workers 2 --quiet
       granflow sweep configs/large.toml --scheduler distributed --address tcp://10.0.0.5:8786
     """
+    from granflow_cli.io.cache import cache_dir_for
+    from granflow_cli.sweep.execute import Interrupts, SweepInterrupted, run_sweep
+    from granflow_cli.sweep.plan import make_plan
+
+    # distributed's event loop can log a stray callback traceback while a cluster shuts
+    # down after Ctrl-C; the interruption itself is reported in one line below.
+    logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
+    # One owner of SIGINT and SIGTERM for the whole command: `stop` (an Interrupts)
+    # turns either into KeyboardInterrupt outside the run; run_sweep, given the same
+    # signals, handles them during the run (never inside a write) and raises
+    # SweepInterrupted.  Either way the exit status is 128 + the signal, in one line.
+    stop = Interrupts(STOP_SIGNALS)
+    outputs, before, stats = (), (), None
+    try:
+        with stop:
+            parsed, shard_parts, path_key, create_folder = _prepared(
+                config, output, format_, scheduler, workers, address, shard)
+            outputs = parsed.output.paths()
+            before = _file_ids(outputs)
+            plan = make_plan(parsed, shard=shard_parts)
+            stats = run_sweep(parsed, plan=plan, shard=shard_parts, overwrite=overwrite,
+                              resume=resume, keep_cache=keep_cache, yes=yes,
+                              progress=not quiet,
+                              command_line=ctx.find_root().command.command_line(),
+                              path_key=path_key, create_folder=create_folder,
+                              interrupt_signals=STOP_SIGNALS)
+            if not quiet:
+                with stop.deferred():  # the summary is printed whole, then the signal acts
+                    _summary(stats, plan)
+    except SweepInterrupted as interrupted:
+        signum = interrupted.signum
+        message = (f"stopped by {signal_name(signum)} after {interrupted.done} of "
+                   f"{own_task_counts(plan)}; the finished ones are kept in "
+                   f"{interrupted.cache_dir}; rerun the same command to resume")
+    except KeyboardInterrupt:
+        signum = stop.pending or signal.SIGINT
+        written = [str(p) for p, old in zip(outputs, before) if _file_id(p) not in (None, old)]
+        if outputs and len(written) == len(outputs):  # published atomically: complete
+            # Stopped while run_sweep removed the cache, or while the summary was printed.
+            cache = cache_dir_for(parsed.output.path)
+            left = f"; its cache {cache} may be left, partly removed" \
+                if stats is None and not keep_cache and cache.is_dir() else ""
+            message = (f"stopped by {signal_name(signum)} after the sweep was written: "
+                       f"{' and '.join(written)} complete{left}")
+        else:
+            message = (f"stopped by {signal_name(signum)} before the sweep started; nothing "
+                       "was computed")
+    else:
+        return
+    click.echo(f"granflow: {message}", err=True)
+    ctx.exit(128 + int(signum))  # 130 after Ctrl-C, 143 after SIGTERM
+
+
+def _prepared(config, output, format_, scheduler, workers, address, shard):
+    """The config with its overrides, the shard, the output key and create_folder."""
     from pathlib import Path
 
     from granflow_cli.io.errors import UserError
     from granflow_cli.sweep.config import load_config, with_overrides
-    from granflow_cli.sweep.execute import SweepInterrupted, run_sweep
     from granflow_cli.sweep.plan import parse_shard
 
     parsed = load_config(config)
@@ -74,43 +134,33 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, overwrite, 
     # The default folder outputs/ is created when missing (a fresh clone has none); any
     # other missing folder is refused: it is more likely a typo than a wish.
     create_folder = parsed.output.path.parent == Path("outputs")
+    return parsed, shard_parts, path_key, create_folder
 
-    import logging
 
-    # distributed's event loop can log a stray callback traceback while a cluster shuts
-    # down after Ctrl-C; the interruption itself is reported in one line below.
-    logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
-    previous = signal.getsignal(signal.SIGTERM)
-
-    def terminate(signum, frame):  # SIGTERM (batch systems, kill): stop like Ctrl-C
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, terminate)
+def _file_id(path):
+    """``(device, inode, mtime)`` of a file, None if there is none (a new file: a new id)."""
     try:
-        stats = run_sweep(parsed, shard=shard_parts, overwrite=overwrite, resume=resume,
-                          keep_cache=keep_cache, yes=yes, progress=not quiet,
-                          command_line=ctx.find_root().command.command_line(),
-                          path_key=path_key, create_folder=create_folder,
-                          interrupt_signals=(signal.SIGINT, signal.SIGTERM))
-    except SweepInterrupted as interrupted:
-        click.echo(f"granflow: {interrupted}", err=True)
-        ctx.exit(128 + interrupted.signum)  # 130 after Ctrl-C, 143 after SIGTERM
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    if not quiet:
-        _summary(stats)
+        st = os.stat(path)
+    except OSError:  # none there (or a file in place of a folder: refused later)
+        return None
+    return st.st_dev, st.st_ino, st.st_mtime_ns
 
 
-def _summary(stats):
+def _file_ids(paths):
+    return [_file_id(p) for p in paths]
+
+
+def _summary(stats, plan):
     paths = " and ".join(str(p) for p in stats.paths)
+    shard = f" (shard {plan.shard[0]}/{plan.shard[1]})" if plan.shard else ""
+    click.echo(f"wrote {paths}{shard}: {plural(stats.n_points, 'point')} in "
+               f"{seconds(stats.wall_time)}, scheduler {stats.scheduler}")
     cached = f", {stats.tasks_from_cache} from the cache" if stats.tasks_from_cache else ""
-    click.echo(f"wrote {paths}: {stats.n_points} points, {stats.c_solves} C solves, "
-               f"{stats.bvp_solves} numerical phi solves in {stats.wall_time:.2f} s "
-               f"({stats.tasks_computed} tasks computed{cached}, scheduler {stats.scheduler})")
+    click.echo(f"{own_task_counts(plan)}: {stats.tasks_computed} computed{cached}")
     if stats.task_errors:
-        click.echo(f"warning: {stats.task_errors} tasks raised; their points are flagged "
-                   f"task_error (see `granflow info`); the cache is kept in {stats.cache_dir}",
-                   err=True)
+        click.echo(f"warning: {plural(stats.task_errors, 'task')} raised; their points are "
+                   f"flagged task_error (see `granflow info`); the cache is kept in "
+                   f"{stats.cache_dir}", err=True)
     elif stats.cache_kept:
         click.echo(f"cache kept in {stats.cache_dir}")
     sys.stdout.flush()

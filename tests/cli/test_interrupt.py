@@ -8,6 +8,7 @@ is long enough (24 chunks, seconds of work after the first one) that it cannot e
 the test has looked; if it did, the test fails with that message rather than passing.
 """
 
+import re
 import signal
 import subprocess
 import sys
@@ -95,10 +96,13 @@ def without_scheduler(ds):
 
 
 def computed_and_cached(stdout):
-    """``(tasks computed, tasks from the cache)`` from the summary line of a sweep."""
-    computed = int(stdout.split("(")[1].split(" tasks computed")[0])
-    cached = int(stdout.split(", ")[-2].split(" from the cache")[0]) \
-        if "from the cache" in stdout else 0
+    """``(tasks computed, tasks from the cache)`` from the summary of a sweep, whose second
+    line reads ``24 tasks (24 point chunks): 20 computed, 4 from the cache``."""
+    match = re.search(r"^(\d+) tasks? \(.*\): (\d+) computed(?:, (\d+) from the cache)?$",
+                      stdout, re.MULTILINE)
+    assert match, stdout
+    total, computed, cached = (int(g or 0) for g in match.groups())
+    assert computed + cached == total
     return computed, cached
 
 
@@ -147,6 +151,14 @@ def test_sigterm_is_handled_like_sigint_and_exits_143(tmp_path):
     process = start(tmp_path, "synchronous")
     at_signal = signal_part_way(tmp_path, process, signal.SIGTERM, 1)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 143 and "rerun the same command" in stderr, stderr
-    assert at_signal <= cached(tmp_path) <= at_signal + 1
+    assert process.returncode == 143, stderr
+    # one line, counting the tasks as `granflow plan` and the summary do
+    match = re.fullmatch(r"granflow: stopped by SIGTERM after (\d+) of 24 tasks \(24 point "
+                         r"chunks\); the finished ones are kept in \S*out.nc.cache; rerun the "
+                         r"same command to resume\n", stderr)
+    assert match, stderr
+    kept = cached(tmp_path)
+    assert at_signal <= kept <= at_signal + 1
+    # the count said is the tasks finished (the entry being saved at the signal may be one more)
+    assert int(match.group(1)) <= kept <= int(match.group(1)) + 1
     assert not (tmp_path / "out.nc").exists() and not (tmp_path / ".out.nc.partial").exists()

@@ -1,6 +1,7 @@
 """`granflow sweep` end to end: values equal the physics functions, the schema, the flags,
 the NetCDF/HDF5 round trip, real clients (ncdump, h5dump, h5py), a real subprocess."""
 
+import re
 import shutil
 import subprocess
 import sys
@@ -65,7 +66,10 @@ def open_nc(folder):
 
 def test_summary_line_and_no_leftovers(small_run):
     folder, result = small_run
-    assert result.stdout.startswith("wrote res/small.nc and res/small.h5: 18 points, 12 C solves")
+    first, second = result.stdout.splitlines()
+    assert re.fullmatch(r"wrote res/small.nc and res/small.h5: 18 points in \d+\.\d\d s, "
+                        "scheduler synchronous", first), first
+    assert second == "1 task (1 point chunk): 1 computed"
     # the cache and the partial files are gone after a clean run
     assert sorted(p.name for p in (folder / "res").iterdir()) == ["small.h5", "small.nc"]
 
@@ -198,7 +202,10 @@ def test_plan_prints_counts_without_computing(cli, tmp_path):
     assert "phi closures (8a, 8b, 7)          3" in out
     assert "numerical phi (BVP)               2" in out
     assert "C (13)                           12" in out
+    assert "  theta  3 values    15 .. 28 deg  (list)" in out
+    assert "tasks: 3 (2 numerical phi solves + 1 point chunk), chunks of up to 18 points" in out
     assert "res/small.nc, res/small.h5" in out
+    assert "scheduler: synchronous (in this process, one task after the other)" in out
     assert not (tmp_path / "res").exists()
 
 
@@ -228,7 +235,7 @@ def test_real_subprocess_with_the_console_entry(tmp_path):
     run = subprocess.run([sys.executable, "-m", "granflow_cli.cli.main", "sweep", "s.toml"],
                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
-    assert "4 tasks computed" in run.stdout
+    assert "\n4 tasks (4 point chunks): 4 computed\n" in run.stdout, run.stdout
     # no progress bar when stderr is not a terminal (dask may still log a warning on a
     # heavily loaded machine, e.g. an unresponsive event loop, so stderr is not asserted empty)
     assert "granflow:" not in run.stderr and "task/s" not in run.stderr, run.stderr
