@@ -65,6 +65,8 @@ MAX_LOG_STEP = np.log(30.0)
 DEFAULT_SLOPE = 0.75
 #: Family solves allowed per fixed_alpha solve (measured: 4-15).
 MAX_SOLVES = 30
+#: Loosest tolerance the search runs at before a finer tol is asked for.
+SEARCH_TOL = 1e-6
 
 
 def surface_truncation(p_surface, alpha_star, phi_max, l_star, layer):
@@ -137,8 +139,9 @@ def solve_given_pressure(phi_max, phi_bar, l_star, p_surface, guess, q_guess, la
 class _Member:
     """A converged family member: ln P, h = ln(alpha*/alpha*_c - 1), the solve."""
 
-    def __init__(self, ln_p, q, q_c, res, s0, recorded):
+    def __init__(self, ln_p, q, q_c, res, s0, recorded, tol):
         self.ln_p = ln_p
+        self.tol = tol
         self.q = q
         excess = np.expm1(q - q_c)
         self.h = np.log(excess) if excess > 0.0 else -np.inf
@@ -147,7 +150,7 @@ class _Member:
         self.recorded = recorded
 
 
-def _next_log_pressure(members, target):
+def _next_log_pressure(members, target, default_slope=DEFAULT_SLOPE):
     """Safeguarded secant step on h(ln P) = target; returns (ln P, nearest member)."""
     finite = sorted((m for m in members if np.isfinite(m.h)), key=lambda m: abs(m.h - target))
     if not finite:
@@ -155,11 +158,7 @@ def _next_log_pressure(members, target):
         ref = max(members, key=lambda m: m.ln_p)
         return ref.ln_p + MAX_LOG_STEP, ref
     ref = finite[0]
-    slope = DEFAULT_SLOPE
-    if len(finite) >= 2 and finite[1].ln_p != ref.ln_p:
-        secant = (finite[1].h - ref.h) / (finite[1].ln_p - ref.ln_p)
-        if secant > 0.05:    # h is increasing; a flat or negative secant is rounding noise
-            slope = secant
+    slope = _secant_slope(finite[:2]) or default_slope
     ln_p = ref.ln_p + np.clip((target - ref.h) / slope, -MAX_LOG_STEP, MAX_LOG_STEP)
     below = [m.ln_p for m in finite if m.h < target]
     above = [m.ln_p for m in finite if m.h > target]
@@ -168,16 +167,68 @@ def _next_log_pressure(members, target):
     return ln_p, ref
 
 
-def _condition_number(members, q_c):
-    """d ln P / d ln alpha* at the last member, from the secant of its nearest neighbour."""
-    finite = [m for m in members if np.isfinite(m.h)]
-    if len(finite) < 2:
+def _secant_slope(pair):
+    """dh / d ln P between two members, or None (fewer than two, or not increasing)."""
+    if len(pair) < 2 or pair[0].ln_p == pair[1].ln_p:
+        return None
+    secant = (pair[1].h - pair[0].h) / (pair[1].ln_p - pair[0].ln_p)
+    # h is increasing; a flat or negative secant is rounding noise
+    return secant if secant > 0.05 else None
+
+
+class _FamilySearch:
+    """The secant iteration on ln P for one fixed_alpha solve, with its bookkeeping."""
+
+    def __init__(self, phi_max, phi_bar, l_star, reg, q_target):
+        self.args = (phi_max, phi_bar, l_star)
+        self.reg = reg
+        self.q_target = q_target
+        self.q_c = np.log(reg.alpha_star)
+        self.target = np.log(np.expm1(q_target - self.q_c))
+        self.failures, self.n_solves, self.niter = [], 0, 0
+        self.members = []           # every converged member, of every run
+
+    def run(self, tol, ln_p, ref=None, slope=DEFAULT_SLOPE):
+        """Family solves at ``tol`` from ``ln P``; (member within tol or None, members)."""
+        members = []
+        while self.n_solves < MAX_SOLVES:
+            guess, q_guess = ((self.reg.dense.sol, self.q_c) if ref is None
+                              else (ref.res.sol, ref.q))
+            res, s0, recorded = solve_given_pressure(*self.args, np.exp(ln_p), guess, q_guess,
+                                                     self.reg.surface_layer, tol)
+            self.n_solves += 1
+            self.niter += int(res.niter)
+            if res.status != 0:
+                self.failures.append(f"P = {np.exp(ln_p):.4g}: solve_bvp status {res.status}")
+                # step back towards the nearest converged member (or to smaller P at first)
+                if ref is not None and abs(ln_p - ref.ln_p) <= 1e-12 * max(1.0, abs(ln_p)):
+                    break       # failed at the member's own P: no smaller step exists
+                ln_p = ln_p - np.log(10.0) if ref is None else 0.5 * (ln_p + ref.ln_p)
+                continue
+            member = _Member(ln_p, float(res.p[0]), self.q_c, res, s0, recorded, tol)
+            members.append(member)
+            self.members.append(member)
+            if abs(member.q - self.q_target) <= tol:
+                return member, members
+            new_ln_p, ref = _next_log_pressure(members, self.target, slope)
+            if abs(new_ln_p - ln_p) <= 1e-14 * max(1.0, abs(ln_p)):
+                break           # no further progress possible in float64
+            ln_p = new_ln_p
+        return None, members
+
+
+def _condition_number(found, members):
+    """d ln P / d ln alpha* at ``found``, by a secant to another member.
+
+    The partner is the nearest member at least 1e-3 away in ln P (closer pairs, from the
+    last secant steps, differ in alpha* by rounding only), else the nearest one.
+    """
+    others = [m for m in members if m is not found and m.q != found.q]
+    if not others:
         return np.nan
-    last = finite[-1]
-    other = min(finite[:-1], key=lambda m: abs(m.ln_p - last.ln_p))
-    if other.q == last.q:
-        return np.nan
-    return float((last.ln_p - other.ln_p) / (last.q - other.q))
+    far = [m for m in others if abs(m.ln_p - found.ln_p) >= 1e-3] or others
+    other = min(far, key=lambda m: abs(m.ln_p - found.ln_p))
+    return float((found.ln_p - other.ln_p) / (found.q - other.q))
 
 
 def solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start):
@@ -206,52 +257,34 @@ def solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start):
 
 def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, base):
     from .api import _empty
-    q_target, q_c = np.log(alpha), np.log(reg.alpha_star)
-    target = np.log(np.expm1(q_target - q_c))
-    layer = reg.surface_layer
-    members, failures, niter, n_solves = [], [], 0, 0
-    ln_p, ref = np.log(FIRST_PRESSURE), None
-    found = None
-    while n_solves < MAX_SOLVES:
-        guess, q_guess = ((reg.dense.sol, np.log(reg.alpha_star)) if ref is None
-                          else (ref.res.sol, ref.q))
-        res, s0, recorded = solve_given_pressure(phi_max, phi_bar, l_star, np.exp(ln_p),
-                                                 guess, q_guess, layer, tol)
-        n_solves += 1
-        niter += int(res.niter)
-        if res.status != 0:
-            failures.append(f"P = {np.exp(ln_p):.4g}: solve_bvp status {res.status}")
-            # step back towards the nearest converged member (or to smaller P at the start)
-            ln_p = ln_p - np.log(10.0) if ref is None else 0.5 * (ln_p + ref.ln_p)
-            continue
-        member = _Member(ln_p, float(res.p[0]), q_c, res, s0, recorded)
-        members.append(member)
-        if abs(member.q - q_target) <= tol:
-            found = member
-            break
-        new_ln_p, ref = _next_log_pressure(members, target)
-        if abs(new_ln_p - ln_p) <= 1e-14 * max(1.0, abs(ln_p)):
-            break           # no further progress possible in float64
-        ln_p = new_ln_p
-    summary = (f"{n_solves} family solves ({len(failures)} failed"
-               + (f": {'; '.join(failures[-3:])}" if failures else "") + ")")
+    q_target = np.log(alpha)
+    search = _FamilySearch(phi_max, phi_bar, l_star, reg, q_target)
+    # Search at SEARCH_TOL at most: below it the family solves cost 5-10x more, and the
+    # last coarse member and its secant slope start the fine iteration close to the root.
+    coarse_tol = max(tol, SEARCH_TOL)
+    found, members = search.run(coarse_tol, np.log(FIRST_PRESSURE))
+    if found is not None and tol < coarse_tol:
+        slope = _secant_slope(sorted(members, key=lambda m: abs(m.ln_p - found.ln_p))[:2])
+        found, members = search.run(tol, found.ln_p, found, slope or DEFAULT_SLOPE)
+    summary = (f"{search.n_solves} family solves ({len(search.failures)} failed"
+               + (f": {'; '.join(search.failures[-3:])}" if search.failures else "") + ")")
     if found is None:
-        best = min(members, key=lambda m: abs(m.q - q_target), default=None)
+        best = min(search.members, key=lambda m: abs(m.q - q_target), default=None)
         detail = ("no family member converged" if best is None else
-                  f"closest: P = {np.exp(best.ln_p):.6g} gives |ln alpha* mismatch| = "
-                  f"{abs(best.q - q_target):.3g} > tol")
+                  f"closest converged member: P = {np.exp(best.ln_p):.6g} at tol "
+                  f"{best.tol:g} gives |ln alpha* mismatch| = {abs(best.q - q_target):.3g}")
         return _empty(y, Status.BVP_NOT_CONVERGED,
                       f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: fixed_alpha above threshold "
                       f"(alpha*_c = {reg.alpha_star:.6g}): {detail}; {summary}", start,
-                      niter=niter, **base)
+                      niter=search.niter, **base)
     res, s0, big_p = found.res, found.s0, float(np.exp(found.ln_p))
     phi0 = float(phi_from_xi(res.y[0, 0], phi_max)[0])
     dense = DensePhi(res.sol, res.x, phi_max, np.exp(found.q), l_star, s0, phi0 / s0, 0.0,
                      p_surface=big_p)
     phi_last = dense(y)
-    condition = _condition_number(members, q_c)
+    condition = _condition_number(found, search.members)
     common = dict(base, n_nodes=int(res.x.size), max_residual=float(np.max(res.rms_residuals)),
-                  warnings=tuple(found.recorded), niter=niter, s_truncation=s0,
+                  warnings=tuple(found.recorded), niter=search.niter, s_truncation=s0,
                   phi_last_iterate=phi_last, p_c_surface_condition=condition)
     mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol, res.rms_residuals)
     if reasons:
