@@ -5,6 +5,11 @@ Each shard file has the full layout, with its own points filled and the others f
 ``not_computed``; the merge takes every value from the shard that computed it.  Parts of
 different sweeps (another ``sweep_hash``), repeated or missing parts are refused.  The
 merge streams block by block, so memory does not grow with the sweep.
+
+The attributes that describe a run are those of all the shards: ``history`` holds each
+shard's line, in shard order, then the merge's; the ``run_*`` numbers are the sums over the
+shards (times in seconds of all shards together, not the elapsed time of a job array),
+``run_scheduler`` their schedulers, and ``run_shards`` lists each shard's own values.
 """
 
 from datetime import datetime, timezone
@@ -83,6 +88,51 @@ def check_parts(parts, paths):
                         f"must be each of the {n} shards exactly once ({what})")
 
 
+def _shard_number(part):
+    """K of a part's ``shard`` attribute ``"K/N"`` (checked by :func:`check_parts`)."""
+    return int(str(part.attrs["shard"]).split("/")[0])
+
+
+def merged_run_attrs(parts):
+    """The ``run_*`` attributes of the merged file from those of ``parts`` (in shard order).
+
+    Numbers (counts, slots, times [s]) are summed over the shards; text (the scheduler) is
+    the shards' distinct values, joined.  ``run_shards`` keeps each shard's own values, one
+    line per shard; a shard that had no task says so (granflow sweep now refuses to run
+    one, older versions wrote it silently).
+    """
+    runs = [{k: v for k, v in part.attrs.items() if k.startswith("run_")} for part in parts]
+    keys = list(dict.fromkeys(k for run in runs for k in run))
+    out = {}
+    for key in keys:
+        values = [run[key] for run in runs if key in run]
+        if all(_is_number(v) for v in values):
+            total = sum(values)
+            out[key] = round(float(total), 3) if any(
+                isinstance(v, (float, np.floating)) for v in values) else int(total)
+        else:
+            out[key] = ", ".join(dict.fromkeys(str(v) for v in values))
+    lines = []
+    for part, run in zip(parts, runs):
+        values = ", ".join(f"{k[len('run_'):]} = {_shown(v)}" for k, v in run.items()
+                           if k != "run_time_units")
+        empty = " (no task: computed nothing)" if run.get("run_tasks", 1) == 0 else ""
+        lines.append(f"{part.attrs['shard']}: {values}{empty}")
+    out["run_shards"] = (f"the run_* numbers are sums over these {len(parts)} shards (times "
+                         "in s, added up: not the elapsed time); each shard's own:\n"
+                         + "\n".join(lines))
+    return out
+
+
+def _is_number(value):
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_))
+
+
+def _shown(value):
+    return repr(value.item()) if isinstance(value, np.generic) else str(value)
+
+
 def _schema_of(ds, extra_dims=("task_error",)):
     dims = {d: int(s) for d, s in ds.sizes.items() if d not in extra_dims}
     coords = {d: np.asarray(ds[d].values) for d in dims if d in ds.coords}
@@ -107,10 +157,14 @@ def merge_parts(paths, targets, command_line=""):
         check_parts(parts, paths)
         first = parts[0]
         schema = _schema_of(first)
-        attrs = {k: v for k, v in first.attrs.items() if k != "shard"}
+        attrs = {k: v for k, v in first.attrs.items()
+                 if k not in ("shard", "history") and not k.startswith("run_")}
         stamp = datetime.now(timezone.utc)
-        attrs["history"] = (f"{attrs.get('history', '')}\n{stamp:%Y-%m-%dT%H:%M:%SZ}: "
-                            f"{command_line or 'granflow merge'}").lstrip("\n")
+        by_shard = sorted(parts, key=_shard_number)
+        lines = [str(part.attrs["history"]) for part in by_shard if part.attrs.get("history")]
+        lines.append(f"{stamp:%Y-%m-%dT%H:%M:%SZ}: {command_line or 'granflow merge'}")
+        attrs["history"] = "\n".join(lines)
+        attrs.update(merged_run_attrs(by_shard))
         point_dims = tuple(first["status"].dims) if "status" in first else ()
         writer = ResultWriter(targets, FileSchema(schema.dims, schema.coords, schema.variables,
                                                   attrs), point_dims=point_dims)

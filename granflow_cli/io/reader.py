@@ -89,14 +89,18 @@ def format_summary(summary):
         lines.append(f"  {var['name']:<18} ({dims}){units}  {var['long_name']}")
     for name, counts in summary["flags"].items():
         total = sum(counts.values())
-        lines.append(f"flags of {name} ({total} values):")
+        lines.append(f"flags of {name} ({total} {'value' if total == 1 else 'values'}):")
         for meaning, count in counts.items():
             if count:
                 lines.append(f"  {meaning:<28} {count:>9}  {100.0 * count / total:6.2f} %")
-    if summary["run"]:
+    run = dict(summary["run"])
+    if run:
         lines.append("run:")
-        for key, value in summary["run"].items():
-            lines.append(f"  {key[4:]:<22} {value}")
+        units = run.pop("run_time_units", "")
+        for key, value in run.items():
+            suffix = f" {units}" if units and "_time" in key else ""
+            text = str(value).replace("\n", "\n" + " " * 27)  # run_shards: one line per shard
+            lines.append(f"  {key[4:]:<22} {text}{suffix}")
     if summary["errors"]:
         lines.append(f"task errors ({len(summary['errors'])}):")
         lines.extend(f"  {message}" for message in summary["errors"])

@@ -742,8 +742,13 @@ def _write_errors(writer, stats):
 
 
 def _run_attrs(stats):
-    """Attributes of this run (timings, scheduler): ``run_*``, they differ between runs."""
+    """Attributes of this run (timings, scheduler): ``run_*``, they differ between runs.
+
+    Global attributes have no attributes of their own, so ``run_time_units`` gives the
+    units of every timing (the ``run_*`` names with ``_time``): seconds.
+    """
     return {
+        "run_time_units": "s",
         "run_scheduler": stats.scheduler,
         "run_slots": stats.slots,
         "run_wall_time": round(stats.wall_time, 3),

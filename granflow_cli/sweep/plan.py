@@ -217,6 +217,8 @@ def make_plan(config, shard=None):
         k, n = shard
         own_chunks = tuple(i for i in range(len(chunks)) if i % n == k - 1)
         own_bvp = tuple(g for i, g in enumerate(bvp_groups) if i % n == k - 1)
+        if not own_chunks and not own_bvp:
+            _refuse_empty_shard(k, n, len(chunks), len(bvp_groups))
 
     sweep_hash = _sweep_hash(config, chunk_size)
     schema = build_schema(config, y, first, point_dims, point_shape, storage)
@@ -225,6 +227,34 @@ def make_plan(config, shard=None):
                 bvp_groups=bvp_groups, n_c_solves=n_c_solves, schema=schema,
                 sweep_hash=sweep_hash, shard=shard, own_chunks=own_chunks,
                 own_bvp_groups=own_bvp)
+
+
+def _refuse_empty_shard(k, n, n_chunks, n_groups):
+    """A shard with no task would write a file of not_computed values only: refuse it.
+
+    Tasks are dealt to the shards in turn (point chunks and numerical-phi groups each), so
+    only the first ``max(n_chunks, n_groups)`` shards get work.
+    """
+    from granflow_cli.io.errors import UserError
+
+    useful = max(n_chunks, n_groups)
+    if not useful:
+        raise UserError("--shard", f"{k}/{n}", "this sweep has no task to share (its variables "
+                        "are closed formulas, computed in the plan): run it without --shard")
+    tasks = " and ".join(
+        [_count(n_chunks, "point chunk")] * bool(n_chunks)
+        + [_count(n_groups, "numerical-phi group")] * bool(n_groups))
+    raise UserError("--shard", f"{k}/{n}",
+                    f"shard {k} would compute nothing: this sweep has {tasks}, dealt to the "
+                    f"shards in turn, so only shards 1 to {useful} get work; use N <= {useful}"
+                    if useful > 1 else
+                    f"shard {k} would compute nothing: this sweep's tasks ({tasks}) all go to "
+                    "shard 1; run it without --shard")
+
+
+def _count(n, noun):
+    """``1 point chunk``, ``2 point chunks``."""
+    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def _sweep_hash(config, chunk_size):
