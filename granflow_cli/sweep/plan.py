@@ -243,12 +243,12 @@ def _refuse_empty_shard(k, n, n_chunks, n_groups):
                         "are closed formulas, computed in the plan): run it without --shard")
     tasks = " and ".join(
         [_count(n_chunks, "point chunk")] * bool(n_chunks)
-        + [_count(n_groups, "numerical-phi group")] * bool(n_groups))
+        + [_count(n_groups, "group") + " of numerical phi solves"] * bool(n_groups))
     raise UserError("--shard", f"{k}/{n}",
                     f"shard {k} would compute nothing: this sweep has {tasks}, dealt to the "
                     f"shards in turn, so only shards 1 to {useful} get work; use N <= {useful}"
                     if useful > 1 else
-                    f"shard {k} would compute nothing: this sweep's tasks ({tasks}) all go to "
+                    f"shard {k} would compute nothing: this sweep's work ({tasks}) all goes to "
                     "shard 1; run it without --shard")
 
 

@@ -75,7 +75,7 @@ def test_the_merged_file_carries_the_timings_and_history_of_every_shard(tmp_path
 
 def test_a_shard_without_a_task_is_refused_before_anything_is_written(tmp_path):
     with pytest.raises(UserError, match=r"shard 6 would compute nothing: this sweep has 5 "
-                       r"point chunks and 2 numerical-phi groups.*use N <= 5") as info:
+                       r"point chunks and 2 groups of numerical phi solves.*use N <= 5") as info:
         run_sweep(config_at(tmp_path, "p6.nc"), shard=(6, 6))
     assert str(info.value).startswith("--shard = '6/6': ")
     assert list(tmp_path.iterdir()) == []
