@@ -5,7 +5,10 @@ For each theta (20, 25, 30 deg; quick: 25 only) at l* = 0.01:
 * reference: the regular solve at tol 1e-10;
 * regular mode ("logit") at tol 1e-3, 1e-6, 1e-9;
 * the paper's method at alpha* = alpha*_c(l*) of the reference (the one alpha* at which the
-  paper's three conditions have the regular solution), at solve_bvp's default tol 1e-3.
+  paper's three conditions have the regular solution), at solve_bvp's default tol 1e-3;
+* fixed_alpha mode above the threshold (full run only), at alpha* = 2 and 100 alpha*_c:
+  its own reference at tol 1e-10, then tol 1e-3, 1e-6, 1e-9, with the surface pressure
+  p_c(1) and its relative error against the reference.
 
 Every timed call returns phi on a 201-point sweep grid.  Accuracy is measured against the reference on the union of a uniform 201-point grid and
 the Gauss-Legendre points of the reference's own mesh (which resolve the surface layer),
@@ -32,6 +35,8 @@ from granflow_cli.model.status import Status
 L_STAR = 0.01
 REFERENCE_TOL = 1e-10
 TOLS = (1e-3, 1e-6, 1e-9)
+#: alpha*/alpha*_c of the fixed_alpha rows: moderate (P ~ 0.1) and large (P ~ 20)
+FIXED_FACTORS = (2.0, 100.0)
 PAPER_TOL = 1e-3
 #: The grid every timed call returns phi on (a sweep's y axis).
 Y_SWEEP = np.linspace(0.0, 1.0, 201)
@@ -103,17 +108,54 @@ def run(quick=False):
                          status=sol.status, time_ms=1e3 * dt, max_abs_dphi=emax,
                          l2_dphi=el2, n_nodes=sol.n_nodes, alpha_star=sol.alpha_star,
                          l2_error=np.nan, message=sol.message))
+        if not quick:
+            for factor in FIXED_FACTORS:
+                rows.extend(_fixed_alpha_rows(theta, pm, pb, factor * ref.alpha_star,
+                                              factor, max(1, repeats // 2)))
+    return rows
+
+
+def _fixed_alpha_rows(theta, pm, pb, alpha_star, factor, repeats):
+    """fixed_alpha rows at one alpha*: reference at tol 1e-10, then each tol of TOLS."""
+    method = f"fixed_alpha x{factor:g}"
+    fixed = dict(phi_max=pm, phi_bar=pb, l_star=L_STAR, mode="fixed_alpha",
+                 alpha_star=alpha_star)
+    t0 = time.perf_counter()
+    ref = solve_phi(y=Y_SWEEP, tol=REFERENCE_TOL, **fixed)
+    ref_time = time.perf_counter() - t0
+    if ref.status != Status.VALID:
+        raise RuntimeError(f"fixed_alpha reference failed at theta={theta}: {ref.message}")
+    y, weights = _check_grid(ref)
+    phi_ref = ref.dense(y)
+    rows = [dict(theta=theta, l_star=L_STAR, method=f"{method} (reference)",
+                 tol=REFERENCE_TOL, status=ref.status, time_ms=1e3 * ref_time,
+                 max_abs_dphi=0.0, l2_dphi=0.0, n_nodes=ref.n_nodes, alpha_star=alpha_star,
+                 l2_error=ref.l2_error, p_c_surface=ref.p_c_surface, p_c_surface_rel_error=0.0,
+                 message=ref.message)]
+    for tol in TOLS:
+        sol, dt = _timed(repeats, y=Y_SWEEP, tol=tol, **fixed)
+        phi = sol.dense(y) if sol.dense is not None else np.full(y.shape, np.nan)
+        emax, el2 = _errors(phi, phi_ref, weights)
+        rows.append(dict(theta=theta, l_star=L_STAR, method=method, tol=tol,
+                         status=sol.status, time_ms=1e3 * dt, max_abs_dphi=emax,
+                         l2_dphi=el2, n_nodes=sol.n_nodes, alpha_star=alpha_star,
+                         l2_error=sol.l2_error, p_c_surface=sol.p_c_surface,
+                         p_c_surface_rel_error=abs(sol.p_c_surface / ref.p_c_surface - 1.0),
+                         message=sol.message))
     return rows
 
 
 def format_table(rows):
-    head = (f"{'theta':>5} {'method':<18} {'tol':>7} {'status':>6} {'time/ms':>9} "
-            f"{'max|dphi|':>10} {'L2(dphi)':>10} {'nodes':>6}  alpha*")
+    head = (f"{'theta':>5} {'method':<30} {'tol':>7} {'status':>6} {'time/ms':>9} "
+            f"{'max|dphi|':>10} {'L2(dphi)':>10} {'nodes':>6}  {'alpha*':>10}  "
+            f"{'p_c(1)':>10} {'dP/P':>8}")
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['theta']:5.0f} {r['method']:<18} {r['tol']:7.0e} {r['status']:6d} "
+        pressure = (f"  {r['p_c_surface']:10.4e} {r['p_c_surface_rel_error']:8.1e}"
+                    if "p_c_surface" in r else "")
+        lines.append(f"{r['theta']:5.0f} {r['method']:<30} {r['tol']:7.0e} {r['status']:6d} "
                      f"{r['time_ms']:9.1f} {r['max_abs_dphi']:10.2e} {r['l2_dphi']:10.2e} "
-                     f"{r['n_nodes']:6d}  {r['alpha_star']:.4e}")
+                     f"{r['n_nodes']:6d}  {r['alpha_star']:.4e}{pressure}")
     lines.append("")
     for theta in sorted({r["theta"] for r in rows}):
         sub = {(r["method"], r["tol"]): r for r in rows if r["theta"] == theta}

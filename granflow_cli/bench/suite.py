@@ -26,7 +26,8 @@ from pathlib import Path
 PARTS = {
     "model": "C (13) and u(y) (12): float64 fast path, mpmath Meijer-G at 15 digits, "
              "mpmath reference at 30 digits",
-    "bvp": "numerical phi: regular mode at tol 1e-3/1e-6/1e-9 and the paper's shooting method",
+    "bvp": "numerical phi: regular mode at tol 1e-3/1e-6/1e-9, the paper's shooting method, "
+           "and fixed_alpha mode above the threshold",
     "sweep": "whole sweeps: points per second, threads and processes, dask overhead, memory",
 }
 
