@@ -211,3 +211,20 @@ def test_family_member_is_the_regular_solution_as_pressure_vanishes(solve_cache)
                                      np.log(reg.alpha_star), reg.surface_layer, 1e-6)
     assert res.status == 0
     assert np.exp(res.p[0]) == pytest.approx(reg.alpha_star, rel=1e-5)
+
+
+@pytest.mark.parametrize("first_pressure", (1e-7, 1e-2))
+def test_surface_pressure_is_unique_from_other_starts(fixed_cache, monkeypatch,
+                                                      first_pressure):
+    # the search started elsewhere in P lands on the same P (h(ln P) is monotone)
+    from granflow_cli.bvp import fixed
+
+    ref = fixed_cache(25.0, 0.01, 10.0)
+    monkeypatch.setattr(fixed, "FIRST_PRESSURE", first_pressure)
+    alpha_c = ref.alpha_star_threshold
+    sol = solve_phi(*fits(25.0), 0.01, y=Y_GRID, mode="fixed_alpha",
+                    alpha_star=10.0 * alpha_c)
+    assert sol.status == Status.VALID, sol.message
+    kappa = ref.p_c_surface_condition
+    assert sol.p_c_surface == pytest.approx(ref.p_c_surface, rel=3 * kappa * ref.tol)
+    np.testing.assert_allclose(sol.phi, ref.phi, atol=1e-6)
