@@ -10,8 +10,8 @@ For each theta (20, 25, 30 deg; quick: 25 only) at l* = 0.01:
   its own reference at tol 1e-10, then tol 1e-3, 1e-6, 1e-9, with the surface pressure
   p_c(1) and its relative error against the reference.
 
-Every timed call returns phi on a 201-point sweep grid.  Accuracy is measured against the reference on the union of a uniform 201-point grid and
-the Gauss-Legendre points of the reference's own mesh (which resolve the surface layer),
+Every timed call returns phi on a 201-point sweep grid.  Accuracy is measured against the
+reference on the union of a uniform 201-point grid and the Gauss-Legendre points of the reference's own mesh (which resolve the surface layer),
 evaluating the returned continuous solution (the paper's method: its last iterate):
 ``max |d phi|`` over those points and the L2 norm ``(int_0^1 (phi - phi_ref)^2 dy)^(1/2)``
 (absolute, integrated with the Gauss weights).  A method that does not converge is measured

@@ -14,7 +14,7 @@ from granflow_cli.bvp import solve_phi
 from granflow_cli.bvp.fixed import solve_given_pressure
 from granflow_cli.model import Status
 
-from .conftest import Y_GRID, fits
+from .conftest import Y_GRID, fits, pressure_from_phi
 
 
 @pytest.fixture(scope="module")
@@ -100,16 +100,9 @@ def test_ode_residual_evaluated_independently(fixed_cache):
 
     s = np.concatenate((np.logspace(-9, np.log10(0.05), 30), np.linspace(0.1, 0.9, 9)))
     rel = []
+    s0 = sol.s_truncation
     for si in s:
-        h = 1e-2 * si
-        f = phi_at(si + h * np.arange(-2, 3))
-        d2 = (-f[0] + 16 * f[1] - 30 * f[2] + 16 * f[3] - f[4]) / (12 * h**2)
-        ph = f[2]
-        e = phi_m - ph
-        pi = alpha * ph**2 / e**5
-        dpi = alpha * ph * (2 * phi_m + 3 * ph) / e**6
-        p_from_phi = pi - l_star**2 * dpi * d2                   # (1b)
-        s0 = sol.s_truncation
+        p_from_phi = pressure_from_phi(phi_at, si, phi_m, alpha, l_star)       # (1b)
         weight, _ = quad(lambda u: phi_at(u)[()], s0, si, epsabs=1e-15, epsrel=1e-11,
                          limit=200)
         weight += phi_at(s0)[()] * s0 / 2.0                       # linear above s0

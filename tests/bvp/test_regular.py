@@ -11,7 +11,7 @@ from granflow_cli.bvp.guess import _explicit_deficit
 from granflow_cli.bvp.regular import solve_regular
 from granflow_cli.model import Status, phi_asymptotic
 
-from .conftest import Y_GRID, dense_check_points, fits
+from .conftest import Y_GRID, dense_check_points, fits, pressure_from_phi
 
 THETAS = (20.0, 25.0, 30.0)
 L_STARS = (1e-3, 1e-2, 0.1, 1.0, 100.0)
@@ -132,14 +132,7 @@ def test_ode_residual_evaluated_independently(solve_cache):
                         np.linspace(0.1, 0.9, 10)))
     rel = []
     for si in s:
-        h = 1e-2 * si
-        f = sol.dense(1.0 - (si + h * np.arange(-2, 3)))
-        d2 = (-f[0] + 16 * f[1] - 30 * f[2] + 16 * f[3] - f[4]) / (12 * h**2)
-        ph = f[2]
-        e = phi_m - ph
-        pi = alpha * ph**2 / e**5
-        dpi = alpha * ph * (2 * phi_m + 3 * ph) / e**6
-        p_from_phi = pi - l_star**2 * dpi * d2                 # (1b)
+        p_from_phi = pressure_from_phi(lambda u: sol.dense(1.0 - u), si, phi_m, alpha, l_star)
         weight, _ = quad(lambda u: sol.dense(np.array([1.0 - u]))[0], 0.0, si,
                          points=[delta] if delta < si else None, epsabs=1e-14,
                          epsrel=1e-11, limit=200)
