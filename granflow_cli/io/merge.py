@@ -85,7 +85,7 @@ def check_parts(parts, paths):
             [f"missing {', '.join(f'{k}/{n}' for k in missing)}"] * bool(missing)
             + [f"repeated {', '.join(f'{k}/{n}' for k in repeated)}"] * bool(repeated))
         raise UserError("PARTS", [p.attrs["shard"] for p in parts],
-                        f"must be each of the {n} shards exactly once ({what})")
+                        f"must be each of the {n} shard{'s' * (n != 1)} exactly once ({what})")
 
 
 def _shard_number(part):

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from granflow_cli import glossary
-from granflow_cli.io.errors import NO_VALUE, UserError
+from granflow_cli.io.errors import NO_VALUE, UserError, show_value, toml_value
 from granflow_cli.model.closures import PHI_BAR_FIT, PHI_MAX_FIT
 
 #: Largest y grid accepted: beyond this a single profile row is ~8 MB and more nodes
@@ -37,7 +37,20 @@ MAX_N_Y = 1_000_000
 
 
 class ConfigError(UserError):
-    """A config value that granflow refuses; the message names key, value and fix."""
+    """A config value that granflow refuses; the message names key, value and fix.
+
+    The value is spelled as in TOML (``true``, ``"threads"``, ``[3.0, "7"]``): what the
+    user typed, not Python's repr of what tomllib returned.
+    """
+
+    show = staticmethod(toml_value)
+
+
+class ConfigFileError(ConfigError):
+    """The config file named on the command line cannot be read.  Its name is a
+    command-line value, spelled like the other commands' (``CONFIG = 'x.toml'``)."""
+
+    show = staticmethod(show_value)
 
 
 SCHEDULERS = ("threads", "processes", "synchronous", "distributed", "slurm", "pbs")
@@ -274,20 +287,21 @@ def _is_number(value):
 
 
 def _number(table, key, value, *, positive=False, negative=False, open01=False, finite=True):
-    """A float from a TOML number, with the range checks named in the message."""
+    """A float from a TOML number, with the range checks named in the message (which shows
+    the value as given: ``-1``, not ``-1.0``)."""
     dotted = _dotted(table, key)
     if not _is_number(value):
         raise ConfigError(dotted, value, "must be a number")
-    value = float(value)
-    if finite and not math.isfinite(value):
+    number = float(value)
+    if finite and not math.isfinite(number):
         raise ConfigError(dotted, value, "must be a finite number (no nan or inf)")
-    if positive and not value > 0:
+    if positive and not number > 0:
         raise ConfigError(dotted, value, "must be > 0")
-    if negative and not value < 0:
+    if negative and not number < 0:
         raise ConfigError(dotted, value, "must be < 0")
-    if open01 and not 0 < value < 1:
+    if open01 and not 0 < number < 1:
         raise ConfigError(dotted, value, "must be in the open interval (0, 1)")
-    return value
+    return number
 
 
 def _integer(table, key, value, minimum):
@@ -346,12 +360,14 @@ def _axis(key, value):
             raise ConfigError(dotted, value, "every value must be finite (no nan or inf)")
     check, rule = _AXIS_RULES[key]
     bad = [v for v in values if not check(v)]
+    if bad and given_as == "number":  # one value: "must be > 0", not "every value must be"
+        raise ConfigError(dotted, value, rule.replace("every value must", "must", 1))
     if bad:
-        raise ConfigError(dotted, value, f"{rule}; {bad[0]!r} is not")
+        raise ConfigError(dotted, value, f"{rule}; {toml_value(bad[0])} is not")
     seen = set()
     for v in values:
         if v in seen:
-            raise ConfigError(dotted, value, f"duplicate value {v!r}: every value must be distinct")
+            raise ConfigError(dotted, value, f"duplicate value {toml_value(v)}: every value must be distinct")
         seen.add(v)
     return Axis(key, tuple(values), given_as)
 
@@ -375,7 +391,8 @@ def _range(dotted, table):
         if start == 0 or stop == 0 or (start > 0) != (stop > 0):
             raise ConfigError(f"{dotted}.spacing", "log",
                               f"needs start and stop of the same sign and nonzero "
-                              f"(got start = {start!r}, stop = {stop!r}); use spacing = \"linear\"")
+                              f"(got start = {toml_value(start)}, stop = {toml_value(stop)}); "
+                              'use spacing = "linear"')
         values = np.geomspace(start, stop, num)
     else:
         values = np.linspace(start, stop, num)
@@ -415,9 +432,9 @@ def load_config(path, *, output_path=None):
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError("CONFIG", str(path), "no such file") from None
+        raise ConfigFileError("CONFIG", str(path), "no such file") from None
     except (OSError, UnicodeDecodeError) as error:
-        raise ConfigError("CONFIG", str(path), f"cannot be read: {error}") from None
+        raise ConfigFileError("CONFIG", str(path), f"cannot be read: {error}") from None
     return parse_config(text, source=str(path), stem=path.stem, output_path=output_path)
 
 
@@ -433,7 +450,8 @@ def _parse(text, *, source, stem, output_path):
 
     sweep = _table(doc, "sweep")
     if sweep is None:
-        raise ConfigError("sweep", NO_VALUE, "missing: a [sweep] table with theta or y_m is required")
+        raise ConfigError("sweep", NO_VALUE,
+                          "missing: a [sweep] table with theta or y_m is required")
     tables = {name: _table(doc, name) for name in _TABLES if name != "sweep"}
 
     # -- axes ------------------------------------------------------------------------

@@ -342,13 +342,13 @@ def _require_submit_command(scheduler):
     """
     import shutil
 
-    from granflow_cli.io.errors import UserError
+    from .config import ConfigError
 
     submit = {"slurm": "sbatch", "pbs": "qsub"}[scheduler]
     if shutil.which(submit) is None:
-        raise UserError("compute.scheduler", scheduler,
-                        f"needs {submit!r} on PATH: run on the cluster's login node, or "
-                        "choose threads or processes")
+        raise ConfigError("compute.scheduler", scheduler,
+                          f"needs {submit} on PATH: run on the cluster's login node, or "
+                          "choose threads or processes")
 
 
 @contextmanager
@@ -365,14 +365,14 @@ def executor_for(compute, n_tasks=None):
         from distributed import Client
 
         if compute.scheduler == "distributed":
-            from granflow_cli.io.errors import UserError
+            from .config import ConfigError
 
             try:
                 client = Client(compute.address, timeout="20s")
             except (OSError, TimeoutError) as error:
-                raise UserError("compute.address", compute.address,
-                                f"no dask scheduler answered ({type(error).__name__}); check "
-                                "the address and that the scheduler is running") from None
+                raise ConfigError("compute.address", compute.address,
+                                  f"no dask scheduler answered ({type(error).__name__}); "
+                                  "check the address and that the scheduler is running") from None
             executor = DaskExecutor(client)
         else:
             if compute.scheduler in ("slurm", "pbs"):

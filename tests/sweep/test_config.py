@@ -135,3 +135,39 @@ def test_error_message_is_one_line_with_key_value_and_rule():
 def test_nan_in_a_list_is_refused():
     with pytest.raises(ConfigError, match="finite"):
         parse_config(BASE.replace("eta = 3.0", "eta = [3.0, nan]"))
+
+
+@pytest.mark.parametrize("toml, message", [
+    ("[sweep]\ntheta = true\n", "sweep.theta = true: must be a number"),
+    ('[sweep]\ntheta = "twenty"\n', 'sweep.theta = "twenty": must be a number'),
+    ('[sweep]\ntheta = 25.0\neta = [3.0, "7"]\nratio = -1.0\n',
+     'sweep.eta = [3.0, "7"]: a list must hold numbers only'),
+    ("[sweep]\ntheta = 1979-05-27\n", "sweep.theta = 1979-05-27: must be a number"),
+    ('[sweep]\ntheta = 25.0\n[phi_bvp]\nmode = "regulr"\n',
+     'phi_bvp.mode = "regulr": did you mean "regular"? allowed: regular, fixed_alpha'),
+    ("[sweep]\ntheta = 25.0\n[phi_bvp]\nalpha = 1e-9\n", "phi_bvp.alpha = 1e-9: only with"),
+    ("[sweep]\ntheta = 25.0\n[phi_bvp]\ntol = -1\n", "phi_bvp.tol = -1: must be > 0"),
+    ("[sweep]\ntheta = 25.0\n[grid]\nn_y = false\n", "grid.n_y = false: must be an integer"),
+    ('[sweep]\ntheta = 25.0\n[output]\nvariables = ["U"]\n',
+     'output.variables = ["U"]: unknown variable "U"; did you mean "u"?'),
+    ("[sweep]\ntheta = 25.0\neta = 0.0\nratio = -1.0\n", "sweep.eta = 0.0: must be > 0"),
+    ("[sweep]\ntheta = [25.0, 95.0]\n", "; 95.0 is not"),
+    ("[sweep]\ntheta = 25.0\neta = 3.0\nratio = {start = 1.0, stop = -10.0, num = 3, "
+     'spacing = "log"}\n', 'sweep.ratio.spacing = "log": needs start and stop'),
+])
+def test_error_messages_spell_values_as_toml(toml, message):
+    """What the user typed (true, "text", 1e-9), never Python's repr (True, 'text', 1e-09)."""
+    with pytest.raises(ConfigError) as info:
+        parse_config(toml, source="a.toml")
+    text = str(info.value)
+    assert text.startswith("a.toml: ") and message in text, text
+    assert "True" not in text and "False" not in text and "'" not in text.replace("gamma_s'", "")
+
+
+def test_a_missing_config_file_is_a_command_line_value(tmp_path, monkeypatch):
+    """Its name is shown like the other commands' arguments (FILE = 'x.nc')."""
+    from granflow_cli.sweep.config import load_config
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ConfigError, match=r"^CONFIG = 'nope\.toml': no such file$"):
+        load_config("nope.toml")
