@@ -11,8 +11,9 @@ For each theta (20, 25, 30 deg; quick: 25 only) at l* = 0.01:
   p_c(1) and its relative error against the reference.
 
 Every timed call returns phi on a 201-point sweep grid.  Accuracy is measured against the
-reference on the union of a uniform 201-point grid and the Gauss-Legendre points of the reference's own mesh (which resolve the surface layer),
-evaluating the returned continuous solution (the paper's method: its last iterate):
+reference on the union of a uniform 201-point grid and the Gauss-Legendre points of the
+reference's own mesh (which resolve the surface layer), evaluating the returned continuous
+solution (the paper's method: its last iterate):
 ``max |d phi|`` over those points and the L2 norm ``(int_0^1 (phi - phi_ref)^2 dy)^(1/2)``
 (absolute, integrated with the Gauss weights).  A method that does not converge is measured
 on its last iterate (``phi_last_iterate``), with its status.  Time is the median wall time
