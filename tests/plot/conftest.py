@@ -2,10 +2,22 @@
 
 import pytest
 
-from .sweep_files import make_result_files
+from .sweep_files import make_result_files, make_u_files
 
 
 @pytest.fixture(scope="session")
 def result_files(tmp_path_factory):
     """``{"phi": path, "C": path, "u": path}`` of three tiny sweeps."""
     return make_result_files(tmp_path_factory.mktemp("results"))
+
+
+@pytest.fixture(scope="session")
+def u_files(tmp_path_factory):
+    """``{"default": path, "grid": path, "flagged": path}``: the u figure's cases."""
+    return make_u_files(tmp_path_factory.mktemp("u-results"))
+
+
+@pytest.fixture
+def any_file(result_files, u_files):
+    """``any_file(name)``: a file of either set."""
+    return lambda name: {**result_files, **u_files}[name]

@@ -1,7 +1,11 @@
 """Small result files made by the real ``granflow sweep`` (CliRunner, in a given folder)."""
 
 import os
+import shutil
+from pathlib import Path
 
+#: The quick start's sweep (``make run``): 3 theta x 2 eta x 3 ratios, 18 profiles.
+DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "default.toml"
 
 #: theta 15: no compressible solution with the fits (flagged, must not be drawn).
 PHI_CONFIG = """\
@@ -62,6 +66,65 @@ def make_result_files(folder):
                                         catch_exceptions=False)
             assert result.exit_code == 0, result.output
             files[name] = folder / text.split('path = "')[1].split('"')[0]
+    finally:
+        os.chdir(cwd)
+    return files
+
+
+#: More values than the u figure has panels for (4 x 3) and more ratios than its legend
+#: takes (8): evenly spaced panels and a colour scale.
+GRID_CONFIG = """\
+[sweep]
+theta = {start = 21.0, stop = 31.0, num = 6}
+eta = [2.0, 4.0, 6.0, 8.0]
+ratio = {start = -0.1, stop = -1000.0, num = 9, spacing = "log"}
+[grid]
+n_y = 11
+[compute]
+scheduler = "synchronous"
+[output]
+path = "grid.nc"
+"""
+
+#: theta 15: no compressible solution (a panel without profiles); ratio -0.02 at theta 25,
+#: eta 3 lies between R0 (-0.044) and 0: no root.
+FLAGGED_CONFIG = """\
+[sweep]
+theta = [15.0, 25.0]
+eta = 3.0
+ratio = [-0.02, -1.0]
+[grid]
+n_y = 11
+[compute]
+scheduler = "synchronous"
+[output]
+path = "flagged.nc"
+"""
+
+
+def make_u_files(folder):
+    """The u figure's cases: ``{"default": path, "grid": path, "flagged": path}``.
+
+    ``default`` is configs/default.toml itself (run synchronously, which does not change
+    the numbers), so the quick start's figure is the one tested.
+    """
+    from click.testing import CliRunner
+
+    from granflow_cli.cli.main import main
+
+    shutil.copy(DEFAULT_CONFIG, folder / "default.toml")
+    (folder / "grid.toml").write_text(GRID_CONFIG)
+    (folder / "flagged.toml").write_text(FLAGGED_CONFIG)
+    files = {}
+    cwd = os.getcwd()
+    os.chdir(folder)
+    try:
+        for name in ("default", "grid", "flagged"):
+            result = CliRunner().invoke(main, ["sweep", f"{name}.toml", "-o", f"{name}.nc",
+                                               "--scheduler", "synchronous", "--quiet"],
+                                        catch_exceptions=False)
+            assert result.exit_code == 0, result.output
+            files[name] = folder / f"{name}.nc"
     finally:
         os.chdir(cwd)
     return files
