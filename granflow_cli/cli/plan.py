@@ -70,16 +70,12 @@ def plan(config, output, format_, scheduler, workers):
 
 
 def runs_in_this_process(compute, plan):
-    """Whether ``granflow sweep`` runs the tasks of ``plan`` in its own process, one by one.
+    """Whether ``granflow sweep`` runs the tasks of ``plan`` in its own process, one by one:
+    :func:`granflow_cli.sweep.execute.runs_in_process` on the plan's own task units (point
+    chunks and groups of numerical phi solves), as run_sweep applies it."""
+    from granflow_cli.sweep.execute import runs_in_process
 
-    The rule of :func:`granflow_cli.sweep.execute.executor_for`, as run_sweep applies it:
-    ``synchronous`` asked for, or the default scheduler (not given) and at most one task
-    unit (a point chunk or a group of numerical phi solves) -- a cluster's start-up would
-    cost more than it saves.  tests/cli/test_plan.py runs the sweep to check that the two
-    agree.
-    """
-    units = len(plan.own_chunks) + len(plan.own_bvp_groups)
-    return compute.scheduler == "synchronous" or (not compute.scheduler_given and units <= 1)
+    return runs_in_process(compute, len(plan.own_chunks) + len(plan.own_bvp_groups))
 
 
 def scheduler_description(compute, plan):

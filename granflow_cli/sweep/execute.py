@@ -351,15 +351,22 @@ def _require_submit_command(scheduler):
                           "choose threads or processes")
 
 
+def runs_in_process(compute, n_tasks=None):
+    """Whether the tasks run in this process, one by one, rather than on ``compute.scheduler``.
+
+    ``synchronous`` asked for, or the default scheduler (not given) and at most one task
+    (``n_tasks``: point chunks plus groups of numerical phi solves): a cluster's start-up
+    (seconds) would cost more than it can save.
+    """
+    return compute.scheduler == "synchronous" or (
+        not compute.scheduler_given and n_tasks is not None and n_tasks <= 1)
+
+
 @contextmanager
 def executor_for(compute, n_tasks=None):
-    """The executor of ``compute.scheduler``, closed (cluster included) on exit.
-
-    With the default scheduler and at most one task (``n_tasks``), the task runs in this
-    process: a cluster's start-up (seconds) would cost more than it can save.
-    """
-    if compute.scheduler == "synchronous" or (
-            not compute.scheduler_given and n_tasks is not None and n_tasks <= 1):
+    """The executor of ``compute.scheduler`` (see :func:`runs_in_process`), closed (cluster
+    included) on exit."""
+    if runs_in_process(compute, n_tasks):
         executor = SynchronousExecutor()
     else:
         from distributed import Client
