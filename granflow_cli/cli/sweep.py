@@ -153,8 +153,11 @@ def _file_ids(paths):
 def _summary(stats, plan):
     paths = " and ".join(str(p) for p in stats.paths)
     shard = f" (shard {plan.shard[0]}/{plan.shard[1]})" if plan.shard else ""
-    click.echo(f"wrote {paths}{shard}: {plural(stats.n_points, 'point')} in "
-               f"{seconds(stats.wall_time)}, scheduler {stats.scheduler}")
+    # a sweep over theta (or y_m) alone has per-theta results and no (eta, ratio) points
+    what = (plural(stats.n_points, 'point') if stats.n_points or plan.computes_points else
+            f"per-{plan.first.name} results for {plural(len(plan.first.values), 'value')}")
+    click.echo(f"wrote {paths}{shard}: {what} in {seconds(stats.wall_time)}, "
+               f"scheduler {stats.scheduler}")
     cached = f", {stats.tasks_from_cache} from the cache" if stats.tasks_from_cache else ""
     click.echo(f"{own_task_counts(plan)}: {stats.tasks_computed} computed{cached}")
     if stats.task_errors:

@@ -64,6 +64,24 @@ def open_nc(folder):
     return xr.open_dataset(folder / "res" / "small.nc", engine="netcdf4")
 
 
+def test_summary_of_a_sweep_over_theta_alone(tmp_path):
+    # no eta or ratio: per-theta results (closures, numerical phi) and no points
+    from click.testing import CliRunner
+
+    from granflow_cli.cli.main import main
+
+    config = tmp_path / "theta_only.toml"
+    config.write_text('[sweep]\ntheta = [25.0, 30.0]\n[grid]\nn_y = 11\n'
+                      '[phi_bvp]\nl = 0.01\ntol = 1e-3\n'
+                      f'[output]\npath = "{tmp_path / "t.nc"}"\n')
+    result = CliRunner().invoke(main, ["sweep", str(config)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    first, second = result.stdout.splitlines()
+    assert re.fullmatch(r"wrote \S+t\.nc: per-theta results for 2 values in \d+\.\d\d s, "
+                        r"scheduler \w+", first), first
+    assert second == "2 tasks (2 numerical phi solves): 2 computed"
+
+
 def test_summary_line_and_no_leftovers(small_run):
     folder, result = small_run
     first, second = result.stdout.splitlines()
