@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import i0e, i1e, k0e, k1e
 
-from .special import _DG_COEFFS, DG_SERIES_BELOW, outer_factors
+from .special import is_scalar, outer_factors, outer_factors_scalar
 from .status import Status
 
 #: Length of the last axis of :attr:`CSolution.roots`.
@@ -38,6 +38,7 @@ MAX_ROOTS = 4
 ILL_CONDITIONED_ERROR = 1e-8
 
 _EPS = np.finfo(float).eps
+_EPS_FLOAT = float(_EPS)
 
 _MAX_ITER = 200
 
@@ -59,6 +60,21 @@ def _conditioning(C, S, P, T, r0, d1):
         forward = np.abs(kappa) * (_EPS + noise)
         backward = _EPS * C * np.abs(P) / denom + noise
     return kappa, forward, backward
+
+
+def _conditioning_scalar(C, S, P, T, r0, d1):
+    """:func:`_conditioning` for Python floats: ``(kappa, max(forward, backward))``."""
+    eps = _EPS_FLOAT
+    try:
+        denom = abs(S) + abs(r0) * math.exp(-C * d1)
+        noise = eps * T / denom
+        kappa = S / (C * P)
+        forward = abs(kappa) * (eps + noise)
+        backward = eps * C * abs(P) / denom + noise
+    except ZeroDivisionError:  # the degenerate cases, with numpy's inf/NaN semantics
+        kappa, forward, backward = (float(v) for v in _conditioning(
+            *(np.float64(v) for v in (C, S, P, T, r0, d1))))
+    return kappa, max(forward, backward)
 
 
 def _decay(y_m):
@@ -334,9 +350,9 @@ def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
         xn = x - v / dv if dv != 0.0 else math.nan
         if not (lo < xn < hi):
             xn = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
-        elif abs(xn - x) <= 4.0 * _EPS * x:
+        elif abs(xn - x) <= 4.0 * _EPS_FLOAT * x:
             return (xn, True) + _scaled_relation_scalar(xn, Wg, Dg, a)
-        if hi - lo <= 4.0 * _EPS * hi:
+        if hi - lo <= 4.0 * _EPS_FLOAT * hi:
             return (xn, True) + _scaled_relation_scalar(xn, Wg, Dg, a)
         x = xn
     return x, False, S, P, T
@@ -419,28 +435,12 @@ def _solve_valid(eta, y_m, R):
     return owner, root, conv, kappa, np.fmax(forward, backward), n
 
 
-def _outer_factors_scalar(eta, y_m):
-    """:func:`~granflow_cli.model.special.outer_factors` for Python floats."""
-    L = 1.0 - y_m
-    x = eta * L
-    Wg = -math.sin(x) / eta
-    if x < DG_SERIES_BELOW:  # y_m -> 1: the direct difference cancels
-        z = x * x
-        Dg = _DG_COEFFS[-1]
-        for coeff in _DG_COEFFS[-2::-1]:
-            Dg = Dg * z + coeff
-        Dg *= z
-    else:
-        Dg = math.cos(x) - math.sin(x) / x
-    return Wg, Dg
-
-
 def _solve_one(eta, y_m, R):
     """:func:`_solve_valid` for one point, with Python floats where numpy overhead dominates.
 
     Returns lists (roots ascending, converged, kappa, backward) and R0.
     """
-    Wg, Dg = _outer_factors_scalar(eta, y_m)
+    Wg, Dg = outer_factors_scalar(eta, y_m)
     a = math.exp(-2.5 * y_m)
     d1 = -math.expm1(-2.5 * y_m)
     r0 = Wg - y_m * Dg
@@ -468,11 +468,14 @@ def _solve_one(eta, y_m, R):
     ks = np.flatnonzero(pos[:-1] != pos[1:]).tolist()
     gl, sl, fl = grid.tolist(), Sg.tolist(), Fg.tolist()
     brackets = [(gl[k], gl[k + 1], sl[k], sl[k + 1], fl[k]) for k in ks]
-    sig = np.where(pos[1:-1], 1.0, -1.0)
-    dip = ((pos[:-2] == pos[1:-1]) & (pos[1:-1] == pos[2:])
-           & (sig * Fg[1:-1] < sig * Fg[:-2]) & (sig * Fg[1:-1] < sig * Fg[2:]))
-    if dip.any():
-        dc = np.flatnonzero(dip)
+    # Discrete extrema of F towards zero without a sign change (as in _solve_valid: with
+    # the three signs equal, sig F is |F|): local minima of |F| first, then the signs.
+    A = np.abs(Fg)
+    cand = np.flatnonzero((A[1:-1] < A[:-2]) & (A[1:-1] < A[2:])).tolist()
+    pl = pos.tolist()
+    dc = [j for j in cand if pl[j] == pl[j + 1] == pl[j + 2]]
+    if dc:
+        dc = np.array(dc)
         one = np.ones(dc.size)
         with np.errstate(all="ignore"):
             _, flo, fhi, fslo, fshi, fflo = _fold_brackets(
@@ -486,8 +489,7 @@ def _solve_one(eta, y_m, R):
         lo_pos = ((flo > 0) == (R > 0)) if use_log else bool(flo > 0)
         C, conv, S, P, T = _newton_bracketed_scalar(float(lo), float(hi), lo_pos, use_log,
                                                     R, Wg, Dg, a, d1)
-        kappa, forward, backward = _conditioning(C, S, P, T, r0, d1)
-        kappa, backward = float(kappa), float(max(forward, backward))
+        kappa, backward = _conditioning_scalar(C, S, P, T, r0, d1)
         out.append((C, conv, kappa, backward))
     out.sort()
     return out, r0
@@ -542,7 +544,7 @@ def solve_c(eta, y_m, ratio):
     ----------
     Eq. (13) of the paper in MODEL.md's form; MODEL.md "Where float64 breaks".
     """
-    if np.ndim(eta) == 0 and np.ndim(y_m) == 0 and np.ndim(ratio) == 0:
+    if is_scalar(eta) and is_scalar(y_m) and is_scalar(ratio):
         single = _solve_c_scalar(float(eta), float(y_m), float(ratio))
         if single is not None:
             return single

@@ -6,6 +6,8 @@ to evaluate the relation (13) and the profile (12) without overflow (C > 700) an
 cancellation (y_m -> 1), the hard cases of MODEL.md.
 """
 
+import math
+
 import numpy as np
 from scipy.special import i0e, i1e, k0e, k1e
 
@@ -79,6 +81,30 @@ def outer_factors(eta, y_m):
     with np.errstate(divide="ignore", invalid="ignore"):
         Wg = -np.sin(x) / eta
     return x, Wg, dg_factor(x)
+
+
+def is_scalar(v):
+    """True for a Python or numpy number or a 0-d array: the single-point fast paths
+    (``np.ndim`` costs about a microsecond a call, which adds up there)."""
+    return isinstance(v, (float, int)) or (isinstance(v, (np.ndarray, np.generic))
+                                           and v.ndim == 0)
+
+
+def outer_factors_scalar(eta, y_m):
+    """``(Wg, Dg)`` of :func:`outer_factors` for Python floats (the single-point paths:
+    no numpy call, the same series below :data:`DG_SERIES_BELOW`)."""
+    L = 1.0 - y_m
+    x = eta * L
+    Wg = -math.sin(x) / eta
+    if abs(x) < DG_SERIES_BELOW:  # y_m -> 1: the direct difference cancels
+        z = x * x
+        Dg = _DG_COEFFS[-1]
+        for coeff in _DG_COEFFS[-2::-1]:
+            Dg = Dg * z + coeff
+        Dg *= z
+    else:
+        Dg = math.cos(x) - math.sin(x) / x
+    return Wg, Dg
 
 
 def scaled_bessels(z):

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as _cheb
 from scipy.special import i0e, i1e, k0e, k1e
 
-from .special import outer_factors
+from .special import is_scalar, outer_factors, outer_factors_scalar
 
 #: Chebyshev-Lobatto nodes per panel (degree 16 interpolant of the integrand).
 N_NODES = 17
@@ -33,7 +33,7 @@ N_NODES = 17
 PANEL_LAMBDA_H = 4.0
 #: Finest panel level (2**MAX_LEVEL panels); above it (C above about 2e5) u is NaN.
 MAX_LEVEL = 17
-#: Output points evaluated per chunk (bounds the (points x n_y x nodes) temporaries).
+#: Numbers per chunk of points (bounds the points x (nodes + n_y) temporaries).
 _CHUNK = 400_000
 
 _NODES = -np.cos(np.pi * np.arange(N_NODES) / (N_NODES - 1))  # ascending, -1 ... 1
@@ -90,6 +90,35 @@ def _coefficients_scaled(C, eta, y_m, ratio):
         sign1 = np.where(use, np.sign(b1), sign1)
         log1 = np.where(use, np.log(np.abs(b1)) - D, log1)
     return sign1, log1, a2, Cs, D, base
+
+
+def _coefficients_scaled_scalar(C, eta, y_m, ratio):
+    """``(sign1, log1, a2, Cs)`` of :func:`_coefficients_scaled` for Python floats.
+
+    The same formulas without numpy's per-call overhead (one profile).  Returns None where
+    a float operation would fail (``a1 = 0``), for the array path to handle.
+    """
+    Wg, Dg = outer_factors_scalar(eta, y_m)
+    Cs = C * math.exp(-2.5 * y_m)
+    D = C - Cs
+    i0s, i1s, k0s, k1s = float(i0e(Cs)), float(i1e(Cs)), float(k0e(Cs)), float(k1e(Cs))
+    t1, t4 = Cs * Wg * k1s, 0.4 * Dg * k0s
+    a1 = t1 - t4  # c1 e^{C*} / gamma_s'
+    a2 = Cs * Wg * i1s + 0.4 * Dg * i0s  # c2 e^{-C*} / gamma_s'
+    if not (a1 != 0.0 and math.isfinite(a1)):
+        return None
+    sign1, log1 = math.copysign(1.0, a1), math.log(abs(a1))
+    if ratio is not None:
+        i0c = float(i0e(C))
+        k_part = a2 * float(k0e(C)) * math.exp(-D)  # c2 K0(C) / gamma_s'
+        diff = ratio - k_part
+        # The base condition where it cancels less than the formula (as in the array path;
+        # NaN comparisons are False there too).
+        if diff != 0.0 and ((abs(ratio) + abs(k_part)) / abs(diff)
+                            < (abs(t1) + abs(t4)) / abs(a1)):
+            b1 = diff / i0c
+            sign1, log1 = math.copysign(1.0, b1), math.log(abs(b1)) - D
+    return sign1, log1, a2, Cs
 
 
 def _inputs(C, eta, y_m, gamma_s_prime, ratio):
@@ -162,8 +191,45 @@ def _panel_level(C):
 _CACHE = {}
 
 
+class _Layout:
+    """What the profile needs of the output grid y at panel level k (see :func:`_layout`).
+
+    ``e_nodes`` (P, n): ``e^{-5 y/2}`` at the panel nodes; ``h``: panel width.  The
+    interpolation from node values to y is block-sparse (row j of the barycentric matrix
+    reads only the nodes of its own panel), so it is stored in padded blocks:
+    ``occupied`` (Q,) are the panels holding at least one y, ``blocks`` (Q, R, n) their
+    barycentric rows (zero-padded to R rows each), and ``gather`` (n_y,) the position of
+    y_j in the flattened (Q, R) result.  Interpolating one point is then one stacked
+    matrix product ``blocks @ u_nodes[occupied]`` and a gather, with no (n_y x n) copy.
+    """
+
+    __slots__ = ("e_nodes", "h", "occupied", "blocks", "gather", "all_occupied")
+
+    def __init__(self, y, k):
+        n_pan = 2 ** int(k)
+        h = 1.0 / n_pan
+        y_nodes = (np.arange(n_pan)[:, None] + 0.5) * h + 0.5 * h * _NODES  # (P, n)
+        # Panel of each y (y < 0 extrapolates from the first panel, y > 1 from the last).
+        panel = np.clip((y / h).astype(np.int64), 0, n_pan - 1)
+        B = _barycentric((y - (panel + 0.5) * h) / (0.5 * h))
+        occupied, slot, counts = np.unique(panel, return_inverse=True, return_counts=True)
+        rows = max(1, int(counts.max(initial=0)))
+        order = np.argsort(slot, kind="stable")
+        first = np.cumsum(counts) - counts  # first row of each occupied panel, in order
+        pos = np.empty(y.size, np.int64)
+        pos[order] = np.arange(y.size) - first[slot[order]]
+        blocks = np.zeros((occupied.size, rows, N_NODES))
+        blocks[slot, pos] = B
+        self.e_nodes = np.exp(-2.5 * y_nodes)
+        self.h = h
+        self.occupied = occupied
+        self.blocks = blocks
+        self.gather = slot * rows + pos
+        self.all_occupied = occupied.size == n_pan
+
+
 def _layout(y, k):
-    """Nodes and the barycentric matrix from panel node values to the output grid y.
+    """The :class:`_Layout` of (y, k), cached.
 
     Depends only on (y, k), so it is computed once per output grid and panel level and
     reused for every point of a sweep (the profile's cost is then two passes over
@@ -173,15 +239,9 @@ def _layout(y, k):
     hit = _CACHE.get(key)
     if hit is not None:
         return hit
-    n_pan = 2 ** int(k)
-    h = 1.0 / n_pan
-    y_nodes = (np.arange(n_pan)[:, None] + 0.5) * h + 0.5 * h * _NODES  # (P, n)
-    panel = np.minimum((y / h).astype(np.int64), n_pan - 1)
-    t = (y - (panel + 0.5) * h) / (0.5 * h)
-    B = _barycentric(t)
     if len(_CACHE) > 64:
         _CACHE.clear()
-    _CACHE[key] = (np.exp(-2.5 * y_nodes), panel, B, h)
+    _CACHE[key] = _Layout(y, k)
     return _CACHE[key]
 
 
@@ -196,38 +256,109 @@ def _barycentric(t):
     return B
 
 
+def _panel_values(lay, n_pan, C, Cs, g, sign1, log1, a2):
+    """u_i at the nodes of the first ``n_pan`` panels, shape (m, n_pan, n).
+
+    The per-point inputs have shape (m, 1, 1), or are floats (one point: (n_pan, n)).  The panels past a point's y_m are not
+    needed (the outer form replaces u there), so only those up to the largest y_m are
+    evaluated.
+    """
+    s = C * lay.e_nodes[:n_pan]  # (m, P, n)
+    with np.errstate(over="ignore", invalid="ignore"):
+        # c1 I0(s) + c2 K0(s) with the exponentials combined: no overflow at C > 700.
+        w = g * (sign1 * i0e(s) * np.exp(s - Cs + log1) + a2 * k0e(s) * np.exp(Cs - s))
+    u_nodes = (0.5 * lay.h) * (w @ _Q.T)  # from each panel's left end to its nodes
+    start = np.cumsum(u_nodes[..., -1], axis=-1)
+    u_nodes[..., 1:, :] += start[..., :-1, None]  # u_i at each panel's left end added
+    return u_nodes
+
+
+def _interpolate(lay, u_nodes, n_y):
+    """u_nodes (m, P', n) interpolated to the first ``n_y`` points of y: shape (n_y, m).
+
+    Those points lie in panels below P' (the caller's choice of P').
+    """
+    n_occ = int(np.searchsorted(lay.occupied, u_nodes.shape[1] - 1, side="right"))
+    if not lay.all_occupied:
+        u_nodes = u_nodes[:, lay.occupied[:n_occ], :]
+    # (Q, R, n) @ (Q, n, m): one small matrix product per occupied panel.
+    res = lay.blocks[:n_occ] @ u_nodes.transpose(1, 2, 0)
+    return res.reshape(-1, u_nodes.shape[0])[lay.gather[:n_y]]
+
+
 def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all):
     """u_i on the grid y for N points (shape (N, n_y)), and u_i(y_m) (shape (N,)).
 
-    Values at y > y_m are the inner form continued analytically; the caller replaces them.
+    Only the columns up to the largest y_m of each panel level are filled; the caller
+    replaces every column past a point's own y_m by the outer form, and the columns past
+    the largest y_m are left unset (``np.empty``) for it.
     """
     n = C.size
     out = np.empty((n, y.size))
     u_ym = np.empty(n)
-    la1, sa1 = log1, sign1
     for k in np.unique(k_all):
-        e_nodes, panel, B, h = _layout(y, k)
+        lay = _layout(y, k)
         group = np.flatnonzero(k_all == k)
-        n_pan = e_nodes.shape[0]
-        rows = max(1, _CHUNK // (n_pan * N_NODES + y.size * N_NODES))
+        n_pan = lay.e_nodes.shape[0]
+        rows = max(1, _CHUNK // (n_pan * N_NODES + y.size))
         for lo in range(0, group.size, rows):
             pts = group[lo:lo + rows]
-            s = C[pts, None, None] * e_nodes  # (m, P, n)
-            csp = Cs[pts, None, None]
-            with np.errstate(over="ignore", invalid="ignore"):
-                # c1 I0(s) + c2 K0(s) with the exponentials combined: no overflow at C > 700.
-                w = g[pts, None, None] * (sa1[pts, None, None] * i0e(s)
-                                          * np.exp(s - csp + la1[pts, None, None])
-                                          + a2[pts, None, None] * k0e(s) * np.exp(csp - s))
-            u_nodes = (0.5 * h) * (w @ _Q.T)  # from each panel's left end to its nodes
-            start = np.cumsum(u_nodes[:, :, -1], axis=1)
-            u_nodes[:, 1:, :] += start[:, :-1, None]  # u_i at each panel's left end added
-            out[pts] = np.einsum("jk,mjk->mj", B, u_nodes[:, panel, :])
+            ym = y_m[pts]
+            pm = np.minimum((ym / lay.h).astype(np.int64), n_pan - 1)  # panel of y_m
+            top = float(ym.max())
+            n_in = int(np.searchsorted(y, top, side="right"))  # columns y <= max y_m
+            u_nodes = _panel_values(lay, int(pm.max()) + 1, C[pts, None, None],
+                                    Cs[pts, None, None], g[pts, None, None],
+                                    sign1[pts, None, None], log1[pts, None, None],
+                                    a2[pts, None, None])
+            out[pts, :n_in] = _interpolate(lay, u_nodes, n_in).T
             # u_i(y_m): the same interpolation at each point's own y_m.
-            pm = np.minimum((y_m[pts] / h).astype(np.int64), n_pan - 1)
-            bm = _barycentric((y_m[pts] - (pm + 0.5) * h) / (0.5 * h))
+            bm = _barycentric((ym - (pm + 0.5) * lay.h) / (0.5 * lay.h))
             u_ym[pts] = np.einsum("mk,mk->m", bm, u_nodes[np.arange(pts.size), pm, :])
     return out, u_ym, k_all
+
+
+def _barycentric_one(t):
+    """:func:`_barycentric` for one float t: a row of weights, shape (n,)."""
+    d = t - _NODES
+    if not d.all():  # t on a node
+        return (d == 0.0).astype(float)
+    q = _BARY / d
+    return q / q.sum()
+
+
+def _u_profile_one(y, C, eta, y_m, g, ratio):
+    """:func:`u_profile` for one point given as Python floats, without the per-call numpy
+    overhead of the array path (coefficients in floats, no chunking or grouping).
+
+    Returns None for invalid input or a profile beyond MAX_LEVEL: the array path then
+    gives the NaN row.
+    """
+    if not (0.0 < C < math.inf and 0.0 < eta < math.inf and 0.0 < y_m < 1.0
+            and math.isfinite(g)):
+        return None
+    k = math.ceil(math.log2(max((2.5 * C + 5.0) / PANEL_LAMBDA_H, 2.0)))  # _panel_level
+    if k > MAX_LEVEL:
+        return None
+    coef = _coefficients_scaled_scalar(C, eta, y_m, ratio)
+    if coef is None:
+        return None
+    sign1, log1, a2, Cs = coef
+    lay = _layout(y, k)
+    h = lay.h
+    pm = min(int(y_m / h), lay.e_nodes.shape[0] - 1)  # panel of y_m
+    n_in = int(np.searchsorted(y, y_m, side="right"))  # inner columns, y <= y_m
+    u_nodes = _panel_values(lay, pm + 1, C, Cs, g, sign1, log1, a2)
+    u = np.empty(y.size)
+    u[:n_in] = _interpolate(lay, u_nodes[None], n_in)[:, 0]
+    u_ym = float(_barycentric_one((y_m - (pm + 0.5) * h) / (0.5 * h)) @ u_nodes[pm])
+    # Outer region: corrected (12b) as a product of sines (see u_profile).
+    yo = y[n_in:]
+    u[n_in:] = u_ym - (2.0 * g / (eta * eta)) * (np.sin(0.5 * eta * (2.0 - y_m - yo))
+                                                 * np.sin(0.5 * eta * (yo - y_m)))
+    if n_in and y[n_in - 1] == y_m:  # a grid point at y_m itself: u_i(y_m), as u_profile
+        u[n_in - 1] = u_ym
+    return u
 
 
 def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
@@ -268,8 +399,14 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
         raise ValueError(f"y must be one-dimensional, got shape {y.shape}")
     # The inner/outer split below locates y_m by bisection of y: an unsorted grid would
     # give silently wrong values, so it is refused.
-    if y.size > 1 and not np.all(np.diff(y) >= 0):
+    if y.size > 1 and not (y[1:] >= y[:-1]).all():
         raise ValueError("y must be ascending (base 0 to surface 1)")
+    if (is_scalar(C) and is_scalar(eta) and is_scalar(y_m) and is_scalar(gamma_s_prime)
+            and (ratio is None or is_scalar(ratio))):
+        one = _u_profile_one(y, float(C), float(eta), float(y_m), float(gamma_s_prime),
+                             None if ratio is None else float(ratio))
+        if one is not None:
+            return one
     C, eta, y_m, g, ratio, bad = _inputs(C, eta, y_m, gamma_s_prime, ratio)
     shape = C.shape
     C, eta, y_m, g = (v.ravel() for v in (C, eta, y_m, g))
@@ -293,7 +430,18 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
         e, ym = eta[:, None], y_m[:, None]
         u_out = u_ym[:, None] - (2.0 * g[:, None] / e**2) * (np.sin(0.5 * e * (2.0 - ym - yo))
                                                              * np.sin(0.5 * e * (yo - ym)))
-        u[:, j0:] = np.where(yo > ym, u_out, u[:, j0:])
+        # Columns past the largest y_m are outer for every point (and unset by
+        # _inner_profile): no np.where there.
+        j1 = int(np.searchsorted(y, y_m.max(), side="right"))
+        u[:, j0:j1] = np.where(yo[:j1 - j0] > ym, u_out[:, :j1 - j0], u[:, j0:j1])
+        u[:, j1:] = u_out[:, j1 - j0:]
+    # A grid point at y_m itself takes u_i(y_m), the value the outer form starts from: the
+    # grid's interpolation there has the same weights, in another product (equal to
+    # rounding), and u stays exactly continuous at y_m.
+    at = np.searchsorted(y, y_m, side="right") - 1
+    on = (at >= 0) & (y[at] == y_m)
+    if on.any():
+        u[on, at[on]] = u_ym[on]
     if bad.any():
         u[bad] = np.nan
     return u.reshape(shape + (y.size,))

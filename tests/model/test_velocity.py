@@ -220,3 +220,20 @@ def test_unsorted_y_grid_is_refused():
     C = solve_c(7.3, 0.92, -1.0).C
     with pytest.raises(ValueError, match="ascending"):
         u_profile(np.array([0.95, 0.1, 1.0, 0.5]), C, 7.3, 0.92)
+
+
+@pytest.mark.parametrize("y", [np.linspace(0, 1, 1001), np.array([0.0, 0.3, 0.92, 1.0]),
+                               np.array([0.95, 1.0]), np.array([0.0, 0.5])])
+def test_single_point_path_equals_the_array_path(y):
+    # One point with float inputs takes the low-overhead path; a one-element array the
+    # general one.  Same formulas, so equal to rounding; also at C ~ 1e3 (2**10 panels, most
+    # of them without a grid point for a coarse y), and at a y_m on the grid.
+    for eta, y_m, ratio in [(7.3, 0.92, -1.0), (9.0, 0.9, -0.1), (3.0, 0.9, -1e300)]:
+        C = float(solve_c(eta, y_m, ratio).C)
+        for r in (ratio, None):
+            one = u_profile(y, C, eta, y_m, ratio=r)
+            arr = u_profile(y, [C], [eta], [y_m], ratio=None if r is None else [r])
+            assert one.shape == y.shape and arr.shape == (1, y.size)
+            np.testing.assert_allclose(one, arr[0], rtol=1e-15, atol=0)
+    assert np.isnan(u_profile(y, np.nan, 3.0, 0.9)).all()
+    assert np.isnan(u_profile(y, 2.0, 3.0, 1.0)).all()
