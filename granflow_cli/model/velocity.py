@@ -439,7 +439,7 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
     # grid's interpolation there has the same weights, in another product (equal to
     # rounding), and u stays exactly continuous at y_m.
     at = np.searchsorted(y, y_m, side="right") - 1
-    on = (at >= 0) & (y[at] == y_m)
+    on = (at >= 0) & (y[at] == y_m) if y.size else np.zeros(y_m.shape, bool)
     if on.any():
         u[on, at[on]] = u_ym[on]
     if bad.any():

@@ -223,7 +223,7 @@ def test_unsorted_y_grid_is_refused():
 
 
 @pytest.mark.parametrize("y", [np.linspace(0, 1, 1001), np.array([0.0, 0.3, 0.92, 1.0]),
-                               np.array([0.95, 1.0]), np.array([0.0, 0.5])])
+                               np.array([0.95, 1.0]), np.array([0.0, 0.5]), np.array([])])
 def test_single_point_path_equals_the_array_path(y):
     # One point with float inputs takes the low-overhead path; a one-element array the
     # general one.  Same formulas, so equal to rounding; also at C ~ 1e3 (2**10 panels, most
