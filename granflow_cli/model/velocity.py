@@ -259,9 +259,9 @@ def _barycentric(t):
 def _panel_values(lay, n_pan, C, Cs, g, sign1, log1, a2):
     """u_i at the nodes of the first ``n_pan`` panels, shape (m, n_pan, n).
 
-    The per-point inputs have shape (m, 1, 1), or are floats (one point: (n_pan, n)).  The panels past a point's y_m are not
-    needed (the outer form replaces u there), so only those up to the largest y_m are
-    evaluated.
+    The per-point inputs have shape (m, 1, 1), or are floats (one point: shape
+    (n_pan, n)).  The panels past a point's y_m are not needed (the outer form replaces u
+    there), so only those up to the largest y_m are evaluated.
     """
     s = C * lay.e_nodes[:n_pan]  # (m, P, n)
     with np.errstate(over="ignore", invalid="ignore"):
