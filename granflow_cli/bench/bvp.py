@@ -21,6 +21,10 @@ of ``solve_phi`` (validation and diagnostics included) over repeats, on one core
 processes on the machine make it noisy, so compare ratios from one run.
 
 Run: ``python -m granflow_cli.bench.bvp [--quick]``.
+
+``python -m granflow_cli.bench.bvp --fixed-grid`` instead runs fixed_alpha mode over the
+grids of docs/bvp.md section 8 (210 solves, about a minute) and prints how many converge
+and validate, with the median and largest wall time per solve.
 """
 
 import sys
@@ -169,8 +173,47 @@ def format_table(rows):
     return "\n".join(lines)
 
 
+#: The fixed_alpha convergence grids: (thetas, l*s, alpha*/alpha*_c factors).
+FIXED_GRIDS = (
+    ((20.0, 25.0, 30.0), (1e-3, 1e-2, 0.1, 1.0, 100.0),
+     (1 + 1e-4, 1.001, 1.01, 1.1, 2.0, 10.0, 100.0, 1e3, 1e4)),
+    ((18.5, 19.0, 35.0, 45.0, 55.0), (1e-3, 0.03, 1e3), (1 + 3e-5, 1.01, 3.0, 1e3, 1e6)),
+)
+
+
+def fixed_alpha_grid(thetas, l_stars, factors, tol=1e-6):
+    """fixed_alpha solves over a grid: (n_valid, n, median s, max s, P range, failures)."""
+    times, pressures, failures = [], [], []
+    for theta in thetas:
+        pm, pb = float(phi_max(theta)), float(phi_bar(theta))
+        for l_star in l_stars:
+            alpha_c = solve_phi(pm, pb, l_star, y=Y_SWEEP, tol=tol).alpha_star
+            for factor in factors:
+                t0 = time.perf_counter()
+                sol = solve_phi(pm, pb, l_star, y=Y_SWEEP, mode="fixed_alpha",
+                                alpha_star=factor * alpha_c, tol=tol)
+                times.append(time.perf_counter() - t0)
+                if sol.status == Status.VALID:
+                    pressures.append(sol.p_c_surface)
+                else:
+                    failures.append(f"theta {theta:g}, l* {l_star:g}, x{factor:g}: "
+                                    f"{sol.message}")
+    return (len(times) - len(failures), len(times), float(np.median(times)), max(times),
+            (min(pressures, default=np.nan), max(pressures, default=np.nan)), failures)
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
+    if "--fixed-grid" in argv:
+        for thetas, l_stars, factors in FIXED_GRIDS:
+            ok, n, median, worst, (p_lo, p_hi), failures = fixed_alpha_grid(thetas, l_stars,
+                                                                             factors)
+            print(f"theta {thetas}, l* {l_stars}, alpha*/alpha*_c {factors}:\n"
+                  f"  {ok} of {n} valid; time per solve median {median:.3f} s, max "
+                  f"{worst:.3f} s; p_c(1) from {p_lo:.3g} to {p_hi:.3g}")
+            for line in failures:
+                print("  failed:", line)
+        return
     rows = run(quick="--quick" in argv)
     print(format_table(rows))
 

@@ -221,3 +221,15 @@ def test_surface_pressure_is_unique_from_other_starts(fixed_cache, monkeypatch,
     kappa = ref.p_c_surface_condition
     assert sol.p_c_surface == pytest.approx(ref.p_c_surface, rel=3 * kappa * ref.tol)
     np.testing.assert_allclose(sol.phi, ref.phi, atol=1e-6)
+
+
+def test_convergence_grid_benchmark_counts_what_it_solves():
+    # the command behind docs/bvp.md section 8's table, on a tiny grid: one above the
+    # threshold, one inside the 10 tol band (the regular solution, still valid)
+    from granflow_cli.bench.bvp import fixed_alpha_grid
+
+    ok, n, median, worst, (p_lo, p_hi), failures = fixed_alpha_grid(
+        (25.0,), (0.01,), (1.0 + 1e-7, 2.0))
+    assert (ok, n, failures) == (2, 2, [])
+    assert 0.0 < median <= worst
+    assert p_lo < 1e-20 and p_hi == pytest.approx(0.1148, rel=1e-3)
