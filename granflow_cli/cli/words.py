@@ -7,10 +7,9 @@ of ``granflow sweep`` and its interruption message all say it with :func:`task_c
 
 import signal
 
+from granflow_cli.wording import plural
 
-def plural(n, word, words=None):
-    """``"1 value"``, ``"3 values"``; ``words`` for an irregular plural."""
-    return f"{n} {word if n == 1 else (words or word + 's')}"
+__all__ = ["plural", "task_counts", "task_parts", "own_task_counts", "signal_name", "seconds"]
 
 
 def task_counts(n_bvp, n_chunks):

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from granflow_cli.glossary import NUMERICAL_PHI_NAMES
+from granflow_cli.wording import plural
 
 from .errors import UserError
 from .schema import FileSchema, VariableSpec
@@ -85,7 +86,7 @@ def check_parts(parts, paths):
             [f"missing {', '.join(f'{k}/{n}' for k in missing)}"] * bool(missing)
             + [f"repeated {', '.join(f'{k}/{n}' for k in repeated)}"] * bool(repeated))
         raise UserError("PARTS", [p.attrs["shard"] for p in parts],
-                        f"must be each of the {n} shard{'s' * (n != 1)} exactly once ({what})")
+                        f"must be each of the {plural(n, 'shard')} exactly once ({what})")
 
 
 def _shard_number(part):

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from granflow_cli.wording import plural
+
 from .errors import UserError
 
 FLAG_VARIABLES = ("status", "closure_status", "bvp_status")
@@ -89,7 +91,7 @@ def format_summary(summary):
         lines.append(f"  {var['name']:<18} ({dims}){units}  {var['long_name']}")
     for name, counts in summary["flags"].items():
         total = sum(counts.values())
-        lines.append(f"flags of {name} ({total} {'value' if total == 1 else 'values'}):")
+        lines.append(f"flags of {name} ({plural(total, 'value')}):")
         for meaning, count in counts.items():
             if count:
                 lines.append(f"  {meaning:<28} {count:>9}  {100.0 * count / total:6.2f} %")

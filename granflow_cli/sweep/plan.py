@@ -29,6 +29,7 @@ from granflow_cli.io.schema import (FileSchema, VariableSpec, aligned_point_chun
 from granflow_cli.model import closures
 from granflow_cli.model.phi import phi_asymptotic
 from granflow_cli.model.status import FLAG_MEANINGS, FLAG_VALUES, Status
+from granflow_cli.wording import plural
 
 from .config import BVP_VARIABLES, CLOSURE_VARIABLES, POINT_VARIABLES, VELOCITY_VARIABLES
 
@@ -242,19 +243,14 @@ def _refuse_empty_shard(k, n, n_chunks, n_groups):
         raise UserError("--shard", f"{k}/{n}", "this sweep has no task to share (its variables "
                         "are closed formulas, computed in the plan): run it without --shard")
     tasks = " and ".join(
-        [_count(n_chunks, "point chunk")] * bool(n_chunks)
-        + [_count(n_groups, "group") + " of numerical phi solves"] * bool(n_groups))
+        [plural(n_chunks, "point chunk")] * bool(n_chunks)
+        + [plural(n_groups, "group") + " of numerical phi solves"] * bool(n_groups))
     raise UserError("--shard", f"{k}/{n}",
                     f"shard {k} would compute nothing: this sweep has {tasks}, dealt to the "
                     f"shards in turn, so only shards 1 to {useful} get work; use N <= {useful}"
                     if useful > 1 else
                     f"shard {k} would compute nothing: this sweep's work ({tasks}) all goes to "
                     "shard 1; run it without --shard")
-
-
-def _count(n, noun):
-    """``1 point chunk``, ``2 point chunks``."""
-    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def _sweep_hash(config, chunk_size):
