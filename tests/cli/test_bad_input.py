@@ -202,3 +202,314 @@ def test_size_limit_refuses_without_yes_and_accepts_with_it(cli, tmp_path, monke
     assert (tmp_path / "out.nc").is_file() and not (tmp_path / "out.nc.cache").exists()
     monkeypatch.setattr(paths, "SIZE_LIMIT_BYTES", size)  # at the limit: no --yes needed
     assert cli("sweep", "cfg.toml", "--quiet", "--overwrite").exit_code == 0
+
+
+# ---------------------------------------------------------------------------------------
+# Frozen messages (issue 12, section 3): the exact line of every ConfigError that
+# granflow_cli/sweep/config.py raises, as `granflow sweep` and `granflow plan` print it.
+# A message changes only together with this table, and the row's comment says why.
+# ---------------------------------------------------------------------------------------
+G = GOOD
+P = "[sweep]\ntheta = 25.0\neta = 3.0\nratio = -1.0\n"   # one point
+T = "[sweep]\ntheta = 25.0\n"                               # phi only
+Y = "[sweep]\ny_m = 0.9\neta = 3.0\nratio = -1.0\n"      # a y_m axis
+
+# (id, config text, extra command-line args, the message after "Error: cfg.toml: ")
+FROZEN = [
+    ("top-unknown", "foo = 1\n" + G, [],
+     "foo = 1: unknown key in the top level; allowed: title, sweep, grid, closure, material,"
+     " velocity, phi_bvp, compute, output"),
+    ("table-unknown", G + "[sweeps]\nx = 1\n", [],
+     'sweeps = {x = 1}: unknown key in the top level; did you mean "sweep"? allowed: title, '
+     "sweep, grid, closure, material, velocity, phi_bvp, compute, output"),
+    ("key-unknown", P + "thetta = 3\n", [],
+     'sweep.thetta = 3: unknown key in [sweep]; did you mean "theta"? allowed: theta, y_m, '
+     "eta, ratio"),
+    ("range-key-unknown", T + "eta = {start = 1.0, stop = 2.0, step = 0.5}\nratio = -1.0\n", [],
+     'sweep.eta.step = 0.5: unknown key in the range table sweep.eta; did you mean "stop"? '
+     "allowed: start, stop, num, spacing"),
+    ("table-not-table", "sweep = 5\n", [],
+     "sweep = 5: must be a table [sweep], not a single value"),
+    ("table-not-table-grid", P.replace("[sweep]", "grid = 3\n[sweep]"), [],
+     "grid = 3: must be a table [grid], not a single value"),
+    ("number-string", P + '[closure]\nphi_max_slope = "steep"\n', [],
+     'closure.phi_max_slope = "steep": must be a number'),
+    ("number-nan", P + '[closure]\nphi_max_slope = nan\n', [],
+     "closure.phi_max_slope = nan: must be a finite number (no nan or inf)"),
+    ("number-positive", P + '[material]\nmu_s = -0.38\n', [],
+     "material.mu_s = -0.38: must be > 0"),
+    ("number-negative", P + '[velocity]\ngamma_s_prime = 1.0\n', [],
+     "velocity.gamma_s_prime = 1.0: must be < 0"),
+    ("gamma_b-positive", P + '[velocity]\ngamma_b = -1\n', [],
+     "velocity.gamma_b = -1: must be > 0"),
+    ("integer-float", P + '[grid]\nn_y = 10.5\n', [],
+     "grid.n_y = 10.5: must be an integer >= 3"),
+    ("integer-bool", P + '[grid]\nn_y = false\n', [],
+     "grid.n_y = false: must be an integer >= 3"),
+    ("integer-small", P + '[grid]\nn_y = 2\n', [],
+     "grid.n_y = 2: must be an integer >= 3"),
+    ("n_y-huge", P + '[grid]\nn_y = 1000001\n', [],
+     "grid.n_y = 1000001: must be at most 1000000 (a uniform grid that fine resolves nothing"
+     " more of the profiles)"),
+    ("choice-mode", T + '[phi_bvp]\nmode = "regulr"\n', [],
+     'phi_bvp.mode = "regulr": did you mean "regular"? allowed: regular, fixed_alpha'),
+    ("choice-method", T + '[phi_bvp]\nmethod = 3\n', [],
+     "phi_bvp.method = 3: allowed: logit, paper"),
+    ("string-path", P + '[output]\npath = ""\n', [],
+     'output.path = "": must be a non-empty string'),
+    ("string-queue", P + '[compute]\nscheduler = "slurm"\nqueue = 5\n', [],
+     "compute.queue = 5: must be a non-empty string"),
+    ("axis-empty", P.replace("ratio = -1.0", "ratio = []"), [],
+     "sweep.ratio = []: empty axis: give at least one value"),
+    ("axis-list-strings", P.replace("eta = 3.0", 'eta = [3.0, "7"]'), [],
+     'sweep.eta = [3.0, "7"]: a list must hold numbers only'),
+    ("axis-string", '[sweep]\ntheta = "twenty"\n', [],
+     'sweep.theta = "twenty": must be a number, a list of numbers, or a table {start, stop, '
+     "num, spacing}"),
+    ("axis-bool", '[sweep]\ntheta = true\n', [],
+     "sweep.theta = true: must be a number, a list of numbers, or a table {start, stop, num,"
+     " spacing}"),
+    ("axis-date", '[sweep]\ntheta = 1979-05-27\n', [],
+     "sweep.theta = 1979-05-27: must be a number, a list of numbers, or a table {start, "
+     "stop, num, spacing}"),
+    ("axis-nan", '[sweep]\ntheta = [22.0, nan]\n', [],
+     "sweep.theta = [22.0, nan]: every value must be finite (no nan or inf)"),
+    ("axis-inf", P.replace("ratio = -1.0", "ratio = -inf"), [],
+     "sweep.ratio = -inf: every value must be finite (no nan or inf)"),
+    ("axis-theta-one", '[sweep]\ntheta = 95\n', [],
+     "sweep.theta = 95: must be an inclination in (0, 90) degrees"),
+    ("axis-theta-list", '[sweep]\ntheta = [22.0, 95.0]\n', [],
+     "sweep.theta = [22.0, 95.0]: every value must be an inclination in (0, 90) degrees; "
+     "95.0 is not"),
+    ("axis-y_m", Y.replace("0.9", "[0.9, 1.2]"), [],
+     "sweep.y_m = [0.9, 1.2]: every value must be a matching point in (0, 1); 1.2 is not"),
+    ("axis-eta-zero", P.replace("eta = 3.0", "eta = 0.0"), [],
+     "sweep.eta = 0.0: must be > 0"),
+    ("axis-ratio-list", P.replace("ratio = -1.0", "ratio = [-1.0, 0.5]"), [],
+     "sweep.ratio = [-1.0, 0.5]: every value must be < 0: the model needs gamma_b / gamma_s'"
+     " < 0 (a base shear rate and a surface slope of opposite signs); 0.5 is not"),
+    ("axis-ratio-one", P.replace("ratio = -1.0", "ratio = 0"), [],
+     "sweep.ratio = 0: must be < 0: the model needs gamma_b / gamma_s' < 0 (a base shear "
+     "rate and a surface slope of opposite signs)"),
+    ("axis-duplicate", P.replace("eta = 3.0", "eta = [3.0, 7.3, 3.0]"), [],
+     "sweep.eta = [3.0, 7.3, 3.0]: duplicate value 3.0: every value must be distinct"),
+    ("range-missing", P.replace("eta = 3.0", "eta = {start = 1.0, num = 3}"), [],
+     "sweep.eta.stop: missing: a range needs start, stop and num (spacing is optional)"),
+    ("range-num-0", P.replace("eta = 3.0", "eta = {start = 1.0, stop = 2.0, num = 0}"), [],
+     "sweep.eta.num = 0: must be an integer >= 1"),
+    ("range-num-float", P.replace("eta = 3.0", "eta = {start = 1.0, stop = 2.0, num = 2.5}"), [],
+     "sweep.eta.num = 2.5: must be an integer >= 1"),
+    ("range-start-string", P.replace("eta = 3.0", 'eta = {start = "a", stop = 2.0, num = 2}'), [],
+     'sweep.eta.start = "a": must be a number'),
+    ("range-spacing",
+     P.replace("eta = 3.0", 'eta = {start = 1.0, stop = 2.0, num = 3, spacing = "lin"}'),
+     [],
+     'sweep.eta.spacing = "lin": did you mean "linear"? allowed: linear, log'),
+    ("range-repeats", P.replace("eta = 3.0", "eta = {start = 2.0, stop = 2.0, num = 3}"), [],
+     "sweep.eta.stop = 2.0: equals start with num = 3: the values would repeat; use num = 1 "
+     "or a different stop"),
+    ("range-log-signs",
+     P.replace("ratio = -1.0", 'ratio = {start = 1.0, stop = -10.0, num = 3, spacing = "log"}'),
+     [],
+     'sweep.ratio.spacing = "log": needs start and stop of the same sign and nonzero (got '
+     'start = 1.0, stop = -10.0); use spacing = "linear"'),
+    ("range-log-zero",
+     P.replace("ratio = -1.0", 'ratio = {start = 0.0, stop = -10.0, num = 3, spacing = "log"}'),
+     [],
+     'sweep.ratio.spacing = "log": needs start and stop of the same sign and nonzero (got '
+     'start = 0.0, stop = -10.0); use spacing = "linear"'),
+    ("not-toml", G + "ratio = [\n", [],
+     "TOML: not valid TOML: Invalid value (at end of document)"),
+    ("title-number", "title = 5\n" + G, [],
+     "title = 5: must be a string"),
+    ("sweep-missing", "title = 'x'\n", [],
+     "sweep: missing: a [sweep] table with theta or y_m is required"),
+    ("theta-and-y_m", P + "y_m = 0.9\n", [],
+     "sweep.theta = 25.0: give exactly one of sweep.theta (degrees) and sweep.y_m"),
+    ("neither-theta-nor-y_m", "[sweep]\neta = 3.0\n", [],
+     "sweep.theta: give exactly one of sweep.theta (degrees) and sweep.y_m"),
+    ("phi_bvp-with-y_m", Y + "[phi_bvp]\n", [],
+     "phi_bvp: needs sweep.theta: the numerical phi is solved per inclination (a y_m axis "
+     "has no phi_max, phi_bar)"),
+    ("closure-with-y_m", Y + "[closure]\nphi_max_slope = -0.4\n", [],
+     "closure = {phi_max_slope = -0.4}: has no effect with sweep.y_m: remove it or sweep "
+     "theta instead"),
+    ("material-with-y_m",
+     Y.replace("eta = 3.0\n", "") + "[material]\nmu_s = 0.38\nl = 0.01\nalpha = 1e-9\n",
+     [],
+     "material = {mu_s = 0.38, l = 0.01, alpha = 1e-9}: eta from (10b) needs sweep.theta; "
+     "with sweep.y_m give sweep.eta"),
+    ("ratio-missing", "[sweep]\ntheta = 25.0\neta = 3.0\n", [],
+     "sweep.ratio: missing: the ratios gamma_b / gamma_s' to sweep (or ask only for phi "
+     "variables in output.variables)"),
+    ("eta-and-material", P + "[material]\nmu_s = 0.38\nl = 0.01\nalpha = 1e-9\n", [],
+     "sweep.eta = 3.0: given together with material.mu_s, l, alpha, which set eta by (10b); "
+     "remove one of them"),
+    ("eta-missing", "[sweep]\ntheta = 25.0\nratio = -1.0\n", [],
+     "sweep.eta: missing: give sweep.eta, or [material] mu_s, l and alpha for eta by (10b) "
+     "(material is absent)"),
+    ("eta-missing-material-l",
+     "[sweep]\ntheta = 25.0\nratio = -1.0\n[material]\nmu_s = 0.38\nalpha = 1e-9\n",
+     [],
+     "sweep.eta: missing: give sweep.eta, or [material] mu_s, l and alpha for eta by (10b) "
+     "(material.l is absent)"),
+    ("depth-without-alpha", P + "[material]\nalpha_pa = 100.0\nrho_s = 2500.0\n", [],
+     "material.alpha_pa = 100.0: the depth H needs alpha*: give material.alpha or a "
+     "[phi_bvp] table"),
+    ("material-half-depth", P + "[material]\nalpha_pa = 100.0\n", [],
+     "material.rho_s: missing: the depth H needs both alpha_pa and rho_s (material.alpha_pa "
+     "is given)"),
+    ("material-half-depth-rho", P + "[material]\nrho_s = 2500.0\n", [],
+     "material.alpha_pa: missing: the depth H needs both alpha_pa and rho_s (material.rho_s "
+     "is given)"),
+    ("gamma-both", P + "[velocity]\ngamma_s_prime = -1.0\ngamma_b = 1.0\n", [],
+     "velocity.gamma_b = 1.0: give only one of velocity.gamma_s_prime and velocity.gamma_b "
+     "(the ratio fixes the other)"),
+    ("bvp-tol-above-1", T + "[phi_bvp]\ntol = 2.0\n", [],
+     "phi_bvp.tol = 2.0: must be in (0, 1), e.g. 1e-6"),
+    ("bvp-tol-negative", T + "[phi_bvp]\ntol = -1\n", [],
+     "phi_bvp.tol = -1: must be > 0"),
+    ("bvp-l-zero", T + "[phi_bvp]\nl = 0\n", [],
+     "phi_bvp.l = 0: must be > 0"),
+    ("bvp-fixed-without-alpha", T + '[phi_bvp]\nmode = "fixed_alpha"\n', [],
+     'phi_bvp.alpha: missing: mode = "fixed_alpha" needs alpha (alpha* > 0, e.g. 1e-9)'),
+    ("bvp-alpha-in-regular", T + '[phi_bvp]\nalpha = 1e-9\n', [],
+     'phi_bvp.alpha = 1e-9: only with mode = "fixed_alpha": in regular mode alpha* is solved'
+     " for"),
+    ("bvp-alpha-negative", T + '[phi_bvp]\nmode = "fixed_alpha"\nalpha = -1e-9\n', [],
+     "phi_bvp.alpha = -1e-9: must be > 0"),
+    ("scheduler-typo", P + '[compute]\nscheduler = "thread"\n', [],
+     'compute.scheduler = "thread": did you mean "threads"? allowed: threads, processes, '
+     "synchronous, distributed, slurm, pbs"),
+    ("address-not-distributed", P + '[compute]\naddress = "tcp://h:1"\n', [],
+     'compute.address = "tcp://h:1": only with scheduler = "distributed"'),
+    ("address-bad", P + '[compute]\nscheduler = "distributed"\naddress = "nowhere"\n', [],
+     'compute.address = "nowhere": must be a scheduler address like "tcp://10.0.0.5:8786"'),
+    ("address-empty", P + '[compute]\nscheduler = "distributed"\naddress = ""\n', [],
+     'compute.address = "": must be a non-empty string'),
+    ("distributed-no-address", P + '[compute]\nscheduler = "distributed"\n', [],
+     'compute.address: missing: scheduler = "distributed" needs the address of a running '
+     'dask scheduler, e.g. "tcp://10.0.0.5:8786"'),
+    ("workers-zero", P + '[compute]\nworkers = 0\n', [],
+     "compute.workers = 0: must be an integer >= 1"),
+    ("chunk-size-float", P + '[compute]\nchunk_size = 1.5\n', [],
+     "compute.chunk_size = 1.5: must be an integer >= 1"),
+    ("workers-synchronous", P + '[compute]\nscheduler = "synchronous"\nworkers = 2\n', [],
+     'compute.workers = 2: has no effect with scheduler = "synchronous" (one process, one '
+     "thread)"),
+    ("jobqueue-locally", P + '[compute]\nmemory = "4GB"\n', [],
+     'compute.memory = "4GB": only with scheduler = "slurm" or "pbs" (a batch-job option)'),
+    ("jobs-locally", P + '[compute]\nscheduler = "processes"\njobs = 2\n', [],
+     'compute.jobs = 2: only with scheduler = "slurm" or "pbs" (a batch-job option)'),
+    ("memory-format", P + '[compute]\nscheduler = "pbs"\nmemory = "lots"\n', [],
+     'compute.memory = "lots": must be a size like "4GB" or "16GiB"'),
+    ("walltime-format", P + '[compute]\nscheduler = "slurm"\nwalltime = "2 hours"\n', [],
+     'compute.walltime = "2 hours": must be a duration like "01:30:00"'),
+    ("variables-not-list", P + '[output]\nvariables = "C"\n', [],
+     'output.variables = "C": must be a non-empty list of names from: phi_max, phi_bar, y_m,'
+     " closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, u_normalized, status"),
+    ("variables-empty", P + '[output]\nvariables = []\n', [],
+     "output.variables = []: must be a non-empty list of names from: phi_max, phi_bar, y_m, "
+     "closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, u_normalized, status"),
+    ("variable-needs-theta", Y + '[output]\nvariables = ["phi"]\n', [],
+     'output.variables = ["phi"]: "phi" needs sweep.theta; available: C, C_sensitivity, '
+     "n_roots, ratio_limit, u, u_normalized, status"),
+    ("variable-needs-bvp", P + '[output]\nvariables = ["phi_bvp"]\n', [],
+     'output.variables = ["phi_bvp"]: "phi_bvp" needs a [phi_bvp] table; available: phi_max,'
+     " phi_bar, y_m, closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, "
+     "u_normalized, status"),
+    ("variable-depth", P + '[output]\nvariables = ["depth"]\n', [],
+     'output.variables = ["depth"]: "depth" needs material.alpha_pa and material.rho_s with '
+     "sweep.theta; available: phi_max, phi_bar, y_m, closure_status, phi, C, C_sensitivity, "
+     "n_roots, ratio_limit, u, u_normalized, status"),
+    ("variable-eta", P + '[output]\nvariables = ["eta"]\n', [],
+     'output.variables = ["eta"]: "eta" is a variable only when eta comes from [material]; '
+     "otherwise it is an axis; available: phi_max, phi_bar, y_m, closure_status, phi, C, "
+     "C_sensitivity, n_roots, ratio_limit, u, u_normalized, status"),
+    ("variable-unknown", P + '[output]\nvariables = ["U"]\n', [],
+     'output.variables = ["U"]: unknown variable "U"; did you mean "u"? available: phi_max, '
+     "phi_bar, y_m, closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, "
+     "u_normalized, status"),
+    ("variable-twice", P + '[output]\nvariables = ["C", "C"]\n', [],
+     'output.variables = ["C", "C"]: lists a variable twice'),
+    ("formats-not-list", P + '[output]\nformats = 5\n', [],
+     "output.formats = 5: must be a non-empty list from: netcdf, hdf5"),
+    ("formats-empty", P + '[output]\nformats = []\n', [],
+     "output.formats = []: must be a non-empty list from: netcdf, hdf5"),
+    ("formats-unknown", P + '[output]\nformats = ["netcdf", "zarr"]\n', [],
+     'output.formats = "zarr": allowed: netcdf, hdf5'),
+    ("formats-string-unknown", P + '[output]\nformats = "nc"\n', [],
+     'output.formats = "nc": allowed: netcdf, hdf5'),
+    ("formats-twice", P + '[output]\nformats = ["hdf5", "hdf5"]\n', [],
+     'output.formats = ["hdf5", "hdf5"]: lists a format twice'),
+    ("h5-path-both", P + '[output]\npath = "a.h5"\nformats = ["netcdf", "hdf5"]\n', [],
+     'output.path = "a.h5": ends in .h5, which is where the hdf5 copy goes; use a .nc name'),
+    ("option-h5-both", P, ["-o", "b.h5", "--format", "both"],
+     'output.path = "b.h5": ends in .h5, which is where the hdf5 copy goes; use a .nc name'),
+    ("option-distributed-no-address", P, ["--scheduler", "distributed"],
+     'compute.address: missing: scheduler = "distributed" needs the address of a running '
+     'dask scheduler, e.g. "tcp://10.0.0.5:8786"'),
+    ("option-address-no-distributed", P, ["--address", "tcp://h:1"],
+     'compute.address = "tcp://h:1": only with scheduler = "distributed"'),
+    ("option-address-bad", P, ["--scheduler", "distributed", "--address", "nowhere"],
+     'compute.address = "nowhere": must be a scheduler address like "tcp://10.0.0.5:8786"'),
+    ("option-workers-synchronous", P, ["--scheduler", "synchronous", "--workers", "2"],
+     'compute.workers = 2: has no effect with scheduler = "synchronous" (one process, one '
+     "thread)"),
+    ("option-workers-config-synchronous",
+     P + '[compute]\nscheduler = "synchronous"\n',
+     ["--workers", "2"],
+     'compute.workers = 2: has no effect with scheduler = "synchronous" (one process, one '
+     "thread)"),
+]
+
+#: Rows whose message is not prefixed with the config file's name.
+UNPREFIXED = {"h5-path-both", "option-h5-both"}
+
+
+def _expected(name, message):
+    return f"Error: {message}" if name in UNPREFIXED else f"Error: cfg.toml: {message}"
+
+
+@pytest.mark.parametrize("case", FROZEN, ids=[c[0] for c in FROZEN])
+def test_frozen_message_of_sweep(case, cli, tmp_path):
+    name, text, args, message = case
+    (tmp_path / "cfg.toml").write_text(text, encoding="utf-8")
+    result = cli("sweep", "cfg.toml", "--quiet", "--overwrite", *args)
+    assert (result.exit_code, result.stderr.strip()) == (2, _expected(name, message))
+    assert result.stdout == ""
+
+
+@pytest.mark.parametrize("case", [c for c in FROZEN if "--address" not in c[2]],
+                         ids=[c[0] for c in FROZEN if "--address" not in c[2]])
+def test_frozen_message_of_plan(case, cli, tmp_path):
+    """`plan` refuses what `sweep` refuses, with the same line (issue 13, section 3)."""
+    name, text, args, message = case
+    (tmp_path / "cfg.toml").write_text(text, encoding="utf-8")
+    result = cli("plan", "cfg.toml", *args)
+    assert (result.exit_code, result.stderr.strip()) == (2, _expected(name, message))
+
+
+def test_frozen_message_of_an_unreadable_config(cli, tmp_path):
+    (tmp_path / "cfg.toml").write_bytes(b"title = '\xff'\n")
+    result = cli("sweep", "cfg.toml")
+    assert result.exit_code == 2
+    assert result.stderr.strip() == (
+        "Error: CONFIG = 'cfg.toml': cannot be read: 'utf-8' codec can't decode byte 0xff in "
+        "position 9: invalid start byte")
+
+
+def test_every_raise_site_of_config_is_frozen():
+    """The table covers the raise sites: it has at least one row per ConfigError raised in
+    config.py (counted in its source), so a new rule comes with a new frozen row."""
+    import inspect
+    import pkgutil
+
+    import granflow_cli.sweep.config as package
+
+    modules = [package]
+    if hasattr(package, "__path__"):  # a package: count every module of it
+        modules += [__import__(f"{package.__name__}.{m.name}", fromlist=["_"])
+                    for m in pkgutil.iter_modules(package.__path__)]
+    sites = sum(inspect.getsource(m).count("raise ConfigError") for m in modules)
+    assert len(FROZEN) >= sites, (len(FROZEN), sites)
