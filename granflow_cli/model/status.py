@@ -41,6 +41,20 @@ class Status(IntEnum):
     #: C was found, but u(y) could not be resolved: C is beyond the inner quadrature's
     #: reach (above ~2e5, only within ~1e-4 of eta L = pi).
     U_NOT_RESOLVED = 12
+    #: full model (4b): u' reaches zero inside (0, 1), a flow reversal; the depth of the
+    #: first zero is kept, the ratio of a reversing flow is NaN (docs/model.md section 7).
+    FLOW_REVERSAL = 13
+    #: (12) has no real C at the ratio the full model implies (ratio_full beyond R0).
+    NO_ROOT_AT_RATIO_FULL = 14
+    #: (12) at eta L >= pi: its outer u' changes sign, so (12) is not a monotone profile;
+    #: C and the L2 difference are kept when they exist.
+    OUTER_NOT_MONOTONE = 15
+    #: a profile that cannot be resolved in float64 (e.g. C of (12) so large that its
+    #: boundary layers are thinner than the float64 spacing of y).
+    NOT_RESOLVED = 16
+    #: the full-velocity integration did not converge (step size underflow or a
+    #: non-finite state).
+    NOT_CONVERGED = 17
 
 
 #: CF ``flag_meanings`` words, one per :class:`Status` value, in value order.
@@ -62,6 +76,12 @@ MESSAGES = {
     Status.TASK_ERROR: "the task raised an exception",
     Status.NOT_COMPUTED: "not computed",
     Status.U_NOT_RESOLVED: "C found but u(y) not resolved (C too large, eta L within ~1e-4 of pi)",
+    Status.FLOW_REVERSAL: "full model: u' changes sign inside the layer (flow reversal); "
+                          "ratio undefined",
+    Status.NO_ROOT_AT_RATIO_FULL: "no real C solves (13) at the ratio of the full model",
+    Status.OUTER_NOT_MONOTONE: "eta L >= pi: the outer u' of (12) changes sign",
+    Status.NOT_RESOLVED: "profile not resolved in float64",
+    Status.NOT_CONVERGED: "full-velocity integration did not converge",
 }
 
 
