@@ -1,8 +1,14 @@
-"""Option decorators shared by the commands (the xcube habit: one definition each)."""
+"""Option decorators shared by the commands (the xcube habit: one definition each).
+
+The choices come from the config's own lists (:mod:`granflow_cli.sweep.config`, which
+imports nothing heavy), and :func:`config_options` turns the options into the keyword
+arguments of :func:`~granflow_cli.sweep.config.load_config`: the options are merged into
+the TOML table and validated with it.
+"""
 
 import click
 
-SCHEDULER_CHOICES = ("threads", "processes", "synchronous", "distributed", "slurm", "pbs")
+from granflow_cli.sweep.config import FORMATS, SCHEDULERS
 
 
 def output_option(function):
@@ -11,14 +17,14 @@ def output_option(function):
 
 
 def format_option(function):
-    return click.option("--format", "format_", type=click.Choice(["netcdf", "hdf5", "both"]),
+    return click.option("--format", "format_", type=click.Choice(FORMATS + ("both",)),
                         default=None,
                         help="File format(s) (overrides [output] formats); hdf5 goes next "
                              "to the output with the suffix .h5.")(function)
 
 
 def scheduler_option(function):
-    return click.option("--scheduler", type=click.Choice(SCHEDULER_CHOICES), default=None,
+    return click.option("--scheduler", type=click.Choice(SCHEDULERS), default=None,
                         help="Where the solves run (overrides [compute] scheduler).")(function)
 
 
@@ -33,6 +39,14 @@ def address_option(function):
                              "distributed).")(function)
 
 
+def set_option(function):
+    return click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+                        help="Set one config key for this run, e.g. --set phi_bvp.tol=1e-9 "
+                             "--set 'sweep.eta=[3, 7.3]' (VALUE is a TOML value, else a "
+                             "string; repeatable).  Validated like the file; the file's "
+                             "config attribute records the result.")(function)
+
+
 def quiet_option(function):
     return click.option("-q", "--quiet", is_flag=True,
                         help="No progress bar and no summary.")(function)
@@ -42,4 +56,11 @@ def formats_from(format_):
     """``--format`` value -> tuple of formats (None: keep the config's)."""
     if format_ is None:
         return None
-    return ("netcdf", "hdf5") if format_ == "both" else (format_,)
+    return FORMATS if format_ == "both" else (format_,)
+
+
+def config_options(output=None, format_=None, scheduler=None, workers=None, address=None,
+                   sets=()):
+    """The command-line options as keyword arguments of ``load_config``."""
+    return dict(output_path=output, formats=formats_from(format_), scheduler=scheduler,
+                workers=workers, address=address, sets=tuple(sets))

@@ -2,7 +2,8 @@
 
 import click
 
-from .options import format_option, formats_from, output_option, scheduler_option, workers_option
+from .options import (config_options, format_option, output_option, scheduler_option, set_option,
+                      workers_option)
 
 #: Units of the first axis in the axes table.
 _UNITS = {"theta": " deg"}
@@ -14,7 +15,8 @@ _UNITS = {"theta": " deg"}
 @format_option
 @scheduler_option
 @workers_option
-def plan(config, output, format_, scheduler, workers):
+@set_option
+def plan(config, output, format_, scheduler, workers, sets):
     """Validate CONFIG and print its axes, points, distinct solves, tasks and output size.
 
     Nothing is computed and nothing is written.  The tasks are counted as `granflow
@@ -24,15 +26,16 @@ def plan(config, output, format_, scheduler, workers):
     \b
     Example:
       granflow plan configs/large.toml
+      granflow plan configs/default.toml --set 'sweep.theta={start = 20, stop = 30, num = 11}'
     """
     from granflow_cli.io.paths import SIZE_LIMIT_BYTES, human_bytes
-    from granflow_cli.sweep.config import load_config, with_overrides
+    from granflow_cli.sweep.config import load_config
     from granflow_cli.sweep.plan import make_plan
 
     from .words import plural, task_parts
 
-    parsed = with_overrides(load_config(config), output_path=output,
-                            formats=formats_from(format_), scheduler=scheduler, workers=workers)
+    parsed = load_config(config, **config_options(output, format_, scheduler, workers,
+                                                  sets=sets))
     p = make_plan(parsed)
     lines = [f"{parsed.source}: {parsed.title}".rstrip(": "), "axes:"]
     for axis in (parsed.first, parsed.eta, parsed.ratio):

@@ -7,8 +7,8 @@ import sys
 
 import click
 
-from .options import (address_option, format_option, formats_from, output_option, quiet_option,
-                      scheduler_option, workers_option)
+from .options import (address_option, config_options, format_option, output_option, quiet_option,
+                      scheduler_option, set_option, workers_option)
 from .words import own_task_counts, plural, seconds, signal_name
 
 #: What stops a sweep: Ctrl-C, and SIGTERM (kill, a batch system at the walltime).
@@ -22,6 +22,7 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 @scheduler_option
 @workers_option
 @address_option
+@set_option
 @click.option("--overwrite", is_flag=True,
               help="Replace existing output files (atomically, once the new ones are complete).")
 @click.option("--resume/--no-resume", default=True, show_default=True,
@@ -36,7 +37,7 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
               help="Write an output above the size limit (2 GiB estimated) without asking.")
 @quiet_option
 @click.pass_context
-def sweep(ctx, config, output, format_, scheduler, workers, address, overwrite, resume,
+def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overwrite, resume,
           keep_cache, shard, yes, quiet):
     """Compute the sweep described by the TOML file CONFIG and write NetCDF/HDF5 files.
 
@@ -50,6 +51,7 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, overwrite, 
       granflow sweep configs/default.toml
       granflow sweep configs/fig7_u.toml -o fig7.nc --format both --overwrite
       granflow sweep configs/large.toml --scheduler processes --workers 2 --quiet
+      granflow sweep configs/default.toml --set phi_bvp.tol=1e-9 --set 'sweep.eta=[3, 7.3]'
       granflow sweep configs/large.toml --scheduler distributed --address tcp://10.0.0.5:8786
     """
     from granflow_cli.io.cache import cache_dir_for
@@ -68,7 +70,8 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, overwrite, 
     try:
         with stop:
             parsed, shard_parts, path_key, create_folder = _prepared(
-                config, output, format_, scheduler, workers, address, shard)
+                config, config_options(output, format_, scheduler, workers, address, sets),
+                shard)
             outputs = parsed.output.paths()
             before = _file_ids(outputs)
             plan = make_plan(parsed, shard=shard_parts)
@@ -105,17 +108,17 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, overwrite, 
     ctx.exit(128 + int(signum))  # 130 after Ctrl-C, 143 after SIGTERM
 
 
-def _prepared(config, output, format_, scheduler, workers, address, shard):
-    """The config with its overrides, the shard, the output key and create_folder."""
+def _prepared(config, options, shard):
+    """The config with its command-line ``options`` (merged into the TOML table before the
+    one validation), the shard, the output key and create_folder."""
     from pathlib import Path
 
     from granflow_cli.io.errors import UserError
-    from granflow_cli.sweep.config import load_config, with_overrides
+    from granflow_cli.sweep.config import load_config
     from granflow_cli.sweep.plan import parse_shard
 
-    parsed = load_config(config)
-    parsed = with_overrides(parsed, output_path=output, formats=formats_from(format_),
-                            scheduler=scheduler, workers=workers, address=address)
+    parsed = load_config(config, **options)
+    output = options["output_path"]
     shard_parts = None
     if shard is not None:
         try:

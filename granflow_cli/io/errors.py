@@ -45,6 +45,12 @@ def toml_value(value, limit=60):
     return _short(_toml(value), limit)
 
 
+def toml_literal(value):
+    """``value`` spelled as TOML, whole (no shortening): a valid TOML value, e.g. for
+    writing a config table back as text."""
+    return _toml(value)
+
+
 def _toml(value):
     if isinstance(value, bool):
         return "true" if value else "false"

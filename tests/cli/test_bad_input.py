@@ -222,9 +222,10 @@ FROZEN = [
     ("table-unknown", G + "[sweeps]\nx = 1\n", [],
      'sweeps = {x = 1}: unknown key in the top level; did you mean "sweep"? allowed: title, '
      "sweep, grid, closure, material, velocity, phi_bvp, compute, output"),
+    # changed: [sweep] has the new key l (l* as an axis, issue 10), so "allowed" names it
     ("key-unknown", P + "thetta = 3\n", [],
      'sweep.thetta = 3: unknown key in [sweep]; did you mean "theta"? allowed: theta, y_m, '
-     "eta, ratio"),
+     "eta, ratio, l"),
     ("range-key-unknown", T + "eta = {start = 1.0, stop = 2.0, step = 0.5}\nratio = -1.0\n", [],
      'sweep.eta.step = 0.5: unknown key in the range table sweep.eta; did you mean "stop"? '
      "allowed: start, stop, num, spacing"),
@@ -442,6 +443,8 @@ FROZEN = [
      'output.formats = "nc": allowed: netcdf, hdf5'),
     ("formats-twice", P + '[output]\nformats = ["hdf5", "hdf5"]\n', [],
      'output.formats = ["hdf5", "hdf5"]: lists a format twice'),
+    # changed: the file's name now prefixes these two, like every other config rule, since
+    # the rule runs in the one validation (it ran after it, in with_overrides, before)
     ("h5-path-both", P + '[output]\npath = "a.h5"\nformats = ["netcdf", "hdf5"]\n', [],
      'output.path = "a.h5": ends in .h5, which is where the hdf5 copy goes; use a .nc name'),
     ("option-h5-both", P, ["-o", "b.h5", "--format", "both"],
@@ -463,12 +466,8 @@ FROZEN = [
      "thread)"),
 ]
 
-#: Rows whose message is not prefixed with the config file's name.
-UNPREFIXED = {"h5-path-both", "option-h5-both"}
-
-
 def _expected(name, message):
-    return f"Error: {message}" if name in UNPREFIXED else f"Error: cfg.toml: {message}"
+    return f"Error: cfg.toml: {message}"
 
 
 @pytest.mark.parametrize("case", FROZEN, ids=[c[0] for c in FROZEN])

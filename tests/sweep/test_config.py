@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from granflow_cli.model.closures import PHI_BAR_FIT, PHI_MAX_FIT
-from granflow_cli.sweep.config import ConfigError, parse_config, with_overrides
+from granflow_cli.sweep.config import BVP_VARIABLES, ConfigError, parse_config, with_overrides
 
 BASE = """
 [sweep]
@@ -66,7 +66,8 @@ POINT_ONLY = ("C", "C_sensitivity", "n_roots", "ratio_limit", "u", "u_normalized
 
 def test_bvp_variables_come_with_phi_bvp_table():
     config = parse_config(BASE + "[phi_bvp]\n")
-    assert "phi_bvp" in config.output.variables and "bvp_status" in config.output.variables
+    status = next(n for n in BVP_VARIABLES if n.endswith("status"))  # phi_bvp_status
+    assert "phi_bvp" in config.output.variables and status in config.output.variables
     assert config.phi_bvp.mode == "regular" and config.phi_bvp.l == 0.01
     assert config.phi_bvp.tol == 1e-6 and config.phi_bvp.method == "logit"
 
@@ -91,8 +92,9 @@ def test_eta_from_material():
 
 
 def test_material_l_is_the_bvp_l_when_phi_bvp_gives_none():
-    config = parse_config("[sweep]\ntheta = 25.0\nratio = -1.0\n"
-                          "[material]\nmu_s = 0.38\nl = 0.05\nalpha = 1e-9\n[phi_bvp]\n")
+    # (without material.alpha: the regular mode solves for alpha*, it takes none)
+    config = parse_config("[sweep]\ntheta = 25.0\neta = 3.0\nratio = -1.0\n"
+                          "[material]\nmu_s = 0.38\nl = 0.05\n[phi_bvp]\n")
     assert config.phi_bvp.l == 0.05
 
 

@@ -1,0 +1,224 @@
+"""The tables of a sweep config, each key stated once: its default, its check, its doc.
+
+A table is a frozen dataclass whose :func:`~.schema.key` fields are its TOML keys;
+:func:`~.schema.build` makes it from the TOML table.  Rules between keys (one key only
+with another, a key that needs another table) are named functions in :mod:`.rules`.
+"""
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from .schema import ConfigError, choice, derived, integer, is_number, key, matching, names_from
+from .schema import number, string
+
+# -- the one list of each choice in the code base ------------------------------------------
+SCHEDULERS = ("threads", "processes", "synchronous", "distributed", "slurm", "pbs")
+#: Local scheduler used when [compute] scheduler is absent.  Measured with
+#: ``python -m granflow_cli.bench.sweep`` on the project's 2-core machine (loaded), two
+#: workers: 1.2e5 analytic points (n_y = 201) 35.1 s with threads against 45.7 s with
+#: processes; 40 numerical phi solves 3.8 s against 5.5 s; 160 solves 8.9 s against
+#: 10.0 s.  The physics spends its time in numpy/scipy, which release the GIL, and
+#: threads save the process start-up and the transfer of results.
+DEFAULT_SCHEDULER = "threads"
+#: Schedulers that submit batch jobs (the only ones with the job keys of [compute]).
+BATCH_SCHEDULERS = ("slurm", "pbs")
+FORMATS = ("netcdf", "hdf5")
+BVP_MODES = ("regular", "fixed_alpha")
+BVP_METHODS = ("logit", "paper")
+#: ``spacing`` of a range table {start, stop, num, spacing}.
+SPACINGS = ("linear", "log")
+#: ``[grid] spacing``; a grid given as ``[grid] y`` has the spacing "explicit".
+GRID_SPACINGS = ("uniform", "surface")
+VELOCITY_MODELS = ("asymptotic", "full", "both")
+#: Largest y grid accepted: beyond this a single profile row is ~8 MB and more nodes
+#: only multiply the file size.
+MAX_N_Y = 1_000_000
+
+_MEMORY = re.compile(r"^\s*\d+(\.\d+)?\s*([KMGT]i?B|[KMGT])\s*$", re.IGNORECASE)
+_WALLTIME = re.compile(r"^(\d+-)?\d{1,3}(:\d{2}){0,2}$")
+_ADDRESS = re.compile(r"^([a-z0-9+]+://)?[\w.\-\[\]:]+:\d+$", re.IGNORECASE)
+_POSITIVE = number(positive=True)
+_COUNT = integer(1)
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One sweep axis: its name and its values, in the order the user gave them."""
+
+    name: str
+    values: tuple
+    given_as: str = "list"  #: "number", "list", "linear range" or "log range" (for `plan`)
+
+    def __len__(self):
+        return len(self.values)
+
+    def array(self):
+        """The values as a float64 array."""
+        import numpy as np
+
+        return np.asarray(self.values, dtype=np.float64)
+
+
+def _fit(name, index):
+    """The default coefficient of the fits of granflow_cli.model.closures (imported when a
+    config is parsed, not when the CLI starts: the model imports scipy)."""
+    def default():
+        from granflow_cli.model import closures
+
+        return getattr(closures, name)[index]
+    return default
+
+
+@dataclass(frozen=True)
+class Closure:
+    """[closure]: coefficients of the linear fits (8a), (8b) in tan(theta)."""
+
+    phi_max_slope: float = key(check=number(), doc="slope a of (8a)",
+                               factory=_fit("PHI_MAX_FIT", 0))
+    phi_max_intercept: float = key(check=number(), doc="intercept b of (8a)",
+                                   factory=_fit("PHI_MAX_FIT", 1))
+    phi_bar_slope: float = key(check=number(), doc="slope a of (8b)",
+                               factory=_fit("PHI_BAR_FIT", 0))
+    phi_bar_intercept: float = key(check=number(), doc="intercept b of (8b)",
+                                   factory=_fit("PHI_BAR_FIT", 1))
+
+
+@dataclass(frozen=True)
+class Material:
+    """[material]: dimensionless mu_s, l* and alpha* of (10b); dimensional data for H."""
+
+    mu_s: float | None = key(None, _POSITIVE, "friction coefficient mu_s of (10b)")
+    l: float | None = key(None, _POSITIVE, "l*, the nonlocal length / H")  # noqa: E741
+    alpha: float | None = key(None, _POSITIVE, "alpha* of (10b)")
+    alpha_pa: float | None = key(None, _POSITIVE, "dimensional pressure scale alpha [Pa]")
+    rho_s: float | None = key(None, _POSITIVE, "grain density [kg m-3]")
+    g: float = key(9.81, _POSITIVE, "gravity [m s-2]")
+
+    @property
+    def gives_eta(self):
+        """True when mu_s, l and alpha are all given, so that eta(theta) follows from (10b)."""
+        return None not in (self.mu_s, self.l, self.alpha)
+
+    @property
+    def gives_depth(self):
+        """True when the dimensional data for the implied depth H are given."""
+        return self.alpha_pa is not None and self.rho_s is not None
+
+
+@dataclass(frozen=True)
+class Velocity:
+    """[velocity]: the scale (gamma_s' = u''(1) or gamma_b = u'(0) fixed) and the model."""
+
+    gamma_s_prime: float | None = key(-1.0, number(negative=True), "u''(1); None with gamma_b")
+    gamma_b: float | None = key(None, _POSITIVE, "u'(0), instead of gamma_s_prime")
+    model: str = key("asymptotic", choice(VELOCITY_MODELS),
+                     '"asymptotic": (12) only; "full": the full model (4b) on every phi of '
+                     'the sweep; "both": both')
+
+    @property
+    def full(self):
+        """True when the full model (4b) is solved."""
+        return self.model in ("full", "both")
+
+
+@dataclass(frozen=True)
+class PhiBvp:
+    """[phi_bvp]: settings of the numerical phi solve (its presence requests it)."""
+
+    mode: str = key("regular", choice(BVP_MODES), "regular: alpha* solved for; fixed_alpha")
+    #: l*; defaults to material.l, else 0.01; None when l* is the axis sweep.l (then the
+    #: solves are at config.l_values)
+    l: float | None = key(0.01, _POSITIVE, "l* of the solve (one value; sweep.l for an axis)")  # noqa: E741
+    alpha: float | None = key(None, _POSITIVE, "alpha*, fixed_alpha mode only")
+    tol: float = key(1e-6, number(positive=True, below=(1, "must be in (0, 1), e.g. 1e-6")),
+                     "relative tolerance of solve_phi")
+    method: str = key("logit", choice(BVP_METHODS), "formulation of the solve (docs/bvp.md)")
+
+
+@dataclass(frozen=True)
+class Compute:
+    """[compute]: where and how the solves run."""
+
+    scheduler: str = key(DEFAULT_SCHEDULER, choice(SCHEDULERS), "where the tasks run")
+    address: str | None = key(None, matching(_ADDRESS, 'must be a scheduler address like '
+                                             '"tcp://10.0.0.5:8786"', nonempty=True),
+                              'dask scheduler, with scheduler = "distributed"')
+    workers: int | None = key(None, _COUNT, "workers (None: one per core)")
+    chunk_size: int | None = key(None, _COUNT, "points per task (None: from the sweep)")
+    cores: int | None = key(None, _COUNT, "cores per batch job")
+    memory: str | None = key(None, matching(_MEMORY, 'must be a size like "4GB" or "16GiB"',
+                                            strip=True), "memory per batch job")
+    walltime: str | None = key(None, matching(_WALLTIME, 'must be a duration like "01:30:00"'),
+                               "walltime of a batch job")
+    queue: str | None = key(None, string, "batch queue")
+    account: str | None = key(None, string, "batch account")
+    jobs: int = key(1, _COUNT, "batch jobs")
+    #: False when the scheduler is the default: a run with a single task then runs in
+    #: this process (starting a cluster would cost more than the task).
+    scheduler_given: bool = derived(False)
+
+
+def _grid_y(name, value):
+    """An explicit y grid: at least 3 numbers, strictly increasing, within [0, 1]."""
+    if not isinstance(value, list) or len(value) < 3 or not all(is_number(v) for v in value):
+        raise ConfigError(name, value, "must be a list of at least 3 numbers")
+    y = [float(v) for v in value]
+    if not all(0.0 <= v <= 1.0 for v in y):
+        raise ConfigError(name, value, "every value must be in [0, 1] (0 at the base, 1 at "
+                          "the free surface)")
+    if any(b <= a for a, b in zip(y, y[1:])):
+        raise ConfigError(name, value, "must be strictly increasing")
+    if len(y) > MAX_N_Y:
+        raise ConfigError(name, value, f"must hold at most {MAX_N_Y} values")
+    return tuple(y)
+
+
+@dataclass(frozen=True)
+class Grid:
+    """[grid]: the y grid of the profiles."""
+
+    n_y: int = key(201, integer(3, maximum=(MAX_N_Y, f"must be at most {MAX_N_Y} (a uniform "
+                                            "grid that fine resolves nothing more of the "
+                                            "profiles)")), "number of y nodes")
+    spacing: str = key("uniform", choice(GRID_SPACINGS),
+                       '"surface" clusters the nodes toward y = 1 (thin surface layers); '
+                       '"explicit" when y is given')
+    y: tuple | None = key(None, _grid_y, "the nodes themselves (instead of n_y and spacing)")
+
+    def __len__(self):
+        return self.n_y
+
+
+@dataclass(frozen=True)
+class Output:
+    """[output]: where the result goes and what it holds."""
+
+    path: Path = key(None, lambda name, value: Path(string(name, value)),
+                     "the NetCDF file (default outputs/<config stem>.nc)")
+    formats: tuple = key(("netcdf",), names_from(FORMATS, "format"), "netcdf and/or hdf5")
+    #: the variables written (resolved by .variables: never empty)
+    variables: tuple = key((), None, "names to write (default: all available)")
+    # -- compression: its keys go here (a key() each), with their rule in .rules ----------
+    #: where the path came from: "default", "output.path" or "--output" (for messages)
+    path_from: str = derived("default")
+
+    @property
+    def netcdf_path(self):
+        return self.path
+
+    @property
+    def hdf5_path(self):
+        return self.path.with_suffix(".h5")
+
+    def paths(self):
+        """The files this output writes, in ``formats`` order."""
+        return tuple(self.netcdf_path if f == "netcdf" else self.hdf5_path for f in self.formats)
+
+
+#: The keys of [sweep] (its values are axes, parsed by .axes).
+SWEEP_KEYS = ("theta", "y_m", "eta", "ratio", "l")
+#: The tables of a config, in the order the top-level "allowed" list names them.
+TABLES = {"sweep": None, "grid": Grid, "closure": Closure, "material": Material,
+          "velocity": Velocity, "phi_bvp": PhiBvp, "compute": Compute, "output": Output}
+TOP_LEVEL_KEYS = ("title",) + tuple(TABLES)

@@ -1,0 +1,104 @@
+"""The variables a sweep can write: which a config makes available, and ``output.variables``.
+
+:func:`variable_groups` is the one place that says when a group of outputs is available
+(and why not); everything else (the default list, the refusals, the status flag that
+comes with a group) derives from it.  The names come from the glossary.
+"""
+
+from granflow_cli import glossary
+
+from .schema import ConfigError, suggest
+
+#: Variables a sweep can write, by the part of the config that makes them available.
+CLOSURE_VARIABLES = ("phi_max", "phi_bar", "y_m", "closure_status", "phi")
+#: The per-(theta, l*) results of the numerical phi, from the glossary (the one list of them).
+BVP_VARIABLES = glossary.NUMERICAL_PHI_NAMES
+POINT_VARIABLES = ("C", "C_sensitivity", "n_roots", "ratio_limit", "u", "u_normalized", "status")
+VELOCITY_VARIABLES = ("u", "u_normalized")
+#: The full model (4b) on the asymptotic phi, per (theta|y_m, eta), and on the numerical
+#: phi, per (theta, l*).  (The fallbacks are the names of issue 10 until the glossary has
+#: them.)
+FULL_VELOCITY_VARIABLES = getattr(glossary, "FULL_VELOCITY_NAMES", (
+    "ratio_full", "u_full", "u_full_normalized", "u_l2_error", "C_at_ratio_full",
+    "full_first_zero", "velocity_status"))
+FULL_VELOCITY_BVP_VARIABLES = getattr(glossary, "FULL_VELOCITY_BVP_NAMES", (
+    "eta_bvp", "ratio_full_bvp", "u_full_bvp", "u_full_bvp_normalized", "full_first_zero_bvp",
+    "surface_traction_bvp", "u_l2_error_bvp", "C_at_ratio_full_bvp", "velocity_status_bvp"))
+#: Names of files written before the phi-solve diagnostics took the phi_bvp_ prefix.
+RENAMED = getattr(glossary, "RENAMED", {})
+#: Variables on an eta dim: asking for one needs an eta (an axis, [material], or "bvp").
+ETA_VARIABLES = POINT_VARIABLES + FULL_VELOCITY_VARIABLES
+
+
+def _status_of(names):
+    return next(n for n in names if n == "status" or "_status" in n)
+
+
+#: Written whenever their group is: a value without its flag cannot be interpreted.
+ALWAYS_WITH_GROUP = {_status_of(g) for g in (CLOSURE_VARIABLES, BVP_VARIABLES, POINT_VARIABLES,
+                                            FULL_VELOCITY_VARIABLES, FULL_VELOCITY_BVP_VARIABLES)}
+
+
+def variable_groups(config):
+    """``[(names, why_not), ...]`` in output order: ``why_not`` is None when ``config`` (a
+    :class:`~granflow_cli.sweep.config.Config`, possibly a draft without its variables)
+    makes the group available, else why not, in words."""
+    material = config.material
+    theta = None if config.has_theta else "needs sweep.theta"
+    bvp = "needs a [phi_bvp] table" if config.phi_bvp is None else theta
+    full = None if config.velocity.full else 'needs velocity.model = "full" or "both"'
+    eta = None if (config.has_theta and material is not None and material.gives_eta
+                   and not config.eta_bvp) else \
+        "is a variable only when eta comes from [material]; otherwise it is an axis"
+    depth = None if config.has_theta and material is not None and material.gives_depth else \
+        "needs material.alpha_pa and material.rho_s with sweep.theta"
+    full_eta = full or (None if config.eta_from else
+                        'needs an eta: sweep.eta, [material] mu_s, l and alpha, or '
+                        'sweep.eta = "bvp"')
+    mu_s = None if material is not None and material.mu_s is not None else \
+        "needs material.mu_s"
+    full_bvp = bvp or mu_s or (None if config.velocity.full or config.eta_bvp else
+                               'needs velocity.model = "full" or "both", or sweep.eta = "bvp"')
+    return [(CLOSURE_VARIABLES, theta), (BVP_VARIABLES, bvp), (POINT_VARIABLES, None),
+            (("eta",), eta), (("depth",), depth), (FULL_VELOCITY_VARIABLES, full_eta),
+            (FULL_VELOCITY_BVP_VARIABLES, full_bvp)]
+
+
+def available_variables(config):
+    """Every variable ``config`` makes available, in output order."""
+    return tuple(n for names, why in variable_groups(config) if why is None for n in names)
+
+
+def resolve_variables(config, requested, points_by_default=True):
+    """``output.variables``: those ``requested`` (with the status flag of each group), or
+    all available (without the per-ratio points unless ``points_by_default``)."""
+    available = available_variables(config)
+    if requested is None:
+        return tuple(v for v in available if points_by_default or v not in POINT_VARIABLES)
+    if not isinstance(requested, list) or not requested or not all(
+            isinstance(v, str) for v in requested):
+        raise ConfigError("output.variables", requested,
+                          f"must be a non-empty list of names from: {', '.join(available)}")
+    groups = variable_groups(config)
+    for name in requested:
+        if name in available:
+            continue
+        why = next((why for names, why in groups if name in names), None)
+        if why is not None:
+            raise ConfigError("output.variables", requested,
+                              f'"{name}" {why}; available: {", ".join(available)}')
+        if name in RENAMED:
+            raise ConfigError("output.variables", requested,
+                              f'"{name}" was renamed; did you mean "{RENAMED[name]}"? '
+                              f'available: {", ".join(available)}')
+        raise ConfigError("output.variables", requested,
+                          f'unknown variable "{name}"; {suggest(name, available)}available: '
+                          + ", ".join(available))
+    if len(set(requested)) != len(requested):
+        raise ConfigError("output.variables", requested, "lists a variable twice")
+    # A value is useless without its flag: add the status variable of each group asked for.
+    chosen = set(requested)
+    for names, _ in groups:
+        if chosen & set(names) and (status := [n for n in names if n in ALWAYS_WITH_GROUP]):
+            chosen.update(status)
+    return tuple(v for v in available if v in chosen)
