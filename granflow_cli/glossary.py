@@ -1,10 +1,12 @@
-"""One table of the names granflow writes: symbol, units, long name, description.
+"""One table of the names granflow writes: symbol, units, long name, description, storage.
 
 Every attribute of a coordinate or variable in a result file is built from this table
 (the pvlib habit: ``pvlib/data/variables_style_rules.csv``), so that a name means the
 same thing in the config, the dataset, ``granflow info`` and the docs.  Units follow
 UDUNITS/CF: ``"1"`` for a dimensionless quantity, ``"degree"`` for angles, and no
-units attribute on flag variables (CF) and text.
+units attribute on flag variables (CF) and text.  The table also says how each name is
+stored (dtype) and what an entry that was not solved holds (fill), so that the writers,
+the solve kinds and the merge take both from here.
 
 Nothing here imports physics, xarray or files; :func:`attrs` is all the writers need.
 """
@@ -13,55 +15,74 @@ from typing import NamedTuple
 
 
 class Entry(NamedTuple):
-    """One row of the glossary."""
+    """One row of the glossary: what a name means, and how a file stores it."""
 
     name: str          #: variable or coordinate name in the file
     symbol: str        #: the paper's symbol (LaTeX-free, as in docs/model.md)
     units: str         #: UDUNITS string; "1" for dimensionless, "" for none (flags, text)
     long_name: str     #: CF long_name
     description: str   #: one sentence: what it is and where it comes from
+    dtype: str = "f8"  #: storage type: "f8", "i1", "i4", "i8" or "str"
+    #: value of an entry that was not solved: NaN for floats; a count or a time is 0
+    fill: object = float("nan")
+
+    @property
+    def is_flag(self):
+        """A CF flag variable (a status): int8 codes of :class:`~granflow_cli.model.Status`."""
+        return self.dtype == "i1" and self.name.endswith("status")
 
 
-# The table, in sections; GLOSSARY joins them in this order.  Flag variables (the
+def _flag(name, long_name, description):
+    return Entry(name, "", "", long_name, description, "i1", 0)
+
+
+# The table, in sections: one per solve kind (granflow_cli/sweep/kinds/), whose outputs
+# are the rows of its section; GLOSSARY joins them in this order.  Flag variables (the
 # *status ones) have no units: CF flags are not quantities.
-_COORDINATES = (
-    # -- coordinates (sweep axes and the depth grid) ------------------------------------
+COORDINATES = (
+    # -- coordinates (sweep axes and the height grid) -----------------------------------
     Entry("theta", "theta", "degree", "inclination of the incline",
-          "Angle of the rough incline to the horizontal; sets phi_max and phi_bar by the fits (8a), (8b)."),
+          "Angle of the rough incline to the horizontal; sets phi_max and phi_bar by the fits "
+          "(8a), (8b)."),
     Entry("y_m", "y*_m", "1", "matching point of the inner and outer regions",
-          "Depth y*_m below which phi = phi_max, (7a); a sweep axis, or a variable over theta."),
+          "Height y*_m below which phi = phi_max, (7a); a sweep axis, or a coordinate over "
+          "theta."),
     Entry("eta", "eta", "1", "outer-region velocity parameter",
-          "Parameter of the outer velocity equation u''' + eta^2 u' = 0, (10a); from (10b) with [material]."),
+          "Parameter of the outer velocity equation u''' + eta^2 u' = 0, (10a); from (10b) "
+          "with [material]."),
+    Entry("l", "l*", "1", "nonlocal length scale",
+          "Dimensionless nonlocal length l* of (1a) and (4a): a sweep axis of the numerical "
+          "phi."),
     Entry("ratio", "gamma_b/gamma_s'", "1", "ratio of base shear rate to surface shear-rate slope",
           "R = gamma_b / gamma_s' = u'(0) / u''(1); negative for physical profiles."),
     Entry("y", "y*", "1", "dimensionless height above the base",
-          "Uniform grid on [0, 1]: 0 at the base, 1 at the free surface."),
+          "Grid on [0, 1]: 0 at the base, 1 at the free surface."),
 )
-_CLOSURES = (
+CLOSURES = (
     # -- per-theta closures and the asymptotic volume fraction --------------------------
     Entry("phi_max", "phi_max", "1", "densest packing fraction",
           "Fit (8a): phi_max = a tan(theta) + b."),
     Entry("phi_bar", "phi_bar", "1", "mean volume fraction of the layer",
           "Fit (8b): phi_bar = a tan(theta) + b."),
-    Entry("closure_status", "", "", "status of the closures at this inclination",
+    _flag("closure_status", "status of the closures at this inclination",
           "Regime of (7) and (10b): valid, no_compressible_solution (phi_bar >= phi_max), "
           "y_m_out_of_range, or eta_undefined."),
     Entry("phi", "phi", "1", "volume fraction, matched-asymptotic solution",
-          "Profile (7b), (7c): phi_max below y*_m and a linear decrease to 0 above it; NaN without a "
-          "compressible solution."),
+          "Profile (7b), (7c): phi_max below y*_m and a linear decrease to 0 above it; NaN "
+          "without a compressible solution."),
 )
-_NUMERICAL_PHI = (
-    # -- numerical phi: the per-theta results of one solve_phi call ---------------------
+NUMERICAL_PHI = (
+    # -- numerical phi: the results of one solve_phi call per (theta, l*) ----------------
     Entry("phi_bvp", "phi", "1", "volume fraction, numerical solution",
-          "Solution of (4a)+(1b)+(2) by granflow_cli.bvp.solve_phi, interpolated to y; NaN where the "
-          "solve failed."),
+          "Solution of (4a)+(1b)+(2) by granflow_cli.bvp.solve_phi, interpolated to y; NaN "
+          "where the solve failed."),
     Entry("alpha_star", "alpha*", "1", "dimensionless pressure scale",
-          "alpha* = alpha / (rho_s g H cos theta); the eigen-parameter in regular mode, the input in "
-          "fixed_alpha mode."),
+          "alpha* = alpha / (rho_s g H cos theta); the eigen-parameter in regular mode, the "
+          "input in fixed_alpha mode."),
     Entry("p_c_surface", "p_c*(1)", "1", "surface pressure p_c*(1) carried by the numerical phi",
-          "Contact pressure at the free surface: about 0 in regular mode (the computed residual of "
-          "the surface condition), the positive pressure of the solution in fixed_alpha mode above "
-          "the threshold alpha*_c; NaN where the solve failed."),
+          "Contact pressure at the free surface: about 0 in regular mode (the computed residual "
+          "of the surface condition), the positive pressure of the solution in fixed_alpha mode "
+          "above the threshold alpha*_c; NaN where the solve failed."),
     Entry("p_c_surface_condition", "", "1", "sensitivity of the surface pressure to alpha*",
           "d ln p_c*(1) / d ln alpha*: p_c*(1) is accurate to about this times the solver "
           "tolerance, relative; NaN unless fixed_alpha mode above the threshold."),
@@ -70,66 +91,131 @@ _NUMERICAL_PHI = (
           "solve failed."),
     Entry("phi_l2_error", "", "1", "relative L2 difference between numerical and asymptotic phi",
           "||phi_bvp - phi|| / ||phi|| in the integral norm on [0, 1]."),
-    Entry("bvp_n_nodes", "", "1", "mesh nodes of the numerical phi solve",
-          "Number of nodes of the final solve_bvp mesh; 0 where no solve was attempted."),
-    Entry("bvp_wall_time", "", "s", "wall time of the numerical phi solve",
-          "Seconds spent in solve_phi for this inclination; 0 where no solve was attempted."),
-    Entry("bvp_mass_error", "", "1", "mass error of the numerical phi solve",
+    Entry("phi_bvp_n_nodes", "", "1", "mesh nodes of the numerical phi solve",
+          "Number of nodes of the final solve_bvp mesh; 0 where no solve was attempted.",
+          "i4", 0),
+    Entry("phi_bvp_wall_time", "", "s", "wall time of the numerical phi solve",
+          "Seconds spent in solve_phi for this inclination; 0 where no solve was attempted.",
+          "f8", 0.0),
+    Entry("phi_bvp_mass_error", "", "1", "mass error of the numerical phi solve",
           "int_0^1 phi_bvp dy - phi_bar."),
-    Entry("bvp_max_residual", "", "1", "largest relative residual of the numerical phi solve",
+    Entry("phi_bvp_max_residual", "", "1", "largest relative residual of the numerical phi solve",
           "Maximum relative residual of the collocation equations reported by solve_bvp."),
-    Entry("bvp_status", "", "", "status of the numerical phi solve",
+    _flag("phi_bvp_status", "status of the numerical phi solve",
           "valid, bvp_not_converged, bvp_invalid, bvp_below_threshold, ... (flag values)."),
-    Entry("bvp_message", "", "", "message of the numerical phi solve",
-          "The solver's own explanation of its status, and any warnings."),
-)
-_DEPTH = (
+    Entry("phi_bvp_message", "", "", "message of the numerical phi solve",
+          "The solver's own explanation of its status, and any warnings.", "str", ""),
     Entry("depth", "H", "m", "implied layer depth",
           "H from alpha* = alpha / (rho_s g H cos theta) with the dimensional [material] data."),
 )
-_POINTS = (
-    # -- per point: C and the velocity ---------------------------------------------------
+POINTS = (
+    # -- per point: C and the velocity of (12) --------------------------------------------
     Entry("C", "C", "1", "inner-region velocity constant",
           "Root of the implicit relation (13) R(C; eta, y*_m) = gamma_b / gamma_s'."),
     Entry("C_sensitivity", "", "1", "sensitivity of C to the ratio",
           "d ln C / d ln|R| at the root: large values mean C has few significant digits."),
     Entry("n_roots", "", "1", "number of real roots C of (13)",
-          "How many real C solve (13) for this ratio; 0 where none (flag no_root)."),
+          "How many real C solve (13) for this ratio; 0 where none (flag no_root).", "i1", 0),
     Entry("ratio_limit", "R0", "1", "small-C limit of the ratio",
           "R0 = Wg - y*_m Dg: ratios beyond it have no real root C."),
     Entry("u", "u", "1", "downslope velocity",
-          "Velocity profile (12) as corrected in docs/model.md, with u(0) = 0 and u''(1) = gamma_s'."),
+          "Velocity profile (12) as corrected in docs/model.md, with u(0) = 0 and "
+          "u''(1) = gamma_s'."),
     Entry("u_normalized", "u/u(1)", "1", "velocity normalized by the surface velocity",
           "u(y) / u(1)."),
-    Entry("status", "", "", "status of the sweep point",
-          "Why a point has or has no value: valid, no_compressible_solution, no_root, task_error, ..."),
+    _flag("status", "status of the sweep point",
+          "Why a point has or has no value: valid, no_compressible_solution, no_root, "
+          "task_error, ..."),
 )
-_TASK_ERRORS = (
+FULL_VELOCITY = (
+    # -- the full model's velocity (4b) on the asymptotic phi (7), per (theta|y_m, eta) ----
+    Entry("ratio_full", "gamma_b/gamma_s'", "1", "ratio implied by the full model on phi (7)",
+          "u'(0) / u''(1) of the velocity solved from (4b) on the asymptotic phi; NaN for a "
+          "reversing flow."),
+    Entry("u_full", "u", "1", "downslope velocity of the full model on phi (7)",
+          "u(y) solved from (4b) on the asymptotic phi, u(0) = 0, u''(1) = gamma_s'."),
+    Entry("u_full_normalized", "u/u(1)", "1", "full-model velocity on phi (7), normalized",
+          "u_full(y) / u_full(1)."),
+    Entry("u_l2_error", "", "1", "relative L2 difference of (12) from the full model on phi (7)",
+          "||u/u(1) of (12) at ratio_full - u_full/u_full(1)|| / ||u_full/u_full(1)||, integral "
+          "norm on [0, 1]."),
+    Entry("C_at_ratio_full", "C", "1", "C of (13) at the full model's ratio",
+          "Root of (13) at R = ratio_full on the same (eta, y*_m)."),
+    Entry("full_first_zero", "", "1", "height of the first zero of u' of the full model on phi (7)",
+          "Where u' first vanishes inside (0, 1): a flow reversal; NaN for a monotone flow."),
+    _flag("velocity_status", "status of the full-model velocity on phi (7)",
+          "valid, flow_reversal, no_root_at_ratio_full, outer_not_monotone, not_resolved, ..."),
+)
+FULL_VELOCITY_BVP = (
+    # -- the full model's velocity (4b) on the numerical phi, per (theta, l*) --------------
+    Entry("eta_bvp", "eta", "1", "eta of (10b) with the solved alpha*",
+          "eta from (10b) with material.mu_s, l* and the alpha* the numerical phi solved for."),
+    Entry("ratio_full_bvp", "gamma_b/gamma_s'", "1", "ratio implied by the full model",
+          "u'(0) / u''(1) of the velocity solved from (4b) on the numerical phi; NaN for a "
+          "reversing flow."),
+    Entry("u_full_bvp", "u", "1", "downslope velocity of the full model",
+          "u(y) solved from (4b) on the numerical phi, u(0) = 0, u''(1) = gamma_s'."),
+    Entry("u_full_bvp_normalized", "u/u(1)", "1", "full-model velocity, normalized",
+          "u_full_bvp(y) / u_full_bvp(1)."),
+    Entry("full_first_zero_bvp", "", "1", "height of the first zero of u' of the full model",
+          "Where u' first vanishes inside (0, 1): a flow reversal; NaN for a monotone flow."),
+    Entry("surface_traction_bvp", "", "1", "shear traction at the free surface",
+          "sigma(1) of the full model: 0 for a traction-free surface, mu_s p_c(1) with a "
+          "surface pressure (fixed_alpha mode)."),
+    Entry("u_l2_error_bvp", "", "1", "relative L2 difference of (12) from the full model",
+          "||u/u(1) of (12) at eta_bvp and ratio_full_bvp - u_full_bvp normalized|| / "
+          "||u_full_bvp normalized||, integral norm on [0, 1]."),
+    Entry("C_at_ratio_full_bvp", "C", "1", "C of (13) at the full model's ratio and eta_bvp",
+          "Root of (13) at R = ratio_full_bvp, eta = eta_bvp and the y*_m of the fits."),
+    _flag("velocity_status_bvp", "status of the full-model velocity on the numerical phi",
+          "valid, flow_reversal, no_root_at_ratio_full, outer_not_monotone, not_resolved, ..."),
+)
+TASK_ERRORS = (
     # -- diagnostics of failed tasks -----------------------------------------------------
     Entry("task_error_message", "", "", "error raised by a sweep task",
-          "Text of the exception of a task whose points are flagged task_error."),
-    Entry("task_error_first_point", "", "1", "first flattened point index of a failed task",
-          "Index into the C-order flattening of the point axes; -1 for a numerical-phi task."),
-    Entry("task_error_last_point", "", "1", "last flattened point index of a failed task",
-          "Inclusive end of the failed block; -1 for a numerical-phi task."),
-    Entry("task_error_theta", "theta", "degree", "inclination of a failed numerical-phi task",
-          "NaN for a point task."),
+          "Text of the exception of a task whose entries are flagged task_error.", "str", ""),
+    Entry("task_error_kind", "", "", "solve kind of a failed task",
+          "Name of the solve kind whose task raised (points, phi_bvp, ...).", "str", ""),
+    Entry("task_error_first_point", "", "1", "first flattened index of a failed task",
+          "Index into the C-order flattening of the dims of the task's kind.", "i8", -1),
+    Entry("task_error_last_point", "", "1", "last flattened index of a failed task",
+          "Inclusive end of the failed block.", "i8", -1),
+    Entry("task_error_theta", "theta", "degree", "inclination of a failed task",
+          "NaN where the task has no single inclination."),
 )
 
 #: The table.
-GLOSSARY = _COORDINATES + _CLOSURES + _NUMERICAL_PHI + _DEPTH + _POINTS + _TASK_ERRORS
+GLOSSARY = (COORDINATES + CLOSURES + NUMERICAL_PHI + POINTS + FULL_VELOCITY
+            + FULL_VELOCITY_BVP + TASK_ERRORS)
 
-#: The per-theta results of one numerical phi solve, in table order: the one list of
-#: them that the config, plan, tasks, executor and merge derive theirs from.
-NUMERICAL_PHI_NAMES = tuple(e.name for e in _NUMERICAL_PHI)
+#: The per-(theta, l*) results of one numerical phi solve, in table order.
+NUMERICAL_PHI_NAMES = tuple(e.name for e in NUMERICAL_PHI if e.name != "depth")
+FULL_VELOCITY_NAMES = tuple(e.name for e in FULL_VELOCITY)
+FULL_VELOCITY_BVP_NAMES = tuple(e.name for e in FULL_VELOCITY_BVP)
+
+#: Names in files written before the phi-solve diagnostics took the ``phi_bvp_`` prefix
+#: (old name -> new name): ``info``, ``plot`` and ``merge`` read both.
+RENAMED = {old: "phi_" + old for old in ("bvp_n_nodes", "bvp_wall_time", "bvp_mass_error",
+                                          "bvp_max_residual", "bvp_status", "bvp_message")}
 
 _BY_NAME = {entry.name: entry for entry in GLOSSARY}
 
+#: name -> the flag variable of its section (the status of the solve that computed it).
+STATUS_OF = {row.name: flag.name
+             for section in (CLOSURES, NUMERICAL_PHI, POINTS, FULL_VELOCITY, FULL_VELOCITY_BVP)
+             for flag in section if flag.is_flag for row in section}
+
+
+def status_of(name):
+    """The flag variable that says whether ``name`` was computed (old names too), or None."""
+    return STATUS_OF.get(RENAMED.get(name, name))
+
 
 def entry(name):
-    """The glossary row of ``name``; ``KeyError`` with the known names if absent."""
+    """The glossary row of ``name`` (an old name of :data:`RENAMED` gives the new row);
+    ``KeyError`` with the known names if absent."""
     try:
-        return _BY_NAME[name]
+        return _BY_NAME[RENAMED.get(name, name)]
     except KeyError:
         raise KeyError(f"{name!r} is not in the glossary; known: {', '.join(_BY_NAME)}") from None
 

@@ -37,6 +37,26 @@ class DensePhi:
         self.c3 = float(c3)
         self.p_surface = float(p_surface)
 
+    _PARAMS = ("phi_max", "alpha_star", "l_star", "s0", "c1", "c3", "p_surface")
+
+    def to_arrays(self):
+        """The solution as plain arrays (for a cache entry or a transfer): the PPoly's
+        coefficients and breakpoints, the mesh and the scalars; :meth:`from_arrays` inverts."""
+        return {"c": np.asarray(self.sol.c), "x": np.asarray(self.sol.x),
+                "axis": np.asarray(self.sol.axis),
+                "t_nodes": self.t_nodes,
+                "params": np.array([getattr(self, name) for name in self._PARAMS])}
+
+    @classmethod
+    def from_arrays(cls, arrays):
+        """The :class:`DensePhi` of :meth:`to_arrays`' output, bit for bit."""
+        from scipy.interpolate import PPoly
+
+        sol = PPoly.construct_fast(np.asarray(arrays["c"]), np.asarray(arrays["x"]),
+                                 extrapolate=True, axis=int(arrays.get("axis", 1)))
+        params = dict(zip(cls._PARAMS, (float(v) for v in arrays["params"])))
+        return cls(sol, arrays["t_nodes"], **params)
+
     def states_t(self, t):
         """phi, d phi/dy and p_c at t = ln(1 - y) >= ln s0 (arrays)."""
         xi, z, w = self.sol(np.asarray(t, float))

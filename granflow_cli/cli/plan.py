@@ -61,8 +61,8 @@ def plan(config, output, format_, scheduler, workers, sets):
                      "with valid y_m and eta)")
         lines.append(f"  u (12)                     {p.n_c_solves if p.computes_u else 0:>8}")
     chunks = f", chunks of up to {plural(p.chunk_size, 'point')}" if p.chunks else ""
-    lines.append(f"tasks: {p.n_bvp_solves + len(p.chunks)} "
-                 f"({task_parts(p.n_bvp_solves, len(p.chunks))}){chunks}")
+    lines.append(f"tasks: {p.n_tasks(own=False)} ({task_parts(p.task_counts(own=False))})"
+                 f"{chunks}")
     lines.append("variables: " + ", ".join(parsed.output.variables))
     size = p.output_bytes
     note = "" if size <= SIZE_LIMIT_BYTES else "  (above the limit: sweep needs --yes)"
@@ -74,16 +74,16 @@ def plan(config, output, format_, scheduler, workers, sets):
 
 def runs_in_this_process(compute, plan):
     """Whether ``granflow sweep`` runs the tasks of ``plan`` in its own process, one by one:
-    :func:`granflow_cli.sweep.execute.runs_in_process` on the plan's own task units (point
-    chunks and groups of numerical phi solves), as run_sweep applies it."""
-    from granflow_cli.sweep.execute import runs_in_process
+    :func:`granflow_cli.sweep.executors.runs_in_process` on the plan's own tasks, as
+    run_sweep applies it."""
+    from granflow_cli.sweep.executors import runs_in_process
 
-    return runs_in_process(compute, len(plan.own_chunks) + len(plan.own_bvp_groups))
+    return runs_in_process(compute, plan.n_tasks())
 
 
 def scheduler_description(compute, plan):
     """What ``granflow sweep`` will run the tasks on, in words."""
-    from granflow_cli.sweep.execute import default_workers
+    from granflow_cli.sweep.executors import default_workers
 
     from .words import plural
 

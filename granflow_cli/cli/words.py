@@ -1,7 +1,7 @@
 """Wording shared by the commands' messages: counts with the right plural, task counts.
 
 A *task* is what the progress bar, the cache and the ``run_tasks*`` attributes count: one
-numerical phi solve (one inclination) or one point chunk.  ``granflow plan``, the summary
+range of one solve kind (a numerical phi solve at one (theta, l*), a point chunk, ...).  ``granflow plan``, the summary
 of ``granflow sweep`` and its interruption message all say it with :func:`task_counts`.
 """
 
@@ -12,24 +12,24 @@ from granflow_cli.wording import plural
 __all__ = ["plural", "task_counts", "task_parts", "own_task_counts", "signal_name", "seconds"]
 
 
-def task_counts(n_bvp, n_chunks):
-    """``"4 tasks (3 numerical phi solves + 1 point chunk)"``: the total and what it counts."""
-    return f"{plural(n_bvp + n_chunks, 'task')} ({task_parts(n_bvp, n_chunks)})"
+def task_counts(counts):
+    """``"4 tasks (3 numerical phi solves + 1 point chunk)"``: the total and what it counts.
+
+    ``counts``: ``[(kind, n), ...]`` as :meth:`granflow_cli.sweep.plan.Plan.task_counts`.
+    """
+    return f"{plural(sum(n for _, n in counts), 'task')} ({task_parts(counts)})"
 
 
-def task_parts(n_bvp, n_chunks):
-    """``"3 numerical phi solves + 1 point chunk"`` (the kinds present; chunks if none is)."""
-    parts = []
-    if n_bvp:
-        parts.append(plural(n_bvp, "numerical phi solve"))
-    if n_chunks or not parts:
-        parts.append(plural(n_chunks, "point chunk"))
-    return " + ".join(parts)
+def task_parts(counts):
+    """``"3 numerical phi solves + 1 point chunk"``: the kinds present (point chunks if
+    none is)."""
+    parts = [plural(n, kind.noun, kind.noun_plural) for kind, n in counts if n]
+    return " + ".join(parts) or plural(0, "point chunk")
 
 
 def own_task_counts(plan):
     """:func:`task_counts` of the tasks a run of ``plan`` (its shard, if any) computes."""
-    return task_counts(sum(len(group) for group in plan.own_bvp_groups), len(plan.own_chunks))
+    return task_counts(plan.task_counts(own=True))
 
 
 def signal_name(signum):

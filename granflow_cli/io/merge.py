@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granflow_cli.glossary import NUMERICAL_PHI_NAMES
+from granflow_cli.glossary import RENAMED, status_of
 from granflow_cli.wording import plural
 
 from .errors import UserError
@@ -28,9 +28,6 @@ from .writer import ResultWriter
 #: The value of the status flags that marks a value as computed by another shard.
 _NOT_COMPUTED_MEANING = "not_computed"
 _BLOCK_POINTS = 4096
-#: Per-inclination variables written by the shard that solved the numerical phi there;
-#: the other per-inclination variables (closures) are the same in every shard.
-_BVP_NAMES = set(NUMERICAL_PHI_NAMES) | {"depth"}
 _DTYPE_CODES = {np.dtype(np.float64): "f8", np.dtype(np.int8): "i1", np.dtype(np.int32): "i4",
                 np.dtype(np.int64): "i8"}
 
@@ -166,11 +163,10 @@ def merge_parts(paths, targets, command_line=""):
         lines.append(f"{stamp:%Y-%m-%dT%H:%M:%SZ}: {command_line or 'granflow merge'}")
         attrs["history"] = "\n".join(lines)
         attrs.update(merged_run_attrs(by_shard))
-        point_dims = tuple(first["status"].dims) if "status" in first else ()
         writer = ResultWriter(targets, FileSchema(schema.dims, schema.coords, schema.variables,
-                                                  attrs), point_dims=point_dims)
+                                                  attrs))
         try:
-            _merge_into(writer, parts, schema, point_dims)
+            _merge_into(writer, parts, schema)
             _merge_errors(writer, parts)
             return writer.publish()
         except BaseException:
@@ -181,41 +177,43 @@ def merge_parts(paths, targets, command_line=""):
             part.close()
 
 
-def _merge_into(writer, parts, schema, point_dims):
+def _flag_in(ds, name):
+    """The flag variable of ``name`` in the file ``ds`` (its new or its old name), or None
+    where a value does not depend on the shard (the closures, the coordinates)."""
+    flag = status_of(name)
+    if flag is None:
+        return None
+    for candidate in (flag, *(old for old, new in RENAMED.items() if new == flag)):
+        if candidate in ds and "flag_meanings" in ds[candidate].attrs:
+            return candidate
+    return None
+
+
+def _merge_into(writer, parts, schema, point_dims=None):
+    """Every variable from the shard that computed it: where its flag (the status of its
+    solve) is not ``not_computed`` in that shard.  Streamed block by block over the flag's
+    dims, in whole storage chunks, so memory does not grow with the sweep."""
     first = parts[0]
-    bvp_mask = None
-    if "bvp_status" in first:  # each inclination's numerical phi from the shard that solved it
-        flag = _not_computed_value(first["bvp_status"])
-        bvp_mask = [np.asarray(p["bvp_status"].values) != flag for p in parts]
     for spec in schema.variables:
-        if point_dims and spec.dims[:len(point_dims)] == point_dims:
-            continue  # streamed below
-        values = np.asarray(first[spec.name].values)
-        if bvp_mask is not None and spec.name in _BVP_NAMES:
-            values = values.copy()
-            for part, mask in zip(parts[1:], bvp_mask[1:]):
-                values[mask] = np.asarray(part[spec.name].values)[mask]
-        writer.write(spec.name, values)
-    if not point_dims:
-        return
-    flag = _not_computed_value(first["status"])
-    shape = tuple(schema.dims[d] for d in point_dims)
-    total = int(np.prod(shape))
-    point_vars = [s for s in schema.variables if s.dims[:len(point_dims)] == point_dims]
-    block = _block_points(schema.variable("status").chunks, len(point_dims))
-    for start in range(0, total, block):
-        stop = min(start + block, total)
-        for offset, slices in flat_slabs(start, stop, shape):
-            index = dict(zip(point_dims, slices))
-            status = [np.asarray(p["status"].isel(index).values) for p in parts]
-            for spec in point_vars:
+        flag = _flag_in(first, spec.name)
+        if flag is None:
+            writer.write(spec.name, np.asarray(first[spec.name].values))
+            continue
+        flag_dims = tuple(first[flag].dims)
+        not_computed = _not_computed_value(first[flag])
+        shape = tuple(schema.dims[d] for d in flag_dims)
+        total = int(np.prod(shape))
+        block = _block_points(spec.chunks, len(flag_dims))
+        for start in range(0, total, block):
+            stop = min(start + block, total)
+            for offset, slices in flat_slabs(start, stop, shape):
+                index = dict(zip(flag_dims, slices))
                 merged = np.asarray(first[spec.name].isel(index).values).copy()
-                for part, part_status in zip(parts[1:], status[1:]):
-                    mask = part_status != flag
+                for part in parts[1:]:
+                    mask = np.asarray(part[flag].isel(index).values) != not_computed
                     if mask.any():
                         merged[mask] = np.asarray(part[spec.name].isel(index).values)[mask]
-                for sink in writer.sinks:
-                    sink.ds.variables[spec.name][slices] = merged
+                writer.write(spec.name, merged, index=slices)
 
 
 def _block_points(chunks, n_point_dims):
@@ -228,13 +226,16 @@ def _block_points(chunks, n_point_dims):
 
 
 def _merge_errors(writer, parts):
-    columns = ("task_error_first_point", "task_error_last_point", "task_error_theta",
-               "task_error_message")
+    columns = {"task_error_kind": "str", "task_error_first_point": "i8",
+               "task_error_last_point": "i8", "task_error_theta": "f8",
+               "task_error_message": "str"}
     found = [p for p in parts if "task_error_message" in p]
     if not found:
         return
     table = {}
-    for name, dtype in zip(columns, ("i8", "i8", "f8", "str")):
+    for name, dtype in columns.items():
+        if not all(name in p for p in found):  # written before the column existed
+            continue
         values = np.concatenate([np.asarray(p[name].values) for p in found])
         table[name] = (dtype, values.astype(object) if dtype == "str" else values)
     writer.add_table("task_error", table)

@@ -12,7 +12,10 @@ from granflow_cli.wording import plural
 
 from .errors import UserError
 
-FLAG_VARIABLES = ("status", "closure_status", "bvp_status")
+def _flag_variables(ds):
+    """The CF flag variables of a file (any version's names), in file order."""
+    return [name for name, var in ds.data_vars.items()
+            if "flag_values" in var.attrs and "flag_meanings" in var.attrs]
 
 
 def open_result(path):
@@ -58,8 +61,7 @@ def summarize(path):
                       "units": var.attrs.get("units", ""),
                       "long_name": var.attrs.get("long_name", "")}
                      for name, var in ds.data_vars.items()]
-        flags = {name: flag_counts(ds[name]) for name in FLAG_VARIABLES
-                 if name in ds and "flag_values" in ds[name].attrs}
+        flags = {name: flag_counts(ds[name]) for name in _flag_variables(ds)}
         errors = []
         if "task_error_message" in ds:
             errors = [str(m) for m in np.asarray(ds["task_error_message"].values)]

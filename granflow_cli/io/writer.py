@@ -202,6 +202,24 @@ class ResultWriter:
             for sink in self.sinks:
                 sink.points()[name][slices] = piece
 
+    def write_range(self, name, start, stop, data):
+        """Write the flat range ``[start, stop)`` of a variable's index (its dims but the
+        trailing ``y``): ``data`` has shape ``(stop - start,) + trailing``."""
+        spec = self.schema.variable(name)
+        index_dims = tuple(d for d in spec.dims if d != "y")
+        shape = tuple(self.schema.dims[d] for d in index_dims)
+        text = spec.dtype == "str"
+        data = np.asarray(data, dtype=object) if text else np.asarray(data)
+        trailing = data.shape[1:]
+        for offset, slices in flat_slabs(start, stop, shape):
+            block = tuple(s.stop - s.start for s in slices)
+            piece = data[offset:offset + int(np.prod(block))].reshape(block + trailing)
+            if text:  # variable-length strings: through netCDF4
+                self.write(name, piece, index=slices + (slice(None),) * len(trailing))
+                continue
+            for sink in self.sinks:
+                sink.points()[name][slices] = piece
+
     def direct_chunk_specs(self, names):
         """How tasks may compress whole storage chunks of ``names`` themselves.
 
@@ -215,17 +233,20 @@ class ResultWriter:
         import h5py
 
         specs = {}
-        n_point = len(self.point_dims)
-        if not n_point or len(self.sinks) != 1:
+        if len(self.sinks) != 1:
             return specs
-        h5 = self.sinks[0].points()
+        h5 = None
         for name in names:
             try:
                 spec = self.schema.variable(name)
             except KeyError:
                 continue
-            if spec.chunks is None or spec.dtype == "str" or \
-                    spec.dims[:n_point] != self.point_dims or name not in h5:
+            index_dims = tuple(d for d in spec.dims if d != "y")
+            n_point = len(index_dims)
+            if spec.chunks is None or spec.dtype == "str" or not n_point:
+                continue
+            h5 = h5 or self.sinks[0].points()
+            if name not in h5:
                 continue
             dset = h5[name]
             shape = self.schema.shape(spec)
@@ -245,7 +266,7 @@ class ResultWriter:
                 continue
             fill = np.nan if spec.dtype == "f8" else 0
             specs[name] = {"chunk": tuple(int(c) for c in dset.chunks),
-                           "point_shape": self.point_shape,
+                           "point_shape": shape[:n_point],
                            "dtype": np.dtype(DTYPES[spec.dtype]).str,
                            "shuffle": shuffle, "level": level, "fill": fill}
         return specs

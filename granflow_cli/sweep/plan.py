@@ -1,20 +1,19 @@
 """The plan of a sweep: which distinct solves it needs and how they are batched. Pure.
 
-From a :class:`~granflow_cli.sweep.config.Config`:
+From a :class:`~granflow_cli.sweep.config.Config` and the registry of solve kinds
+(:mod:`granflow_cli.sweep.kinds`):
 
-* the per-inclination quantities (closures (8a), (8b), (7a), eta by (10b), the asymptotic
-  phi (7)) are evaluated once per distinct theta, here, because they are closed formulas;
-* the numerical phi is one solve per distinct theta with a compressible solution (never
-  per grid point), batched in small groups;
-* C and u are one solve per (y_m, eta, ratio) point with a valid y_m and eta, batched in
-  chunks: contiguous blocks of the C-order flattened point space ``(theta|y_m, eta,
-  ratio)``, of a fixed size in bytes (:data:`TASK_BYTES`: the memory of a run does not grow
-  with the sweep), large enough that dask's per-task cost is a few percent of the task;
+* the *scene* of the analytic model is ``(theta|y_m, eta)``, or ``(theta,)`` with eta from
+  [material] by (10b), or ``(theta[, l])`` with ``eta = "bvp"`` (eta from the alpha* the
+  numerical phi solves for); the points are the scene times the ratios;
+* each enabled kind gets an index (its dims) and flat ranges of it, its tasks: the
+  numerical phi is one solve per distinct (theta, l*) with a compressible solution (never
+  per grid point); C and u are chunks of a fixed size in bytes (:data:`TASK_BYTES`: the
+  memory of a run does not grow with the sweep);
 * only the variables in ``config.output.variables`` are planned.
 
-Nothing here runs a solver or touches a file; :func:`make_plan` is cheap even for 1e6
-points (chunks are stored as index ranges, their inputs built on demand by
-:func:`point_chunk_inputs`).
+Nothing here runs a solver or touches a file; :func:`make_plan` is cheap even for 1e8
+points (ranges are index pairs, their inputs built on demand by the kinds).
 """
 
 import math
@@ -22,22 +21,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granflow_cli import __version__
 from granflow_cli.io.cache import cache_key
-from granflow_cli.io.schema import (FileSchema, VariableSpec, aligned_point_chunks,
-                                    flag_attrs)
+from granflow_cli.io.schema import FileSchema, VariableSpec, aligned_point_chunks, flag_attrs
 from granflow_cli.model import closures
-from granflow_cli.model.phi import phi_asymptotic
 from granflow_cli.model.status import FLAG_MEANINGS, FLAG_VALUES, Status
 from granflow_cli.wording import plural
 
-from .config import BVP_VARIABLES, CLOSURE_VARIABLES, POINT_VARIABLES, VELOCITY_VARIABLES
+from . import kinds as registry
+from .provenance import source_hash
 
 #: Automatic chunk size: a fixed amount of results per task [bytes], whatever the size of
 #: the sweep, so that what is in flight (a bounded window of tasks) and the size of every
 #: allocation are the same at 1e4 and at 1e8 points: peak memory does not grow with the
-#: sweep (issue 5).  8 MiB is ~2500 points of C + u + u_normalized at n_y = 201 (under a
-#: second of work on one core, against dask's ~1 ms per task).
+#: sweep.  8 MiB is ~2500 points of C + u + u_normalized at n_y = 201 (under a second of
+#: work on one core, against dask's ~1 ms per task).
 TASK_BYTES = 8 << 20
 #: Bounds of the automatic chunk size [points]: at least a few hundred points per task
 #: (dask's per-task cost), at most 4096 (sweeps without profiles, ~64 bytes per point).
@@ -46,9 +43,6 @@ MAX_CHUNK_POINTS = 4096
 #: Largest result of one task [bytes] when choosing the chunk size automatically (wins
 #: over MIN_CHUNK_POINTS for very long profiles).
 MAX_CHUNK_BYTES = 16 << 20
-#: Numerical-phi solves per task: a solve is ~30 ms, so a few per task keep dask's
-#: overhead small without serialising short sweeps.
-MAX_BVP_GROUP = 4
 #: Largest storage (compression) chunk of a variable [bytes].
 STORAGE_CHUNK_BYTES = 1 << 20
 
@@ -73,18 +67,37 @@ class Plan:
     config: object
     y: np.ndarray
     first: FirstAxis
-    point_dims: tuple
-    point_shape: tuple
-    chunk_size: int
-    chunks: tuple              #: ((start, stop), ...) over the flattened point space
-    bvp_indices: tuple         #: theta indices whose numerical phi is solved
-    bvp_groups: tuple          #: bvp_indices batched into tasks
-    n_c_solves: int
+    l_values: np.ndarray        #: the l* of the numerical phi solves
+    kinds: tuple                #: the enabled kinds, in run order
+    spaces: dict                #: kind key -> (dims, shape) of its index
+    ranges: dict                #: kind key -> ((start, stop), ...) of its tasks
+    own: dict                   #: kind key -> indices into ranges[key] this run computes
+    layouts: dict               #: kind key -> storage chunk shape over its index (or None)
     schema: FileSchema
-    sweep_hash: str            #: hash of everything that changes the numbers
+    sweep_hash: str             #: hash of everything that changes the numbers
     shard: tuple | None = None  #: (K, N): this run does the K-th of N parts
-    own_chunks: tuple = ()     #: chunk indices this run (shard) computes
-    own_bvp_groups: tuple = ()
+
+    # -- the points (C and u of (12)) -------------------------------------------------------
+    @property
+    def point_dims(self):
+        return self.spaces.get("points", ((), ()))[0]
+
+    @property
+    def point_shape(self):
+        return self.spaces.get("points", ((), ()))[1]
+
+    @property
+    def chunks(self):
+        return self.ranges.get("points", ())
+
+    @property
+    def own_chunks(self):
+        return self.own.get("points", ())
+
+    @property
+    def chunk_size(self):
+        chunks = self.chunks
+        return chunks[0][1] - chunks[0][0] if chunks else 0
 
     @property
     def n_points(self):
@@ -96,11 +109,24 @@ class Plan:
 
     @property
     def computes_u(self):
-        return any(self.config.wants(v) for v in VELOCITY_VARIABLES)
+        return any(self.config.wants(v) for v in ("u", "u_normalized"))
 
     @property
+    def n_c_solves(self):
+        if not self.n_points:
+            return 0
+        per_first = self.n_points // len(self.first.values)
+        return int(np.count_nonzero(self.first.status == Status.VALID)) * per_first
+
+    # -- per theta ------------------------------------------------------------------------
+    @property
     def n_bvp_solves(self):
-        return len(self.bvp_indices)
+        return len(self.ranges.get("phi_bvp", ()))
+
+    @property
+    def bvp_indices(self):
+        """Flat (theta[, l]) indices of the numerical phi solves."""
+        return tuple(start for start, _ in self.ranges.get("phi_bvp", ()))
 
     @property
     def n_theta_closures(self):
@@ -109,6 +135,22 @@ class Plan:
     @property
     def output_bytes(self):
         return self.schema.nbytes()
+
+    # -- tasks ----------------------------------------------------------------------------
+    def has(self, key):
+        return key in self.spaces
+
+    def task_kinds(self):
+        """The kinds that run tasks of their own (not inside another's), in run order."""
+        return tuple(k for k in self.kinds if k.key in self.ranges and k.inside is None)
+
+    def task_counts(self, own=True):
+        """``[(kind, n_tasks), ...]`` of the tasks (of this shard if ``own``)."""
+        source = self.own if own else self.ranges
+        return [(k, len(source[k.key])) for k in self.task_kinds()]
+
+    def n_tasks(self, own=True):
+        return sum(n for _, n in self.task_counts(own))
 
 
 # ---------------------------------------------------------------------------------------
@@ -132,6 +174,58 @@ def first_axis(config):
         status = np.where(status == Status.VALID, eta_status, status).astype(np.int8)
     return FirstAxis("theta", values, y_m=y_m, status=status, phi_max=phi_max,
                      phi_bar=phi_bar, eta=eta)
+
+
+def output_grid(config):
+    """The y grid of the profiles: uniform, clustered toward the surface, or given.
+
+    ``surface``: half the nodes uniform on [0, 1], half geometric in the distance to the
+    surface ``1 - y`` from 1e-9 (the numerical phi's own truncation) to 0.5, so that a
+    surface layer of any thickness above ~1e-8 holds at least 10 nodes (11.5 per decade
+    at n_y = 201) without knowing it before the solve.
+    """
+    grid = getattr(config, "grid", None)
+    if grid is not None and getattr(grid, "y", None) is not None:
+        return np.asarray(grid.y, dtype=np.float64)
+    n_y = config.n_y
+    if grid is None or getattr(grid, "spacing", "uniform") == "uniform":
+        return np.linspace(0.0, 1.0, n_y)
+    n_uniform = (n_y + 1) // 2
+    uniform = np.linspace(0.0, 1.0, n_uniform)
+    near = 1.0 - np.geomspace(0.5, 1e-9, n_y - n_uniform + 2)[1:-1]
+    y = np.unique(np.concatenate([uniform, near]))
+    while y.size < n_y:  # a node of the geometric part fell on the uniform one
+        extra = 0.5 * (y[:-1] + y[1:])[np.argmax(np.diff(y))]
+        y = np.unique(np.append(y, extra))
+    return y
+
+
+def scene(config):
+    """The dims of the analytic scene and where its eta comes from: ``"axis"``,
+    ``"material"`` or ``"bvp"``."""
+    if getattr(config, "eta_bvp", False):
+        return ("theta",) + (("l",) if getattr(config, "has_l_axis", False) else ()), "bvp"
+    if config.eta is None:
+        return (config.first.name,), "material"
+    return (config.first.name, "eta"), "axis"
+
+
+def l_values(config):
+    values = getattr(config, "l_values", None)
+    if values is not None:
+        return np.asarray(values, dtype=np.float64)
+    if config.phi_bvp is not None:
+        return np.asarray([config.phi_bvp.l], dtype=np.float64)
+    return np.zeros(0)
+
+
+def dim_sizes(config, first, y, ls):
+    sizes = {first.name: len(first.values), "y": len(y), "l": len(ls)}
+    if config.eta is not None:
+        sizes["eta"] = len(config.eta)
+    if config.ratio is not None:
+        sizes["ratio"] = len(config.ratio)
+    return sizes
 
 
 def auto_chunk_size(n_y, computes_u):
@@ -183,68 +277,71 @@ def parse_shard(text):
     return k, n
 
 
+class _Draft:
+    """What the kinds see while the plan is built (the finished :class:`Plan` after)."""
+
+    def __init__(self, config, y, first, ls):
+        self.config, self.y, self.first, self.l_values = config, y, first, ls
+        self.sizes = dim_sizes(config, first, y, ls)
+        self.spaces = {}
+        self.ranges = {}
+
+
 def make_plan(config, shard=None):
     """The :class:`Plan` of ``config``; ``shard=(K, N)`` keeps the K-th of N disjoint parts."""
-    y = np.linspace(0.0, 1.0, config.n_y)
+    y = output_grid(config)
     first = first_axis(config)
-    point_dims = tuple(axis.name for axis in config.point_axes)
-    point_shape = tuple(len(axis) for axis in config.point_axes)
-    n_points = math.prod(point_shape) if point_shape else 0
-    computes_u = any(config.wants(v) for v in VELOCITY_VARIABLES)
-
-    if n_points:
-        chunk_size, storage = point_layout(point_shape, config.n_y, computes_u,
-                                           config.compute.chunk_size)
-        chunks = tuple((start, min(start + chunk_size, n_points))
-                       for start in range(0, n_points, chunk_size))
-        per_first = n_points // len(first.values)
-        n_c_solves = int(np.count_nonzero(first.status == Status.VALID)) * per_first
-    else:
-        chunk_size, chunks, n_c_solves, storage = 0, (), 0, None
-
-    wants_bvp = config.phi_bvp is not None and any(config.wants(v) for v in BVP_VARIABLES)
-    if wants_bvp:
-        # eta_undefined concerns the velocity only: the numerical phi exists there.
-        regime = closures.phi_regime(first.phi_max, first.phi_bar)
-        bvp_indices = tuple(int(i) for i in np.flatnonzero(regime == Status.VALID))
-    else:
-        bvp_indices = ()
-    group = max(1, min(MAX_BVP_GROUP, len(bvp_indices) // 8))
-    bvp_groups = tuple(bvp_indices[i:i + group] for i in range(0, len(bvp_indices), group))
-
-    if shard is None:
-        own_chunks, own_bvp = tuple(range(len(chunks))), bvp_groups
-    else:
-        k, n = shard
-        own_chunks = tuple(i for i in range(len(chunks)) if i % n == k - 1)
-        own_bvp = tuple(g for i, g in enumerate(bvp_groups) if i % n == k - 1)
-        if not own_chunks and not own_bvp:
-            _refuse_empty_shard(k, n, len(chunks), len(bvp_groups))
-
-    sweep_hash = _sweep_hash(config, chunk_size)
-    schema = build_schema(config, y, first, point_dims, point_shape, storage)
-    return Plan(config=config, y=y, first=first, point_dims=point_dims, point_shape=point_shape,
-                chunk_size=chunk_size, chunks=chunks, bvp_indices=bvp_indices,
-                bvp_groups=bvp_groups, n_c_solves=n_c_solves, schema=schema,
-                sweep_hash=sweep_hash, shard=shard, own_chunks=own_chunks,
-                own_bvp_groups=own_bvp)
+    draft = _Draft(config, y, first, l_values(config))
+    enabled = tuple(k for k in registry.KINDS if k.enabled(config))
+    layouts = {}
+    for k in enabled:
+        dims = k.dims(draft)
+        draft.spaces[k.key] = (dims, tuple(draft.sizes[d] for d in dims))
+    for k in enabled:
+        ranges, storage = k.ranges(draft)
+        if ranges is not None:
+            draft.ranges[k.key] = tuple(ranges)
+        layouts[k.key] = storage
+    own = {key: tuple(range(len(r))) for key, r in draft.ranges.items()}
+    if shard is not None:
+        own = _shard(draft, enabled, shard)
+    schema = build_schema(config, draft, enabled, layouts)
+    return Plan(config=config, y=y, first=first, l_values=draft.l_values, kinds=enabled,
+                spaces=draft.spaces, ranges=draft.ranges, own=own, layouts=layouts,
+                schema=schema, sweep_hash=_sweep_hash(config, draft, enabled), shard=shard)
 
 
-def _refuse_empty_shard(k, n, n_chunks, n_groups):
+def _shard(draft, enabled, shard):
+    """The tasks of shard K of N: each kind's ranges dealt to the shards in turn."""
+    k, n = shard
+    hosts = [kind for kind in enabled if kind.key in draft.ranges and kind.inside is None]
+    for kind in hosts:
+        if kind.needs and any(need in draft.ranges for need in kind.needs):
+            from granflow_cli.io.errors import UserError
+
+            raise UserError("--shard", f"{k}/{n}",
+                            f"this sweep's {kind.noun}s need the results of other tasks "
+                            "(eta = \"bvp\"): run it without --shard")
+    own = {key: tuple(i for i in range(len(r)) if i % n == k - 1)
+           for key, r in draft.ranges.items()}
+    if not any(own[kind.key] for kind in hosts):
+        _refuse_empty_shard(k, n, [(kind, len(draft.ranges[kind.key])) for kind in hosts])
+    return own
+
+
+def _refuse_empty_shard(k, n, counts):
     """A shard with no task would write a file of not_computed values only: refuse it.
 
-    Tasks are dealt to the shards in turn (point chunks and numerical-phi groups each), so
-    only the first ``max(n_chunks, n_groups)`` shards get work.
+    Tasks are dealt to the shards in turn (each kind's), so only the first
+    ``max(counts)`` shards get work.
     """
     from granflow_cli.io.errors import UserError
 
-    useful = max(n_chunks, n_groups)
+    useful = max((c for _, c in counts), default=0)
     if not useful:
         raise UserError("--shard", f"{k}/{n}", "this sweep has no task to share (its variables "
                         "are closed formulas, computed in the plan): run it without --shard")
-    tasks = " and ".join(
-        [plural(n_chunks, "point chunk")] * bool(n_chunks)
-        + [plural(n_groups, "group") + " of numerical phi solves"] * bool(n_groups))
+    tasks = " and ".join(plural(c, kind.noun, kind.noun_plural) for kind, c in counts if c)
     raise UserError("--shard", f"{k}/{n}",
                     f"shard {k} would compute nothing: this sweep has {tasks}, dealt to the "
                     f"shards in turn, so only shards 1 to {useful} get work; use N <= {useful}"
@@ -253,166 +350,116 @@ def _refuse_empty_shard(k, n, n_chunks, n_groups):
                     "shard 1; run it without --shard")
 
 
-def _sweep_hash(config, chunk_size):
+def _sweep_hash(config, draft, enabled):
     """Hash of what changes the numbers or their layout (not paths, schedulers, workers)."""
     settings = {
-        "version": __version__,
-        "first": config.first.name, "eta_from_material": config.eta_from_material,
-        "n_y": config.n_y, "closure": vars(config.closure),
+        "code": source_hash(tuple(m for k in enabled for m in k.code) or ("granflow_cli",)),
+        "first": config.first.name, "scene": scene(config)[1],
+        "closure": vars(config.closure),
         "material": vars(config.material) if config.material else None,
         "velocity": vars(config.velocity),
         "phi_bvp": vars(config.phi_bvp) if config.phi_bvp else None,
-        "variables": list(config.output.variables), "chunk_size": chunk_size,
+        "variables": list(config.output.variables),
+        "ranges": {key: [len(r), r[0] if r else None] for key, r in draft.ranges.items()},
     }
     arrays = {axis.name: axis.array() for axis in (config.first, config.eta, config.ratio)
               if axis is not None}
+    arrays["l"] = draft.l_values
+    arrays["y"] = draft.y
     return cache_key("sweep", settings, arrays)
 
 
-# ---------------------------------------------------------------------------------------
-# Inputs of the tasks, built on demand (and their cache keys)
-# ---------------------------------------------------------------------------------------
-def point_chunk_inputs(plan, chunk_index):
-    """The inputs of one point chunk: per-point y_m, eta, ratio and the pre-set status.
-
-    Returns a dict of plain numpy arrays and numbers (picklable, small), the argument of
-    :func:`granflow_cli.sweep.tasks.solve_point_chunk`.
-    """
-    config = plan.config
-    start, stop = plan.chunks[chunk_index]
-    index = np.unravel_index(np.arange(start, stop), plan.point_shape)
-    i_first = index[0]
-    ratio = config.ratio.array()[index[-1]]
-    if config.eta is None:
-        eta = plan.first.eta[i_first]
-    else:
-        eta = config.eta.array()[index[1]]
-    velocity = config.velocity
-    return {
-        "start": start, "stop": stop,
-        "y_m": np.ascontiguousarray(plan.first.y_m[i_first], dtype=np.float64),
-        "eta": np.ascontiguousarray(eta, dtype=np.float64),
-        "ratio": np.ascontiguousarray(ratio, dtype=np.float64),
-        "status": np.ascontiguousarray(plan.first.status[i_first], dtype=np.int8),
-        "y": plan.y,
-        "gamma_s_prime": velocity.gamma_s_prime,
-        "gamma_b": velocity.gamma_b,
-        "computes_u": plan.computes_u,
-        "computes_u_normalized": config.wants("u_normalized"),
-    }
-
-
-def point_chunk_key(inputs):
-    """Cache key of a point chunk: a hash of its inputs (not of its position)."""
-    settings = {"version": __version__, "gamma_s_prime": inputs["gamma_s_prime"],
-                "gamma_b": inputs["gamma_b"], "computes_u": inputs["computes_u"]}
-    arrays = {k: inputs[k] for k in ("y_m", "eta", "ratio", "status", "y")}
-    return cache_key("points", settings, arrays)
-
-
-def bvp_inputs(plan, theta_index):
-    """The inputs of the numerical phi solve at one inclination."""
-    config = plan.config
-    settings = config.phi_bvp
-    material = config.material
-    return {
-        "theta_index": int(theta_index),
-        "theta": float(plan.first.values[theta_index]),
-        "phi_max": float(plan.first.phi_max[theta_index]),
-        "phi_bar": float(plan.first.phi_bar[theta_index]),
-        "l_star": settings.l, "mode": settings.mode, "alpha_star": settings.alpha,
-        "tol": settings.tol, "method": settings.method, "y": plan.y,
-        "depth": ({"alpha": material.alpha_pa, "rho_s": material.rho_s, "g": material.g}
-                  if material is not None and material.gives_depth else None),
-    }
-
-
-def bvp_key(inputs):
-    """Cache key of one numerical phi solve."""
-    settings = {k: inputs[k] for k in ("theta", "phi_max", "phi_bar", "l_star", "mode",
-                                       "alpha_star", "tol", "method", "depth")}
-    settings["version"] = __version__
-    return cache_key("bvp", settings, {"y": inputs["y"]})
-
-
-def first_axis_values(plan):
-    """The per-theta variables computed here (closures and the asymptotic phi)."""
-    first = plan.first
-    if first.name != "theta":
-        return {}
-    values = {"phi_max": first.phi_max, "phi_bar": first.phi_bar, "y_m": first.y_m,
-              "closure_status": first.status,
-              "phi": phi_asymptotic(plan.y, first.phi_max, first.phi_bar)}
-    if first.eta is not None:
-        values["eta"] = first.eta
-    return {k: v for k, v in values.items() if plan.config.wants(k)}
+def unit_key(kind, inputs):
+    """Cache key of a task's inputs for ``kind``: its numbers' code, settings and arrays."""
+    settings = {"code": source_hash(tuple(kind.code))}
+    arrays = {}
+    for name, value in inputs.items():
+        if name in ("start", "stop", "direct_chunks", "index"):
+            continue  # where it goes, not what it is
+        if isinstance(value, np.ndarray):
+            arrays[name] = value
+        else:
+            settings[name] = value
+    return cache_key(kind.key, settings, arrays)
 
 
 # ---------------------------------------------------------------------------------------
 # The file layout
 # ---------------------------------------------------------------------------------------
-def build_schema(config, y, first, point_dims, point_shape, storage=None):
+def build_schema(config, draft, enabled, layouts):
     """The :class:`FileSchema` of the result: only the variables asked for.
 
-    ``storage``: the storage chunk shape over the point dims of the per-point variables
-    (from :func:`point_layout`; None: the writer's default).
+    Each kind's outputs have its index dims, then their trailing dims (``y``); per-point
+    variables get the storage chunks the plan aligned with the tasks.
     """
-    dims = {first.name: len(first.values)}
-    coords = {first.name: first.values}
-    for name, size in zip(point_dims, point_shape):
-        dims[name] = size
-        if name not in coords:
+    from granflow_cli import glossary
+
+    dims, coords = {}, {}
+
+    def add_dim(name):
+        if name in dims:
+            return
+        dims[name] = draft.sizes[name]
+        if name == draft.first.name:
+            coords[name] = draft.first.values
+        elif name == "y":
+            coords[name] = draft.y
+        elif name == "l":
+            coords[name] = draft.l_values
+        else:
             coords[name] = getattr(config, name).array()
+
+    add_dim(draft.first.name)
     flags = flag_attrs(FLAG_VALUES, FLAG_MEANINGS)
-    first_dim = (first.name,)
-    layout = {
-        "phi_max": first_dim, "phi_bar": first_dim, "y_m": first_dim,
-        "closure_status": first_dim, "phi": first_dim + ("y",), "eta": first_dim,
-        **{name: first_dim for name in BVP_VARIABLES}, "phi_bvp": first_dim + ("y",),
-        "depth": first_dim,
-        "C": point_dims, "C_sensitivity": point_dims, "n_roots": point_dims,
-        "ratio_limit": point_dims, "u": point_dims + ("y",),
-        "u_normalized": point_dims + ("y",), "status": point_dims,
-    }
-    dtypes = {"closure_status": "i1", "bvp_status": "i1", "status": "i1", "n_roots": "i1",
-              "bvp_n_nodes": "i4", "bvp_message": "str"}
-    variables = []
-    for name in config.output.variables:
-        extra = flags if name in ("closure_status", "bvp_status", "status") else {}
-        chunks = None
-        if storage is not None and layout[name][:len(point_dims)] == point_dims:
-            chunks = tuple(storage) + tuple(len(y) for d in layout[name][len(point_dims):])
-        variables.append(VariableSpec(name, layout[name], dtypes.get(name, "f8"), extra,
-                                      chunks))
+    by_name = {}
+    for k in enabled:
+        index_dims = draft.spaces[k.key][0]
+        for name in k.wanted(config):
+            trailing = k.trailing.get(name, ())
+            var_dims = index_dims + tuple(trailing)
+            row = glossary.entry(name)
+            chunks = None
+            storage = layouts.get(k.key)
+            if storage is not None:
+                chunks = tuple(storage) + tuple(draft.sizes[d] for d in trailing)
+            by_name[name] = VariableSpec(name, var_dims, row.dtype,
+                                         flags if row.is_flag else {}, chunks)
+    variables = tuple(by_name[name] for name in config.output.variables if name in by_name)
+    for spec in variables:
+        for d in spec.dims:
+            if d != "y":
+                add_dim(d)
     if any("y" in spec.dims for spec in variables):  # no profile asked for: no y axis
-        dims["y"] = len(y)
-        coords["y"] = y
-    return FileSchema(dims=dims, coords=coords, variables=tuple(variables),
-                      attrs=solver_attrs(config))
+        add_dim("y")
+    attrs = {}
+    for k in enabled:
+        attrs.update(k.attrs(config))
+    return FileSchema(dims=dims, coords=coords, variables=variables, attrs=attrs)
 
 
 def solver_attrs(config):
     """Global attributes recording the solver settings (the config text is there too)."""
     attrs = {}
-    if config.has_theta:
-        fit = config.closure
-        attrs["closure_fits"] = (
-            f"phi_max = {fit.phi_max_slope!r} tan(theta) + {fit.phi_max_intercept!r} (8a); "
-            f"phi_bar = {fit.phi_bar_slope!r} tan(theta) + {fit.phi_bar_intercept!r} (8b)")
-    if config.eta_from_material:
-        m = config.material
-        attrs["eta_from"] = f"(10b) with mu_s = {m.mu_s!r}, l* = {m.l!r}, alpha* = {m.alpha!r}"
-    if config.ratio is not None:
-        v = config.velocity
-        attrs["velocity_scale"] = (f"gamma_s' = {v.gamma_s_prime!r}" if v.gamma_b is None
-                                   else f"gamma_b = {v.gamma_b!r} (gamma_s' = gamma_b / ratio)")
-        attrs["C_solver"] = "granflow_cli.model.ratio.solve_c (13)"
-        attrs["velocity_solver"] = ("granflow_cli.model.velocity.u_profile (12), as corrected "
-                                    "in docs/model.md")
-    if config.phi_bvp is not None:
-        b = config.phi_bvp
-        attrs["phi_bvp_solver"] = (
-            f"granflow_cli.bvp.solve_phi mode = {b.mode}, l* = {b.l!r}, "
-            + (f"alpha* = {b.alpha!r}, " if b.alpha is not None else "")
-            + f"tol = {b.tol!r}, method = {b.method}")
+    for k in registry.KINDS:
+        if k.enabled(config):
+            attrs.update(k.attrs(config))
     return attrs
+
+
+def storage_layout(draft, key, trailing_bytes, chunk_size=None):
+    """``(ranges, storage)`` of a range kind whose entries carry ``trailing_bytes`` each."""
+    dims, shape = draft.spaces[key]
+    n = math.prod(shape)
+    if not n:
+        return (), None
+    n_y = max(1, trailing_bytes // 8)
+    size, storage = point_layout(shape, n_y, trailing_bytes > 8, chunk_size)
+    return tuple((s, min(s + size, n)) for s in range(0, n, size)), storage
+
+
+def unit_inputs(plan, key, index, upstream=None):
+    """The inputs of the ``index``-th task of kind ``key`` (built on demand, as the run
+    loop builds them); a kind that runs inside another takes its host's ranges."""
+    kind = registry.BY_KEY[key]
+    start, stop = plan.ranges[kind.inside or key][index]
+    return kind.inputs(plan, start, stop, upstream or {})

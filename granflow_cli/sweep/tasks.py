@@ -13,7 +13,6 @@ import traceback
 
 import numpy as np
 
-from granflow_cli.glossary import NUMERICAL_PHI_NAMES
 from granflow_cli.model.status import MESSAGES, Status, is_usable
 
 
@@ -104,6 +103,36 @@ def encode_result_chunks(inputs, out):
     out.pop("u_normalized", None)
 
 
+def run_chain(work):
+    """The task function: each kind of ``work["members"]`` (``[(kind key, inputs), ...]``,
+    a host kind first, then the kinds that run inside it) solved in turn, each given the
+    host's result (``work["host"]`` when the host's result came from the cache): a host's
+    task function takes its inputs, an inside kind's ``(inputs, host_result)``.
+
+    Returns ``{kind key: result}``.
+    """
+    from .kinds import BY_KEY
+
+    results = {}
+    host = work.get("host")
+    for key, inputs in work["members"]:
+        kind = BY_KEY[key]
+        solve = globals()[kind.solve]
+        result = solve(inputs, host) if kind.inside else solve(inputs)
+        results[key] = result
+        if host is None:
+            host = result
+    return results
+
+
+def derive(name, source):
+    """An output derived from another by the writer: ``*_normalized`` = profile / its
+    value at the surface."""
+    if name.endswith("normalized"):
+        return normalized_profiles(source)
+    raise KeyError(name)
+
+
 def normalized_profiles(u):
     """u / u(1) of profiles ``u`` (n_points, n_y); NaN where u is NaN or u(1) = 0."""
     from granflow_cli.model.velocity import u_normalized
@@ -112,88 +141,110 @@ def normalized_profiles(u):
         return u_normalized(u)
 
 
-def failed_point_chunk(inputs, message):
-    """The result of a point chunk whose task raised: every point ``task_error``."""
+def failed_result(kind, inputs, message, n_y):
+    """The result of a task that raised: every entry ``task_error``, the rest fill values."""
+    from .kinds.base import fill_arrays
+
     n = inputs["stop"] - inputs["start"]
-    out = {"C": np.full(n, np.nan), "C_sensitivity": np.full(n, np.nan),
-           "ratio_limit": np.full(n, np.nan), "n_roots": np.zeros(n, dtype=np.int8),
-           "status": np.full(n, Status.TASK_ERROR, dtype=np.int8), "compute_time": 0.0}
-    if inputs["computes_u"]:
-        out["u"] = np.full((n, len(inputs["y"])), np.nan)
-        if inputs.get("computes_u_normalized"):
-            out["u_normalized"] = out["u"].copy()
+    out = fill_arrays(kind.outputs, n, n_y, kind.trailing)
+    out[kind.status][...] = Status.TASK_ERROR
+    if kind.status.replace("status", "message") in out:
+        out[kind.status.replace("status", "message")][...] = message
+    out["compute_time"] = 0.0
     out["error"] = message
     return out
 
 
-#: Per-theta results of a numerical-phi solve that are not scalars (the profile) or not
-#: numbers (the flag and the message).
-BVP_NON_SCALARS = ("phi_bvp", "bvp_status", "bvp_message")
-#: Scalar fields of a numerical-phi result, with their value when there is no solution:
-#: NaN, but 0 nodes and 0 s where no solve ran.  The names come from the glossary's
-#: numerical-phi section (plus the implied depth), the one list of them.
-BVP_SCALARS = {name: {"bvp_n_nodes": 0, "bvp_wall_time": 0.0}.get(name, np.nan)
-               for name in NUMERICAL_PHI_NAMES + ("depth",) if name not in BVP_NON_SCALARS}
 #: Results read from the :class:`~granflow_cli.bvp.PhiSolution` where its status is usable
 #: (NaN otherwise): result name -> solution field.
-_FROM_SOLUTION = {"phi_l2_error": "l2_error", "bvp_mass_error": "mass_error",
-                  "bvp_max_residual": "max_residual", "p_c_surface": "p_c_surface",
+_FROM_SOLUTION = {"phi_l2_error": "l2_error", "phi_bvp_mass_error": "mass_error",
+                  "phi_bvp_max_residual": "max_residual", "p_c_surface": "p_c_surface",
                   "p_c_surface_condition": "p_c_surface_condition",
                   "surface_layer": "surface_layer"}
 
 
-def solve_bvp_group(group):
-    """The numerical phi at each inclination of ``group`` (a list of bvp_inputs dicts).
+def solve_phi_entry(inputs):
+    """The numerical phi at one (theta, l*): the kind ``phi_bvp``'s task.
 
-    Returns a list of dicts: ``theta_index``, ``phi_bvp`` (n_y), the scalars of
-    :data:`BVP_SCALARS`, ``bvp_status`` (int), ``bvp_message`` (str).  A solver exception at
-    one inclination flags that inclination ``task_error`` with the error text; the others
-    are still solved.
+    Returns one-entry arrays of the glossary's numerical-phi outputs (``phi_bvp`` (1, n_y),
+    the scalars, ``phi_bvp_status``, ``phi_bvp_message``), ``depth``, and the dense
+    solution as ``dense_*`` arrays (:meth:`~granflow_cli.bvp.DensePhi.to_arrays`; empty
+    without a usable solve) for the kinds that run on this phi.  A solver exception flags
+    this entry ``task_error`` with the error text.
     """
+    from granflow_cli import glossary
     from granflow_cli.bvp import implied_depth, solve_phi
 
-    results = []
-    for inputs in group:
-        out = {"theta_index": inputs["theta_index"],
-               "phi_bvp": np.full(len(inputs["y"]), np.nan), **BVP_SCALARS}
-        try:
-            solution = solve_phi(inputs["phi_max"], inputs["phi_bar"], inputs["l_star"],
-                                 y=inputs["y"], mode=inputs["mode"],
-                                 alpha_star=inputs["alpha_star"], tol=inputs["tol"],
-                                 method=inputs["method"])
-        except Exception as error:  # one bad inclination must not sink the sweep
-            out["bvp_status"] = int(Status.TASK_ERROR)
-            out["bvp_message"] = _error_text(error)
-            out["error"] = out["bvp_message"]
-            results.append(out)
-            continue
-        status = int(solution.status)
-        out["bvp_status"] = status
-        message = solution.message or MESSAGES[Status(status)]
-        if solution.warnings:
-            message += "; warnings: " + "; ".join(str(w) for w in solution.warnings)
-        out["bvp_message"] = message
-        out["bvp_n_nodes"] = int(solution.n_nodes)
-        out["bvp_wall_time"] = float(solution.wall_time)
-        out["alpha_star"] = _float(solution.alpha_star)
-        if is_usable(status):
-            out["phi_bvp"] = np.asarray(solution.phi, dtype=np.float64)
-            for name, field in _FROM_SOLUTION.items():
-                out[name] = _float(getattr(solution, field))
-            if inputs["depth"] is not None:
-                d = inputs["depth"]
-                out["depth"] = float(implied_depth(solution.alpha_star, d["alpha"], d["rho_s"],
-                                                   d["g"], inputs["theta"]))
-        results.append(out)
-    return results
+    from .kinds.base import fill_arrays
+
+    started = time.perf_counter()
+    names = glossary.NUMERICAL_PHI_NAMES + ("depth",)
+    out = fill_arrays(names, 1, len(inputs["y"]), {"phi_bvp": ("y",)})
+    try:
+        solution = solve_phi(inputs["phi_max"], inputs["phi_bar"], inputs["l_star"],
+                             y=inputs["y"], mode=inputs["mode"],
+                             alpha_star=inputs["alpha_star"], tol=inputs["tol"],
+                             method=inputs["method"])
+    except Exception as error:  # one bad inclination must not sink the sweep
+        out["phi_bvp_status"][0] = Status.TASK_ERROR
+        out["phi_bvp_message"][0] = out["error"] = _error_text(error)
+        out["compute_time"] = time.perf_counter() - started
+        return out
+    status = int(solution.status)
+    out["phi_bvp_status"][0] = status
+    message = solution.message or MESSAGES[Status(status)]
+    if solution.warnings:
+        message += "; warnings: " + "; ".join(str(w) for w in solution.warnings)
+    out["phi_bvp_message"][0] = message
+    out["phi_bvp_n_nodes"][0] = int(solution.n_nodes)
+    out["phi_bvp_wall_time"][0] = float(solution.wall_time)
+    out["alpha_star"][0] = _float(solution.alpha_star)
+    if is_usable(status):
+        out["phi_bvp"][0] = np.asarray(solution.phi, dtype=np.float64)
+        for name, field in _FROM_SOLUTION.items():
+            out[name][0] = _float(getattr(solution, field))
+        if inputs["depth"] is not None:
+            d = inputs["depth"]
+            out["depth"][0] = float(implied_depth(solution.alpha_star, d["alpha"], d["rho_s"],
+                                                  d["g"], inputs["theta"]))
+        if solution.dense is not None:
+            for name, value in solution.dense.to_arrays().items():
+                out["dense_" + name] = np.asarray(value)
+    out["compute_time"] = float(solution.wall_time)
+    return out
 
 
-def failed_bvp_group(group, message):
-    """The results of a numerical-phi task that raised as a whole."""
-    return [{"theta_index": inputs["theta_index"],
-             "phi_bvp": np.full(len(inputs["y"]), np.nan), **BVP_SCALARS,
-             "bvp_status": int(Status.TASK_ERROR), "bvp_message": message, "error": message}
-            for inputs in group]
+def solve_full_velocity_chunk(inputs):
+    """The full model's velocity on phi (7) for a chunk of scene entries (kind
+    ``full_velocity``): :func:`granflow_cli.model.full_velocity.full_velocity_asymptotic`."""
+    from granflow_cli.model.full_velocity import full_velocity_sweep
+
+    started = time.perf_counter()
+    out = full_velocity_sweep(inputs["y_m"], inputs["eta"], inputs["status"], y=inputs["y"],
+                              gamma_s_prime=inputs["gamma_s_prime"],
+                              compare=inputs["compares"])
+    encode_result_chunks(inputs, out)
+    out["compute_time"] = time.perf_counter() - started
+    return out
+
+
+def solve_full_velocity_entry(inputs, host):
+    """The full model's velocity on the numerical phi of ``host`` (a ``phi_bvp`` result):
+    kind ``full_velocity_bvp``."""
+    from granflow_cli.bvp.velocity import full_velocity_bvp_entry
+
+    started = time.perf_counter()
+    out = full_velocity_bvp_entry(host, dense_phi(host), inputs)
+    out["compute_time"] = time.perf_counter() - started
+    return out
+
+
+def dense_phi(result):
+    """The :class:`~granflow_cli.bvp.DensePhi` a ``phi_bvp`` result carries, or None."""
+    from granflow_cli.bvp import DensePhi
+
+    arrays = {k[len("dense_"):]: v for k, v in result.items() if k.startswith("dense_")}
+    return DensePhi.from_arrays(arrays) if arrays else None
 
 
 def _float(value):

@@ -74,8 +74,9 @@ def test_the_merged_file_carries_the_timings_and_history_of_every_shard(tmp_path
 
 
 def test_a_shard_without_a_task_is_refused_before_anything_is_written(tmp_path):
-    with pytest.raises(UserError, match=r"shard 6 would compute nothing: this sweep has 5 "
-                       r"point chunks and 2 groups of numerical phi solves.*use N <= 5") as info:
+    with pytest.raises(UserError, match=r"shard 6 would compute nothing: this sweep has 2 "
+                       r"numerical phi solves and 5 "
+                       r"point chunks.*use N <= 5") as info:
         run_sweep(config_at(tmp_path, "p6.nc"), shard=(6, 6))
     assert str(info.value).startswith("--shard = '6/6': ")
     assert list(tmp_path.iterdir()) == []
@@ -94,8 +95,8 @@ def test_an_empty_shard_of_an_older_version_is_named_in_the_merged_file(tmp_path
         if k < 6:
             run_sweep(config, shard=(k, 6))
         else:  # what --shard 6/6 wrote before it was refused
-            plan = replace(make_plan(config, shard=(1, 6)), shard=(6, 6), own_chunks=(),
-                           own_bvp_groups=())
+            plan = make_plan(config, shard=(1, 6))
+            plan = replace(plan, shard=(6, 6), own={key: () for key in plan.own})
             stats = run_sweep(config, plan=plan)
             assert stats.n_tasks == 0
         parts.append(tmp_path / f"p{k}.nc")

@@ -20,7 +20,7 @@ def small_schema():
         coords={"theta": np.array([20.0, 25.0]), "eta": np.array([3.0, 7.3, 9.0]),
                 "ratio": np.array([-0.1, -1.0, -10.0, -100.0]), "y": np.linspace(0, 1, 5)},
         variables=(VariableSpec("phi", ("theta", "y")),
-                   VariableSpec("bvp_message", ("theta",), "str"),
+                   VariableSpec("phi_bvp_message", ("theta",), "str"),
                    VariableSpec("C", ("theta", "eta", "ratio")),
                    VariableSpec("u", ("theta", "eta", "ratio", "y")),
                    VariableSpec("status", ("theta", "eta", "ratio"), "i1", flags)),
@@ -31,7 +31,7 @@ def write_small(tmp_path, formats=("netcdf", "hdf5")):
     targets = [(f, tmp_path / ("r.nc" if f == "netcdf" else "r.h5")) for f in formats]
     writer = ResultWriter(targets, small_schema(), point_dims=("theta", "eta", "ratio"))
     writer.write("phi", np.arange(10.0).reshape(2, 5))
-    writer.write("bvp_message", np.array(["converged", "ü: no solution"], dtype=object))
+    writer.write("phi_bvp_message", np.array(["converged", "ü: no solution"], dtype=object))
     values = np.arange(24.0)
     # two "chunks" that split rows: [0, 7) and [7, 24)
     for start, stop in ((7, 24), (0, 7)):
@@ -56,7 +56,7 @@ def test_netcdf_and_hdf5_open_to_identical_datasets(tmp_path):
         assert a.status.attrs["flag_meanings"].split()[2] == "no_compressible_solution"
         assert "units" not in a.status.attrs  # CF: flags have no units
         assert a.theta.attrs["units"] == "degree" and a.C.attrs["long_name"]
-        assert list(a.bvp_message.values) == ["converged", "ü: no solution"]
+        assert list(a.phi_bvp_message.values) == ["converged", "ü: no solution"]
         assert a.attrs["run_wall_time"] == 1.5 and a.attrs["Conventions"] == "CF-1.10"
         assert a.C.encoding["zlib"] and a.C.encoding["shuffle"]
 

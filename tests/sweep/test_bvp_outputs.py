@@ -7,12 +7,11 @@ import xarray as xr
 
 from granflow_cli import glossary
 from granflow_cli.bvp import solve_phi
-from granflow_cli.io import merge
 from granflow_cli.io.cache import ChunkCache, cache_dir_for
 from granflow_cli.model import closures
 from granflow_cli.model.status import Status
-from granflow_cli.sweep import config as config_module
-from granflow_cli.sweep import execute, tasks
+from granflow_cli.sweep import tasks
+from granflow_cli.sweep.kinds import kind
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import run_sweep
 from granflow_cli.sweep.plan import make_plan
@@ -78,7 +77,7 @@ def test_regular_mode_equals_solve_phi_and_no_solution_is_nan(tmp_path):
     reference = direct(25.0)
     assert reference.status == Status.VALID
     at = ds.sel(theta=25.0)
-    assert int(at.bvp_status) == Status.VALID
+    assert int(at.phi_bvp_status) == Status.VALID
     assert float(at.p_c_surface) == reference.p_c_surface  # the surface-condition residual
     assert abs(reference.p_c_surface) < 1e-20
     assert float(at.surface_layer) == reference.surface_layer
@@ -86,7 +85,7 @@ def test_regular_mode_equals_solve_phi_and_no_solution_is_nan(tmp_path):
     assert np.isnan(float(at.p_c_surface_condition))  # regular mode: NaN by definition
     assert np.isnan(reference.p_c_surface_condition)
     # theta 15: no compressible solution, nothing solved
-    assert int(ds.bvp_status.sel(theta=15.0)) == Status.NO_COMPRESSIBLE_SOLUTION
+    assert int(ds.phi_bvp_status.sel(theta=15.0)) == Status.NO_COMPRESSIBLE_SOLUTION
     for name in NEW:
         assert np.isnan(float(ds[name].sel(theta=15.0))), name
 
@@ -96,7 +95,7 @@ def test_fixed_alpha_above_and_below_the_threshold_equals_solve_phi(tmp_path):
     assert above.alpha_star_threshold < 5e-9 < below.alpha_star_threshold
     assert above.status == Status.VALID and below.status == Status.BVP_BELOW_THRESHOLD
     _, ds = run(tmp_path, FIXED)
-    assert ds.bvp_status.values.tolist() == [Status.VALID, Status.BVP_BELOW_THRESHOLD]
+    assert ds.phi_bvp_status.values.tolist() == [Status.VALID, Status.BVP_BELOW_THRESHOLD]
     at = ds.sel(theta=25.0)
     assert float(at.p_c_surface) == above.p_c_surface and above.p_c_surface > 0.1
     assert float(at.p_c_surface_condition) == above.p_c_surface_condition
@@ -106,10 +105,10 @@ def test_fixed_alpha_above_and_below_the_threshold_equals_solve_phi(tmp_path):
     np.testing.assert_array_equal(at.phi_bvp.values, above.phi)
     # below the threshold: flagged, no numbers, the message gives alpha*_c
     at = ds.sel(theta=30.0)
-    for name in NEW + ("phi_l2_error", "bvp_mass_error"):
+    for name in NEW + ("phi_l2_error", "phi_bvp_mass_error"):
         assert np.isnan(float(at[name])), name
     assert np.isnan(at.phi_bvp.values).all()
-    assert "threshold" in str(at.bvp_message.values)
+    assert "threshold" in str(at.phi_bvp_message.values)
 
 
 def test_a_resume_writes_the_same_values_and_an_older_cache_entry_is_solved_again(tmp_path):
@@ -120,11 +119,11 @@ def test_a_resume_writes_the_same_values_and_an_older_cache_entry_is_solved_agai
     xr.testing.assert_identical(data_of(tmp_path / "out.nc"), first)
     # an entry written before p_c_surface existed is solved again, not a KeyError
     cache = ChunkCache(cache_dir_for(tmp_path / "out.nc"))
-    path = [p for p in cache.entries() if p.name.startswith("bvp-")][0]
-    key = path.stem[len("bvp-"):]
-    arrays, texts = cache.load("bvp", key)
+    path = [p for p in cache.entries() if p.name.startswith("phi_bvp-")][0]
+    key = path.stem[len("phi_bvp-"):]
+    arrays, texts = cache.load("phi_bvp", key)
     del arrays["p_c_surface"]
-    cache.save("bvp", key, arrays, texts=texts)
+    cache.save("phi_bvp", key, arrays, texts=texts)
     stats, again = run(tmp_path, FIXED, overwrite=True)
     assert stats.tasks_computed == 1 and stats.tasks_from_cache == 1
     for name in NEW:
@@ -133,20 +132,19 @@ def test_a_resume_writes_the_same_values_and_an_older_cache_entry_is_solved_agai
 
 def test_a_failed_solve_has_nan_outputs():
     plan = make_plan(parse_config(FIXED))
-    inputs = [{"theta_index": 0, "y": plan.y}]
-    (one,) = tasks.failed_bvp_group(inputs, "RuntimeError: x")
-    assert one["bvp_status"] == Status.TASK_ERROR
+    one = tasks.failed_result(kind("phi_bvp"), {"start": 0, "stop": 1}, "RuntimeError: x",
+                              len(plan.y))
+    assert one["phi_bvp_status"][0] == Status.TASK_ERROR
+    assert one["phi_bvp_message"][0] == "RuntimeError: x"
     for name in NEW:
-        assert np.isnan(one[name])
+        assert np.isnan(one[name][0])
 
 
 def test_every_module_derives_its_bvp_names_from_the_glossary():
     names = glossary.NUMERICAL_PHI_NAMES
     assert set(NEW) <= set(names)
-    assert config_module.BVP_VARIABLES == names
-    assert execute.BVP_RESULT_NAMES == names + ("depth",)
-    assert set(tasks.BVP_SCALARS) | set(tasks.BVP_NON_SCALARS) == set(execute.BVP_RESULT_NAMES)
-    assert merge._BVP_NAMES == set(execute.BVP_RESULT_NAMES)
+    assert kind("phi_bvp").outputs == names + ("depth",)
+    assert all(glossary.status_of(name) == "phi_bvp_status" for name in names)  # merge
     plan = make_plan(parse_config(REGULAR))
     assert {spec.name: spec.dims for spec in plan.schema.variables
             if spec.name in NEW} == {name: ("theta",) for name in NEW}

@@ -59,13 +59,13 @@ def test_numerical_phi_equals_solve_phi_and_theta_15_is_flagged(tmp_path):
         np.testing.assert_array_equal(ds.phi_bvp.sel(theta=25.0).values, direct.phi)
         assert float(ds.alpha_star.sel(theta=25.0)) == direct.alpha_star
         assert float(ds.phi_l2_error.sel(theta=25.0)) == direct.l2_error
-        assert int(ds.bvp_n_nodes.sel(theta=25.0)) == direct.n_nodes
+        assert int(ds.phi_bvp_n_nodes.sel(theta=25.0)) == direct.n_nodes
         assert float(ds.depth.sel(theta=25.0)) == implied_depth(direct.alpha_star, 50.0,
                                                                 2500.0, 9.81, 25.0)
-        assert ds.bvp_status.values.tolist() == [Status.NO_COMPRESSIBLE_SOLUTION, Status.VALID]
+        assert ds.phi_bvp_status.values.tolist() == [Status.NO_COMPRESSIBLE_SOLUTION, Status.VALID]
         assert np.isnan(ds.phi_bvp.sel(theta=15.0).values).all()
-        assert int(ds.bvp_n_nodes.sel(theta=15.0)) == 0
-        assert "phi_bar >= phi_max" in str(ds.bvp_message.values[0])
+        assert int(ds.phi_bvp_n_nodes.sel(theta=15.0)) == 0
+        assert "phi_bar >= phi_max" in str(ds.phi_bvp_message.values[0])
 
 
 def test_a_raising_task_becomes_task_error_points(tmp_path, monkeypatch):
@@ -244,7 +244,7 @@ def test_sigint_during_a_netcdf_write_that_swallows_it_still_interrupts(tmp_path
     from granflow_cli.io import writer as writer_module
 
     (tmp_path / "out.nc").write_bytes(b"previous")
-    real = writer_module.ResultWriter.write_points
+    real = writer_module.ResultWriter.write_range
 
     def write_points(self, name, start, stop, data):
         if name == "C" and start == 10:
@@ -254,14 +254,14 @@ def test_sigint_during_a_netcdf_write_that_swallows_it_still_interrupts(tmp_path
                 pass  # lost in netCDF4, as measured with netCDF4 1.7.5
         return real(self, name, start, stop, data)
 
-    monkeypatch.setattr(writer_module.ResultWriter, "write_points", write_points)
+    monkeypatch.setattr(writer_module.ResultWriter, "write_range", write_points)
     with pytest.raises(SweepInterrupted, match="rerun the same command"):
         run_sweep(config_at(tmp_path, POINTS), overwrite=True)
     assert (tmp_path / "out.nc").read_bytes() == b"previous"
     assert not (tmp_path / ".out.nc.partial").exists()
     # the third chunk was cached before its write: the rerun computes the last two only
     assert len(list((tmp_path / "out.nc.cache").glob("points-*.nc"))) == 3
-    monkeypatch.setattr(writer_module.ResultWriter, "write_points", real)
+    monkeypatch.setattr(writer_module.ResultWriter, "write_range", real)
     stats = run_sweep(config_at(tmp_path, POINTS), overwrite=True)
     assert stats.tasks_from_cache == 3 and stats.tasks_computed == 2
 
@@ -289,7 +289,7 @@ def test_profiles_compressed_in_the_tasks_read_back_as_computed(tmp_path, schedu
     the tasks computed, uncompressed, exactly."""
     import h5py
 
-    from granflow_cli.sweep.plan import make_plan, point_chunk_inputs
+    from granflow_cli.sweep.plan import make_plan, unit_inputs
 
     config = config_at(tmp_path, EDGE.replace("SCHEDULER", scheduler))
     plan = make_plan(config)
@@ -308,7 +308,7 @@ def test_profiles_compressed_in_the_tasks_read_back_as_computed(tmp_path, schedu
 
     expected = {"u": [], "u_normalized": []}
     for index in range(len(plan.chunks)):
-        out = tasks.solve_point_chunk(point_chunk_inputs(plan, index))
+        out = tasks.solve_point_chunk(unit_inputs(plan, "points", index))
         for name in expected:
             expected[name].append(out[name])
     shape = plan.point_shape + (201,)

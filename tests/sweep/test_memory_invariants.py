@@ -13,7 +13,7 @@ from granflow_cli.io import writer as writer_module
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import DaskExecutor, output_targets, run_sweep
 from granflow_cli.sweep.plan import (MAX_CHUNK_BYTES, MAX_CHUNK_POINTS, make_plan,
-                                     point_chunk_inputs)
+                                     unit_inputs)
 
 
 def sweep_text(n_theta, n_eta=100, n_ratio=100, n_y=201):
@@ -73,7 +73,7 @@ def test_the_plan_of_1e8_points_holds_no_per_point_arrays():
     tracemalloc.start()
     try:
         plan = make_plan(config)
-        inputs = point_chunk_inputs(plan, len(plan.chunks) - 1)  # built on demand, one chunk
+        inputs = unit_inputs(plan, "points", len(plan.chunks) - 1)  # built on demand, one chunk
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()

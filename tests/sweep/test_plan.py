@@ -5,9 +5,23 @@ import pytest
 
 from granflow_cli.model.status import Status
 from granflow_cli.sweep.config import parse_config
-from granflow_cli.sweep.plan import (MAX_CHUNK_POINTS, auto_chunk_size, bvp_inputs, bvp_key,
-                                     make_plan, parse_shard, point_chunk_inputs,
-                                     point_chunk_key)
+from granflow_cli.sweep.kinds import kind
+from granflow_cli.sweep.plan import (MAX_CHUNK_POINTS, auto_chunk_size, make_plan, parse_shard,
+                                     unit_inputs, unit_key)
+
+
+def point_chunk_inputs(plan, index):
+    return unit_inputs(plan, "points", index)
+
+
+def point_chunk_key(inputs):
+    return unit_key(kind("points"), inputs)
+
+
+def bvp_key_at(plan, theta_index):
+    """Cache key of the numerical phi solve at one inclination (no l axis)."""
+    index = [start for start, _ in plan.ranges["phi_bvp"]].index(theta_index)
+    return unit_key(kind("phi_bvp"), unit_inputs(plan, "phi_bvp", index))
 
 THETA = """
 [sweep]
@@ -25,7 +39,7 @@ def test_phi_solves_are_one_per_distinct_theta_never_per_grid_point():
     assert plan.n_theta_closures == 4
     # theta 15 has no compressible solution (phi_bar >= phi_max): not solved at all
     assert plan.bvp_indices == (1, 2, 3)
-    assert sorted(i for g in plan.bvp_groups for i in g) == [1, 2, 3]
+    assert plan.ranges["phi_bvp"] == ((1, 2), (2, 3), (3, 4))  # one task per solve
     # C per (y_m, eta, ratio) with a valid y_m: 3 valid thetas x 3 eta x 7 ratios
     assert plan.n_c_solves == 3 * 3 * 7
 
@@ -65,7 +79,7 @@ def test_only_requested_variables_are_planned():
     phi_only = make_plan(parse_config('[sweep]\ntheta = [20.0, 25.0]\n[phi_bvp]\n'
                                       '[output]\nvariables = ["phi_bvp"]\n'))
     assert phi_only.n_points == 0 and phi_only.chunks == () and phi_only.n_bvp_solves == 2
-    assert [v.name for v in phi_only.schema.variables] == ["phi_bvp", "bvp_status"]
+    assert [v.name for v in phi_only.schema.variables] == ["phi_bvp", "phi_bvp_status"]
 
 
 def test_y_m_axis_plans_no_closures():
@@ -105,8 +119,8 @@ def test_shards_are_disjoint_and_complete():
     parts = [make_plan(config, shard=(k, 3)) for k in (1, 2, 3)]
     chunks = sorted(i for p in parts for i in p.own_chunks)
     assert chunks == list(full.own_chunks)
-    groups = [g for p in parts for g in p.own_bvp_groups]
-    assert sorted(groups) == sorted(full.bvp_groups)
+    solves = [i for p in parts for i in p.own["phi_bvp"]]
+    assert sorted(solves) == list(full.own["phi_bvp"])
     assert parse_shard("2/3") == (2, 3)
     for bad in ("0/3", "4/3", "a/b", "3"):
         with pytest.raises(ValueError):
@@ -129,9 +143,9 @@ def test_cache_keys_change_only_with_the_inputs():
     # the numerical phi key depends on its settings, not on the C/u part
     bvp = make_plan(parse_config(THETA + "[phi_bvp]\n"))
     tighter = make_plan(parse_config(THETA + "[phi_bvp]\ntol = 1e-8\n"))
-    assert bvp_key(bvp_inputs(bvp, 2)) != bvp_key(bvp_inputs(tighter, 2))
+    assert bvp_key_at(bvp, 2) != bvp_key_at(tighter, 2)
     other_ratio = make_plan(parse_config(THETA.replace("-100.0", "-50.0") + "[phi_bvp]\n"))
-    assert bvp_key(bvp_inputs(bvp, 2)) == bvp_key(bvp_inputs(other_ratio, 2))
+    assert bvp_key_at(bvp, 2) == bvp_key_at(other_ratio, 2)
 
 
 def _chunks_touched(start, stop, point_shape, chunk):
@@ -184,9 +198,9 @@ def test_flag_variables_have_flag_attributes_and_no_units():
     plan = make_plan(parse_config(THETA + "[phi_bvp]\n"))
     attrs = {spec.name: spec.all_attrs() for spec in plan.schema.variables}
     flags = {name for name, a in attrs.items() if "flag_values" in a}
-    assert flags == {"closure_status", "bvp_status", "status"}
+    assert flags == {"closure_status", "phi_bvp_status", "status"}
     for name in flags:
         assert "units" not in attrs[name] and attrs[name]["flag_meanings"], name
     for name in ("phi", "phi_bvp", "C", "u", "p_c_surface"):
         assert attrs[name]["units"] == "1", name
-    assert attrs["bvp_wall_time"]["units"] == "s"
+    assert attrs["phi_bvp_wall_time"]["units"] == "s"

@@ -1,0 +1,202 @@
+"""Where tasks run: in this process, or on a dask cluster (local, existing, or batch jobs).
+
+Every executor yields results as they complete with a bounded number in flight, so the
+memory of a run does not grow with the sweep.
+"""
+
+import logging
+import os
+import time
+from contextlib import contextmanager
+
+from .tasks import _error_text
+
+#: ``distributed.scheduler.allowed-failures`` of the clusters started here: a task is
+#: given up (KilledWorker -> task_error points) after its worker died this many times + 1.
+#: Three is dask's default: a crash of the machine's worker is retried, a task that kills
+#: every worker it runs on (memory) is not retried for ever.
+ALLOWED_FAILURES = 3
+
+
+class SynchronousExecutor:
+    """Runs each task in this process, in order: for debugging and tracebacks."""
+
+    slots = 1
+
+    def results(self, items):
+        """Yield ``(tag, result, error_text)`` for ``items`` of ``(tag, function, arg)``."""
+        for tag, function, arg in items:
+            try:
+                yield tag, function(arg), None
+            except Exception as error:
+                yield tag, None, _error_text(error)
+
+    def close(self):
+        pass
+
+
+class DaskExecutor:
+    """A :class:`distributed.Client` streaming results with ``as_completed``."""
+
+    def __init__(self, client, cluster=None, window=None):
+        self.client = client
+        self.cluster = cluster
+        try:
+            self.slots = max(1, sum(client.nthreads().values()))
+        except Exception:  # a batch cluster may have no worker yet
+            self.slots = 1
+        # Enough in flight to keep every thread busy while the main process writes; few
+        # enough that results waiting to be written stay a bounded amount of memory.
+        self.window = window or max(4, 2 * self.slots)
+
+    def results(self, items):
+        from distributed import as_completed
+
+        items = iter(items)
+        pending = {}
+        completed = as_completed()
+
+        def submit_next():
+            try:
+                tag, function, arg = next(items)
+            except StopIteration:
+                return False
+            future = self.client.submit(function, arg, pure=False, key=f"{getattr(tag, 'kind', 'task')}-{getattr(tag, 'index', 0)}-"
+                                        f"{os.getpid()}-{time.monotonic_ns()}")
+            pending[future.key] = tag
+            completed.add(future)
+            return True
+
+        for _ in range(self.window):
+            if not submit_next():
+                break
+        for future in completed:
+            tag = pending.pop(future.key)
+            try:
+                # A task that raised re-raises here; one whose workers all died raises
+                # KilledWorker; a cancelled one CancelledError: each flags its points.
+                result = future.result()
+            except Exception as error:
+                yield tag, None, " ".join(f"{type(error).__name__}: {error}".split())
+            else:
+                yield tag, result, None
+            future.release()
+            del future
+            result = None
+            submit_next()
+
+    def close(self):
+        try:
+            self.client.close(timeout=5)
+        finally:
+            if self.cluster is not None:
+                self.cluster.close(timeout=5)
+
+
+def default_workers():
+    """One worker (process or thread) per core available to this process."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def make_cluster(compute):
+    """The dask cluster object for ``compute`` (not yet scaled, nothing submitted).
+
+    ``threads``/``processes``: a LocalCluster on 127.0.0.1 without dashboard.
+    ``slurm``/``pbs``: a dask-jobqueue cluster configured from [compute]: ``cores`` and
+    ``memory`` per job, ``walltime``, ``queue``, ``account``, and ``workers`` worker
+    processes per job; the caller scales it to ``jobs`` jobs.
+    """
+    workers = compute.workers or default_workers()
+    if compute.scheduler in ("threads", "processes"):
+        import dask
+        from distributed import LocalCluster
+
+        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+            if compute.scheduler == "threads":  # one in-process worker (inproc://)
+                return LocalCluster(n_workers=1, threads_per_worker=workers, processes=False,
+                                    dashboard_address=":0", silence_logs=logging.ERROR)
+            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                host="127.0.0.1", dashboard_address=":0",
+                                silence_logs=logging.ERROR)
+    if compute.scheduler in ("slurm", "pbs"):
+        if compute.scheduler == "slurm":
+            from dask_jobqueue import SLURMCluster as Cluster
+        else:
+            from dask_jobqueue import PBSCluster as Cluster
+        cores = compute.cores or workers
+        kwargs = {"cores": cores, "memory": compute.memory or f"{2 * cores}GB",
+                  "processes": compute.workers or 1}
+        for key in ("walltime", "queue", "account"):
+            if getattr(compute, key) is not None:
+                kwargs[key] = getattr(compute, key)
+        return Cluster(**kwargs)
+    raise ValueError(f"no cluster for scheduler {compute.scheduler!r}")
+
+
+def _require_submit_command(scheduler):
+    """Refuse a batch scheduler whose submit command is missing, before any job is made.
+
+    dask-jobqueue would otherwise retry the submission forever, logging tracebacks.
+    """
+    import shutil
+
+    from .config import ConfigError
+
+    submit = {"slurm": "sbatch", "pbs": "qsub"}[scheduler]
+    if shutil.which(submit) is None:
+        raise ConfigError("compute.scheduler", scheduler,
+                          f"needs {submit} on PATH: run on the cluster's login node, or "
+                          "choose threads or processes")
+
+
+def runs_in_process(compute, n_tasks=None):
+    """Whether the tasks run in this process, one by one, rather than on ``compute.scheduler``.
+
+    ``synchronous`` asked for, or the default scheduler (not given) and at most one task
+    (``n_tasks``: point chunks plus groups of numerical phi solves): a cluster's start-up
+    (seconds) would cost more than it can save.
+    """
+    return compute.scheduler == "synchronous" or (
+        not compute.scheduler_given and n_tasks is not None and n_tasks <= 1)
+
+
+@contextmanager
+def executor_for(compute, n_tasks=None):
+    """The executor of ``compute.scheduler`` (see :func:`runs_in_process`), closed (cluster
+    included) on exit."""
+    if runs_in_process(compute, n_tasks):
+        executor = SynchronousExecutor()
+    else:
+        from distributed import Client
+
+        if compute.scheduler == "distributed":
+            from .config import ConfigError
+
+            try:
+                client = Client(compute.address, timeout="20s")
+            except (OSError, TimeoutError) as error:
+                raise ConfigError("compute.address", compute.address,
+                                  f"no dask scheduler answered ({type(error).__name__}); "
+                                  "check the address and that the scheduler is running") from None
+            executor = DaskExecutor(client)
+        else:
+            if compute.scheduler in ("slurm", "pbs"):
+                _require_submit_command(compute.scheduler)
+            cluster = make_cluster(compute)
+            if compute.scheduler in ("slurm", "pbs"):
+                cluster.scale(jobs=compute.jobs)
+            try:
+                client = Client(cluster)
+            except BaseException:
+                cluster.close()
+                raise
+            executor = DaskExecutor(client, cluster)
+    try:
+        yield executor
+    finally:
+        executor.close()
+
+

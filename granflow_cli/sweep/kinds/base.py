@@ -1,0 +1,125 @@
+"""What a solve kind declares, and the unit of work the run loop hands to dask.
+
+A *kind* is one kind of solve of a sweep (the numerical phi, the points' C and u, ...).
+It declares, in one module of this package:
+
+* ``key`` (the cache-entry prefix, the error table's ``task_error_kind``) and ``noun``,
+  what one task of it is called in messages ("numerical phi solve");
+* ``section``: its outputs, rows of :mod:`granflow_cli.glossary` (which give their dtype,
+  fill value and whether they are CF flags); ``status``: the flag variable among them;
+  ``trailing``: the outputs with a dim after the index (profiles over ``y``);
+* ``inside``: the kind on the same index whose task runs this one as well, handing on its
+  result (the dense phi); ``needs``: kinds on another index whose results build this
+  kind's inputs (``shared`` names what a kind hands on that way);
+* ``code``: the modules whose source its numbers depend on (part of every cache key);
+* methods: :meth:`Kind.available` (which outputs a config can ask for), :meth:`Kind.dims`,
+  :meth:`Kind.ranges` (how it batches), :meth:`Kind.cost`, :meth:`Kind.inputs`,
+  :attr:`Kind.solve` (the name of its task function), :meth:`Kind.initial` (what
+  entries that no task solves hold) and :meth:`Kind.attrs`.
+
+Units are flat ranges ``[start, stop)`` of the C-order flattening of the kind's dims: the
+plan, the run loop, the cache, the writer and the merge treat every kind alike.  Nothing
+here runs a solver or touches a file.
+"""
+
+import numpy as np
+
+from granflow_cli import glossary
+
+
+class Kind:
+    """Base of the solve kinds (see the module docstring)."""
+
+    key = ""
+    noun = "task"
+    noun_plural = None
+    section = ()
+    status = ""
+    trailing = {}
+    inside = None
+    needs = ()
+    shared = ()
+    #: outputs the writer derives from others (u / u(1)): not cached
+    derived = {}
+    code = ()
+    #: True: the kind's index is small (per theta, per (theta, l)): its initial values are
+    #: written over the whole index at once; False: range by range (the points).
+    small = True
+    #: name of its task function in :mod:`granflow_cli.sweep.tasks`, ``f(inputs, host)``
+    #: (looked up when the task runs, so that a worker imports it by name)
+    solve = ""
+
+    # -- what a config can ask of it ------------------------------------------------------
+    @property
+    def outputs(self):
+        return tuple(row.name for row in self.section)
+
+    def available(self, config):
+        """The outputs ``config`` makes available (before ``output.variables`` selects)."""
+        return ()
+
+    def wanted(self, config):
+        """The outputs this run writes."""
+        return tuple(name for name in self.outputs if config.wants(name))
+
+    def enabled(self, config):
+        return bool(self.wanted(config))
+
+    def computes(self, config, name):
+        """Whether the task computes ``name`` (wanted, or needed by a wanted output)."""
+        if config.wants(name):
+            return True
+        return any(source == name and config.wants(out) for out, source in self.derived.items())
+
+    def needs_of(self, config):
+        """The kinds (on another index) whose results this kind's inputs need."""
+        return self.needs
+
+    # -- batching -------------------------------------------------------------------------
+    def dims(self, plan):
+        raise NotImplementedError(type(self).__name__)
+
+    def ranges(self, plan):
+        """``(ranges, storage)``: the flat ranges the tasks solve (entries outside them
+        take :meth:`initial`; None: no task, all is :meth:`initial`), and the storage
+        chunk shape over the index that they tile (None: the writer's default)."""
+        raise NotImplementedError(type(self).__name__)
+
+    def cost(self, plan, start, stop):
+        """Estimated run time of a range [s], to submit the most expensive first."""
+        return 0.0
+
+    def inputs(self, plan, start, stop, upstream):
+        """The picklable argument of :attr:`solve` for one range."""
+        raise NotImplementedError(type(self).__name__)
+
+    def initial(self, plan):
+        """``{name: array over the index}`` for entries no task of this run solves (small
+        kinds), statuses included; None: nothing beyond the file's fill values."""
+        return None
+
+    def attrs(self, config):
+        return {}
+
+    def theta_of(self, plan, start):
+        """The inclination of the entry ``start`` (the error table), NaN if none."""
+        return np.nan
+
+
+def fill_arrays(names, n, n_y, trailing):
+    """``{name: array}`` of ``n`` unsolved entries: each output's glossary fill value."""
+    out = {}
+    for name in names:
+        row = glossary.entry(name)
+        shape = (n,) + (n_y,) * len(trailing.get(name, ()))
+        dtype = object if row.dtype == "str" else np.dtype(_NUMPY[row.dtype])
+        out[name] = np.full(shape, row.fill, dtype=dtype)
+    return out
+
+
+_NUMPY = {"f8": np.float64, "i1": np.int8, "i4": np.int32, "i8": np.int64}
+
+
+def numpy_dtype(code):
+    """The numpy dtype of a glossary dtype code."""
+    return object if code == "str" else np.dtype(_NUMPY[code])

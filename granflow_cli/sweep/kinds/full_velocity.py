@@ -1,0 +1,147 @@
+"""Solve kinds of the full model's velocity (4b): on phi (7) and on the numerical phi.
+
+* ``full_velocity``: per scene entry ``(theta|y_m, eta)``, the closed form on the
+  asymptotic phi (7), and (12) at the ratio it implies (vectorised, in chunks);
+* ``full_velocity_bvp``: per (theta, l*), on the numerical phi, inside the phi solve's
+  task (it needs the dense phi), and (12) at ``eta_bvp`` and the implied ratio.
+"""
+
+import numpy as np
+
+from granflow_cli import glossary
+
+from .base import Kind
+from .scene import scene_entries
+
+
+def _model(config):
+    return getattr(config.velocity, "model", "asymptotic")
+
+
+class FullVelocityBvp(Kind):
+    key = "full_velocity_bvp"
+    noun = "full-velocity solve"
+    section = glossary.FULL_VELOCITY_BVP
+    status = "velocity_status_bvp"
+    trailing = {"u_full_bvp": ("y",), "u_full_bvp_normalized": ("y",)}
+    derived = {"u_full_bvp_normalized": "u_full_bvp"}
+    inside = "phi_bvp"
+    shared = ("eta_bvp",)
+    code = ("granflow_cli.bvp", "granflow_cli.model", "granflow_cli.sweep.tasks")
+    solve = "solve_full_velocity_entry"  #: granflow_cli.sweep.tasks.solve_full_velocity_entry
+
+    def available(self, config):
+        if not config.has_theta or config.phi_bvp is None or config.material is None or \
+                config.material.mu_s is None:
+            return ()
+        if _model(config) in ("full", "both") or getattr(config, "eta_bvp", False):
+            return self.outputs
+        return ()
+
+    def wanted(self, config):
+        available = self.available(config)
+        return tuple(n for n in self.outputs if n in available and config.wants(n))
+
+    def enabled(self, config):
+        return bool(self.wanted(config)) or getattr(config, "eta_bvp", False) and \
+            bool(self.available(config))
+
+    def dims(self, plan):
+        return plan.spaces["phi_bvp"][0]
+
+    def ranges(self, plan):
+        return None, None  # inside the phi solve's tasks
+
+    def inputs(self, plan, start, stop, upstream):
+        from .phi_bvp import PhiBvp
+
+        config = plan.config
+        i_theta, l_star = PhiBvp()._entry(plan, start)
+        return {
+            "start": start, "stop": stop,
+            "theta": float(plan.first.values[i_theta]),
+            "phi_max": float(plan.first.phi_max[i_theta]),
+            "phi_bar": float(plan.first.phi_bar[i_theta]),
+            "y_m": float(plan.first.y_m[i_theta]),
+            "mu_s": float(config.material.mu_s), "l_star": l_star,
+            "y": plan.y,
+            "gamma_s_prime": _gamma_s_prime(config),
+            "compares": any(config.wants(n) for n in ("u_l2_error_bvp", "C_at_ratio_full_bvp")),
+        }
+
+    def initial(self, plan):
+        from .phi_bvp import PhiBvp
+
+        status = PhiBvp().initial_status(plan)
+        wanted = self.wanted(plan.config)
+        return {self.status: status} if self.status in wanted else {}
+
+    def theta_of(self, plan, start):
+        from .phi_bvp import PhiBvp
+
+        return PhiBvp().theta_of(plan, start)
+
+    def attrs(self, config):
+        return {"full_velocity_bvp_solver": (
+            "granflow_cli.bvp.velocity.solve_full_velocity: (4b) on the numerical phi "
+            "(docs/model.md, the full model's velocity)")}
+
+
+class FullVelocity(Kind):
+    key = "full_velocity"
+    noun = "full-velocity chunk"
+    section = glossary.FULL_VELOCITY
+    status = "velocity_status"
+    trailing = {"u_full": ("y",), "u_full_normalized": ("y",)}
+    derived = {"u_full_normalized": "u_full"}
+    code = ("granflow_cli.model", "granflow_cli.sweep.tasks")
+    small = False
+    solve = "solve_full_velocity_chunk"  #: granflow_cli.sweep.tasks.solve_full_velocity_chunk
+
+    def available(self, config):
+        return self.outputs if _model(config) in ("full", "both") else ()
+
+    def wanted(self, config):
+        available = self.available(config)
+        return tuple(n for n in self.outputs if n in available and config.wants(n))
+
+    def needs_of(self, config):
+        from ..plan import scene
+
+        return ("full_velocity_bvp",) if scene(config)[1] == "bvp" else ()
+
+    def dims(self, plan):
+        from ..plan import scene
+
+        return scene(plan.config)[0]
+
+    def ranges(self, plan):
+        from ..plan import point_layout
+
+        shape = plan.spaces[self.key][1]
+        n = int(np.prod(shape))
+        if not n:
+            return (), None
+        size, storage = point_layout(shape, len(plan.y), True)
+        size = min(size, 256)  # each entry is a solve with its own quadrature
+        return tuple((s, min(s + size, n)) for s in range(0, n, size)), None
+
+    def cost(self, plan, start, stop):
+        return 3e-4 * (stop - start)
+
+    def inputs(self, plan, start, stop, upstream):
+        y_m, eta, status = scene_entries(plan, np.arange(start, stop), upstream)
+        config = plan.config
+        return {"start": start, "stop": stop, "y_m": y_m, "eta": eta, "status": status,
+                "y": plan.y, "gamma_s_prime": _gamma_s_prime(config),
+                "compares": any(config.wants(n) for n in ("u_l2_error", "C_at_ratio_full"))}
+
+    def attrs(self, config):
+        return {"full_velocity_solver": (
+            "granflow_cli.model.full_velocity: (4b) on the asymptotic phi (7), closed form "
+            "in Bessel J of order +-1/7 (docs/model.md)")}
+
+
+def _gamma_s_prime(config):
+    v = config.velocity
+    return -1.0 if v.gamma_s_prime is None else float(v.gamma_s_prime)

@@ -1,0 +1,130 @@
+"""Solve kind ``phi_bvp``: the numerical phi of (4a)+(1b)+(2), one solve per (theta, l*).
+
+Only inclinations with a compressible solution are solved (the others carry the closure
+regime as their flag).  The task returns the dense solution too (``dense_*`` arrays), so
+that the full velocity on this phi can run in the same task, or later from the cache.
+"""
+
+import math
+
+import numpy as np
+
+from granflow_cli import glossary
+from granflow_cli.model import closures
+from granflow_cli.model.status import MESSAGES, Status
+
+from .base import Kind
+
+
+class PhiBvp(Kind):
+    key = "phi_bvp"
+    noun = "numerical phi solve"
+    section = glossary.NUMERICAL_PHI
+    status = "phi_bvp_status"
+    trailing = {"phi_bvp": ("y",)}
+    code = ("granflow_cli.bvp", "granflow_cli.model.closures", "granflow_cli.model.phi",
+            "granflow_cli.model.status", "granflow_cli.sweep.tasks")
+    solve = "solve_phi_entry"  #: granflow_cli.sweep.tasks.solve_phi_entry
+
+    def available(self, config):
+        if not config.has_theta or config.phi_bvp is None:
+            return ()
+        names = list(glossary.NUMERICAL_PHI_NAMES)
+        if config.material is not None and config.material.gives_depth:
+            names.append("depth")
+        return tuple(names)
+
+    def wanted(self, config):
+        available = self.available(config)
+        return tuple(n for n in self.outputs if n in available and config.wants(n))
+
+    def enabled(self, config):
+        from . import BY_KEY
+
+        return bool(self.wanted(config)) or BY_KEY["full_velocity_bvp"].enabled(config)
+
+    def dims(self, plan):
+        return ("theta",) + (("l",) if getattr(plan.config, "has_l_axis", False) else ())
+
+    def _shape(self, plan):
+        return plan.spaces[self.key][1]
+
+    def ranges(self, plan):
+        # eta_undefined concerns the velocity only: the numerical phi exists there.
+        regime = closures.phi_regime(plan.first.phi_max, plan.first.phi_bar)
+        n_l = len(plan.l_values) if len(self._shape(plan)) > 1 else 1
+        return tuple((i, i + 1) for i in range(len(regime) * n_l)
+                     if regime[i // n_l] == Status.VALID), None
+
+    def _entry(self, plan, start):
+        shape = self._shape(plan)
+        index = np.unravel_index(start, shape)
+        i_theta = int(index[0])
+        l_star = float(plan.l_values[index[1]]) if len(shape) > 1 else float(plan.l_values[0])
+        return i_theta, l_star
+
+    def theta_of(self, plan, start):
+        return float(plan.first.values[self._entry(plan, start)[0]])
+
+    def cost(self, plan, start, stop):
+        """Seconds: ~20 ms at l* = 0.01, tol 1e-6, growing as l* falls and tol tightens;
+        fixed_alpha is a search over ~6 such solves (docs/bvp.md sections 7, 8)."""
+        _, l_star = self._entry(plan, start)
+        settings = plan.config.phi_bvp
+        cost = 0.02 * max(1.0, (0.01 / l_star) ** 0.5) * (1e-6 / settings.tol) ** 0.1
+        return cost * (6.0 if settings.mode == "fixed_alpha" else 1.0)
+
+    def inputs(self, plan, start, stop, upstream):
+        config = plan.config
+        settings = config.phi_bvp
+        material = config.material
+        i_theta, l_star = self._entry(plan, start)
+        return {
+            "start": start, "stop": stop,
+            "theta": float(plan.first.values[i_theta]),
+            "phi_max": float(plan.first.phi_max[i_theta]),
+            "phi_bar": float(plan.first.phi_bar[i_theta]),
+            "l_star": l_star, "mode": settings.mode, "alpha_star": settings.alpha,
+            "tol": settings.tol, "method": settings.method, "y": plan.y,
+            "depth": ({"alpha": material.alpha_pa, "rho_s": material.rho_s, "g": material.g}
+                      if material is not None and material.gives_depth else None),
+        }
+
+    def initial_status(self, plan):
+        """Entries without a solve carry the closure regime; those to solve not_computed
+        until their task writes them (and stay so when another shard solves them)."""
+        shape = self._shape(plan)
+        regime = np.array(plan.first.status)
+        regime[regime == Status.ETA_UNDEFINED] = Status.VALID
+        per_entry = np.repeat(regime, math.prod(shape) // len(regime))
+        return np.where(per_entry == Status.VALID, Status.NOT_COMPUTED,
+                        per_entry).astype(np.int8).reshape(shape)
+
+    def initial(self, plan):
+        shape = self._shape(plan)
+        status = self.initial_status(plan).ravel()
+        wanted = self.wanted(plan.config)
+        out = {}
+        for name in wanted:
+            row = glossary.entry(name)
+            if name == self.status:
+                out[name] = status.reshape(shape)
+            elif name == "phi_bvp_message":
+                solved = {start for start, _ in plan.ranges.get(self.key, ())}
+                out[name] = np.array([MESSAGES[Status(s)] if i not in solved else ""
+                                      for i, s in enumerate(status)],
+                                     dtype=object).reshape(shape)
+            elif row.dtype != "f8" or not np.isnan(row.fill):
+                out[name] = np.full(shape, row.fill)
+        return out
+
+    def attrs(self, config):
+        if config.phi_bvp is None:
+            return {}
+        b = config.phi_bvp
+        ls = getattr(config, "l_values", None) or (b.l,)
+        l_text = repr(ls[0]) if len(ls) == 1 else "the l axis"
+        return {"phi_bvp_solver": (
+            f"granflow_cli.bvp.solve_phi mode = {b.mode}, l* = {l_text}, "
+            + (f"alpha* = {b.alpha!r}, " if b.alpha is not None else "")
+            + f"tol = {b.tol!r}, method = {b.method}")}

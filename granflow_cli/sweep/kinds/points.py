@@ -1,0 +1,76 @@
+"""Solve kind ``points``: C of (13) and u of (12) per (scene, ratio) point, in chunks."""
+
+import numpy as np
+
+from granflow_cli import glossary
+from .base import Kind
+from .scene import scene_entries
+
+
+class Points(Kind):
+    key = "points"
+    noun = "point chunk"
+    section = glossary.POINTS
+    status = "status"
+    trailing = {"u": ("y",), "u_normalized": ("y",)}
+    derived = {"u_normalized": "u"}
+    code = ("granflow_cli.model", "granflow_cli.sweep.tasks")
+    small = False
+    solve = "solve_point_chunk"  #: granflow_cli.sweep.tasks.solve_point_chunk
+
+    def available(self, config):
+        return self.outputs
+
+    def needs_of(self, config):
+        from ..plan import scene
+
+        return ("full_velocity_bvp",) if scene(config)[1] == "bvp" else ()
+
+    def dims(self, plan):
+        from ..plan import scene
+
+        return scene(plan.config)[0] + ("ratio",)
+
+    def ranges(self, plan):
+        from ..plan import point_layout
+
+        shape = plan.spaces[self.key][1]
+        n = int(np.prod(shape))
+        computes_u = any(plan.config.wants(v) for v in ("u", "u_normalized"))
+        size, storage = point_layout(shape, len(plan.y), computes_u,
+                                     plan.config.compute.chunk_size)
+        return tuple((s, min(s + size, n)) for s in range(0, n, size)), storage
+
+    def cost(self, plan, start, stop):
+        # ~0.1 ms per point for C and u (docs/report.md), a tenth of it for C alone
+        per_point = 1e-4 if any(plan.config.wants(v) for v in ("u", "u_normalized")) else 1e-5
+        return per_point * (stop - start)
+
+    def inputs(self, plan, start, stop, upstream):
+        config = plan.config
+        shape = plan.spaces[self.key][1]
+        flat = np.arange(start, stop)
+        n_ratio = shape[-1]
+        y_m, eta, status = scene_entries(plan, flat // n_ratio, upstream)
+        velocity = config.velocity
+        return {
+            "start": start, "stop": stop,
+            "y_m": y_m, "eta": eta,
+            "ratio": np.ascontiguousarray(config.ratio.array()[flat % n_ratio]),
+            "status": status,
+            "y": plan.y,
+            "gamma_s_prime": velocity.gamma_s_prime,
+            "gamma_b": velocity.gamma_b,
+            "computes_u": self.computes(config, "u"),
+            "computes_u_normalized": config.wants("u_normalized"),
+        }
+
+    def attrs(self, config):
+        v = config.velocity
+        return {
+            "velocity_scale": (f"gamma_s' = {v.gamma_s_prime!r}" if v.gamma_b is None
+                               else f"gamma_b = {v.gamma_b!r} (gamma_s' = gamma_b / ratio)"),
+            "C_solver": "granflow_cli.model.ratio.solve_c (13)",
+            "velocity_solver": ("granflow_cli.model.velocity.u_profile (12), as corrected "
+                                "in docs/model.md"),
+        }

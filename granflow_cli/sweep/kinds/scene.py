@@ -1,0 +1,43 @@
+"""The analytic scene of a sweep entry: its y_m, eta and closure status.
+
+The points (C and u of (12)) and the full model on phi (7) are both indexed by the scene
+``(theta|y_m, eta)`` (or ``(theta,)``, or ``(theta[, l])`` with ``eta = "bvp"``; see
+:func:`granflow_cli.sweep.plan.scene`), then the points by the ratio: one function gives
+both their per-entry inputs.
+"""
+
+import numpy as np
+
+from granflow_cli.model.status import Status
+
+
+def scene_entries(plan, flat, upstream):
+    """``(y_m, eta, status)`` of the scene entries at flat indices ``flat`` (int array).
+
+    ``upstream``: with ``eta = "bvp"``, ``{"eta_bvp": array over (theta[, l])}`` from the
+    full-velocity kind on the numerical phi; where it is NaN the entry is eta_undefined.
+    """
+    from ..plan import scene
+
+    dims, source = scene(plan.config)
+    index = np.unravel_index(flat, _sizes(plan, dims))
+    i_first = index[0]
+    first = plan.first
+    y_m = np.ascontiguousarray(first.y_m[i_first], dtype=np.float64)
+    status = np.ascontiguousarray(first.status[i_first], dtype=np.int8)
+    if source == "axis":
+        eta = plan.config.eta.array()[index[1]]
+    elif source == "material":
+        eta = first.eta[i_first]
+    else:
+        eta = np.asarray(upstream["eta_bvp"], dtype=np.float64).ravel()[flat]
+        status = np.where((status == Status.VALID) & ~np.isfinite(eta), Status.ETA_UNDEFINED,
+                          status).astype(np.int8)
+    return y_m, np.ascontiguousarray(eta, dtype=np.float64), status
+
+
+def _sizes(plan, dims):
+    sizes = {plan.first.name: len(plan.first.values), "l": len(plan.l_values)}
+    if plan.config.eta is not None:
+        sizes["eta"] = len(plan.config.eta)
+    return tuple(sizes[d] for d in dims)
