@@ -13,6 +13,8 @@ from .words import own_task_counts, plural, seconds, signal_name
 
 #: What stops a sweep: Ctrl-C, and SIGTERM (kill, a batch system at the walltime).
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: Exit status of ``--strict`` when the result holds values flagged not valid.
+EXIT_INVALID = 3
 
 
 @click.command("sweep")
@@ -35,10 +37,13 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
                    "output defaults to <stem>.shard-K-of-N.nc.")
 @click.option("-y", "--yes", is_flag=True,
               help="Write an output above the size limit (2 GiB estimated) without asking.")
+@click.option("--strict", is_flag=True,
+              help="Exit with status 3 if any value of the result is flagged not valid (the "
+                   "file is still written): for batch jobs that must fail loudly.")
 @quiet_option
 @click.pass_context
 def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overwrite, resume,
-          keep_cache, shard, yes, quiet):
+          keep_cache, shard, yes, strict, quiet):
     """Compute the sweep described by the TOML file CONFIG and write NetCDF/HDF5 files.
 
     Every config error and refused output path is reported before anything is computed.
@@ -53,6 +58,7 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
       granflow sweep configs/large.toml --scheduler processes --workers 2 --quiet
       granflow sweep configs/default.toml --set phi_bvp.tol=1e-9 --set 'sweep.eta=[3, 7.3]'
       granflow sweep configs/large.toml --scheduler distributed --address tcp://10.0.0.5:8786
+      granflow sweep configs/fig6_C.toml --strict --quiet     # exit 3 on any invalid value
     """
     from granflow_cli.io.cache import cache_dir_for
     from granflow_cli.sweep.execute import Interrupts, SweepInterrupted, run_sweep
@@ -81,9 +87,11 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
                               command_line=ctx.find_root().command.command_line(),
                               path_key=path_key, create_folder=create_folder,
                               interrupt_signals=STOP_SIGNALS)
-            if not quiet:
-                with stop.deferred():  # the summary is printed whole, then the signal acts
-                    _summary(stats, plan)
+            with stop.deferred():  # the summary is printed whole, then the signal acts
+                invalid = _health(stats, plan, quiet)
+            if strict and invalid:
+                click.echo(f"granflow: --strict: {invalid}", err=True)
+                ctx.exit(EXIT_INVALID)
     except SweepInterrupted as interrupted:
         signum = interrupted.signum
         message = (f"stopped by {signal_name(signum)} after {interrupted.done} of "
@@ -151,6 +159,25 @@ def _file_id(path):
 
 def _file_ids(paths):
     return [_file_id(p) for p in paths]
+
+
+def _health(stats, plan, quiet):
+    """The summary (unless ``quiet``), the flag counts of what is not valid, and a warning
+    with the likely cause when most of a flag is invalid; returns the counts in one line
+    ("" when everything is valid)."""
+    from granflow_cli.io.reader import open_result
+    from granflow_cli.sweep.health import likely_causes, summary_lines
+
+    with open_result(stats.paths[0]) as ds:
+        lines, causes = summary_lines(ds), likely_causes(ds)
+    if not quiet:
+        _summary(stats, plan)
+        for line in lines:
+            click.echo(f"  {line}")
+    for cause in causes:
+        click.echo(f"warning: {cause}", err=True)
+    sys.stdout.flush()
+    return "; ".join(lines)
 
 
 def _summary(stats, plan):

@@ -4,6 +4,8 @@ Each function is one formula, vectorised over numpy arrays.  Angles are in degre
 because that is what users type; conversion happens here and nowhere else.
 """
 
+import math
+
 import numpy as np
 
 from .status import Status
@@ -144,3 +146,25 @@ def eta_from_material(theta, mu_s, l_star, alpha_star, phi_max, phi_bar):
     eta = np.where(ok, np.sqrt(np.where(ok, radicand, 1.0)), np.nan)
     status = np.where(ok, Status.VALID, Status.ETA_UNDEFINED).astype(np.int8)
     return eta, status
+
+
+def no_solution_threshold(phi_max_slope=PHI_MAX_FIT[0], phi_max_intercept=PHI_MAX_FIT[1],
+                          phi_bar_slope=PHI_BAR_FIT[0], phi_bar_intercept=PHI_BAR_FIT[1]):
+    r"""Inclination [degree] at which the fits give ``phi_bar = phi_max`` (y_m = 1).
+
+    Both fits are linear in ``tan theta``, so they cross at
+
+    .. math:: \tan\theta_c = \frac{b_{\bar\phi} - b_{max}}{a_{max} - a_{\bar\phi}}
+
+    Below it ``phi_bar > phi_max``: no compressible solution (18.07 deg with the paper's
+    fits).  NaN if the fits never cross at a positive inclination.
+
+    References
+    ----------
+    Fits (8a), (8b) and (7a) of the paper.
+    """
+    slope = phi_max_slope - phi_bar_slope
+    if slope == 0:
+        return math.nan
+    t = (phi_bar_intercept - phi_max_intercept) / slope
+    return math.degrees(math.atan(t)) if t > 0 else math.nan

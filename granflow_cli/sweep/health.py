@@ -1,0 +1,108 @@
+"""Did a run go wrong?  Flag counts, the likely cause when most entries are invalid, --strict.
+
+Read from the result itself (its CF flag variables), so ``granflow sweep``, the Python
+API and ``granflow info`` say the same thing about the same file.
+"""
+
+import numpy as np
+
+from granflow_cli.io.errors import UserError
+from granflow_cli.model.closures import no_solution_threshold
+from granflow_cli.wording import plural
+
+#: Meanings that carry a number: an entry with any other flag is not valid.
+USABLE = ("valid", "valid_ill_conditioned")
+#: Entries another shard computes: neither valid nor a failure of this run.
+ELSEWHERE = ("not_computed",)
+
+
+def flag_counts(ds):
+    """``{flag variable: {meaning: count}}`` of the CF flag variables of ``ds``."""
+    from granflow_cli.io.reader import flag_counts as counts_of
+
+    return {name: counts_of(var) for name, var in ds.data_vars.items()
+            if "flag_values" in var.attrs and "flag_meanings" in var.attrs}
+
+
+def invalid_counts(counts):
+    """``{flag variable: (n_invalid, n_total, {meaning: count})}`` where anything is invalid."""
+    out = {}
+    for name, by_meaning in counts.items():
+        total = sum(n for m, n in by_meaning.items() if m not in ELSEWHERE)
+        bad = {m: n for m, n in by_meaning.items() if n and m not in USABLE + ELSEWHERE}
+        if bad:
+            out[name] = (sum(bad.values()), total, bad)
+    return out
+
+
+def summary_lines(ds):
+    """One line per flag variable with invalid entries: ``status: 12 of 30 not valid
+    (no_root 10, no_compressible_solution 2)``."""
+    lines = []
+    for name, (bad, total, meanings) in invalid_counts(flag_counts(ds)).items():
+        parts = ", ".join(f"{m} {n}" for m, n in sorted(meanings.items(), key=lambda i: -i[1]))
+        lines.append(f"{name}: {bad} of {plural(total, 'value')} not valid ({parts})")
+    return lines
+
+
+def likely_causes(ds):
+    """Warnings for flag variables whose entries are mostly invalid, with the likely cause."""
+    found = {}  # (share, meaning) -> flag variables: one warning for a cause they share
+    for name, (bad, total, meanings) in invalid_counts(flag_counts(ds)).items():
+        if not total or 2 * bad <= total:
+            continue
+        meaning = max(meanings, key=meanings.get)
+        share = "all" if bad == total else f"{100.0 * bad / total:.0f} %"
+        found.setdefault((share, meaning), []).append(name)
+    warnings = []
+    for (share, meaning), names in found.items():
+        cause = _cause(ds, meaning)
+        warnings.append(f"{share} of {' and '.join(names)} is {meaning}"
+                        + (f": {cause}" if cause else ""))
+    return warnings
+
+
+def _cause(ds, meaning):
+    if meaning == "no_compressible_solution" and "theta" in ds.coords:
+        threshold = no_solution_threshold(*_fits(ds))
+        theta = np.asarray(ds["theta"].values)
+        if np.isfinite(threshold) and np.all(theta < threshold):
+            hint = "; degrees expected" if np.nanmax(theta) < 2 * np.pi else ""
+            return (f"all theta below {threshold:.2f} deg: no compressible solution "
+                    f"(phi_bar >= phi_max by the fits (8)){hint}")
+        return f"theta below {threshold:.2f} deg has no compressible solution"
+    if meaning == "eta_undefined":
+        return ("eta of (10b) needs tan(theta) > mu_s: check material.mu_s against "
+                "tan of the inclinations")
+    if meaning == "no_root":
+        return ("the ratios lie beyond the small-C limit R0 (ratio_limit) where (13) has no "
+                "real root: use more negative ratios")
+    if meaning in ("bvp_below_threshold",):
+        return "alpha* below the threshold alpha*_c: raise phi_bvp.alpha or use mode = \"regular\""
+    if meaning == "task_error":
+        return "tasks raised: see task_error_message (granflow info)"
+    return ""
+
+
+def _fits(ds):
+    """The closure coefficients recorded in the file's ``config`` attribute (the defaults
+    when it has none)."""
+    import tomllib
+
+    from granflow_cli.model.closures import PHI_BAR_FIT, PHI_MAX_FIT
+
+    try:
+        closure = tomllib.loads(str(ds.attrs.get("config", ""))).get("closure", {})
+    except tomllib.TOMLDecodeError:
+        closure = {}
+    return (closure.get("phi_max_slope", PHI_MAX_FIT[0]),
+            closure.get("phi_max_intercept", PHI_MAX_FIT[1]),
+            closure.get("phi_bar_slope", PHI_BAR_FIT[0]),
+            closure.get("phi_bar_intercept", PHI_BAR_FIT[1]))
+
+
+def check_strict(ds, key="--strict"):
+    """Raise a one-line :class:`UserError` if any entry of ``ds`` is not valid."""
+    lines = summary_lines(ds)
+    if lines:
+        raise UserError(key, "on", "the run has invalid entries: " + "; ".join(lines))

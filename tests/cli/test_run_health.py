@@ -1,0 +1,47 @@
+"""A run that went wrong says so: flag counts, the likely cause, and --strict's exit status."""
+
+from click.testing import CliRunner
+
+from granflow_cli.cli.main import main
+
+
+def _sweep(tmp_path, text, *args):
+    (tmp_path / "c.toml").write_text(text)
+    return CliRunner().invoke(main, ["sweep", str(tmp_path / "c.toml"), "-o",
+                                     str(tmp_path / "out.nc"), *args], catch_exceptions=False)
+
+
+RADIANS = "[sweep]\ntheta = [0.38, 0.45, 0.52]\neta = 3.0\nratio = [-1.0, -10.0]\n"
+
+
+def test_theta_in_radians_is_named_as_the_likely_cause(tmp_path):
+    result = _sweep(tmp_path, RADIANS)
+    assert result.exit_code == 0  # the file is honest: every point flagged
+    assert "status: 6 of 6 values not valid (no_compressible_solution 6)" in result.output
+    assert ("warning: all of closure_status and status is no_compressible_solution: all theta "
+            "below 18.08 deg: no compressible solution (phi_bar >= phi_max by the fits (8)); "
+            "degrees expected") in result.stderr
+
+
+def test_strict_exits_3_with_one_line_and_keeps_the_file(tmp_path):
+    result = _sweep(tmp_path, RADIANS, "--strict", "--quiet")
+    assert result.exit_code == 3
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("granflow: --strict: closure_status: 3 of 3 values not valid")
+    assert (tmp_path / "out.nc").is_file()
+
+
+def test_mu_s_above_tan_theta_warns_about_eta(tmp_path):
+    text = ("[sweep]\ntheta = [25.0, 30.0]\nratio = -1.0\n"
+            "[material]\nmu_s = 0.6\nl = 0.01\nalpha = 1e-9\n")
+    result = _sweep(tmp_path, text)
+    assert result.exit_code == 0
+    assert "eta_undefined" in result.output
+    assert "needs tan(theta) > mu_s" in result.stderr
+
+
+def test_a_valid_run_prints_no_counts_and_strict_passes(tmp_path):
+    text = "[sweep]\ny_m = 0.92\neta = 7.3\nratio = [-1.0, -10.0]\n"
+    result = _sweep(tmp_path, text, "--strict")
+    assert result.exit_code == 0 and "not valid" not in result.output
+    assert "warning" not in result.stderr
