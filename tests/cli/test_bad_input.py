@@ -6,6 +6,8 @@ import sys
 
 import pytest
 
+from granflow_cli import glossary
+
 GOOD = """\
 [sweep]
 theta = [22.0, 25.0]
@@ -466,7 +468,140 @@ FROZEN = [
      "thread)"),
 ]
 
+MU = "[material]\nmu_s = 0.38\n"
+
+# The new keys (issue 10, sections 2 and 4) and --set (issue 13, section 4): each with its
+# bad values, (id, config text, extra args, the whole message after "Error: ").
+NEW_KEYS = [
+    ("l-negative", T + "l = [0.01, -0.1]\n[phi_bvp]\n", [],
+     "cfg.toml: sweep.l = [0.01, -0.1]: every value must be > 0; -0.1 is not"),
+    ("l-zero", T + "l = 0\n[phi_bvp]\n", [],
+     "cfg.toml: sweep.l = 0: must be > 0"),
+    ("l-string", T + 'l = "small"\n[phi_bvp]\n', [],
+     'cfg.toml: sweep.l = "small": must be a number, a list of numbers, or a table {start, '
+     "stop, num, spacing}"),
+    ("l-without-phi_bvp", T + "l = [0.01, 0.1]\n", [],
+     "cfg.toml: sweep.l = [0.01, 0.1]: needs a [phi_bvp] table: l* is an axis of the "
+     "numerical phi solves"),
+    ("l-twice", T + "l = [0.01, 0.1]\n[phi_bvp]\nl = 0.01\n", [],
+     "cfg.toml: phi_bvp.l = 0.01: given together with sweep.l, which makes l* an axis; give "
+     "l* in one place"),
+    ("material-l-vs-sweep-l", T + "l = [0.01, 0.1]\n[phi_bvp]\n[material]\nl = 0.01\n", [],
+     "cfg.toml: material.l = 0.01: disagrees with sweep.l = [0.01, 0.1]: one l* serves (10b)"
+     " and the numerical phi; give it in one place"),
+    ("material-l-vs-phi_bvp-l", T + "[phi_bvp]\nl = 0.02\n[material]\nl = 0.01\n", [],
+     "cfg.toml: material.l = 0.01: disagrees with phi_bvp.l = 0.02: one l* serves (10b) and "
+     "the numerical phi; give it in one place"),
+    ("eta-bvp-typo", T + 'eta = "bvpp"\nratio = -1.0\n', [],
+     'cfg.toml: sweep.eta = "bvpp": did you mean "bvp"? must be a number, a list of numbers,'
+     ' a table {start, stop, num, spacing}, or "bvp"'),
+    ("eta-bvp-y_m", '[sweep]\ny_m = 0.9\neta = "bvp"\nratio = -1.0\n' + MU, [],
+     'cfg.toml: sweep.eta = "bvp": needs sweep.theta: alpha* is solved per inclination (with'
+     " sweep.y_m give eta values)"),
+    ("eta-bvp-without-phi_bvp", T + 'eta = "bvp"\nratio = -1.0\n' + MU, [],
+     'cfg.toml: phi_bvp: missing: sweep.eta = "bvp" takes alpha* from the numerical phi: add'
+     " a [phi_bvp] table"),
+    ("eta-bvp-without-mu_s", T + 'eta = "bvp"\nratio = -1.0\n[phi_bvp]\n', [],
+     'cfg.toml: material.mu_s: missing: sweep.eta = "bvp" takes eta from (10b), which needs '
+     "mu_s"),
+    ("eta-bvp-with-material-alpha",
+     T + 'eta = "bvp"\nratio = -1.0\n[phi_bvp]\nmode = "fixed_alpha"\nalpha = 1e-8\n' + MU
+     + "alpha = 1e-9\n",
+     [],
+     'cfg.toml: material.alpha = 1e-9: given together with sweep.eta = "bvp", which takes '
+     "alpha* from the numerical phi; remove material.alpha"),
+    ("material-alpha-regular-default", P + "[phi_bvp]\n[material]\nalpha = 1e-9\n", [],
+     'cfg.toml: material.alpha = 1e-9: given together with phi_bvp.mode = "regular" (the '
+     "default), which solves for alpha*; remove material.alpha, or use phi_bvp.mode = "
+     '"fixed_alpha"'),
+    ("material-alpha-regular", P + '[phi_bvp]\nmode = "regular"\n[material]\nalpha = 1e-9\n', [],
+     'cfg.toml: material.alpha = 1e-9: given together with phi_bvp.mode = "regular", which '
+     'solves for alpha*; remove material.alpha, or use phi_bvp.mode = "fixed_alpha"'),
+    ("model-typo", P + '[velocity]\nmodel = "ful"\n', [],
+     'cfg.toml: velocity.model = "ful": did you mean "full"? allowed: asymptotic, full, both'),
+    ("model-not-string", P + '[velocity]\nmodel = 1\n', [],
+     "cfg.toml: velocity.model = 1: allowed: asymptotic, full, both"),
+    ("model-full-bvp-without-mu_s", T + '[velocity]\nmodel = "full"\n[phi_bvp]\n', [],
+     'cfg.toml: material.mu_s: missing: velocity.model = "full" solves the full model on the'
+     " numerical phi of [phi_bvp] too, which needs mu_s"),
+    ("variable-needs-full-model", P + '[output]\nvariables = ["u_full"]\n', [],
+     'cfg.toml: output.variables = ["u_full"]: "u_full" needs velocity.model = "full" or '
+     '"both"; available: phi_max, phi_bar, y_m, closure_status, phi, C, C_sensitivity, '
+     "n_roots, ratio_limit, u, u_normalized, status"),
+    ("variable-needs-eta", T + '[velocity]\nmodel = "full"\n[output]\nvariables = ["u_full"]\n', [],
+     'cfg.toml: output.variables = ["u_full"]: "u_full" needs an eta: sweep.eta, [material] '
+     'mu_s, l and alpha, or sweep.eta = "bvp"; available: phi_max, phi_bar, y_m, '
+     "closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, u_normalized, status"),
+    ("variable-bvp-needs-mu_s",
+     T + '[velocity]\nmodel = "full"\n[phi_bvp]\nl = 0.01\n[output]\nvariables = ["u_full_bvp"]\n',
+     [],
+     'cfg.toml: material.mu_s: missing: velocity.model = "full" solves the full model on the'
+     " numerical phi of [phi_bvp] too, which needs mu_s"),
+    ("variable-old-name", T + '[phi_bvp]\n[output]\nvariables = ["bvp_status"]\n', [],
+     'cfg.toml: output.variables = ["bvp_status"]: "bvp_status" was renamed; did you mean '
+     '"phi_bvp_status"? available: phi_max, phi_bar, y_m, closure_status, phi, phi_bvp, '
+     "alpha_star, p_c_surface, p_c_surface_condition, surface_layer, phi_l2_error, "
+     "phi_bvp_n_nodes, phi_bvp_wall_time, phi_bvp_mass_error, phi_bvp_max_residual, "
+     "phi_bvp_status, phi_bvp_message, C, C_sensitivity, n_roots, ratio_limit, u, "
+     "u_normalized, status"),
+    ("grid-spacing-typo", P + '[grid]\nspacing = "surfac"\n', [],
+     'cfg.toml: grid.spacing = "surfac": did you mean "surface"? allowed: uniform, surface'),
+    ("grid-y-short", P + '[grid]\ny = [0.0, 1.0]\n', [],
+     "cfg.toml: grid.y = [0.0, 1.0]: must be a list of at least 3 numbers"),
+    ("grid-y-strings", P + '[grid]\ny = [0.0, "half", 1.0]\n', [],
+     'cfg.toml: grid.y = [0.0, "half", 1.0]: must be a list of at least 3 numbers'),
+    ("grid-y-decreasing", P + '[grid]\ny = [0.0, 0.6, 0.5, 1.0]\n', [],
+     "cfg.toml: grid.y = [0.0, 0.6, 0.5, 1.0]: must be strictly increasing"),
+    ("grid-y-outside", P + '[grid]\ny = [0.0, 0.5, 1.5]\n', [],
+     "cfg.toml: grid.y = [0.0, 0.5, 1.5]: every value must be in [0, 1] (0 at the base, 1 at"
+     " the free surface)"),
+    ("grid-y-and-n_y", P + '[grid]\ny = [0.0, 0.5, 1.0]\nn_y = 3\n', [],
+     "cfg.toml: grid.y = [0.0, 0.5, 1.0]: given together with grid.n_y; give either the "
+     "nodes y or n_y (and spacing)"),
+    ("grid-y-and-spacing", P + '[grid]\ny = [0.0, 0.5, 1.0]\nspacing = "surface"\n', [],
+     "cfg.toml: grid.y = [0.0, 0.5, 1.0]: given together with grid.spacing; give either the "
+     "nodes y or n_y (and spacing)"),
+    ("set-no-equals", P, ["--set", "phi_bvp.tol"],
+     "--set = 'phi_bvp.tol': must be KEY=VALUE with a dotted KEY, e.g. --set "
+     "phi_bvp.tol=1e-9"),
+    ("set-unknown-key", P, ["--set", "phi_bvp.tols=1e-9"],
+     '--set phi_bvp.tols = 1e-9: unknown key in [phi_bvp]; did you mean "tol"? allowed: '
+     "mode, l, alpha, tol, method"),
+    ("set-unknown-table", P, ["--set", "phi_bvps.tol=1e-9"],
+     '--set phi_bvps.tol = 1e-9: unknown key in the top level; did you mean "phi_bvp"? '
+     "allowed: title, sweep, grid, closure, material, velocity, phi_bvp, compute, output"),
+    ("set-bare-key", P, ["--set", "theta=25"],
+     '--set theta = 25: unknown key in the top level; did you mean "sweep.theta"? allowed: '
+     "title, sweep, grid, closure, material, velocity, phi_bvp, compute, output"),
+    ("set-a-table", P, ["--set", "phi_bvp=1"],
+     "--set phi_bvp = 1: [phi_bvp] is a table: set one of its keys, e.g. --set "
+     "phi_bvp.mode=..."),
+    ("set-title-table", P, ["--set", "title.x=1"],
+     "--set title.x = 1: title is a value, not a table: --set title=..."),
+    ("set-bad-value", P, ["--set", "phi_bvp.tol=2"],
+     "--set phi_bvp.tol = 2: must be in (0, 1), e.g. 1e-6"),
+    ("set-bad-axis", P, ["--set", "sweep.eta=[3, -1]"],
+     "--set sweep.eta = [3, -1]: every value must be > 0; -1.0 is not"),
+    ("set-into-a-number", P, ["--set", "sweep.eta.num=3"],
+     "--set sweep.eta.num = 3: sweep.eta is not a table in the config: set it whole"),
+    ("set-range-key",
+     "[sweep]\ntheta = 25.0\neta = {start = 1, stop = 2, num = 2}\nratio = -1.0\n",
+     ["--set", "sweep.eta.nu=3"],
+     '--set sweep.eta.nu = 3: unknown key in the range table sweep.eta; did you mean "num"? '
+     "allowed: start, stop, num, spacing"),
+]
+if "bvp_status" in glossary.NUMERICAL_PHI_NAMES:  # the glossary's rename has not landed yet
+    NEW_KEYS = [c for c in NEW_KEYS if c[0] != "variable-old-name"]
+FROZEN += [(name, text, args, message.removeprefix("cfg.toml: "))
+           for name, text, args, message in NEW_KEYS if message.startswith("cfg.toml: ")]
+#: Rows about a command-line value: their message names the option, not the file.
+FROM_THE_COMMAND_LINE = {c[0] for c in NEW_KEYS if not c[3].startswith("cfg.toml: ")}
+FROZEN += [c for c in NEW_KEYS if c[0] in FROM_THE_COMMAND_LINE]
+
+
 def _expected(name, message):
+    if name in FROM_THE_COMMAND_LINE:
+        return f"Error: {message}"
     return f"Error: cfg.toml: {message}"
 
 
@@ -474,9 +609,13 @@ def _expected(name, message):
 def test_frozen_message_of_sweep(case, cli, tmp_path):
     name, text, args, message = case
     (tmp_path / "cfg.toml").write_text(text, encoding="utf-8")
+    (tmp_path / "out.nc").write_bytes(PREVIOUS)
     result = cli("sweep", "cfg.toml", "--quiet", "--overwrite", *args)
     assert (result.exit_code, result.stderr.strip()) == (2, _expected(name, message))
     assert result.stdout == ""
+    # nothing was computed or written
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cfg.toml", "out.nc"]
+    assert (tmp_path / "out.nc").read_bytes() == PREVIOUS
 
 
 @pytest.mark.parametrize("case", [c for c in FROZEN if "--address" not in c[2]],

@@ -24,11 +24,15 @@ class ConfigError(UserError):
     show = staticmethod(toml_value)
 
 
-class ConfigFileError(ConfigError):
-    """The config file named on the command line cannot be read.  Its name is a
-    command-line value, spelled like the other commands' (``CONFIG = 'x.toml'``)."""
+class OptionError(ConfigError):
+    """A command-line value that granflow refuses, spelled like the other commands'
+    (``--set = 'phi_bvp.tol'``)."""
 
     show = staticmethod(show_value)
+
+
+class ConfigFileError(OptionError):
+    """The config file named on the command line cannot be read (``CONFIG = 'x.toml'``)."""
 
 
 # ---------------------------------------------------------------------------------------
