@@ -207,9 +207,10 @@ def test_size_limit_refuses_without_yes_and_accepts_with_it(cli, tmp_path, monke
 
 
 # ---------------------------------------------------------------------------------------
-# Frozen messages (issue 12, section 3): the exact line of every ConfigError that
-# granflow_cli/sweep/config.py raises, as `granflow sweep` and `granflow plan` print it.
-# A message changes only together with this table, and the row's comment says why.
+# Frozen messages (issue 12, section 3): the exact line of every ConfigError that the
+# config (granflow_cli/sweep/config/, once config.py) raises, as `granflow sweep` and
+# `granflow plan` print it.  A message changes only together with this table, and the
+# row's comment says why.
 # ---------------------------------------------------------------------------------------
 G = GOOD
 P = "[sweep]\ntheta = 25.0\neta = 3.0\nratio = -1.0\n"   # one point
@@ -639,7 +640,7 @@ def test_frozen_message_of_an_unreadable_config(cli, tmp_path):
 
 def test_every_raise_site_of_config_is_frozen():
     """The table covers the raise sites: it has at least one row per ConfigError raised in
-    config.py (counted in its source), so a new rule comes with a new frozen row."""
+    the config package (counted in its source), so a new rule comes with a new frozen row."""
     import inspect
     import pkgutil
 
