@@ -6,8 +6,6 @@ import sys
 
 import pytest
 
-from granflow_cli import glossary
-
 GOOD = """\
 [sweep]
 theta = [22.0, 25.0]
@@ -591,8 +589,6 @@ NEW_KEYS = [
      '--set sweep.eta.nu = 3: unknown key in the range table sweep.eta; did you mean "num"? '
      "allowed: start, stop, num, spacing"),
 ]
-if "bvp_status" in glossary.NUMERICAL_PHI_NAMES:  # the glossary's rename has not landed yet
-    NEW_KEYS = [c for c in NEW_KEYS if c[0] != "variable-old-name"]
 FROZEN += [(name, text, args, message.removeprefix("cfg.toml: "))
            for name, text, args, message in NEW_KEYS if message.startswith("cfg.toml: ")]
 #: Rows about a command-line value: their message names the option, not the file.

@@ -143,9 +143,7 @@ def test_full_model_needs_no_ratio():
     config = parse_config(T + "eta = [3.0, 7.3]\n[velocity]\nmodel = \"full\"\n")
     assert config.ratio is None and config.point_axes == ()
     assert config.eta.values == (3.0, 7.3)  # the full model on phi (7) is per (theta, eta)
-    full = glossary.FULL_VELOCITY_NAMES if hasattr(glossary, "FULL_VELOCITY_NAMES") else \
-        cfg.FULL_VELOCITY_VARIABLES
-    assert config.output.variables == cfg.CLOSURE_VARIABLES + tuple(full)
+    assert config.output.variables == cfg.CLOSURE_VARIABLES + glossary.FULL_VELOCITY_NAMES
     # with a ratio, the analytic profile comes too
     assert "C" in parse_config(T + "eta = 3.0\nratio = -1.0\n[velocity]\n"
                                "model = \"full\"\n").output.variables
@@ -175,8 +173,6 @@ def test_available_variables_is_the_one_rule():
     assert cfg.available_variables(config) == config.output.variables
 
 
-@pytest.mark.skipif("bvp_status" in glossary.NUMERICAL_PHI_NAMES,
-                    reason="the glossary has not renamed the phi-solve diagnostics yet")
 def test_old_phi_solve_names_are_refused_with_the_new_one():
     for old in ("bvp_n_nodes", "bvp_wall_time", "bvp_mass_error", "bvp_max_residual",
                 "bvp_status", "bvp_message"):

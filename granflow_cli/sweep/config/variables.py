@@ -13,19 +13,14 @@ from .schema import ConfigError, suggest
 CLOSURE_VARIABLES = ("phi_max", "phi_bar", "y_m", "closure_status", "phi")
 #: The per-(theta, l*) results of the numerical phi, from the glossary (the one list of them).
 BVP_VARIABLES = glossary.NUMERICAL_PHI_NAMES
-POINT_VARIABLES = ("C", "C_sensitivity", "n_roots", "ratio_limit", "u", "u_normalized", "status")
+POINT_VARIABLES = tuple(e.name for e in glossary.POINTS)
 VELOCITY_VARIABLES = ("u", "u_normalized")
 #: The full model (4b) on the asymptotic phi, per (theta|y_m, eta), and on the numerical
-#: phi, per (theta, l*).  (The fallbacks are the names of issue 10 until the glossary has
-#: them.)
-FULL_VELOCITY_VARIABLES = getattr(glossary, "FULL_VELOCITY_NAMES", (
-    "ratio_full", "u_full", "u_full_normalized", "u_l2_error", "C_at_ratio_full",
-    "full_first_zero", "velocity_status"))
-FULL_VELOCITY_BVP_VARIABLES = getattr(glossary, "FULL_VELOCITY_BVP_NAMES", (
-    "eta_bvp", "ratio_full_bvp", "u_full_bvp", "u_full_bvp_normalized", "full_first_zero_bvp",
-    "surface_traction_bvp", "u_l2_error_bvp", "C_at_ratio_full_bvp", "velocity_status_bvp"))
+#: phi, per (theta, l*).
+FULL_VELOCITY_VARIABLES = glossary.FULL_VELOCITY_NAMES
+FULL_VELOCITY_BVP_VARIABLES = glossary.FULL_VELOCITY_BVP_NAMES
 #: Names of files written before the phi-solve diagnostics took the phi_bvp_ prefix.
-RENAMED = getattr(glossary, "RENAMED", {})
+RENAMED = glossary.RENAMED
 #: Variables on an eta dim: asking for one needs an eta (an axis, [material], or "bvp").
 ETA_VARIABLES = POINT_VARIABLES + FULL_VELOCITY_VARIABLES
 
