@@ -91,7 +91,9 @@ def run(config, *, sets=(), scheduler=None, workers=None, address=None, output=N
                       formats=tuple(formats) if formats else None)
         stats = run_sweep(parsed, overwrite=overwrite, progress=progress,
                           command_line="granflow_cli.run(...)",
-                          path_key="output" if output is not None else "output.path")
+                          path_key="output" if output is not None else "output.path",
+                          overwrite_hint="pass overwrite=True",
+                          create_folder=output is not None and Path(output).parent == Path("outputs"))
         with _open(stats.paths[0]) as ds:
             result = ds.load()
     if strict:

@@ -25,15 +25,17 @@ class Entry(NamedTuple):
     dtype: str = "f8"  #: storage type: "f8", "i1", "i4", "i8" or "str"
     #: value of an entry that was not solved: NaN for floats; a count or a time is 0
     fill: object = float("nan")
+    #: a CF flag variable (a status): int8 codes of :class:`~granflow_cli.model.Status`
+    flag: bool = False
 
     @property
     def is_flag(self):
         """A CF flag variable (a status): int8 codes of :class:`~granflow_cli.model.Status`."""
-        return self.dtype == "i1" and self.name.endswith("status")
+        return self.flag
 
 
 def _flag(name, long_name, description):
-    return Entry(name, "", "", long_name, description, "i1", 0)
+    return Entry(name, "", "", long_name, description, "i1", 0, True)
 
 
 # The table, in sections: one per solve kind (granflow_cli/sweep/kinds/), whose outputs

@@ -62,7 +62,7 @@ def test_sets_and_output_and_the_one_exception_class(tmp_path):
     assert (tmp_path / "kept.nc").is_file()
     with pytest.raises(gf.GranflowError, match=r"^<text>: sweep\.ratio = 1: must be < 0"):
         gf.run(CONFIG.replace("ratio = [-0.1, -10.0]", "ratio = 1"))
-    with pytest.raises(gf.GranflowError, match="already exists"):
+    with pytest.raises(gf.GranflowError, match="exists; pass overwrite=True to replace it"):
         gf.run(CONFIG, output=tmp_path / "kept.nc")
     with pytest.raises(gf.GranflowError, match="no such file"):
         gf.open_result(tmp_path / "missing.nc")

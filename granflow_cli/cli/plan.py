@@ -16,27 +16,39 @@ _UNITS = {"theta": " deg"}
 @scheduler_option
 @workers_option
 @set_option
-def plan(config, output, format_, scheduler, workers, sets):
+@click.option("--overwrite", is_flag=True,
+              help="Check as `granflow sweep --overwrite` would (an existing output is fine).")
+@click.option("--shard", default=None, metavar="K/N",
+              help="Check and count the K-th of N parts, as `granflow sweep --shard K/N`.")
+@click.option("-y", "--yes", is_flag=True,
+              help="Check as `granflow sweep --yes` would (an output above the size limit).")
+def plan(config, output, format_, scheduler, workers, sets, overwrite, shard, yes):
     """Validate CONFIG and print its axes, points, distinct solves, tasks and output size.
 
-    Nothing is computed and nothing is written.  The tasks are counted as `granflow
-    sweep` counts them (its progress bar, its summary, an interruption): one per
-    numerical phi solve and one per point chunk.
+    Nothing is computed and nothing is written.  Every check of `granflow sweep` is made
+    (the config, the output paths, an existing output, the size, the scheduler), with the
+    same one-line errors.  The tasks are counted as `granflow sweep` counts them (its
+    progress bar, its summary, an interruption): one per numerical phi solve and one per
+    point chunk.
 
     \b
     Example:
       granflow plan configs/large.toml
+      granflow plan configs/default.toml --overwrite      # as 'sweep --overwrite' would run
       granflow plan configs/default.toml --set 'sweep.theta={start = 20, stop = 30, num = 11}'
     """
     from granflow_cli.io.paths import SIZE_LIMIT_BYTES, human_bytes
-    from granflow_cli.sweep.config import load_config
+    from granflow_cli.sweep.execute import preflight
     from granflow_cli.sweep.plan import make_plan
 
+    from .sweep import _prepared
     from .words import plural, task_parts
 
-    parsed = load_config(config, **config_options(output, format_, scheduler, workers,
-                                                  sets=sets))
-    p = make_plan(parsed)
+    parsed, shard_parts, path_key, create_folder = _prepared(
+        config, config_options(output, format_, scheduler, workers, sets=sets), shard)
+    p = make_plan(parsed, shard=shard_parts)
+    preflight(parsed, p, overwrite=overwrite, yes=yes, path_key=path_key,
+              create_folder=create_folder, dry_run=True)
     lines = [f"{parsed.source}: {parsed.title}".rstrip(": "), "axes:"]
     for axis in (parsed.first, parsed.eta, parsed.ratio):
         if axis is None:

@@ -19,7 +19,8 @@ def human_bytes(n):
         n /= 1024
 
 
-def check_output_paths(paths, *, key="output.path", overwrite=False, create_folder=False):
+def check_output_paths(paths, *, key="output.path", overwrite=False, create_folder=False,
+                       overwrite_hint="pass --overwrite", dry_run=False):
     """Refuse output paths that cannot be written as asked.
 
     Parameters
@@ -27,6 +28,9 @@ def check_output_paths(paths, *, key="output.path", overwrite=False, create_fold
     paths : sequence of Path -- the files the run would write
     key : str -- how the user named the path (``output.path`` or ``--output``), for messages
     overwrite : bool -- an existing file may be replaced (only once the new one is complete)
+    overwrite_hint : str -- how the caller asks for that (``overwrite=True`` from Python)
+    dry_run : bool -- check only (``granflow plan``): a folder that would be created is
+        not, its nearest existing parent must be writable
     create_folder : bool -- create a missing folder (the default ``outputs/``) instead of
         refusing it
 
@@ -38,6 +42,10 @@ def check_output_paths(paths, *, key="output.path", overwrite=False, create_fold
         path = Path(path)
         folder = path.parent if str(path.parent) else Path(".")
         if not folder.exists():
+            if create_folder and dry_run:
+                parent = next(p for p in folder.parents if p.exists())
+                _probe_writable(parent, key, path)
+                continue
             if create_folder:
                 folder.mkdir(parents=True, exist_ok=True)
             else:
@@ -51,7 +59,7 @@ def check_output_paths(paths, *, key="output.path", overwrite=False, create_fold
             raise OutputError(key, str(path), "exists and is not a regular file (a device, "
                               "socket or pipe); choose another path")
         if path.exists() and not overwrite:
-            raise OutputError(key, str(path), "exists; pass --overwrite to replace it (the old "
+            raise OutputError(key, str(path), f"exists; {overwrite_hint} to replace it (the old "
                               "file stays until the new one is complete)")
         _probe_writable(folder, key, path)
 

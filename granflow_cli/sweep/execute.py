@@ -33,7 +33,8 @@ from granflow_cli.model.status import Status
 
 from . import tasks
 from .executors import (ALLOWED_FAILURES, DaskExecutor, SynchronousExecutor,  # noqa: F401
-                        default_workers, executor_for, make_cluster, runs_in_process)
+                        check_scheduler, default_workers, executor_for, make_cluster,
+                        runs_in_process)
 from .interrupts import Interrupts, SweepInterrupted, _Deferring
 from .kinds import BY_KEY
 from .kinds.base import fill_arrays
@@ -61,16 +62,23 @@ def output_targets(config):
 
 
 def preflight(config, plan, *, overwrite=False, yes=False, path_key="output.path",
-              create_folder=False):
-    """Every check on the output that can fail, before any solve (raises OutputError)."""
+              create_folder=False, overwrite_hint="pass --overwrite", dry_run=False):
+    """Every check that can fail before any solve: the output's size and paths, and the
+    scheduler's submit command (raises a UserError).
+
+    The one check of ``granflow sweep``, ``granflow plan`` (``dry_run``: nothing is
+    created) and :func:`granflow_cli.run`."""
     check_size(plan.output_bytes, yes=yes)
     check_output_paths(config.output.paths(), key=path_key, overwrite=overwrite,
-                       create_folder=create_folder)
+                       create_folder=create_folder, overwrite_hint=overwrite_hint,
+                       dry_run=dry_run)
+    if not runs_in_process(config.compute, plan.n_tasks()):
+        check_scheduler(config.compute)
 
 
 def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=False, yes=False,
               progress=False, command_line="", path_key="output.path", create_folder=False,
-              plan=None, interrupt_signals=(signal.SIGINT,)):
+              plan=None, interrupt_signals=(signal.SIGINT,), overwrite_hint="pass --overwrite"):
     """Compute the sweep of ``config`` and write its files; returns :class:`SweepStats`.
 
     Parameters
@@ -93,7 +101,7 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
     started = time.perf_counter()
     plan = plan or make_plan(config, shard=shard)
     preflight(config, plan, overwrite=overwrite, yes=yes, path_key=path_key,
-              create_folder=create_folder)
+              create_folder=create_folder, overwrite_hint=overwrite_hint)
     stats = SweepStats(n_points=plan.n_points, scheduler=config.compute.scheduler)
     cache = ChunkCache(cache_dir_for(config.output.path))
     stats.cache_dir = str(cache.directory)
@@ -297,8 +305,9 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
                     direct, start, stop, host.wanted(plan.config),
                     int(np.prod(plan.spaces[host.key][1])))
         task = Task(host.key, index, start, stop, tuple(members), -minus_cost)
-        yield task, tasks.run_chain, {"members": [(k, i) for k, i, _ in members],
-                                      "host": host_result}
+        yield task, tasks.run_chain, {
+            "members": [(k, getattr(tasks, BY_KEY[k].solve), i) for k, i, _ in members],
+            "host": host_result}
 
 
 def _from_entry(kind, entry):

@@ -16,6 +16,9 @@ from .tasks import _error_text
 #: Three is dask's default: a crash of the machine's worker is retried, a task that kills
 #: every worker it runs on (memory) is not retried for ever.
 ALLOWED_FAILURES = 3
+#: How long to wait for an existing dask scheduler to answer: a running one answers in
+#: milliseconds, a wrong address should fail fast (it took 21.5 s at 20 s).
+CONNECT_TIMEOUT = "5s"
 
 
 class SynchronousExecutor:
@@ -152,6 +155,13 @@ def _require_submit_command(scheduler):
                           "choose threads or processes")
 
 
+def check_scheduler(compute):
+    """What can be checked of the scheduler before a run: a batch scheduler's submit
+    command (the distributed address is checked when the client connects)."""
+    if compute.scheduler in ("slurm", "pbs"):
+        _require_submit_command(compute.scheduler)
+
+
 def runs_in_process(compute, n_tasks=None):
     """Whether the tasks run in this process, one by one, rather than on ``compute.scheduler``.
 
@@ -176,7 +186,7 @@ def executor_for(compute, n_tasks=None):
             from .config import ConfigError
 
             try:
-                client = Client(compute.address, timeout="20s")
+                client = Client(compute.address, timeout=CONNECT_TIMEOUT)
             except (OSError, TimeoutError) as error:
                 raise ConfigError("compute.address", compute.address,
                                   f"no dask scheduler answered ({type(error).__name__}); "

@@ -184,11 +184,11 @@ def output_grid(config):
     surface layer of any thickness above ~1e-8 holds at least 10 nodes (11.5 per decade
     at n_y = 201) without knowing it before the solve.
     """
-    grid = getattr(config, "grid", None)
-    if grid is not None and getattr(grid, "y", None) is not None:
+    grid = config.grid
+    if grid.y is not None:
         return np.asarray(grid.y, dtype=np.float64)
     n_y = config.n_y
-    if grid is None or getattr(grid, "spacing", "uniform") == "uniform":
+    if grid.spacing == "uniform":
         return np.linspace(0.0, 1.0, n_y)
     n_uniform = (n_y + 1) // 2
     uniform = np.linspace(0.0, 1.0, n_uniform)
@@ -203,20 +203,11 @@ def output_grid(config):
 def scene(config):
     """The dims of the analytic scene and where its eta comes from: ``"axis"``,
     ``"material"`` or ``"bvp"``."""
-    if getattr(config, "eta_bvp", False):
-        return ("theta",) + (("l",) if getattr(config, "has_l_axis", False) else ()), "bvp"
-    if config.eta is None:
+    if config.eta_from == "bvp":
+        return ("theta",) + (("l",) if config.has_l_axis else ()), "bvp"
+    if config.eta_from == "material":
         return (config.first.name,), "material"
     return (config.first.name, "eta"), "axis"
-
-
-def l_values(config):
-    values = getattr(config, "l_values", None)
-    if values is not None:
-        return np.asarray(values, dtype=np.float64)
-    if config.phi_bvp is not None:
-        return np.asarray([config.phi_bvp.l], dtype=np.float64)
-    return np.zeros(0)
 
 
 def dim_sizes(config, first, y, ls):
@@ -291,7 +282,7 @@ def make_plan(config, shard=None):
     """The :class:`Plan` of ``config``; ``shard=(K, N)`` keeps the K-th of N disjoint parts."""
     y = output_grid(config)
     first = first_axis(config)
-    draft = _Draft(config, y, first, l_values(config))
+    draft = _Draft(config, y, first, np.asarray(config.l_values, dtype=np.float64))
     enabled = tuple(k for k in registry.KINDS if k.enabled(config))
     layouts = {}
     for k in enabled:

@@ -81,7 +81,7 @@ def solve_point_chunk(inputs):
     return out
 
 
-def encode_result_chunks(inputs, out):
+def encode_result_chunks(inputs, out, drop=("u_normalized",)):
     """Compress the result's storage chunks here, in the worker, not in the single writer.
 
     ``inputs["direct_chunks"]`` (from the writer's
@@ -100,25 +100,23 @@ def encode_result_chunks(inputs, out):
         if name in out:
             chunks[name] = encode_chunks(name, spec, inputs["start"], inputs["stop"], out[name])
     out["chunks"] = chunks
-    out.pop("u_normalized", None)
+    for name in drop:  # derived from the cached profile on a resume: not cached
+        out.pop(name, None)
 
 
 def run_chain(work):
-    """The task function: each kind of ``work["members"]`` (``[(kind key, inputs), ...]``,
-    a host kind first, then the kinds that run inside it) solved in turn, each given the
-    host's result (``work["host"]`` when the host's result came from the cache): a host's
-    task function takes its inputs, an inside kind's ``(inputs, host_result)``.
+    """The task function: each kind of ``work["members"]`` (``[(kind key, function,
+    inputs), ...]``, a host kind first, then the kinds that run inside it) solved in turn,
+    each given the host's result (``work["host"]`` when the host's result came from the
+    cache): a host's function takes its inputs, an inside kind's ``(inputs, host_result)``.
 
-    Returns ``{kind key: result}``.
+    The functions travel with the task (resolved where it was planned), so a worker runs
+    the code the run loop chose.  Returns ``{kind key: result}``.
     """
-    from .kinds import BY_KEY
-
     results = {}
     host = work.get("host")
-    for key, inputs in work["members"]:
-        kind = BY_KEY[key]
-        solve = globals()[kind.solve]
-        result = solve(inputs, host) if kind.inside else solve(inputs)
+    for key, solve, inputs in work["members"]:
+        result = solve(inputs) if host is None else solve(inputs, host)
         results[key] = result
         if host is None:
             host = result
@@ -216,25 +214,74 @@ def solve_phi_entry(inputs):
 
 def solve_full_velocity_chunk(inputs):
     """The full model's velocity on phi (7) for a chunk of scene entries (kind
-    ``full_velocity``): :func:`granflow_cli.model.full_velocity.full_velocity_asymptotic`."""
-    from granflow_cli.model.full_velocity import full_velocity_sweep
+    ``full_velocity``): :func:`granflow_cli.model.full_velocity.full_velocity_asymptotic`,
+    and (12) at the ratio it implies where ``compares``."""
+    from granflow_cli.model.full_velocity import full_velocity_asymptotic
+
+    from .kinds import BY_KEY
+    from .kinds.base import fill_arrays
 
     started = time.perf_counter()
-    out = full_velocity_sweep(inputs["y_m"], inputs["eta"], inputs["status"], y=inputs["y"],
-                              gamma_s_prime=inputs["gamma_s_prime"],
-                              compare=inputs["compares"])
-    encode_result_chunks(inputs, out)
+    kind = BY_KEY["full_velocity"]
+    n, y = len(inputs["eta"]), inputs["y"]
+    out = fill_arrays(kind.outputs, n, len(y), kind.trailing)
+    status = np.array(inputs["status"], dtype=np.int8)
+    solve = status == Status.VALID
+    if solve.any():
+        with np.errstate(all="ignore"):
+            result = full_velocity_asymptotic(y, inputs["eta"][solve], inputs["y_m"][solve],
+                                              inputs["gamma_s_prime"],
+                                              compare=inputs["compares"])
+        for name, field in (("ratio_full", "ratio_full"), ("u_full", "u_full"),
+                            ("u_l2_error", "u_l2_error"), ("C_at_ratio_full", "C_at_ratio_full"),
+                            ("full_first_zero", "first_zero")):
+            out[name][solve] = getattr(result, field)
+        status[solve] = result.status
+    out["velocity_status"] = status
+    out["u_full_normalized"] = derive("u_full_normalized", out["u_full"])
+    encode_result_chunks(inputs, out, drop=("u_full_normalized",))
     out["compute_time"] = time.perf_counter() - started
     return out
 
 
 def solve_full_velocity_entry(inputs, host):
-    """The full model's velocity on the numerical phi of ``host`` (a ``phi_bvp`` result):
-    kind ``full_velocity_bvp``."""
-    from granflow_cli.bvp.velocity import full_velocity_bvp_entry
+    """The full model's velocity on the numerical phi of ``host`` (a ``phi_bvp`` result),
+    and (12) at ``eta_bvp`` and the ratio it implies: kind ``full_velocity_bvp``."""
+    from types import SimpleNamespace
+
+    from granflow_cli.bvp.velocity import compare_bvp, eta_bvp, solve_full_velocity
+
+    from .kinds import BY_KEY
+    from .kinds.base import fill_arrays
 
     started = time.perf_counter()
-    out = full_velocity_bvp_entry(host, dense_phi(host), inputs)
+    kind = BY_KEY["full_velocity_bvp"]
+    out = fill_arrays(kind.outputs, 1, len(inputs["y"]), kind.trailing)
+    phi_status = int(np.asarray(host["phi_bvp_status"]).ravel()[0])
+    # what solve_full_velocity reads of a PhiSolution, rebuilt from the (cached) result
+    solution = SimpleNamespace(status=phi_status, dense=dense_phi(host),
+                               alpha_star=float(np.asarray(host["alpha_star"]).ravel()[0]),
+                               message=str(np.asarray(host["phi_bvp_message"]).ravel()[0]))
+    try:
+        theta, mu_s = inputs["theta"], inputs["mu_s"]
+        out["eta_bvp"][0] = eta_bvp(theta, mu_s, solution, inputs["phi_bar"])[0]
+        full = solve_full_velocity(solution, theta, mu_s, y=inputs["y"],
+                                   gamma_s_prime=inputs["gamma_s_prime"])
+        status = int(full.status)
+        out["ratio_full_bvp"][0] = full.ratio
+        out["u_full_bvp"][0] = full.u
+        out["full_first_zero_bvp"][0] = full.first_zero
+        out["surface_traction_bvp"][0] = full.surface_traction
+        if inputs["compares"] and status == Status.VALID:
+            comparison = compare_bvp(full, theta, mu_s, solution, inputs["phi_bar"])
+            out["u_l2_error_bvp"][0] = comparison.u_l2_error
+            out["C_at_ratio_full_bvp"][0] = comparison.C
+            status = int(comparison.status)
+        out["velocity_status_bvp"][0] = status
+    except Exception as error:  # one bad solve must not sink the sweep
+        out["velocity_status_bvp"][0] = Status.TASK_ERROR
+        out["error"] = _error_text(error)
+    out["u_full_bvp_normalized"] = derive("u_full_bvp_normalized", out["u_full_bvp"])
     out["compute_time"] = time.perf_counter() - started
     return out
 

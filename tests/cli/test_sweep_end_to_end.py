@@ -84,10 +84,13 @@ def test_summary_of_a_sweep_over_theta_alone(tmp_path):
 
 def test_summary_line_and_no_leftovers(small_run):
     folder, result = small_run
-    first, second = result.stdout.splitlines()
+    first, second, counts, *rest = result.stdout.splitlines()
     assert re.fullmatch(r"wrote res/small.nc and res/small.h5: 18 points in \d+\.\d\d s, "
                         "scheduler synchronous", first), first
     assert second == "1 task (1 point chunk): 1 computed"
+    # theta 15 has no compressible solution: what is not valid is counted, flag by flag
+    assert counts == "  closure_status: 1 of 3 values not valid (no_compressible_solution 1)"
+    assert rest == ["  status: 8 of 18 values not valid (no_compressible_solution 6, no_root 2)"]
     # the cache and the partial files are gone after a clean run
     assert sorted(p.name for p in (folder / "res").iterdir()) == ["small.h5", "small.nc"]
 
@@ -213,6 +216,11 @@ def test_info_prints_axes_variables_and_flag_counts(small_run, cli):
 
 def test_plan_prints_counts_without_computing(cli, tmp_path):
     (tmp_path / "s.toml").write_text(SMALL.replace("[compute]", "[phi_bvp]\n[compute]"))
+    # plan refuses what sweep refuses, with the same line: here the missing folder res/
+    refused = cli("plan", "s.toml")
+    assert refused.exit_code == 2 and refused.output == cli("sweep", "s.toml").output
+    assert "the folder res does not exist" in refused.output
+    (tmp_path / "res").mkdir()
     result = cli("plan", "s.toml")
     assert result.exit_code == 0
     out = result.stdout
@@ -224,7 +232,7 @@ def test_plan_prints_counts_without_computing(cli, tmp_path):
     assert "tasks: 3 (2 numerical phi solves + 1 point chunk), chunks of up to 18 points" in out
     assert "res/small.nc, res/small.h5" in out
     assert "scheduler: synchronous (in this process, one task after the other)" in out
-    assert not (tmp_path / "res").exists()
+    assert list((tmp_path / "res").iterdir()) == []  # nothing written
 
 
 def test_default_config_creates_outputs_folder(cli, tmp_path):

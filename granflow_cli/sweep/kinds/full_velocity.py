@@ -14,10 +14,6 @@ from .base import Kind
 from .scene import scene_entries
 
 
-def _model(config):
-    return getattr(config.velocity, "model", "asymptotic")
-
-
 class FullVelocityBvp(Kind):
     key = "full_velocity_bvp"
     noun = "full-velocity solve"
@@ -34,7 +30,7 @@ class FullVelocityBvp(Kind):
         if not config.has_theta or config.phi_bvp is None or config.material is None or \
                 config.material.mu_s is None:
             return ()
-        if _model(config) in ("full", "both") or getattr(config, "eta_bvp", False):
+        if config.velocity.full or config.eta_bvp:
             return self.outputs
         return ()
 
@@ -43,8 +39,7 @@ class FullVelocityBvp(Kind):
         return tuple(n for n in self.outputs if n in available and config.wants(n))
 
     def enabled(self, config):
-        return bool(self.wanted(config)) or getattr(config, "eta_bvp", False) and \
-            bool(self.available(config))
+        return bool(self.wanted(config)) or config.eta_bvp and bool(self.available(config))
 
     def dims(self, plan):
         return plan.spaces["phi_bvp"][0]
@@ -99,7 +94,7 @@ class FullVelocity(Kind):
     solve = "solve_full_velocity_chunk"  #: granflow_cli.sweep.tasks.solve_full_velocity_chunk
 
     def available(self, config):
-        return self.outputs if _model(config) in ("full", "both") else ()
+        return self.outputs if config.velocity.full and config.eta_from else ()
 
     def wanted(self, config):
         available = self.available(config)

@@ -44,7 +44,7 @@ class PhiBvp(Kind):
         return bool(self.wanted(config)) or BY_KEY["full_velocity_bvp"].enabled(config)
 
     def dims(self, plan):
-        return ("theta",) + (("l",) if getattr(plan.config, "has_l_axis", False) else ())
+        return ("theta",) + (("l",) if plan.config.has_l_axis else ())
 
     def _shape(self, plan):
         return plan.spaces[self.key][1]
@@ -122,7 +122,7 @@ class PhiBvp(Kind):
         if config.phi_bvp is None:
             return {}
         b = config.phi_bvp
-        ls = getattr(config, "l_values", None) or (b.l,)
+        ls = config.l_values
         l_text = repr(ls[0]) if len(ls) == 1 else "the l axis"
         return {"phi_bvp_solver": (
             f"granflow_cli.bvp.solve_phi mode = {b.mode}, l* = {l_text}, "
