@@ -144,7 +144,7 @@ def run_case(name, text, kind):
             n_points = int(ds["status"].size) if "status" in ds else 0
             n_theta = int(ds.sizes["theta"])
         size = (folder / "out.nc").stat().st_size
-    from granflow_cli.sweep.execute import dask_overhead
+    from granflow_cli.sweep.stats import dask_overhead
 
     busy = attrs["run_compute_time_points"] + attrs["run_compute_time_bvp"]
     phase = attrs.get("run_compute_phase_time", float("nan"))  # absent in files of older versions

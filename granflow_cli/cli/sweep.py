@@ -61,7 +61,8 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
       granflow sweep configs/fig6_C.toml --strict --quiet     # exit 3 on any invalid value
     """
     from granflow_cli.io.cache import cache_dir_for
-    from granflow_cli.sweep.execute import Interrupts, SweepInterrupted, run_sweep
+    from granflow_cli.sweep.execute import run_sweep
+    from granflow_cli.sweep.interrupts import Interrupts, SweepInterrupted
     from granflow_cli.sweep.plan import make_plan
 
     # distributed's event loop can log a stray callback traceback while a cluster shuts

@@ -15,13 +15,14 @@ from dataclasses import dataclass, field
 import mpmath as mp
 import numpy as np
 from scipy.optimize import brentq
-from scipy.special import i1, k1
 
 from granflow_cli.bvp import solve_phi
 from granflow_cli.model.ratio import solve_c
 from granflow_cli.model.status import MESSAGES, Status
-from granflow_cli.model.velocity import u_normalized, u_profile, velocity_coefficients
-from granflow_cli.plot.closures import PAPER_THETA_RANGE, PAPER_Y_M_BAND, fits, no_solution_threshold
+from granflow_cli.model.printed import printed_12a_mp, printed_12b_mp, u_second_derivative
+from granflow_cli.model.velocity import u_normalized, u_profile
+from granflow_cli.model.closures import no_solution_threshold as _threshold
+from granflow_cli.plot.closures import PAPER_THETA_RANGE, PAPER_Y_M_BAND, fits
 from granflow_cli.sweep.config import Closure
 
 REPRODUCED, NOT_REPRODUCED, CORRECTED = "reproduced", "not reproduced", "corrected"
@@ -196,25 +197,15 @@ def claim_eta_balance(ratios=BALANCE_RATIOS, eta_paper=PAPER_ETA_BALANCE, y_m_pa
     return rows
 
 
+def no_solution_threshold(closure=Closure()):
+    """The inclination [degree] below which the fits (8) give no compressible solution."""
+    return _threshold(closure.phi_max_slope, closure.phi_max_intercept,
+                      closure.phi_bar_slope, closure.phi_bar_intercept)
+
+
 # ---------------------------------------------------------------------------------------
 # (4) figure 7: S-shaped at ratio -0.1, concave as the ratio becomes more negative
 # ---------------------------------------------------------------------------------------
-def u_second_derivative(y, C, eta, y_m, ratio, gamma_s_prime=-1.0):
-    r"""u''(y) of the matched solution, analytically from the velocity coefficients.
-
-    Inner (``y <= y_m``): ``u'' = dw/dy = -(5/2) s [c1 I1(s) - c2 K1(s)]``,
-    ``s = C e^{-5y/2}`` (from ``w = c1 I0(s) + c2 K0(s)``).  Outer: ``u'' =
-    gamma_s' cos(eta (1 - y))`` (corrected (12b)).  u'' jumps at y_m: the shear-work
-    condition (11) does not make it continuous.
-    """
-    y = np.asarray(y, float)
-    c1, c2, _ = (float(v) for v in velocity_coefficients(C, eta, y_m, gamma_s_prime, ratio=ratio))
-    s = C * np.exp(-2.5 * y)
-    inner = -2.5 * s * (c1 * i1(s) - c2 * k1(s))
-    outer = gamma_s_prime * np.cos(eta * (1.0 - y))
-    return np.where(y <= y_m, inner, outer)
-
-
 def concave_envelope_gap(y, f):
     """Largest distance of ``f(y)`` below its least concave majorant (upper hull).
 
@@ -324,7 +315,7 @@ def claim_corrections(eta=FIG7_ETA, y_m=FIG7_Y_M, ratio=-1.0, gamma_s_prime=-1.0
     rows = []
     with mp.workdps(dps):
         w, c1, c2, gamma_b = _inner_shear_mp(C, eta, y_m, gamma_s_prime, dps)
-        eta_m, g, ym = mp.mpf(eta), mp.mpf(gamma_s_prime), mp.mpf(y_m)
+        eta_m, ym = mp.mpf(eta), mp.mpf(y_m)
         L = 1 - ym
         y_in = [mp.mpf(v) for v in (0.1, 0.4, 0.7)]
 
@@ -349,16 +340,7 @@ def claim_corrections(eta=FIG7_ETA, y_m=FIG7_Y_M, ratio=-1.0, gamma_s_prime=-1.0
             {"residual_9": r9, "residual_printed_4b": rp}))
 
         # (12a): printed u_i = G2(-s^2/4) + G3(s/2, 1/2) without c1, c2 and the constant.
-        def g2(z):
-            return mp.re(mp.meijerg([[], [1]], [[0, 0], [0]], -z**2 / 4))
-
-        def g3(z):
-            return mp.meijerg([[], [1]], [[0, 0, 0], []], z / 2, r=mp.mpf(1) / 2)
-
-        def printed_12a(yy):
-            s = mp.mpf(C) * mp.exp(-5 * yy / 2)
-            return g2(s) + g3(s)
-
+        printed_12a = printed_12a_mp(C)
         u0_printed = float(printed_12a(mp.mpf(0)))
         du0_printed = float(mp.diff(printed_12a, mp.mpf(0)))
     y_check = np.array([0.0, 0.2, 0.5, 0.8, y_m])
@@ -380,9 +362,7 @@ def claim_corrections(eta=FIG7_ETA, y_m=FIG7_Y_M, ratio=-1.0, gamma_s_prime=-1.0
     with mp.workdps(dps):
         u_m = mp.mpf(0)  # the constant u_i(y_m) does not enter derivatives
 
-        def printed_12b(yy):
-            return u_m + g / eta_m * (mp.cos(mp.sqrt(eta_m) * (1 - yy))
-                                      - mp.cos(mp.sqrt(eta_m) * L))
+        printed_12b = printed_12b_mp(eta, y_m, gamma_s_prime, u_m)
 
         def fixed_12b(yy):
             return u_outer_mp(yy, C, eta, y_m, gamma_s_prime, dps, u_m=u_m)

@@ -32,16 +32,14 @@ from granflow_cli.io.writer import ResultWriter
 from granflow_cli.model.status import Status
 
 from . import tasks
-from .executors import (ALLOWED_FAILURES, DaskExecutor, SynchronousExecutor,  # noqa: F401
-                        check_scheduler, default_workers, executor_for, make_cluster,
-                        runs_in_process)
+from .executors import SynchronousExecutor, check_scheduler, executor_for, runs_in_process
 from .interrupts import Interrupts, SweepInterrupted, _Deferring
 from .kinds import BY_KEY
 from .kinds.base import fill_arrays
 from .memory import release_freed_memory
 from .plan import make_plan, unit_key
-from .provenance import REFERENCES, global_attrs, run_attrs  # noqa: F401
-from .stats import SweepStats, dask_overhead, overhead_of  # noqa: F401
+from .provenance import global_attrs, run_attrs
+from .stats import SweepStats
 
 
 @dataclass(frozen=True)

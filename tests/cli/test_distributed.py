@@ -15,7 +15,7 @@ import xarray as xr
 from distributed import Client, LocalCluster
 
 from granflow_cli.model.status import Status
-from granflow_cli.sweep import execute, tasks
+from granflow_cli.sweep import executors, tasks
 from granflow_cli.sweep.config import parse_config, with_overrides
 from granflow_cli.sweep.execute import run_sweep
 
@@ -197,8 +197,8 @@ def test_a_task_that_kills_its_workers_is_flagged_and_the_run_goes_on(tmp_path, 
 
 def test_local_clusters_get_the_allowed_failures_setting():
     compute = parse_config(POINTS + 'scheduler = "threads"\nworkers = 1\n').compute
-    cluster = execute.make_cluster(compute)
+    cluster = executors.make_cluster(compute)
     try:
-        assert cluster.scheduler.allowed_failures == execute.ALLOWED_FAILURES
+        assert cluster.scheduler.allowed_failures == executors.ALLOWED_FAILURES
     finally:
         cluster.close()

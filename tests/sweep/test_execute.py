@@ -10,7 +10,8 @@ import xarray as xr
 from granflow_cli.bvp import implied_depth, solve_phi
 from granflow_cli.model import closures
 from granflow_cli.model.status import Status
-from granflow_cli.sweep import execute, tasks
+from granflow_cli.sweep import execute, executors, tasks
+from granflow_cli.sweep.interrupts import Interrupts
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import SweepInterrupted, run_sweep
 
@@ -202,7 +203,7 @@ def test_batch_cluster_is_configured_from_compute(scheduler, directive):
     jobs = 3
     """.replace("    ", "")
     compute = parse_config(text).compute
-    cluster = execute.make_cluster(compute)  # configured, never scaled: nothing submitted
+    cluster = executors.make_cluster(compute)  # configured, never scaled: nothing submitted
     try:
         script = cluster.job_script()
     finally:
@@ -213,7 +214,7 @@ def test_batch_cluster_is_configured_from_compute(scheduler, directive):
 
 
 def test_a_signal_inside_a_write_interrupts_when_the_write_ends():
-    interrupts = execute.Interrupts((signal.SIGUSR1,))
+    interrupts = Interrupts((signal.SIGUSR1,))
     previous = signal.getsignal(signal.SIGUSR1)
     steps = []
     with interrupts:
@@ -229,7 +230,7 @@ def test_a_signal_inside_a_write_interrupts_when_the_write_ends():
 
 
 def test_a_swallowed_keyboard_interrupt_is_still_acted_on():
-    interrupts = execute.Interrupts((signal.SIGUSR1,))
+    interrupts = Interrupts((signal.SIGUSR1,))
     with interrupts:
         interrupts.check()  # nothing received: no-op
         try:

@@ -11,7 +11,8 @@ from distributed import Client, LocalCluster
 
 from granflow_cli.io import writer as writer_module
 from granflow_cli.sweep.config import parse_config
-from granflow_cli.sweep.execute import DaskExecutor, output_targets, run_sweep
+from granflow_cli.sweep.execute import output_targets, run_sweep
+from granflow_cli.sweep.executors import DaskExecutor
 from granflow_cli.sweep.plan import (MAX_CHUNK_BYTES, MAX_CHUNK_POINTS, make_plan,
                                      unit_inputs)
 
