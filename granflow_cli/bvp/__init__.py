@@ -15,7 +15,7 @@ from .solution import DensePhi, PhiSolution, implied_depth
 
 
 def explicit_profile(y, alpha_star, phi_max):
-    """phi(y) of the explicit l* = 0 solution (MODEL.md "BVP notes"), for given alpha*.
+    """phi(y) of the explicit l* = 0 solution (docs/bvp.md section 3), for given alpha*.
 
     ``1 - y = alpha* [phi_max/e^5 - 3/(4e^4) - 1/(4 phi_max^4)]``, ``e = phi_max - phi``.
     """

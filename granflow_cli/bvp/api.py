@@ -86,7 +86,7 @@ def solve_phi(phi_max, phi_bar, l_star, *, y, mode="regular", alpha_star=None, t
     y : ndarray (n_y,) -- depths in [0, 1] (base 0, surface 1) where phi is returned
     mode : "regular" (default) or "fixed_alpha"
         "regular": alpha* is the unknown eigen-parameter, with phi'(0) = 0, phi(1) = 0,
-        p_c(1) = 0 and mean phi = phi_bar (the well-posed problem; MODEL.md "BVP notes").
+        p_c(1) = 0 and mean phi = phi_bar (the well-posed problem; docs/bvp.md section 2).
         "fixed_alpha": alpha* given, the paper's three conditions; a solution exists only
         for alpha* >= alpha*_c(l*) and then carries p_c(1) > 0.
     alpha_star : float -- alpha* [1]; required in "fixed_alpha", must be None in "regular"
@@ -94,7 +94,7 @@ def solve_phi(phi_max, phi_bar, l_star, *, y, mode="regular", alpha_star=None, t
     method : "logit" (default) or "paper"
         "paper": the paper's own procedure (third order in phi, phi'(0) = 0, phi(1) = 0,
         phi(0) shot on until the mean matches within 1e-3, initial guess phi = phi_bar,
-        1000 nodes); a baseline only: it does not converge (MODEL.md) and reports so.
+        1000 nodes); a baseline only: it does not converge (docs/bvp.md section 7) and reports so.
 
     Returns
     -------

@@ -1,6 +1,6 @@
 r"""The volume-fraction problem (4a) + (1b) + (2) in the solver's variables.
 
-Physics (dimensionless, MODEL.md "Volume fraction"; phi_min = 0):
+Physics (dimensionless, docs/bvp.md section 1; phi_min = 0):
 
 .. math::
     \frac{dp_c}{dy} = -\phi, \qquad
@@ -8,7 +8,7 @@ Physics (dimensionless, MODEL.md "Volume fraction"; phi_min = 0):
     \Pi(\phi) = \alpha^* \frac{\phi^2}{(\phi_{max} - \phi)^5}
 
 Solver variables (all chosen so that the thin surface layer and the bounds
-``0 < phi < phi_max`` are handled by construction; MODEL.md "BVP notes", "What worked"):
+``0 < phi < phi_max`` are handled by construction; docs/bvp.md section 3):
 
 * coordinate ``t = ln(1 - y) = ln s``: the base ``y = 0`` is ``t = 0``; the free surface
   ``y = 1`` is ``t = -inf`` and is truncated at ``t0 = ln s0`` (``s0 <= 1e-9``);

@@ -1,7 +1,7 @@
 r"""fixed_alpha mode: alpha* given, the paper's three conditions.
 
 With ``phi'(0) = 0``, ``phi(1) = 0`` and ``int phi dy = phi_bar`` at given (l*, alpha*), the
-solution carries a surface pressure ``P = p_c(1)`` (MODEL.md "BVP notes"):
+solution carries a surface pressure ``P = p_c(1)`` (docs/bvp.md section 2):
 
 * ``alpha* < alpha*_c(l*)``: no solution (``P < 0`` would be needed, and then phi never
   reaches 0): status BVP_BELOW_THRESHOLD, with alpha*_c from a regular solve in the message;

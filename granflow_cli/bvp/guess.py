@@ -1,7 +1,7 @@
 r"""First guesses: the explicit l* = 0 solution, blended with a surface layer.
 
 With ``l* = 0``, (1b) is ``p_c = Pi(phi)`` and (4a) integrates in closed form
-(MODEL.md "BVP notes"):
+(docs/bvp.md section 2):
 
 .. math::
     1 - y = \alpha^* \left[\frac{\phi_{max}}{e^5} - \frac{3}{4e^4}
@@ -19,7 +19,7 @@ from scipy.optimize import brentq
 from .equations import ln_pi_closure, log_sigmoid
 
 #: Prefactor of the surface-layer thickness estimate delta = (112 alpha* l*^2/phi_max^4)^(1/3)
-#: (MODEL.md "BVP notes"; from balancing l*^2 Pi' phi'' against p_c near the surface).
+#: (docs/bvp.md section 3; from balancing l*^2 Pi' phi'' against p_c near the surface).
 LAYER_COEFF = 112.0
 
 

@@ -10,7 +10,7 @@ As the paper states it: (4a) with (1b) and (2) written third order in phi,
 ``|int phi dy - phi_bar| < 1e-3``.  The paper states neither l* nor alpha*; alpha* must
 be given (mode "fixed_alpha").
 
-Why it fails (MODEL.md "BVP notes"): ``Pi'(0) = 0``, so the surface ``y = 1`` is a singular
+Why it fails (docs/bvp.md section 2): ``Pi'(0) = 0``, so the surface ``y = 1`` is a singular
 point of the equation; the solution with ``phi(1) = 0`` there is regular only if
 ``p_c(1) = 0`` and otherwise has an infinite slope, and in y the surface layer
 (thickness ~1e-5..1e-3) is far below the 1e-3 spacing.  solve_bvp hits its 1000-node limit

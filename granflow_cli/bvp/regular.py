@@ -3,7 +3,7 @@ r"""Regular mode: alpha* as the eigen-parameter of the well-posed problem.
 For given ``(l*, alpha*)`` the paper's three conditions ``phi'(0) = 0``, ``phi(1) = 0``,
 ``int phi dy = phi_bar`` admit near the free surface a two-parameter family (surface slope
 and surface pressure ``p_c(1)``): with ``p_c(1) > 0`` the slope is infinite
-(``phi ~ s sqrt(2K ln(1/s))``), with ``p_c(1) < 0`` phi never reaches 0 (MODEL.md,
+(``phi ~ s sqrt(2K ln(1/s))``), with ``p_c(1) < 0`` phi never reaches 0 (docs/bvp.md section 2,
 "BVP notes").  ``y = 1`` is a singular point of (1b) (``Pi'(0) = 0``) and the solution that
 is regular there has ``p_c(1) = 0``.  The well-posed problem therefore has four conditions
 and one unknown parameter, ``q = ln alpha*``:
@@ -27,7 +27,7 @@ from scipy.integrate import solve_bvp
 from .equations import ln_pi_closure, phi_from_xi, rhs, rhs_jacobian, surface_expansion
 from .guess import blended_guess, guess_alpha, layer_thickness_estimate
 
-#: Largest truncation distance s0 = 1 - y of the surface end (MODEL.md: [ln 1e-9, 0]).
+#: Largest truncation distance s0 = 1 - y of the surface end (docs/bvp.md section 3: [ln 1e-9, 0]).
 S0_MAX = 1e-9
 #: s0 is also kept below this fraction of the estimated layer thickness: the neglected
 #: terms of the surface expansion are O((s0/delta)^3) relative.

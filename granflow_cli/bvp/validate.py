@@ -1,4 +1,4 @@
-"""Checks and integral diagnostics of a phi solve (status 0 is not proof: MODEL.md).
+"""Checks and integral diagnostics of a phi solve (status 0 is not proof: docs/bvp.md section 4).
 
 Every returned solution is checked for: ``0 < phi < phi_max`` below the surface, monotone
 decrease (``d phi/dy <= 0``), the mass ``int_0^1 phi dy = phi_bar`` by an independent

@@ -1,6 +1,6 @@
 r"""High-precision reference for C (13) and u(y) (12), in mpmath; never on the fast path.
 
-Two evaluators of the same corrected solution (``MODEL.md``, section "Velocity"):
+Two evaluators of the same corrected solution (docs/model.md, section 4):
 
 * the *closed form* :func:`u_profile_mp`, at 30+ digits, with
   :math:`F_I(s) = \ln s + (s^2/8)\,{}_2F_3(1,1;2,2,2;s^2/4)` (mpmath ``hyp2f3``) and
@@ -19,7 +19,7 @@ tests.  Scalar functions follow the context precision when it is higher than ``d
 
 References
 ----------
-Paper eqs. (9)-(13); ``../shared/MODEL.md`` for the corrected (12a), (12b) and the
+Paper eqs. (9)-(13); docs/model.md section 4 for the corrected (12a), (12b) and the
 reduced matching conditions.
 """
 
@@ -121,8 +121,8 @@ def _outer_terms_mp(eta, y_m):
 
     ``W_g = u_o'(y_m)/gamma_s'`` and ``D_g = [u_o'(y_m)/L + u_o''(y_m)]/gamma_s'`` (the
     right-hand side of the reduced shear-work condition (11)).  ``D_g ~ -x^2/3`` for small x
-    (the ``y_m -> 1`` hard case of MODEL.md), so the caller's precision is raised by the
-    number of digits that cancel, about ``2 log10(1/x)``.
+    (the ``y_m -> 1`` hard case of docs/model.md section 5), so the caller's precision is
+    raised by the number of digits that cancel, about ``2 log10(1/x)``.
 
     Returns
     -------
@@ -160,7 +160,7 @@ def ratio_of_c_mp(C, eta, y_m, dps=40):
 
     References
     ----------
-    Eq. (13) of the paper; MODEL.md, "Matching".
+    Eq. (13) of the paper; docs/model.md section 4.3.
     """
     def compute():
         c = _mpf(C)
@@ -216,7 +216,7 @@ def roots_c_mp(eta, y_m, ratio, c_max, dps=40, c_min=1e-3, n_scan=400):
     only if R - ratio changes sign within 10^(5 - dps) of it (:func:`_is_root`).  Roots
     closer together than the grid step, a tangent (double) root, or a crossing that float64
     cannot see (its sums cancel below eps) can be missed: pick ``n_scan`` for the case (the
-    steep crossing of MODEL.md at eta 12, y_m 0.85 is 0.04 wide near C = 27.77).
+    steep crossing of docs/model.md section 5 at eta 12, y_m 0.85 is 0.04 wide near C = 27.77).
 
     Parameters
     ----------
@@ -253,8 +253,8 @@ def _residual(eta, y_m, ratio, dps, log_form):
 def _is_root(f, c, dps):
     """True if f changes sign (or vanishes) within a relative distance 10^(5 - dps) of c.
 
-    This, not the size of the residual, certifies a root: at a steep crossing (MODEL.md,
-    eta 12, y_m 0.85) |R - ratio| stays large within one ulp of C.
+    This, not the size of the residual, certifies a root: at a steep crossing
+    (docs/model.md section 5, eta 12, y_m 0.85) |R - ratio| stays large within one ulp of C.
     """
     h = abs(c) * mp.mpf(10) ** (5 - int(dps))
     lo, hi = f(c - h), f(c + h)
@@ -280,7 +280,7 @@ def c_scan_bound(eta, y_m, ratio):
     """Upper end of the scan for every root of (13): past the large-|R| root and the zero of c1.
 
     Two estimates, each only a bound, never an answer: the root for very negative ratio,
-    ``C ~ ln|R| / (1 - e^{-5 y_m/2})`` (MODEL.md), and the large-C zero of
+    ``C ~ ln|R| / (1 - e^{-5 y_m/2})`` (docs/model.md section 5), and the large-C zero of
     ``c1 / gamma_s' = C* Wg K1(C*) - (2/5) Dg K0(C*)``, where ``K1 ~ K0`` gives
     ``C* ~ (2/5) Dg / Wg`` (it runs to infinity as ``eta L -> pi``; R changes sign there).
     Returns ``max(60, 1.5 C_ratio + 20, 1.5 C_c1 + 20)``.
@@ -349,8 +349,8 @@ def velocity_coefficients_mp(C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
         \gamma_b = c_1 I_0(C) + c_2 K_0(C)
 
     from continuity of u' and the reduced shear-work condition (11) at y_m, solved with
-    the Wronskian ``I0 K1 + I1 K0 = 1/z``.  The cancellation in c1 (MODEL.md: eta 9, y_m
-    0.9, R -0.1; and 1 part in 1e62 at eta 25, y_m 0.9, R -1, C = 160) is met with extra
+    the Wronskian ``I0 K1 + I1 K0 = 1/z``.  The cancellation in c1 (docs/model.md section 5:
+    eta 9, y_m 0.9, R -0.1; and 1 part in 1e62 at eta 25, y_m 0.9, R -1, C = 160) is met with extra
     digits (:func:`_guarded`).
 
     With ``ratio`` (the ratio C was solved for), ``gamma_b = ratio gamma_s'`` and c1 comes
@@ -372,7 +372,7 @@ def velocity_coefficients_mp(C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
 
     References
     ----------
-    Paper eqs. (11)-(13); MODEL.md, "Matching".
+    Paper eqs. (11)-(13); docs/model.md section 4.3.
     """
     g = _mpf(gamma_s_prime)
 
@@ -421,7 +421,7 @@ def f_i_mp(s):
 
     References
     ----------
-    MODEL.md, "Inner profile".
+    docs/model.md section 4.4.
     """
     s = mp.mpf(s)
     return mp.log(s) + s**2 / 8 * mp.hyp2f3(1, 1, 2, 2, 2, s**2 / 4)
@@ -444,7 +444,7 @@ def e_k_mp(z):
 
     References
     ----------
-    MODEL.md, "Inner profile"; Abramowitz & Stegun 9.6.13 for the series of K0.
+    docs/model.md section 4.4; Abramowitz & Stegun 9.6.13 for the series of K0.
     """
     z = mp.mpf(z)
     # Absolute target: eps times a lower bound of E_K(z) ~ sqrt(pi/2) e^-z z^-1.5.
@@ -467,7 +467,7 @@ def e_k_mp(z):
 
 
 def u_inner_mp(y, C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
-    r"""Inner velocity u_i(y) = int_0^y w, in closed form (12a as corrected in MODEL.md).
+    r"""Inner velocity u_i(y) = int_0^y w, in closed form ((12a) as corrected, docs/model.md 4.4).
 
     .. math::
         u_i(y) = \tfrac{2}{5} \{ c_1 [F_I(C) - F_I(s)] + c_2 [E_K(s) - E_K(C)] \},
@@ -483,7 +483,7 @@ def u_inner_mp(y, C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
     References
     ----------
     Paper eq. (12a) (which prints the Meijer-G form without c1, c2 and the constant);
-    MODEL.md, "Inner profile".
+    docs/model.md section 4.4.
     """
     def compute():
         parts = _inner_parts(C, eta, y_m, gamma_s_prime, dps, ratio)
@@ -511,7 +511,7 @@ def _inner_sum(y, C, parts):
 
 
 def u_outer_mp(y, C, eta, y_m, gamma_s_prime=-1, dps=40, u_m=None, ratio=None):
-    r"""Outer velocity, (12b) as corrected in MODEL.md.
+    r"""Outer velocity, (12b) as corrected in docs/model.md section 4.2.
 
     .. math::
         u_o(y) = u_i(y_m) + \frac{\gamma_s'}{\eta^2} [\cos(\eta L) - \cos(\eta (1 - y))],
@@ -531,7 +531,7 @@ def u_outer_mp(y, C, eta, y_m, gamma_s_prime=-1, dps=40, u_m=None, ratio=None):
 
     References
     ----------
-    Paper eqs. (10a), (12b); MODEL.md, "Velocity".
+    Paper eqs. (10a), (12b); docs/model.md section 4.2.
     """
     with mp.workdps(_work_dps(dps)):
         if u_m is None:
@@ -565,7 +565,7 @@ def u_profile_mpf(y, C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
 
 
 def u_profile_mp(y, C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
-    r"""The corrected velocity profile (12a, 12b of MODEL.md) at ``dps`` digits, as float64.
+    r"""The corrected profile ((12a), (12b), docs/model.md section 4) at ``dps`` digits, as float64.
 
     Parameters
     ----------
@@ -584,7 +584,7 @@ def u_profile_mp(y, C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
 
     References
     ----------
-    Paper eqs. (12a), (12b) as corrected in MODEL.md.
+    Paper eqs. (12a), (12b) as corrected in docs/model.md section 4.2.
     """
     y = np.asarray(y, float)
     return np.array([float(v) for v in u_profile_mpf(y, C, eta, y_m, gamma_s_prime, dps, ratio)])
@@ -609,7 +609,7 @@ def u_profile_meijerg(y, C, eta, y_m, gamma_s_prime=-1, dps=15, ratio=None):
 
     References
     ----------
-    Paper eq. (12a); MODEL.md, "Inner profile".
+    Paper eq. (12a); docs/model.md section 4.4.
     """
     y = np.asarray(y, float)
     with mp.workdps(dps):
