@@ -83,7 +83,7 @@ def solve_phi(phi_max, phi_bar, l_star, *, y, mode="regular", alpha_star=None, t
     phi_max : float -- densest packing fraction phi_max(theta) [1], e.g. from (8a)
     phi_bar : float -- mean volume fraction phi-bar(theta) [1], e.g. from (8b)
     l_star : float -- nonlocal length l* = l/H [1], > 0
-    y : ndarray (n_y,) -- depths in [0, 1] (base 0, surface 1) where phi is returned
+    y : ndarray (n_y,) -- heights in [0, 1] (base 0, surface 1) where phi is returned
     mode : "regular" (default) or "fixed_alpha"
         "regular": alpha* is the unknown eigen-parameter, with phi'(0) = 0, phi(1) = 0,
         p_c(1) = 0 and mean phi = phi_bar (the well-posed problem; docs/bvp.md section 2).

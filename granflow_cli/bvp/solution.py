@@ -68,11 +68,11 @@ class DensePhi:
         return phi, dphi_dy, self.p_surface + mass_above
 
     def __call__(self, y):
-        """phi at depths y in [0, 1] (array)."""
+        """phi at heights y in [0, 1] (array)."""
         return self.evaluate(y)[0]
 
     def evaluate(self, y):
-        """phi, d phi/dy and p_c at depths y in [0, 1] (arrays of the shape of y)."""
+        """phi, d phi/dy and p_c at heights y in [0, 1] (arrays of the shape of y)."""
         y = np.asarray(y, float)
         s = 1.0 - y
         inner = s >= self.s0

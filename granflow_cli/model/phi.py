@@ -12,7 +12,7 @@ def phi_asymptotic(y, phi_max, phi_bar):
 
     Parameters
     ----------
-    y : ndarray, shape (n_y,) -- depth coordinate y* in [0, 1] (base 0, surface 1) [1]
+    y : ndarray, shape (n_y,) -- height y* in [0, 1] (base 0, surface 1) [1]
     phi_max, phi_bar : float or ndarray, shape (...) -- packing fractions [1]; points
         without a compressible solution (``phi_bar >= phi_max``) give NaN.
 

@@ -545,7 +545,7 @@ def u_profile_mpf(y, C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
 
     Parameters
     ----------
-    y : sequence of floats -- depths in [0, 1]
+    y : sequence of floats -- heights in [0, 1]
     C, eta, y_m, gamma_s_prime, dps, ratio : as in :func:`u_inner_mp`
 
     Returns
@@ -569,7 +569,7 @@ def u_profile_mp(y, C, eta, y_m, gamma_s_prime=-1, dps=40, ratio=None):
 
     Parameters
     ----------
-    y : ndarray, shape (n_y,) -- depths y* in [0, 1] (base 0, surface 1) [1]
+    y : ndarray, shape (n_y,) -- heights y* in [0, 1] (base 0, surface 1) [1]
     C : float or mpf -- root of (13) [1]
     eta : float -- outer parameter of (10a) [1]
     y_m : float -- matching point y*_m [1]

@@ -175,13 +175,13 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
 def stages(plan):
     """The host kinds in groups: each group after the groups whose results it needs."""
     host_of = {k.key: (k.inside or k.key) for k in plan.kinds}
-    depth = {}
+    level = {}
     for kind in plan.task_kinds():
         needed = [host_of[n] for n in kind.needs_of(plan.config) if n in host_of]
-        depth[kind.key] = 1 + max((depth[n] for n in needed), default=-1)
+        level[kind.key] = 1 + max((level[n] for n in needed), default=-1)
     groups = {}
     for kind in plan.task_kinds():
-        groups.setdefault(depth[kind.key], []).append(kind)
+        groups.setdefault(level[kind.key], []).append(kind)
     return [groups[d] for d in sorted(groups)]
 
 
