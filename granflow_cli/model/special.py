@@ -6,10 +6,10 @@ to evaluate the relation (13) and the profile (12) without overflow (C > 700) an
 cancellation (y_m -> 1), the hard cases of MODEL.md.
 """
 
-import math
-
 import numpy as np
 from scipy.special import i0e, i1e, k0e, k1e
+
+_np_exp, _np_log, _np_sin, _np_cos = np.exp, np.log, np.sin, np.cos
 
 #: Below this |x| = eta L, ``cos x - sin x / x`` is taken from its series (hard case y_m -> 1:
 #: at x = 1e-8 the direct form returns pure rounding noise).
@@ -90,12 +90,38 @@ def is_scalar(v):
                                            and v.ndim == 0)
 
 
+def exp_one(x):
+    """``e^x`` of one float, as numpy's ``exp`` gives it for an array element.
+
+    The single-point paths use this (and :func:`log_one`, :func:`sin_one`, :func:`cos_one`) instead
+    of :mod:`math`: libm and numpy's vectorised loops differ in the last bit for a few
+    percent of arguments, and a point must get the same bits alone as in a sweep.
+    """
+    return float(_np_exp(x))
+
+
+def log_one(x):
+    """``ln x`` of one float, as numpy's ``log`` gives it (see :func:`exp_one`)."""
+    return float(_np_log(x))
+
+
+def sin_one(x):
+    """``sin x`` of one float, as numpy's ``sin`` gives it (see :func:`exp_one`)."""
+    return float(_np_sin(x))
+
+
+def cos_one(x):
+    """``cos x`` of one float, as numpy's ``cos`` gives it (see :func:`exp_one`)."""
+    return float(_np_cos(x))
+
+
 def outer_factors_scalar(eta, y_m):
     """``(Wg, Dg)`` of :func:`outer_factors` for Python floats (the single-point paths:
-    no numpy call, the same series below :data:`DG_SERIES_BELOW`)."""
+    the same series below :data:`DG_SERIES_BELOW`, and the same bits: numpy's sin and cos,
+    see :func:`exp_one`)."""
     L = 1.0 - y_m
     x = eta * L
-    Wg = -math.sin(x) / eta
+    Wg = -sin_one(x) / eta
     if abs(x) < DG_SERIES_BELOW:  # y_m -> 1: the direct difference cancels
         z = x * x
         Dg = _DG_COEFFS[-1]
@@ -103,7 +129,7 @@ def outer_factors_scalar(eta, y_m):
             Dg = Dg * z + coeff
         Dg *= z
     else:
-        Dg = math.cos(x) - math.sin(x) / x
+        Dg = cos_one(x) - sin_one(x) / x
     return Wg, Dg
 
 

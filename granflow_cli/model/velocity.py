@@ -12,6 +12,9 @@ Outer region ``y_m < y <= 1`` (the corrected (12b)):
 The inner integral is a composite Clenshaw-Curtis rule (17 Chebyshev-Lobatto nodes per
 panel) on the Bessel form, with panels sized to the local scale ``1/(2.5 s + 5)`` of the
 integrand, and barycentric interpolation of the cumulative integral to the requested y.
+Every sum is taken element-wise in a fixed order, without BLAS (a matrix product's
+blocking and threads change its last bits with the number of points): a point's profile
+has the same bits alone, in any batch of a sweep, and with any number of threads.
 ``scipy.special.it2i0k0`` is not used: it is wrong above arguments of about 12-15 (MODEL.md).
 
 Scaling: c1 is carried as a sign and ``ln|c1 e^{C*}/gamma_s'|``, c2 as
@@ -22,10 +25,9 @@ neither overflows nor underflows, even at C > 700 (ratios near -1e300).
 import math
 
 import numpy as np
-from numpy.polynomial import chebyshev as _cheb
 from scipy.special import i0e, i1e, k0e, k1e
 
-from .special import is_scalar, outer_factors, outer_factors_scalar
+from .special import exp_one, is_scalar, log_one, outer_factors, outer_factors_scalar
 
 #: Chebyshev-Lobatto nodes per panel (degree 16 interpolant of the integrand).
 N_NODES = 17
@@ -42,13 +44,39 @@ _BARY = (-1.0) ** np.arange(N_NODES) * np.where(
 
 
 def _integration_matrix():
-    """``Q[i, k] = int_{-1}^{t_i} l_k``: cumulative integral of the node interpolant."""
-    V = _cheb.chebvander(_NODES, N_NODES - 1)
-    coeffs = np.linalg.solve(V, np.eye(N_NODES))  # Chebyshev coefficients of each l_k
-    return _cheb.chebval(_NODES, _cheb.chebint(coeffs, lbnd=-1.0)).T
+    """``Q[i, k] = int_{-1}^{t_i} l_k``: cumulative integral of the node interpolant.
+
+    From the Chebyshev form of the Lagrange basis at the Lobatto nodes
+    ``t_j = -cos(pi j / N)``, ``l_k = sum_n (2 / (N c_n c_k)) T_n(t_k) T_n`` (``c = 2`` at
+    n = 0, N, else 1), and ``int_{-1}^x T_n``; Python floats with correctly rounded sums
+    (``math.fsum``), no LAPACK or BLAS: the same bits in every process, whatever its thread
+    count.
+    """
+    N = N_NODES - 1
+    cos_tab = [math.cos(math.pi * j / N) for j in range(2 * N)]
+
+    def T(m, i):  # T_m(t_i) = (-1)^m cos(pi m i / N)
+        return (-1.0) ** m * cos_tab[(m * i) % (2 * N)]
+
+    def J(n, i):  # int_{-1}^{t_i} T_n
+        x = -cos_tab[i]
+        if n == 0:
+            return x + 1.0
+        if n == 1:
+            return 0.5 * (x * x - 1.0)
+        return math.fsum((T(n + 1, i) / (2.0 * (n + 1)), -T(n - 1, i) / (2.0 * (n - 1)),
+                          (-1.0) ** (n + 1) / (n * n - 1.0)))
+
+    c = [2.0 if n in (0, N) else 1.0 for n in range(N + 1)]
+    Q = [[0.0 if i == 0 else math.fsum(2.0 * T(n, k) * J(n, i) / (N * c[n] * c[k])
+                                       for n in range(N + 1))
+          for k in range(N + 1)] for i in range(N + 1)]
+    return np.array(Q)
 
 
 _Q = _integration_matrix()
+#: Clenshaw-Curtis weights of a whole panel (on [-1, 1]): the last row of Q.
+_CC = _Q[-1].copy()
 
 
 def _coefficients_scaled(C, eta, y_m, ratio):
@@ -95,11 +123,12 @@ def _coefficients_scaled(C, eta, y_m, ratio):
 def _coefficients_scaled_scalar(C, eta, y_m, ratio):
     """``(sign1, log1, a2, Cs)`` of :func:`_coefficients_scaled` for Python floats.
 
-    The same formulas without numpy's per-call overhead (one profile).  Returns None where
-    a float operation would fail (``a1 = 0``), for the array path to handle.
+    The same formulas without numpy's per-call overhead (one profile), and the same bits:
+    exp and log are numpy's (:func:`~granflow_cli.model.special.exp_one`), not ``math``'s.
+    Returns None where a float operation would fail (``a1 = 0``), for the array path.
     """
     Wg, Dg = outer_factors_scalar(eta, y_m)
-    Cs = C * math.exp(-2.5 * y_m)
+    Cs = C * exp_one(-2.5 * y_m)
     D = C - Cs
     i0s, i1s, k0s, k1s = float(i0e(Cs)), float(i1e(Cs)), float(k0e(Cs)), float(k1e(Cs))
     t1, t4 = Cs * Wg * k1s, 0.4 * Dg * k0s
@@ -107,17 +136,17 @@ def _coefficients_scaled_scalar(C, eta, y_m, ratio):
     a2 = Cs * Wg * i1s + 0.4 * Dg * i0s  # c2 e^{-C*} / gamma_s'
     if not (a1 != 0.0 and math.isfinite(a1)):
         return None
-    sign1, log1 = math.copysign(1.0, a1), math.log(abs(a1))
+    sign1, log1 = math.copysign(1.0, a1), log_one(abs(a1))
     if ratio is not None:
         i0c = float(i0e(C))
-        k_part = a2 * float(k0e(C)) * math.exp(-D)  # c2 K0(C) / gamma_s'
+        k_part = a2 * float(k0e(C)) * exp_one(-D)  # c2 K0(C) / gamma_s'
         diff = ratio - k_part
         # The base condition where it cancels less than the formula (as in the array path;
         # NaN comparisons are False there too).
         if diff != 0.0 and ((abs(ratio) + abs(k_part)) / abs(diff)
                             < (abs(t1) + abs(t4)) / abs(a1)):
             b1 = diff / i0c
-            sign1, log1 = math.copysign(1.0, b1), math.log(abs(b1)) - D
+            sign1, log1 = math.copysign(1.0, b1), log_one(abs(b1)) - D
     return sign1, log1, a2, Cs
 
 
@@ -178,32 +207,54 @@ def _panel_level(C):
 
     ``2.5 s + 5`` bounds the rate of change of the integrand (``I0(s)``, ``K0(s)`` vary
     like ``e^{+-s}`` and ``ds/dy = -2.5 s``; ``e^{-5y}`` where s is small); it is largest
-    at the base, s = C.
+    at the base, s = C.  k is the exact ``ceil(log2(.))`` (from the binary exponent, no
+    rounded logarithm), at least 1; the single-point path computes the same.
     """
-    if C.size == 1 and math.isfinite(C.flat[0]):  # one profile: skip the numpy overhead
-        k = math.ceil(math.log2(max((2.5 * float(C.flat[0]) + 5.0) / PANEL_LAMBDA_H, 2.0)))
-        return np.full(C.shape, k, np.int64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k = np.ceil(np.log2((2.5 * C + 5.0) / PANEL_LAMBDA_H))
-    return np.clip(np.nan_to_num(k, nan=1.0), 1, None).astype(np.int64)
+    x = (2.5 * C + 5.0) / PANEL_LAMBDA_H
+    with np.errstate(invalid="ignore"):
+        m, e = np.frexp(np.where(np.isfinite(x), x, 1.0))
+    k = np.where(np.isfinite(x), e - (m == 0.5), 1 << 30)
+    return np.where(np.isnan(x), 1, np.maximum(k, 1)).astype(np.int64)
+
+
+def _panel_level_one(C):
+    """:func:`_panel_level` of one finite float."""
+    m, e = math.frexp((2.5 * C + 5.0) / PANEL_LAMBDA_H)
+    return max(e - (m == 0.5), 1)
 
 
 _CACHE = {}
+
+#: Numbers per block of the contraction of :func:`_integrate` (about 256 kB per array, in
+#: the core's cache: each of the 17 passes then reads and writes cached numbers).
+_BLOCK = 32_768
+
+
+def _matmul_ordered(A, B):
+    """``A @ B`` for 2-D A (r, n) and B (n, c), each element summed in the order 0..n-1.
+
+    No BLAS: an element's bits do not depend on the shapes, the blocking or the threads.
+    Small (the layouts are computed once per output grid).
+    """
+    out = A[:, 0, None] * B[0]
+    for i in range(1, A.shape[1]):
+        out += A[:, i, None] * B[i]
+    return out
 
 
 class _Layout:
     """What the profile needs of the output grid y at panel level k (see :func:`_layout`).
 
-    ``e_nodes`` (P, n): ``e^{-5 y/2}`` at the panel nodes; ``h``: panel width.  The
-    interpolation from node values to y is block-sparse (row j of the barycentric matrix
-    reads only the nodes of its own panel), so it is stored in padded blocks:
-    ``occupied`` (Q,) are the panels holding at least one y, ``blocks`` (Q, R, n) their
-    barycentric rows (zero-padded to R rows each), and ``gather`` (n_y,) the position of
-    y_j in the flattened (Q, R) result.  Interpolating one point is then one stacked
-    matrix product ``blocks @ u_nodes[occupied]`` and a gather, with no (n_y x n) copy.
+    ``e_nodes`` (P, n, 1): ``e^{-5 y/2}`` at the panel nodes; ``h``: panel width.  The
+    cumulative integral at y_j in panel p is ``start_p + (h/2) sum_k W_jk w_k`` with
+    ``W = B Q`` (B: the barycentric row of y_j, Q: :data:`_Q`) and w the integrand at the
+    nodes of panel p; ``start_p`` is the integral over the panels below.  W is stored in
+    padded blocks: ``occupied`` (Q,) are the panels holding at least one y, ``weights``
+    (n, Q, R) the rows of their y, node index first (zero-padded to R rows each), and
+    ``gather`` (n_y,) the position of y_j in the flattened (Q, R) result.
     """
 
-    __slots__ = ("e_nodes", "h", "occupied", "blocks", "gather", "all_occupied")
+    __slots__ = ("e_nodes", "h", "occupied", "weights", "gather", "all_occupied")
 
     def __init__(self, y, k):
         n_pan = 2 ** int(k)
@@ -211,19 +262,19 @@ class _Layout:
         y_nodes = (np.arange(n_pan)[:, None] + 0.5) * h + 0.5 * h * _NODES  # (P, n)
         # Panel of each y (y < 0 extrapolates from the first panel, y > 1 from the last).
         panel = np.clip((y / h).astype(np.int64), 0, n_pan - 1)
-        B = _barycentric((y - (panel + 0.5) * h) / (0.5 * h))
+        W = _matmul_ordered(_barycentric((y - (panel + 0.5) * h) / (0.5 * h)), _Q)
         occupied, slot, counts = np.unique(panel, return_inverse=True, return_counts=True)
         rows = max(1, int(counts.max(initial=0)))
         order = np.argsort(slot, kind="stable")
         first = np.cumsum(counts) - counts  # first row of each occupied panel, in order
         pos = np.empty(y.size, np.int64)
         pos[order] = np.arange(y.size) - first[slot[order]]
-        blocks = np.zeros((occupied.size, rows, N_NODES))
-        blocks[slot, pos] = B
-        self.e_nodes = np.exp(-2.5 * y_nodes)
+        weights = np.zeros((N_NODES, occupied.size, rows))
+        weights[:, slot, pos] = W.T
+        self.e_nodes = np.exp(-2.5 * y_nodes)[:, :, None]
         self.h = h
         self.occupied = occupied
-        self.blocks = blocks
+        self.weights = weights
         self.gather = slot * rows + pos
         self.all_occupied = occupied.size == n_pan
 
@@ -232,8 +283,7 @@ def _layout(y, k):
     """The :class:`_Layout` of (y, k), cached.
 
     Depends only on (y, k), so it is computed once per output grid and panel level and
-    reused for every point of a sweep (the profile's cost is then two passes over
-    n_y x N_NODES numbers, not a barycentric formula per call).
+    reused for every point of a sweep.
     """
     key = (y.tobytes(), int(k))
     hit = _CACHE.get(key)
@@ -246,44 +296,140 @@ def _layout(y, k):
 
 
 def _barycentric(t):
-    """Rows of weights: the value at t of the degree-16 interpolant through the nodes."""
+    """Rows of weights: the value at t of the degree-16 interpolant through the nodes.
+
+    The normalising sum is taken in node order (not numpy's pairwise sum, whose order
+    depends on the array's layout).
+    """
     d = t[:, None] - _NODES
     exact = d == 0.0
     q = _BARY / np.where(exact, 1.0, d)
-    B = q / q.sum(axis=1, keepdims=True)
+    total = q[:, 0].copy()
+    for k in range(1, N_NODES):
+        total += q[:, k]
+    B = q / total[:, None]
     hit = exact.any(axis=1)
     B[hit] = exact[hit]
     return B
 
 
-def _panel_values(lay, n_pan, C, Cs, g, sign1, log1, a2):
-    """u_i at the nodes of the first ``n_pan`` panels, shape (m, n_pan, n).
+def _node_values(lay, n_pan, C, Cs, g, sign1, log1, a2):
+    """The integrand ``w = c1 I0(s) + c2 K0(s)`` at the nodes of the first ``n_pan``
+    panels, shape (n_pan, n, m): the m points last (contiguous).
 
-    The per-point inputs have shape (m, 1, 1), or are floats (one point: shape
-    (n_pan, n)).  The panels past a point's y_m are not needed (the outer form replaces u
-    there), so only those up to the largest y_m are evaluated.
+    The per-point inputs have shape (m,).  The panels past a point's y_m are not needed
+    (the outer form replaces u there), so only those up to the largest y_m are evaluated.
+    Element by element: a point's values do not depend on the others.
     """
-    s = C * lay.e_nodes[:n_pan]  # (m, P, n)
+    s = C * lay.e_nodes[:n_pan]  # (P, n, m)
     with np.errstate(over="ignore", invalid="ignore"):
         # c1 I0(s) + c2 K0(s) with the exponentials combined: no overflow at C > 700.
-        w = g * (sign1 * i0e(s) * np.exp(s - Cs + log1) + a2 * k0e(s) * np.exp(Cs - s))
-    u_nodes = (0.5 * lay.h) * (w @ _Q.T)  # from each panel's left end to its nodes
-    start = np.cumsum(u_nodes[..., -1], axis=-1)
-    u_nodes[..., 1:, :] += start[..., :-1, None]  # u_i at each panel's left end added
-    return u_nodes
+        return g * (sign1 * i0e(s) * np.exp(s - Cs + log1) + a2 * k0e(s) * np.exp(Cs - s))
 
 
-def _interpolate(lay, u_nodes, n_y):
-    """u_nodes (m, P', n) interpolated to the first ``n_y`` points of y: shape (n_y, m).
+def _node_tree_sum(p):
+    """Sum of ``p`` (N_NODES, ...) over its first axis in one fixed order: a balanced tree
+    over the first 16 terms, ``((p0 + p1) + (p2 + p3)) + ...``, then ``+ p16``.
 
-    Those points lie in panels below P' (the caller's choice of P').
+    Element-wise adds only, so every element's sum is the same whatever the other axes
+    hold (numpy's own ``sum`` is pairwise or sequential depending on the layout).
+    :func:`_integrate` adds in the same order, term by term.
     """
-    n_occ = int(np.searchsorted(lay.occupied, u_nodes.shape[1] - 1, side="right"))
-    if not lay.all_occupied:
-        u_nodes = u_nodes[:, lay.occupied[:n_occ], :]
-    # (Q, R, n) @ (Q, n, m): one small matrix product per occupied panel.
-    res = lay.blocks[:n_occ] @ u_nodes.transpose(1, 2, 0)
-    return res.reshape(-1, u_nodes.shape[0])[lay.gather[:n_y]]
+    t = p[0:16:2] + p[1:16:2]
+    t = t[0::2] + t[1::2]
+    t = t[0::2] + t[1::2]
+    return (t[0] + t[1]) + p[16]
+
+
+def _integrate(lay, w, n_y, y_m, pm):
+    """u_i on the first ``n_y`` points of y (shape (n_y, m)) and at each point's own y_m
+    (shape (m,)), from the node values ``w`` (P', n, m) of :func:`_node_values`.
+
+    Every sum over the nodes of a panel is taken in a fixed order, and the sum over the
+    panels in panel order, with numpy's element-wise multiply and add: no matrix product,
+    whose blocking and threads (BLAS) change the last bits with the number of points.  A
+    point's result is then a function of its own inputs only, bit for bit, whatever the
+    batch; the single-point path (:func:`_integrate_one`) takes the same sums in the same
+    order.  The n_y points lie in panels below P' (the caller's choice of P').
+    """
+    n_pan, _, m = w.shape
+    half_h = 0.5 * lay.h
+    # Integral over each panel (Clenshaw-Curtis, nodes in order), then below each panel.
+    tot = _CC[0] * w[:, 0]
+    for k in range(1, N_NODES):
+        tot += _CC[k] * w[:, k]
+    below = np.zeros((n_pan, m))
+    np.cumsum(half_h * tot[:-1], axis=0, out=below[1:])  # sequential: in panel order
+    # The grid: start_p + (h/2) sum_k W_jk w_pk for each occupied panel p, in blocks of
+    # points that keep the (Q, R, block) partial sums in cache.
+    n_occ = int(np.searchsorted(lay.occupied, n_pan - 1, side="right"))
+    occ = lay.occupied[:n_occ]
+    wt = lay.weights[:, :n_occ, :, None]  # (n, Q, R, 1)
+    rows = wt.shape[2]
+    out = np.empty((n_occ, rows, m))
+    step = max(1, _BLOCK // max(1, n_occ * rows))
+    pool = [np.empty((n_occ, rows, min(step, m))) for _ in range(6)]
+    for lo in range(0, m, step):
+        hi = min(lo + step, m)
+        wb = w[occ, :, lo:hi] if not lay.all_occupied else w[:n_occ, :, lo:hi]
+        wb = wb[:, :, None, :]  # (Q, n, 1, b)
+        # The order of _node_tree_sum, one term at a time: a binary counter of partial
+        # sums (at most four alive, plus the new term).
+        free = [buf[..., :hi - lo] for buf in pool]
+        stack = []  # (partial sum, log2 of its number of terms)
+        for k in range(N_NODES - 1):
+            term = free.pop()
+            np.multiply(wt[k], wb[:, k], out=term)
+            level = 0
+            while stack and stack[-1][1] == level:
+                left, _ = stack.pop()
+                np.add(left, term, out=left)
+                free.append(term)
+                term, level = left, level + 1
+            stack.append((term, level))
+        (a, _), = stack
+        term = free.pop()
+        np.multiply(wt[N_NODES - 1], wb[:, N_NODES - 1], out=term)
+        np.add(a, term, out=a)
+        np.multiply(half_h, a, out=a)
+        np.add(below[occ, None, lo:hi], a, out=out[:, :, lo:hi])
+    grid = out.reshape(-1, m)[lay.gather[:n_y]]
+    # u_i(y_m): the same rule at each point's own y_m, with W's row for y_m (b Q).
+    ar = np.arange(m)
+    bq = _matmul_rows(_barycentric((y_m - (pm + 0.5) * lay.h) / (0.5 * lay.h)), _Q)
+    wp = w[pm, :, ar]  # (m, n): the nodes of the panel of y_m
+    s = bq[:, 0] * wp[:, 0]
+    for k in range(1, N_NODES):
+        s += bq[:, k] * wp[:, k]
+    return grid, below[pm, ar] + half_h * s
+
+
+def _matmul_rows(b, Q):
+    """``b @ Q`` for rows b (m, n), each element summed in the order 0..n-1 (no BLAS)."""
+    out = b[:, 0, None] * Q[0]
+    for i in range(1, b.shape[1]):
+        out += b[:, i, None] * Q[i]
+    return out
+
+
+def _integrate_one(lay, w, n_y, y_m, pm):
+    """:func:`_integrate` for one point, ``w`` of shape (P', n): the same products and the
+    same sums in the same order, so the same bits, in a few numpy calls (``cumsum`` adds
+    in order: its last element is the sequential sum)."""
+    n_pan = w.shape[0]
+    half_h = 0.5 * lay.h
+    tot = np.cumsum(_CC * w, axis=1)[:, -1]
+    below = np.zeros(n_pan)
+    np.cumsum(half_h * tot[:-1], out=below[1:])
+    n_occ = int(np.searchsorted(lay.occupied, n_pan - 1, side="right"))
+    occ = lay.occupied[:n_occ]
+    wo = w[occ] if not lay.all_occupied else w[:n_occ]
+    part = _node_tree_sum(lay.weights[:, :n_occ] * wo.T[:, :, None])  # (Q, R)
+    grid = (below[occ, None] + half_h * part).ravel()[lay.gather[:n_y]]
+    b = _barycentric(np.array([(y_m - (pm + 0.5) * lay.h) / (0.5 * lay.h)]))[0]
+    bq = np.cumsum(b[:, None] * _Q, axis=0)[-1]
+    s = np.cumsum(bq * w[pm])[-1]
+    return grid, float(below[pm] + half_h * s)
 
 
 def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all):
@@ -305,31 +451,19 @@ def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all):
             pts = group[lo:lo + rows]
             ym = y_m[pts]
             pm = np.minimum((ym / lay.h).astype(np.int64), n_pan - 1)  # panel of y_m
-            top = float(ym.max())
-            n_in = int(np.searchsorted(y, top, side="right"))  # columns y <= max y_m
-            u_nodes = _panel_values(lay, int(pm.max()) + 1, C[pts, None, None],
-                                    Cs[pts, None, None], g[pts, None, None],
-                                    sign1[pts, None, None], log1[pts, None, None],
-                                    a2[pts, None, None])
-            out[pts, :n_in] = _interpolate(lay, u_nodes, n_in).T
-            # u_i(y_m): the same interpolation at each point's own y_m.
-            bm = _barycentric((ym - (pm + 0.5) * lay.h) / (0.5 * lay.h))
-            u_ym[pts] = np.einsum("mk,mk->m", bm, u_nodes[np.arange(pts.size), pm, :])
+            n_in = int(np.searchsorted(y, float(ym.max()), side="right"))  # y <= max y_m
+            w = _node_values(lay, int(pm.max()) + 1, C[pts], Cs[pts], g[pts], sign1[pts],
+                             log1[pts], a2[pts])
+            with np.errstate(over="ignore", invalid="ignore"):  # inf w past a y_m
+                grid, u_ym[pts] = _integrate(lay, w, n_in, ym, pm)
+            out[pts, :n_in] = grid.T
     return out, u_ym, k_all
-
-
-def _barycentric_one(t):
-    """:func:`_barycentric` for one float t: a row of weights, shape (n,)."""
-    d = t - _NODES
-    if not d.all():  # t on a node
-        return (d == 0.0).astype(float)
-    q = _BARY / d
-    return q / q.sum()
 
 
 def _u_profile_one(y, C, eta, y_m, g, ratio):
     """:func:`u_profile` for one point given as Python floats, without the per-call numpy
-    overhead of the array path (coefficients in floats, no chunking or grouping).
+    overhead of the array path (coefficients in floats, no chunking or grouping), and with
+    its bits: the same operations in the same order (:func:`_integrate_one`).
 
     Returns None for invalid input or a profile beyond MAX_LEVEL: the array path then
     gives the NaN row.
@@ -337,7 +471,7 @@ def _u_profile_one(y, C, eta, y_m, g, ratio):
     if not (0.0 < C < math.inf and 0.0 < eta < math.inf and 0.0 < y_m < 1.0
             and math.isfinite(g)):
         return None
-    k = math.ceil(math.log2(max((2.5 * C + 5.0) / PANEL_LAMBDA_H, 2.0)))  # _panel_level
+    k = _panel_level_one(C)
     if k > MAX_LEVEL:
         return None
     coef = _coefficients_scaled_scalar(C, eta, y_m, ratio)
@@ -348,10 +482,10 @@ def _u_profile_one(y, C, eta, y_m, g, ratio):
     h = lay.h
     pm = min(int(y_m / h), lay.e_nodes.shape[0] - 1)  # panel of y_m
     n_in = int(np.searchsorted(y, y_m, side="right"))  # inner columns, y <= y_m
-    u_nodes = _panel_values(lay, pm + 1, C, Cs, g, sign1, log1, a2)
+    w = _node_values(lay, pm + 1, C, Cs, g, sign1, log1, a2)[:, :, 0]
     u = np.empty(y.size)
-    u[:n_in] = _interpolate(lay, u_nodes[None], n_in)[:, 0]
-    u_ym = float(_barycentric_one((y_m - (pm + 0.5) * h) / (0.5 * h)) @ u_nodes[pm])
+    with np.errstate(over="ignore", invalid="ignore"):
+        u[:n_in], u_ym = _integrate_one(lay, w, n_in, y_m, pm)
     # Outer region: corrected (12b) as a product of sines (see u_profile).
     yo = y[n_in:]
     u[n_in:] = u_ym - (2.0 * g / (eta * eta)) * (np.sin(0.5 * eta * (2.0 - y_m - yo))
