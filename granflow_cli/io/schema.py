@@ -13,6 +13,19 @@ import numpy as np
 
 from granflow_cli import glossary
 
+#: Filter pipelines every NetCDF-4 and HDF5 reader has without plugins: name ->
+#: (shuffle, zlib level or None).  Measured on the profiles u of a sweep (4096 points,
+#: n_y = 201; ``python -m granflow_cli.bench.engine --case codecs``): shuffle + zlib 1
+#: shrinks them 1.34x at ~60 us per point, zlib alone 1.08x at ~110 us, no filter 1.0x at
+#: ~1 us -- while C and u themselves cost ~100 us per point.
+COMPRESSIONS = {"none": (False, None), "zlib1": (False, 1), "zlib4": (False, 4),
+                "zlib9": (False, 9), "shuffle+zlib1": (True, 1), "shuffle+zlib4": (True, 4),
+                "shuffle+zlib9": (True, 9)}
+#: The default of the per-point profiles of a sweep (most of its bytes and, compressed,
+#: most of its time) and of everything else (small, compressed well).
+DEFAULT_PROFILE_COMPRESSION = "none"
+DEFAULT_COMPRESSION = "shuffle+zlib1"
+
 #: numpy dtype per schema dtype name; "str" is a variable-length string.
 DTYPES = {"f8": np.float64, "i1": np.int8, "i4": np.int32, "i8": np.int64, "str": str}
 
@@ -27,6 +40,8 @@ class VariableSpec:
     attrs: dict = field(default_factory=dict)   #: beyond the glossary's (e.g. CF flags)
     #: HDF5 storage chunk shape; None: :func:`storage_chunks` picks one.
     chunks: tuple | None = None
+    #: filters: one of :data:`COMPRESSIONS`; None: the writer's default (shuffle + zlib 1)
+    compression: str | None = None
 
     @property
     def itemsize(self):

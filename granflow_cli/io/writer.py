@@ -6,9 +6,10 @@ final path, filled as results arrive, and renamed into place by :meth:`ResultWri
 (``os.replace``, atomic on POSIX): the final path holds either the previous file or the
 complete new one, never a partial file.
 
-* NetCDF: the netCDF4 library (format NETCDF4), zlib level ``complevel`` with shuffle
-  (level 1 by default: on velocity profiles it compresses within 2 % of level 4 at
-  80 % of the cost, and compression is most of the writing time of a large sweep).
+* NetCDF: the netCDF4 library (format NETCDF4), each variable with the filters its spec
+  names (:data:`~granflow_cli.io.schema.COMPRESSIONS`, all readable without plugins):
+  by default shuffle + zlib 1, and none for the per-point profiles, where compression
+  cost more than the physics for 1.34x (the measurement is with COMPRESSIONS).
 * HDF5: a NetCDF-4 file *is* an HDF5 file: its coordinates are HDF5 dimension scales
   (``CLASS = "DIMENSION_SCALE"``) attached to every variable through ``DIMENSION_LIST``,
   which is what plain h5py and h5dump users see, and h5netcdf reads it.  So the ``.h5``
@@ -39,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .schema import DTYPES, storage_chunks
+from .schema import COMPRESSIONS, DEFAULT_COMPRESSION, DTYPES, storage_chunks
 from .slabs import flat_slabs
 
 FORMATS = ("netcdf", "hdf5")
@@ -107,10 +108,11 @@ class _Sink:
                 handle.close()
         self.h5 = self.ds = None
 
-    def create(self, name, dtype, dims, *, chunks, complevel):
+    def create(self, name, dtype, dims, *, chunks, compression):
         kwargs = {}
         if dtype != "str" and dims:
-            kwargs.update(zlib=complevel > 0, complevel=max(complevel, 1), shuffle=True,
+            shuffle, level = COMPRESSIONS[compression]
+            kwargs.update(zlib=level is not None, complevel=level or 1, shuffle=shuffle,
                           chunksizes=chunks)
         if dtype == "f8":
             kwargs["fill_value"] = np.nan  # unwritten (not computed) values read as NaN
@@ -134,10 +136,10 @@ class ResultWriter:
     schema : FileSchema
     point_dims : tuple of str -- the leading dims of per-point variables, for
         :meth:`write_points`
-    complevel : int -- zlib level, 0 for none
+    compression : str -- the filters of variables whose spec names none (:data:`COMPRESSIONS`)
     """
 
-    def __init__(self, targets, schema, point_dims=(), complevel=1):
+    def __init__(self, targets, schema, point_dims=(), compression=DEFAULT_COMPRESSION):
         self.schema = schema
         self.point_dims = tuple(point_dims)
         self.point_shape = tuple(schema.dims[d] for d in self.point_dims)
@@ -151,12 +153,12 @@ class ResultWriter:
         try:
             sink = _Sink(targets[0][1])
             self.sinks.append(sink)
-            self._create(sink, complevel)
+            self._create(sink, compression)
         except BaseException:
             self.abort()
             raise
 
-    def _create(self, sink, complevel):
+    def _create(self, sink, compression):
         ds = sink.ds
         for dim, size in self.schema.dims.items():
             ds.createDimension(dim, size)
@@ -171,7 +173,7 @@ class ResultWriter:
             shape = self.schema.shape(spec)
             chunks = (spec.chunks or storage_chunks(shape, spec.itemsize)) if shape else None
             var = sink.create(spec.name, spec.dtype, spec.dims, chunks=chunks,
-                              complevel=complevel)
+                              compression=spec.compression or compression)
             for key, value in spec.all_attrs().items():
                 var.setncattr(key, value)
         self.set_attrs(self.schema.attrs, sinks=[sink])
@@ -288,7 +290,7 @@ class ResultWriter:
         for sink in self.sinks:
             sink.netcdf().createDimension(dim, n)
             for name, (dtype, values) in columns.items():
-                var = sink.create(name, dtype, (dim,), chunks=None, complevel=0)
+                var = sink.create(name, dtype, (dim,), chunks=None, compression="none")
                 for key, value in glossary.attrs(name).items():
                     var.setncattr(key, value)
                 var[:] = np.asarray(values, dtype=object if dtype == "str" else DTYPES[dtype])

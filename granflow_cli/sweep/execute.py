@@ -272,6 +272,12 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
             inputs = kind.inputs(plan, start, stop, upstream)
             if kind is not host:
                 inputs["host_key"] = host_key
+            elif direct and not host.small:
+                # the task compresses these chunks itself (part of the key: a cached entry
+                # holds them as bytes, in the file's layout)
+                inputs["direct_chunks"] = _direct_for(
+                    direct, start, stop, host.wanted(plan.config),
+                    int(np.prod(plan.spaces[host.key][1])))
             key = unit_key(kind, inputs)
             if kind is host:
                 host_key = key
@@ -279,10 +285,9 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
             if entry is None:
                 members.append((kind.key, inputs, key))
             else:
-                result = entry
-                cached.append((kind, result))
+                cached.append((kind, entry))
                 if kind is host:
-                    host_result = result
+                    host_result = entry
         if not members:
             for kind, result in cached:
                 write_result(writer, plan, kind, start, stop, result)
@@ -296,12 +301,6 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
         if host_result is not None:
             write_result(writer, plan, host, start, stop, host_result)
             _share(plan, host, start, stop, host_result, upstream)
-        if direct and not host.small:
-            inputs = members[0][1] if members[0][0] == host.key else None
-            if inputs is not None:
-                inputs["direct_chunks"] = _direct_for(
-                    direct, start, stop, host.wanted(plan.config),
-                    int(np.prod(plan.spaces[host.key][1])))
         task = Task(host.key, index, start, stop, tuple(members), -minus_cost)
         yield task, tasks.run_chain, {
             "members": [(k, getattr(tasks, BY_KEY[k].solve), i) for k, i, _ in members],
@@ -314,10 +313,18 @@ def _from_entry(kind, entry):
     if entry is None:
         return None
     arrays, texts = entry
-    if any(name not in arrays and name not in texts
+    chunks = {}
+    for name in [n[len(_BYTES):] for n in arrays if n.startswith(_BYTES)]:
+        data, offsets = arrays.pop(_BYTES + name), arrays.pop(_OFFSETS + name)
+        ends = np.cumsum(arrays.pop(_SIZES + name))
+        chunks[name] = [(tuple(int(i) for i in offset), data[end - size:end].tobytes())
+                        for offset, end, size in zip(offsets, ends, np.diff(ends, prepend=0))]
+    if any(name not in arrays and name not in texts and name not in chunks
            for name in kind.outputs if name not in kind.derived):
         return None
     out = dict(arrays)
+    if chunks:
+        out["chunks"] = chunks
     for name, text in texts.items():
         out[name] = np.array(text.split("\x1e") if text else [""], dtype=object) \
             if name.endswith("message") else text
@@ -356,11 +363,23 @@ def _handle(task, result, error, plan, cache, writer, stats, upstream):
     stats.write_time += time.perf_counter() - t0
 
 
+#: Names in a cache entry of a variable cached as the storage chunks its task encoded.
+_BYTES, _OFFSETS, _SIZES = "chunk_bytes__", "chunk_offsets__", "chunk_sizes__"
+
+
 def _save(cache, kind, key, result):
-    """Cache a kind's result: its arrays but the derived ones, and its messages."""
+    """Cache a kind's result: its arrays but the derived ones, and its messages.
+
+    A profile the task encoded as storage chunks is cached as those bytes, so a resume
+    copies them into the file as they are (never decoded and encoded again)."""
     arrays, texts = {}, {}
+    encoded = result.get("chunks", {})
+    for name, chunks in encoded.items():
+        arrays[_BYTES + name] = np.frombuffer(b"".join(data for _, data in chunks), np.uint8)
+        arrays[_OFFSETS + name] = np.array([offset for offset, _ in chunks], dtype=np.int64)
+        arrays[_SIZES + name] = np.array([len(data) for _, data in chunks], dtype=np.int64)
     for name, value in result.items():
-        if name in kind.derived or name in ("chunks", "error"):
+        if name in kind.derived or name in encoded or name in ("chunks", "error"):
             continue
         if isinstance(value, np.ndarray) and value.dtype == object:
             texts[name] = "\x1e".join(str(v) for v in value.ravel())

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from granflow_cli.io.cache import cache_key
-from granflow_cli.io.schema import FileSchema, VariableSpec, aligned_point_chunks, flag_attrs
+from granflow_cli.io.schema import (DEFAULT_COMPRESSION, DEFAULT_PROFILE_COMPRESSION,
+                                    FileSchema, VariableSpec, aligned_point_chunks, flag_attrs)
 from granflow_cli.model import closures
 from granflow_cli.model.status import FLAG_MEANINGS, FLAG_VALUES, Status
 from granflow_cli.wording import plural
@@ -364,8 +365,12 @@ def unit_key(kind, inputs):
     """Cache key of a task's inputs for ``kind``: its numbers' code, settings and arrays."""
     settings = {"code": source_hash(tuple(kind.code))}
     arrays = {}
+    if inputs.get("direct_chunks"):  # results cached as chunks in the file's layout
+        settings["layout"] = {name: [spec["chunk"], spec["shuffle"], spec["level"],
+                                     spec["dtype"]]
+                              for name, spec in sorted(inputs["direct_chunks"].items())}
     for name, value in inputs.items():
-        if name in ("start", "stop", "direct_chunks", "index"):
+        if name in ("start", "stop", "direct_chunks"):
             continue  # where it goes, not what it is
         if isinstance(value, np.ndarray):
             arrays[name] = value
@@ -414,7 +419,8 @@ def build_schema(config, draft, enabled, layouts):
             if storage is not None:
                 chunks = tuple(storage) + tuple(draft.sizes[d] for d in trailing)
             by_name[name] = VariableSpec(name, var_dims, row.dtype,
-                                         flags if row.is_flag else {}, chunks)
+                                         flags if row.is_flag else {}, chunks,
+                                         _compression(config, k, name))
     variables = tuple(by_name[name] for name in config.output.variables if name in by_name)
     for spec in variables:
         for d in spec.dims:
@@ -426,6 +432,20 @@ def build_schema(config, draft, enabled, layouts):
     for k in enabled:
         attrs.update(k.attrs(config))
     return FileSchema(dims=dims, coords=coords, variables=variables, attrs=attrs)
+
+
+def _compression(config, kind, name):
+    """The filters of ``name``: ``[output] compression`` if it names them, else none for the
+    profiles of a range kind (the points' u: most bytes, most time) and shuffle + zlib 1
+    for the rest."""
+    given = config.output.compression
+    if name in given:
+        return given[name]
+    if "default" in given:
+        return given["default"]
+    if not kind.small and kind.trailing.get(name):
+        return DEFAULT_PROFILE_COMPRESSION
+    return DEFAULT_COMPRESSION
 
 
 def solver_attrs(config):

@@ -81,14 +81,14 @@ def solve_point_chunk(inputs):
     return out
 
 
-def encode_result_chunks(inputs, out, drop=("u_normalized",)):
+def encode_result_chunks(inputs, out):
     """Compress the result's storage chunks here, in the worker, not in the single writer.
 
     ``inputs["direct_chunks"]`` (from the writer's
     :meth:`~granflow_cli.io.writer.ResultWriter.direct_chunk_specs`): for each variable
     named there, ``out["chunks"][name]`` is the list of ``(offset, bytes)`` of its chunks,
-    encoded with the file's own HDF5 filters, written as they are by the main process.
-    ``u_normalized`` is then dropped (it is not cached); ``u`` stays for the cache.
+    encoded with the file's own HDF5 filters, written (and cached) as they are by the main
+    process; the arrays themselves are then dropped (not sent twice).
     """
     specs = inputs.get("direct_chunks") or {}
     if not specs:
@@ -100,8 +100,8 @@ def encode_result_chunks(inputs, out, drop=("u_normalized",)):
         if name in out:
             chunks[name] = encode_chunks(name, spec, inputs["start"], inputs["stop"], out[name])
     out["chunks"] = chunks
-    for name in drop:  # derived from the cached profile on a resume: not cached
-        out.pop(name, None)
+    for name in chunks:
+        del out[name]
 
 
 def run_chain(work):
@@ -239,7 +239,7 @@ def solve_full_velocity_chunk(inputs):
         status[solve] = result.status
     out["velocity_status"] = status
     out["u_full_normalized"] = derive("u_full_normalized", out["u_full"])
-    encode_result_chunks(inputs, out, drop=("u_full_normalized",))
+    encode_result_chunks(inputs, out)
     out["compute_time"] = time.perf_counter() - started
     return out
 

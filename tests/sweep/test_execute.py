@@ -279,6 +279,7 @@ scheduler = "SCHEDULER"
 [output]
 variables = ["C", "status", "u", "u_normalized"]
 formats = ["netcdf", "hdf5"]
+compression = "shuffle+zlib1"
 """
 
 
@@ -332,12 +333,14 @@ def test_profiles_compressed_in_the_tasks_read_back_as_computed(tmp_path, schedu
             for name in expected:
                 np.testing.assert_array_equal(ds[name].values, expected[name])
             assert ds["u"].dims == plan.point_dims + ("y",)
-    # a resume writes the cached (uncompressed) profiles through the writer's own filters
-    computed = data_of(path)
+    # a resume copies the cached chunk bytes into the file as they are (issue 11: never
+    # decoded and encoded again): same values
     seen.clear()
+    first = data_of(path)
     stats = run_sweep(config, overwrite=True)
-    assert stats.tasks_from_cache == len(plan.chunks) and not seen
-    xr.testing.assert_identical(data_of(path), computed)
+    assert stats.tasks_from_cache == len(plan.chunks) and stats.tasks_computed == 0
+    assert len(seen) == 2 * len(plan.chunks)
+    xr.testing.assert_identical(data_of(path), first)
 
 
 def test_references_point_to_the_paper_and_the_project_docs(tmp_path):

@@ -199,7 +199,9 @@ class Output:
     formats: tuple = key(("netcdf",), names_from(FORMATS, "format"), "netcdf and/or hdf5")
     #: the variables written (resolved by .variables: never empty)
     variables: tuple = key((), None, "names to write (default: all available)")
-    # -- compression: its keys go here (a key() each), with their rule in .rules ----------
+    compression: dict = key(check=lambda name, value: _compression(name, value), factory=dict,
+                            doc='filters: a name of io.schema.COMPRESSIONS for every variable, '
+                                'or a table {u = "shuffle+zlib1", default = "none"}')
     #: where the path came from: "default", "output.path" or "--output" (for messages)
     path_from: str = derived("default")
 
@@ -214,6 +216,27 @@ class Output:
     def paths(self):
         """The files this output writes, in ``formats`` order."""
         return tuple(self.netcdf_path if f == "netcdf" else self.hdf5_path for f in self.formats)
+
+
+def _compression(name, value):
+    """``[output] compression``: a filter name for all variables, or a table of them by
+    variable name (``default`` for the others); names from the glossary."""
+    from granflow_cli import glossary
+    from granflow_cli.io.schema import COMPRESSIONS
+
+    from .schema import suggest
+
+    table = {"default": value} if isinstance(value, str) else value
+    if not isinstance(table, dict) or not table:
+        raise ConfigError(name, value, f"must be one of {', '.join(COMPRESSIONS)}, or a table "
+                          'of them by variable, e.g. {u = "shuffle+zlib1", default = "none"}')
+    known = ("default",) + glossary.names()
+    for variable, filters in table.items():
+        if variable not in known:
+            raise ConfigError(f"{name}.{variable}", filters, f"unknown variable; "
+                              f"{suggest(variable, known)}give a variable name or default")
+        choice(tuple(COMPRESSIONS))(f"{name}.{variable}", filters)
+    return dict(table)
 
 
 #: The keys of [sweep] (its values are axes, parsed by .axes).
