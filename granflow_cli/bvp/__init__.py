@@ -4,7 +4,9 @@ Public API (CONTRACTS.md):
 
 * :func:`solve_phi` -- one solve per (theta, l*, [alpha*], tol) -> :class:`PhiSolution`;
 * :func:`implied_depth` -- layer depth H from alpha* = alpha / (rho_s g H cos theta);
-* :func:`explicit_profile` -- the explicit l* = 0 solution (the first guess).
+* :func:`explicit_profile` -- the explicit l* = 0 solution (the first guess);
+* :func:`solve_full_velocity` -- the full model's velocity (4b) on a solved phi ->
+  :class:`FullVelocitySolution`; :func:`eta_bvp`, :func:`compare_bvp` ((12) against it).
 
 Imports only numpy, scipy and granflow_cli.model.  See docs/bvp.md for the formulation.
 """
@@ -12,6 +14,8 @@ Imports only numpy, scipy and granflow_cli.model.  See docs/bvp.md for the formu
 from .api import METHODS, MODES, solve_phi
 from .guess import explicit_xi, layer_thickness_estimate
 from .solution import DensePhi, PhiSolution, implied_depth
+from .velocity import (FullVelocitySolution, compare_bvp, eta_bvp,
+                       solve_full_velocity)
 
 
 def explicit_profile(y, alpha_star, phi_max):
@@ -31,4 +35,5 @@ def explicit_profile(y, alpha_star, phi_max):
 
 
 __all__ = ["solve_phi", "PhiSolution", "DensePhi", "implied_depth", "explicit_profile",
-           "layer_thickness_estimate", "MODES", "METHODS"]
+           "layer_thickness_estimate", "MODES", "METHODS",
+           "solve_full_velocity", "FullVelocitySolution", "eta_bvp", "compare_bvp"]

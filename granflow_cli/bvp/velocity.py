@@ -1,0 +1,834 @@
+r"""Velocity of the full model (4b) on a numerical phi: :func:`solve_full_velocity`.
+
+Physics (docs/model.md section 7).  With ``w = u'`` and (1a) at ``gamma_dot = |w|``, the
+shear stress is ``sigma = mu_s sgn(w) p_c - mu_s l*^2 Pi(phi) w''/|w|`` and (3b) integrates
+to ``sigma(y) = sigma(1) + tan(theta) M(y)``, ``M = int_y^1 phi dy = p_c - p_c(1)``.
+
+* Surface.  ``Q = Pi w''/w`` must vanish at ``y = 1`` (else ``y = 1`` is a regular
+  singular point and ``u''(1)`` is not finite), so ``sigma(1) = mu_s sgn(w) p_c(1)``.  In
+  regular mode ``p_c(1) = 0``: the surface is traction-free.  In fixed_alpha mode above the
+  threshold ``p_c(1) = P > 0``; ``surface="finite_curvature"`` (the default) keeps
+  ``Q(1) = 0`` and a finite ``u''(1)``, and leaves the surface shear traction ``mu_s P``
+  (reported); ``surface="traction_free"`` would force ``u''(1) = 0``, so the ratio is
+  undefined and nothing is solved (status NOT_COMPUTED).
+* Where ``w > 0`` the P terms cancel and
+  ``w'' + k^2 w = 0``, ``k^2 = kappa M/Pi``, ``kappa = (tan theta - mu_s)/(mu_s l*^2)``,
+  with ``w(1) = 0``, ``w'(1) = gamma_s'``: an initial-value problem from the surface.
+* Where ``w < 0`` the sign of the p_c term flips:
+  ``w'' = [kappa_- M/Pi + 2P/(l*^2 Pi)] w``, ``kappa_- = (tan theta + mu_s)/(mu_s l*^2)``
+  (exponential, no further zero).  ``w``, ``w'`` and ``sigma`` are continuous at the zero.
+  A profile whose u' reaches zero inside (0, 1) is a flow reversal: status FLOW_REVERSAL,
+  ``first_zero`` its depth, ``ratio`` NaN; u is the continuation on the w < 0 branch.
+
+``k^2 = kappa exp(ln(M/Pi))`` is taken straight from the phi solver's third state (its C1
+piecewise-cubic PPoly in ``t = ln(1 - y)``), never from separately interpolated phi and
+p_c (0/0 at the surface, cancellation in the plateau).
+
+Methods.
+
+* ``"fast"``: ``t = ln s``, ``s = 1 - y``, state ``(w, s dw/ds, int_0^s w ds)``:
+  ``w_t = v``, ``v_t = v -+ s^2 k^2 w``, ``U_t = s w``, started at the solver's smallest
+  ``s0`` from the series ``w = s - k^2(1) s^3/6``, integrated by DOP853 (the Dormand-Prince
+  8(5,3) pair and 7th-order dense output of Hairer's DOP853, scipy's coefficients) in a
+  scalar stepper written for this 3-state system, with the error measured against
+  ``rtol * max(|y|, running max |y|)`` per component (an oscillation's relative error at
+  its own zeros is meaningless); the first zero of w is located on the dense output.
+* ``"reference"``: the same equation in ``s`` (not t), in integral (Picard) form
+  ``w(s) = w_a + w_a'(s - a) + int_a^s (s - r) c(r) w(r) dr`` collocated at
+  ``N_CHEB = 24`` Chebyshev-Lobatto points on each panel of the phi solver's mesh
+  (subdivided where ``k h > 1``) and solved directly per panel (a dense linear system,
+  not an iteration), panels chained by their 3 x 3 transfer matrices; ``[0, s0]`` by the
+  constant-k solution ``sin(k s)/k``.  It shares neither coordinate, nor state, nor
+  integrator with the fast method.
+
+Imports only numpy, scipy and granflow_cli.model.
+"""
+
+import bisect
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+from scipy.optimize import brentq
+
+from granflow_cli.model.closures import eta_from_material, matching_point
+from granflow_cli.model.full_velocity import AnalyticComparison, compare_with_analytic
+from granflow_cli.model.status import MESSAGES, Status
+
+from .equations import phi_from_xi
+
+METHODS = ("fast", "reference")
+SURFACES = ("finite_curvature", "traction_free")
+
+#: Chebyshev-Lobatto points per panel of the reference method.
+N_CHEB = 24
+#: Reference panels are split until k h <= this (k from the larger branch coefficient).
+REFERENCE_KH = 1.0
+#: Most steps of the fast method before it gives up (NOT_CONVERGED).
+MAX_STEPS = 200_000
+#: Largest |state| before the reversed (exponential) branch is declared an overflow.
+_STATE_MAX = 1e250
+
+
+# --------------------------------------------------------------------------------------
+# The coefficient k^2 from the phi solution
+# --------------------------------------------------------------------------------------
+
+class _Coefficient:
+    """``s^2 k^2`` (w > 0 branch) and ``s^2 k_-^2`` (w < 0) as functions of ``t = ln s``.
+
+    From the DensePhi's PPoly: ``ln(M/Pi)`` is its third state; for the surface-pressure
+    term of the w < 0 branch, ``ln Pi = ln alpha* + 2 ln phi - 5 ln(phi_max - phi)`` from
+    the first (the logit xi).  Beyond the last knot (t > 0) the cubic is extrapolated: only
+    the DOP853 stages of the last step, within one step of t = 0, see it.
+    """
+
+    def __init__(self, dense, theta, mu_s):
+        tan = math.tan(math.radians(theta))
+        l2 = dense.l_star**2
+        self.kappa = (tan - mu_s) / (mu_s * l2)
+        self.kappa_minus = (tan + mu_s) / (mu_s * l2)
+        self.pressure_term = 2.0 * dense.p_surface / l2      # 2P/l*^2, times 1/Pi
+        self.dense = dense
+        pp = dense.sol
+        self.knots = np.asarray(pp.x, float)
+        self.c_w = np.asarray(pp.c[:, :, 2], float)            # ln(M/Pi): (4, m)
+        self.c_xi = np.asarray(pp.c[:, :, 0], float)
+        self._knots = self.knots.tolist()
+        self._cw = [row.tolist() for row in self.c_w]
+        self._cxi = [row.tolist() for row in self.c_xi]
+        self._ln_phi_max = math.log(dense.phi_max)
+        self._ln_alpha = math.log(dense.alpha_star)
+        self._last = len(self._knots) - 2
+        self.ln_kappa = math.log(self.kappa) if self.kappa > 0 else -math.inf
+        self.ln_kappa_minus = math.log(self.kappa_minus)
+
+    def ln_m_over_pi(self, t):
+        """ln(M/Pi) on an array of t."""
+        t = np.asarray(t, float)
+        i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, self.knots.size - 2)
+        h = t - self.knots[i]
+        c = self.c_w
+        return ((c[0, i] * h + c[1, i]) * h + c[2, i]) * h + c[3, i]
+
+    def _ln_pi(self, t):
+        t = np.asarray(t, float)
+        i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, self.knots.size - 2)
+        h = t - self.knots[i]
+        c = self.c_xi
+        xi = ((c[0, i] * h + c[1, i]) * h + c[2, i]) * h + c[3, i]
+        _, _, ln_phi, ln_e = phi_from_xi(xi, self.dense.phi_max)
+        return math.log(self.dense.alpha_star) + 2.0 * ln_phi - 5.0 * ln_e
+
+    def q(self, t, branch):
+        """``s^2 k^2`` (branch +1) or ``s^2 k_-^2`` (branch -1) on an array of t."""
+        lw = self.ln_m_over_pi(t) + 2.0 * np.asarray(t, float)
+        if branch > 0:
+            return np.exp(self.ln_kappa + lw)
+        out = np.exp(self.ln_kappa_minus + lw)
+        if self.pressure_term > 0.0:
+            out = out + self.pressure_term * np.exp(2.0 * np.asarray(t, float) - self._ln_pi(t))
+        return out
+
+    def q_scalar_plus(self, t):
+        """``s^2 k^2`` at one float t (the fast stepper's inner loop)."""
+        i = bisect.bisect_right(self._knots, t) - 1
+        i = 0 if i < 0 else (self._last if i > self._last else i)
+        h = t - self._knots[i]
+        c = self._cw
+        return math.exp(self.ln_kappa + 2.0 * t
+                        + ((c[0][i] * h + c[1][i]) * h + c[2][i]) * h + c[3][i])
+
+    def q_scalar_minus(self, t):
+        """``s^2 k_-^2`` at one float t."""
+        i = bisect.bisect_right(self._knots, t) - 1
+        i = 0 if i < 0 else (self._last if i > self._last else i)
+        h = t - self._knots[i]
+        c = self._cw
+        lw = ((c[0][i] * h + c[1][i]) * h + c[2][i]) * h + c[3][i]
+        out = math.exp(self.ln_kappa_minus + 2.0 * t + lw)
+        if self.pressure_term > 0.0:
+            c = self._cxi
+            xi = ((c[0][i] * h + c[1][i]) * h + c[2][i]) * h + c[3][i]
+            # ln phi = ln phi_max + ln sigmoid(xi), ln e = ln phi_max + ln sigmoid(-xi)
+            ln_sig_p = -math.log1p(math.exp(-xi)) if xi > -30.0 else xi
+            ln_sig_m = -math.log1p(math.exp(xi)) if xi < 30.0 else -xi
+            ln_pi = self._ln_alpha - 3.0 * self._ln_phi_max + 2.0 * ln_sig_p - 5.0 * ln_sig_m
+            out += self.pressure_term * math.exp(2.0 * t - ln_pi)
+        return out
+
+
+# --------------------------------------------------------------------------------------
+# Fast method: DOP853 in t = ln s
+# --------------------------------------------------------------------------------------
+
+_NS = _dop.N_STAGES
+_A = [row[:i].tolist() for i, row in enumerate(_dop.A[:_NS, :_NS])]
+_B = _dop.B.tolist()
+_C = _dop.C[:_NS].tolist()
+_E3 = _dop.E3.tolist()
+_E5 = _dop.E5.tolist()
+_A_EXTRA = _dop.A[_NS + 1:]
+_C_EXTRA = _dop.C[_NS + 1:]
+_D = _dop.D
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
+_EXPONENT = -1.0 / 8.0
+
+
+def _dot(a, k):
+    return sum(map(float.__mul__, a, k))
+
+
+class _Segment:
+    """Accepted DOP853 steps on one branch, with their dense output (built on demand)."""
+
+    def __init__(self, branch, coef):
+        self.branch = branch
+        self.coef = coef
+        self.t_old, self.h, self.y_old, self.k = [], [], [], []
+        self._F = None
+
+    def append(self, t, h, y, K):
+        self.t_old.append(t)
+        self.h.append(h)
+        self.y_old.append(y)
+        self.k.append(K)
+        self._F = None
+
+    @property
+    def t_end(self):
+        return self.t_old[-1] + self.h[-1]
+
+    def _rhs_vec(self, t, Y):
+        """The right-hand side on arrays: t (n,), Y (n, 3)."""
+        q = self.coef.q(t, self.branch)
+        w, v = Y[:, 0], Y[:, 1]
+        return np.stack((v, v - self.branch * q * w, np.exp(t) * w), axis=1)
+
+    def dense(self):
+        """F (n, 7, 3) of DOP853's dense output for every step (3 extra stages each)."""
+        if self._F is not None:
+            return self._F
+        t = np.asarray(self.t_old)
+        h = np.asarray(self.h)
+        y = np.asarray(self.y_old)                                 # (n, 3)
+        K = np.zeros((t.size, _dop.N_STAGES_EXTENDED, 3))
+        K[:, :_NS + 1] = np.asarray(self.k).transpose(0, 2, 1)     # stored as (3, 13)
+        for s, (a, c) in enumerate(zip(_A_EXTRA, _C_EXTRA), start=_NS + 1):
+            dy = np.einsum("nsk,s->nk", K[:, :s], a[:s]) * h[:, None]
+            K[:, s] = self._rhs_vec(t + c * h, y + dy)
+        f_old, f_new = K[:, 0], K[:, _NS]
+        y_new = self._y_new(y, h, K)
+        delta = y_new - y
+        F = np.empty((t.size, _dop.INTERPOLATOR_POWER, 3))
+        F[:, 0] = delta
+        F[:, 1] = h[:, None] * f_old - delta
+        F[:, 2] = 2.0 * delta - h[:, None] * (f_new + f_old)
+        F[:, 3:] = h[:, None, None] * np.einsum("ds,nsk->ndk", _D, K)
+        self._F = F
+        return F
+
+    @staticmethod
+    def _y_new(y, h, K):
+        return y + h[:, None] * np.einsum("nsk,s->nk", K[:, :_NS], np.asarray(_B))
+
+    def evaluate(self, t):
+        """States (len(t), 3) at t inside the segment (dense output)."""
+        t = np.asarray(t, float)
+        F = self.dense()
+        t_old = np.asarray(self.t_old)
+        h = np.asarray(self.h)
+        j = np.clip(np.searchsorted(t_old, t, side="right") - 1, 0, t_old.size - 1)
+        x = ((t - t_old[j]) / h[j])[:, None]
+        y = np.zeros((t.size, 3))
+        Fj = F[j]
+        for i in range(_dop.INTERPOLATOR_POWER - 1, -1, -1):
+            y += Fj[:, i]
+            if (_dop.INTERPOLATOR_POWER - 1 - i) % 2 == 0:
+                y *= x
+            else:
+                y *= 1.0 - x
+        return y + np.asarray(self.y_old)[j]
+
+    def step_points(self):
+        return np.append(np.asarray(self.t_old), self.t_end)
+
+
+def _dop853_segment(coef, branch, t0, y0, t_end, rtol, h0, stats, stop_at_zero):
+    """Integrate one branch from t0 to t_end; returns (segment, zero) with zero =
+    (t_z, state) at the first sign change of w (when ``stop_at_zero``), else None.
+
+    The error norm is DOP853's (err5 with the err3 correction, RMS over components) with
+    ``scale_i = rtol * max(|y_i|, |y_new_i|, running max |y_i|)``.
+    """
+    seg = _Segment(branch, coef)
+    qf = coef.q_scalar_plus if branch > 0 else coef.q_scalar_minus
+    sgn = float(branch)
+    exp = math.exp
+
+    def rhs(t, w, v, U):
+        return v, v - sgn * qf(t) * w, exp(t) * w
+
+    t = t0
+    w, v, U = y0
+    f = rhs(t, w, v, U)
+    stats["nfev"] += 1
+    run = [abs(w), abs(v), abs(U)]
+    h_abs = h0
+    A, B, C, E3, E5 = _A, _B, _C, _E3, _E5
+    n = 0
+    while t < t_end:
+        if n >= MAX_STEPS:
+            return seg, None, "too many steps"
+        rejected = False
+        while True:
+            h = min(h_abs, t_end - t)
+            if h <= 10.0 * abs(math.nextafter(t, math.inf) - t):
+                return seg, None, f"step size underflow at t = {t:.6g}"
+            K0, K1, K2 = [f[0]], [f[1]], [f[2]]
+            for s in range(1, _NS):
+                a = A[s]
+                ws = w + h * _dot(a, K0)
+                vs = v + h * _dot(a, K1)
+                us = U + h * _dot(a, K2)
+                d0, d1, d2 = rhs(t + C[s] * h, ws, vs, us)
+                K0.append(d0)
+                K1.append(d1)
+                K2.append(d2)
+            wn = w + h * _dot(B, K0)
+            vn = v + h * _dot(B, K1)
+            un = U + h * _dot(B, K2)
+            fn = rhs(t + h, wn, vn, un)
+            stats["nfev"] += _NS
+            K0.append(fn[0])
+            K1.append(fn[1])
+            K2.append(fn[2])
+            sc = (rtol * max(abs(w), abs(wn), run[0]), rtol * max(abs(v), abs(vn), run[1]),
+                  rtol * max(abs(U), abs(un), run[2]))
+            e5 = (_dot(E5, K0) / sc[0], _dot(E5, K1) / sc[1], _dot(E5, K2) / sc[2])
+            e3 = (_dot(E3, K0) / sc[0], _dot(E3, K1) / sc[1], _dot(E3, K2) / sc[2])
+            n5 = e5[0] ** 2 + e5[1] ** 2 + e5[2] ** 2
+            n3 = e3[0] ** 2 + e3[1] ** 2 + e3[2] ** 2
+            err = 0.0 if n5 == 0.0 and n3 == 0.0 else h * n5 / math.sqrt((n5 + 0.01 * n3) * 3.0)
+            if not math.isfinite(err):
+                return seg, None, f"non-finite state at t = {t:.6g}"
+            if err < 1.0:
+                factor = _MAX_FACTOR if err == 0.0 else min(_MAX_FACTOR, _SAFETY * err**_EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs = h * factor
+                break
+            h_abs = h * max(_MIN_FACTOR, _SAFETY * err**_EXPONENT)
+            rejected = True
+            stats["n_rejected"] += 1
+        seg.append(t, h, (w, v, U), (K0, K1, K2))
+        n += 1
+        stats["n_steps"] += 1
+        if stop_at_zero and wn <= 0.0 < w:
+            tz = brentq(lambda tt: seg.evaluate(np.array([tt]))[0, 0], t, t + h,
+                        xtol=1e-15, rtol=1e-15)
+            state = seg.evaluate(np.array([tz]))[0]
+            return seg, (tz, state), None
+        t, w, v, U, f = t + h, wn, vn, un, fn
+        run = [max(run[0], abs(w)), max(run[1], abs(v)), max(run[2], abs(U))]
+        if branch < 0 and max(run) > _STATE_MAX:     # the exponential w < 0 branch
+            return seg, None, "overflow"
+    return seg, None, None
+
+
+class DenseVelocity:
+    """Continuous u(y), u'(y) of a full-velocity solve (either method).
+
+    ``u(y) = (-gamma_s') (U(1) - U(1 - y))`` with ``U(s) = int_0^s w ds`` and
+    ``u'(y) = (-gamma_s') w(1 - y)``; below the solver's first point ``s0`` the series
+    ``w = s - k^2(1) s^3/6``.  Call it for u/u(1).
+    """
+
+    def __init__(self, states_at_s, s0, k2_surface, scale, u_total, mesh):
+        self._states_at_s = states_at_s
+        self.s0 = float(s0)
+        self.k2_surface = float(k2_surface)
+        self.scale = float(scale)
+        self.U_total = float(u_total)
+        #: y break points of the solve (its steps or panels and the phi solver's nodes)
+        self.mesh = np.asarray(mesh, float)
+
+    def _states(self, y):
+        y = np.asarray(y, float)
+        s = np.clip(1.0 - y, 0.0, 1.0)
+        out = np.empty((s.size, 3))
+        tail = s < self.s0
+        k2 = self.k2_surface
+        st = s[tail]
+        out[tail, 0] = st - k2 * st**3 / 6.0
+        out[tail, 1] = 1.0 - k2 * st**2 / 2.0        # dw/ds
+        out[tail, 2] = st**2 / 2.0 - k2 * st**4 / 24.0
+        if (~tail).any():
+            out[~tail] = self._states_at_s(s[~tail])
+        return out
+
+    def u(self, y):
+        """u(y) [1] at the solve's gamma_s'."""
+        return self.scale * (self.U_total - self._states(np.ravel(y))[:, 2])
+
+    def du_dy(self, y):
+        """u'(y) [1]."""
+        return self.scale * self._states(np.ravel(y))[:, 0]
+
+    def __call__(self, y):
+        """u(y)/u(1)."""
+        return (self.U_total - self._states(np.ravel(y))[:, 2]) / self.U_total
+
+
+def _fast(coef, s0, rtol):
+    """(segments, zero, failure, stats); segments cover [ln s0, 0]."""
+    t0 = math.log(s0)
+    k2 = coef.q_scalar_plus(t0) / s0**2
+    y0 = (s0 - k2 * s0**3 / 6.0, s0 - k2 * s0**3 / 2.0, s0**2 / 2.0 - k2 * s0**4 / 24.0)
+    stats = dict(nfev=0, n_steps=0, n_rejected=0)
+    seg1, zero, failure = _dop853_segment(coef, 1, t0, y0, 0.0, rtol, 0.05, stats, True)
+    segments = [seg1]
+    if zero is not None and failure is None:
+        tz, state = zero
+        # continuity of w, w' at the zero: w = 0 exactly, v and U from the dense output
+        h0 = max(1e-3 * abs(seg1.h[-1]), 1e-12)
+        seg2, _, failure = _dop853_segment(coef, -1, tz, (0.0, state[1], state[2]), 0.0,
+                                           rtol, h0, stats, False)
+        # the first segment ends with the step holding the zero; its dense output is
+        # used up to tz only
+        segments.append(seg2 if seg2.t_old else None)
+    return segments, zero, failure, stats, k2
+
+
+def _segments_states(segments, zero, s0):
+    """states_at_s for the DenseVelocity of the fast method."""
+    seg1 = segments[0]
+    seg2 = segments[1] if len(segments) > 1 else None
+    tz = zero[0] if zero is not None else None
+
+    def states(s):
+        t = np.log(s)
+        out = np.empty((s.size, 3))
+        first = np.ones(s.size, bool) if tz is None else t <= tz
+        if first.any():
+            out[first] = seg1.evaluate(t[first])
+        if (~first).any():
+            out[~first] = seg2.evaluate(t[~first]) if seg2 is not None else np.nan
+        # v = s dw/ds -> dw/ds
+        out[:, 1] /= s
+        return out
+
+    return states
+
+
+# --------------------------------------------------------------------------------------
+# Reference method: Chebyshev collocation of the integral form, on the phi mesh panels
+# --------------------------------------------------------------------------------------
+
+_CHEB = -np.cos(np.pi * np.arange(N_CHEB) / (N_CHEB - 1))       # [-1, 1] ascending
+_BARY_W = (-1.0) ** np.arange(N_CHEB) * np.where(
+    (np.arange(N_CHEB) == 0) | (np.arange(N_CHEB) == N_CHEB - 1), 0.5, 1.0)
+
+
+def _cumulative_matrix():
+    """Q[i, j]: int_{-1}^{x_i} of the interpolant through the Chebyshev-Lobatto nodes."""
+    from numpy.polynomial import chebyshev as ch
+    V = ch.chebvander(_CHEB, N_CHEB - 1)
+    coeffs = np.linalg.solve(V, np.eye(N_CHEB))
+    return ch.chebval(_CHEB, ch.chebint(coeffs, lbnd=-1.0)).T
+
+
+_QMAT = _cumulative_matrix()
+
+
+def _panel_transfer(a, b, c):
+    """Fundamental solutions on panels [a, b] (arrays, shape (P,)) of w'' = c w.
+
+    ``c`` (P, N) at the nodes.  Returns W (P, N, 2) and Wp (P, N, 2), the values of w and
+    dw/ds at the nodes for the starts (w, w') = (1, 0) and (0, 1), and Ui (P, N, 2), the
+    cumulative integral of w from a.
+    """
+    half = 0.5 * (b - a)
+    Q = half[:, None, None] * _QMAT                              # (P, N, N)
+    S2 = Q @ Q
+    M = np.eye(N_CHEB)[None] - S2 * c[:, None, :]
+    rhs = np.stack((np.ones((a.size, N_CHEB)), half[:, None] * (1.0 + _CHEB)), axis=2)
+    W = np.linalg.solve(M, rhs)
+    Wp = np.einsum("pij,pjk->pik", Q, c[:, :, None] * W)
+    Wp[:, :, 1] += 1.0
+    Ui = np.einsum("pij,pjk->pik", Q, W)
+    return W, Wp, Ui
+
+
+class _ChebPanels:
+    """Panels with node values of (w, dw/ds, U); evaluation by barycentric interpolation."""
+
+    def __init__(self, a, b, vals):
+        self.a, self.b, self.vals = a, b, vals                   # vals (P, N, 3)
+
+    def evaluate(self, s):
+        j = np.clip(np.searchsorted(self.a, s, side="right") - 1, 0, self.a.size - 1)
+        xs = (2.0 * s - self.a[j] - self.b[j]) / (self.b[j] - self.a[j])
+        d = xs[:, None] - _CHEB[None, :]
+        exact = d == 0.0
+        q = _BARY_W / np.where(exact, 1.0, d)
+        Wb = q / q.sum(axis=1, keepdims=True)
+        hit = exact.any(axis=1)
+        Wb[hit] = exact[hit]
+        return np.einsum("mn,mnk->mk", Wb, self.vals[j])
+
+
+def _reference_panels(coef, s_edges, branch):
+    """Panel edges (in s) refined until k h <= REFERENCE_KH for the given branch."""
+    a, b = s_edges[:-1], s_edges[1:]
+    for _ in range(40):
+        nodes = 0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * _CHEB
+        k = np.sqrt(np.max(coef.q(np.log(nodes), branch), axis=1)) / (0.5 * (a + b))
+        split = k * (b - a) > REFERENCE_KH
+        if not split.any():
+            return a, b, nodes
+        mid = 0.5 * (a + b)
+        a = np.sort(np.concatenate((a, mid[split])))
+        b = np.sort(np.concatenate((b, mid[split])))
+    return a, b, nodes
+
+
+def _propagate(coef, a, b, nodes, branch, start):
+    """Chain panels from the start state (w, dw/ds, U) at a[0]; returns node values."""
+    c = -branch * coef.q(np.log(nodes), branch) / nodes**2     # w'' = c w in s
+    W, Wp, Ui = _panel_transfer(a, b, c)
+    P = a.size
+    vals = np.empty((P, N_CHEB, 3))
+    w, wp, U = start
+    # end-of-panel transfer coefficients as plain lists (the chain is sequential)
+    W1, W2 = W[:, -1, 0].tolist(), W[:, -1, 1].tolist()
+    P1, P2 = Wp[:, -1, 0].tolist(), Wp[:, -1, 1].tolist()
+    U1, U2 = Ui[:, -1, 0].tolist(), Ui[:, -1, 1].tolist()
+    starts = np.empty((P, 3))
+    for p in range(P):
+        starts[p] = (w, wp, U)
+        w, wp, U = W1[p] * w + W2[p] * wp, P1[p] * w + P2[p] * wp, U + U1[p] * w + U2[p] * wp
+    sw, swp, sU = starts[:, 0, None], starts[:, 1, None], starts[:, 2, None]
+    vals[:, :, 0] = W[:, :, 0] * sw + W[:, :, 1] * swp
+    vals[:, :, 1] = Wp[:, :, 0] * sw + Wp[:, :, 1] * swp
+    vals[:, :, 2] = sU + Ui[:, :, 0] * sw + Ui[:, :, 1] * swp
+    return vals
+
+
+def _reference(coef, s0, s_nodes):
+    """(panels list, zero, stats, k2): the reference solve on [s0, 1]."""
+    k2 = coef.q(np.array([math.log(s0)]), 1)[0] / s0**2
+    k = math.sqrt(k2)
+    start = (math.sin(k * s0) / k, math.cos(k * s0), (1.0 - math.cos(k * s0)) / k2)
+    edges = np.unique(np.concatenate(([s0, 1.0], s_nodes[(s_nodes > s0) & (s_nodes < 1.0)])))
+    a, b, nodes = _reference_panels(coef, edges, 1)
+    vals = _propagate(coef, a, b, nodes, 1, start)
+    stats = dict(n_panels=int(a.size), n_steps=0, n_rejected=0, nfev=0)
+    w_nodes = vals[:, :, 0]
+    neg = np.flatnonzero((w_nodes <= 0.0).any(axis=1))
+    first = _ChebPanels(a, b, vals)
+    if neg.size == 0:
+        return [first], None, stats, k2
+    p = int(neg[0])
+    j = int(np.flatnonzero(w_nodes[p] <= 0.0)[0])
+    lo_s = a[p] + 0.5 * (b[p] - a[p]) * (1.0 + _CHEB[j - 1]) if j > 0 else a[p]
+    hi_s = a[p] + 0.5 * (b[p] - a[p]) * (1.0 + _CHEB[j])
+    one = _ChebPanels(a[p:p + 1], b[p:p + 1], vals[p:p + 1])
+    sz = brentq(lambda ss: one.evaluate(np.array([ss]))[0, 0], lo_s, hi_s,
+                xtol=1e-16 * max(1.0, hi_s), rtol=1e-15)
+    zstate = one.evaluate(np.array([sz]))[0]
+    rest = np.concatenate(([sz], edges[edges > sz]))
+    if rest.size < 2 or rest[-1] <= sz:
+        return [first, None], (math.log(sz), zstate), stats, k2
+    a2, b2, nodes2 = _reference_panels(coef, rest, -1)
+    vals2 = _propagate(coef, a2, b2, nodes2, -1, (0.0, zstate[1], zstate[2]))
+    stats["n_panels"] += int(a2.size)
+    keep = np.flatnonzero(a < sz)
+    first = _ChebPanels(a[keep], b[keep], vals[keep])
+    return [first, _ChebPanels(a2, b2, vals2)], (math.log(sz), zstate), stats, k2
+
+
+def _panel_states(panels, zero):
+    first = panels[0]
+    second = panels[1] if len(panels) > 1 else None
+    sz = math.exp(zero[0]) if zero is not None else None
+
+    def states(s):
+        out = np.empty((s.size, 3))
+        one = np.ones(s.size, bool) if sz is None else s <= sz
+        if one.any():
+            out[one] = first.evaluate(s[one])
+        if (~one).any():
+            out[~one] = second.evaluate(s[~one]) if second is not None else np.nan
+        return out
+
+    return states
+
+
+# --------------------------------------------------------------------------------------
+# Public API
+# --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class FullVelocitySolution:
+    """Outcome of one full-velocity solve on a numerical phi (one (theta, l*, mu_s)).
+
+    Attributes
+    ----------
+    u : ndarray (n_y,) -- u* on the output y at the given gamma_s' [1]
+    u_normalized : ndarray (n_y,) -- u/u(1) [1]
+    du_dy : ndarray (n_y,) -- u' on y [1]
+    ratio : float -- u'(0)/u''(1) [1]; NaN for a reversing flow
+    u_surface : float -- u(1) [1]
+    monotone : bool -- u' has no zero in (0, 1)
+    first_zero : float -- y of the first zero of u' below the surface [1]; NaN if monotone
+    surface_traction : float -- the shear stress sigma(1) = mu_s p_c(1) the surface
+        condition leaves [1] (0 in regular mode)
+    status : int -- :class:`Status`: VALID, FLOW_REVERSAL, NOT_CONVERGED, ETA_UNDEFINED
+        (tan theta <= mu_s: no flow), NOT_COMPUTED (traction-free surface at p_c(1) > 0),
+        or the phi solve's own status when it has no usable solution
+    message : str
+    wall_time : float -- seconds in this call (the phi solve not included)
+    method, surface : str
+    rtol : float -- DOP853 tolerance (fast method; NaN for the reference)
+    n_steps, n_rejected, nfev : int -- DOP853 accepted and rejected steps, RHS calls
+    n_panels : int -- Chebyshev panels (reference method)
+    kappa, kappa_minus : float -- (tan theta -+ mu_s)/(mu_s l*^2) [1]
+    k2_surface : float -- k^2 at y = 1 [1]
+    dense : DenseVelocity or None -- continuous u, u', u/u(1); ``dense.mesh`` the y break
+        points of the solve (its own steps or panels), for L2 norms
+    """
+
+    u: np.ndarray
+    u_normalized: np.ndarray
+    du_dy: np.ndarray
+    ratio: float
+    u_surface: float
+    monotone: bool
+    first_zero: float
+    surface_traction: float
+    status: int
+    message: str
+    wall_time: float
+    method: str = "fast"
+    surface: str = "finite_curvature"
+    rtol: float = np.nan
+    n_steps: int = 0
+    n_rejected: int = 0
+    nfev: int = 0
+    n_panels: int = 0
+    kappa: float = np.nan
+    kappa_minus: float = np.nan
+    k2_surface: float = np.nan
+    dense: DenseVelocity = field(default=None, repr=False)
+
+    @property
+    def success(self):
+        """True when status is VALID (0)."""
+        return self.status == Status.VALID
+
+
+def _validate(solution, theta, mu_s, y, surface, gamma_s_prime, rtol, method):
+    try:
+        theta, mu_s, g, rtol = float(theta), float(mu_s), float(gamma_s_prime), float(rtol)
+    except (TypeError, ValueError):
+        raise ValueError("theta, mu_s, gamma_s_prime and rtol must be real numbers") from None
+    if not (math.isfinite(theta) and 0.0 < theta < 90.0):
+        raise ValueError(f"theta must be in (0, 90) degrees, got {theta!r}")
+    if not (math.isfinite(mu_s) and mu_s > 0.0):
+        raise ValueError(f"mu_s must be positive and finite, got {mu_s!r}")
+    if not (math.isfinite(g) and g < 0.0):
+        raise ValueError(f"gamma_s_prime = u''(1) must be negative, got {g!r}")
+    if not 0.0 < rtol <= 1e-3:
+        raise ValueError(f"rtol must be in (0, 1e-3], got {rtol!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if surface not in SURFACES:
+        raise ValueError(f"surface must be one of {SURFACES}, got {surface!r}")
+    y = np.asarray(y, float)
+    if y.ndim != 1 or not np.all(np.isfinite(y)) or (y.size and (y.min() < 0 or y.max() > 1)):
+        raise ValueError("y must be a 1-D array of depths in [0, 1]")
+    if not hasattr(solution, "dense") or not hasattr(solution, "status"):
+        raise ValueError("solution must be a PhiSolution (from solve_phi)")
+    return theta, mu_s, y, g, rtol
+
+
+def _empty(y, status, message, start, **kw):
+    nan = np.full(y.shape, np.nan)
+    fields = dict(u=nan, u_normalized=nan, du_dy=nan, ratio=np.nan, u_surface=np.nan,
+                  monotone=False, first_zero=np.nan, status=int(status), message=message)
+    fields.update(kw)
+    return FullVelocitySolution(wall_time=time.perf_counter() - start, **fields)
+
+
+def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
+                        gamma_s_prime=-1.0, rtol=1e-12, method="fast"):
+    r"""Velocity u(y) of the full model (4b) on a numerical phi.
+
+    .. math:: w'' + k^2(y)\,w = 0 \ (w > 0), \qquad
+              k^2 = \frac{\tan\theta - \mu_s}{\mu_s\,\ell^{*2}}\,\frac{M}{\Pi(\phi)},\qquad
+              w(1) = 0,\ w'(1) = \gamma_s',\qquad w = u',\ u(0) = 0
+
+    and ``w'' = [kappa_- M/Pi + 2 p_c(1)/(l*^2 Pi)] w`` past a first zero (flow reversal).
+    See the module docstring and docs/model.md section 7.
+
+    Parameters
+    ----------
+    solution : PhiSolution -- from :func:`~granflow_cli.bvp.solve_phi` (regular or
+        fixed_alpha mode); its l*, alpha*, phi_max, p_c(1) and continuous state are used
+    theta : float -- inclination [degree]
+    mu_s : float -- static friction coefficient mu_s [1]
+    y : ndarray (n_y,) -- output depths in [0, 1] [1]
+    surface : "finite_curvature" (default) or "traction_free" -- the surface condition
+        when p_c(1) > 0 (fixed_alpha above threshold): Q(1) = 0 with a finite u''(1) and the
+        traction mu_s p_c(1) left at the surface, or sigma(1) = 0, which forces u''(1) = 0
+        (ratio undefined: status NOT_COMPUTED).  Identical when p_c(1) = 0.
+    gamma_s_prime : float -- u''(1) [1], negative; default -1 (the velocity scale)
+    rtol : float -- DOP853 relative tolerance of the fast method (default 1e-12)
+    method : "fast" (default) or "reference"
+
+    Returns
+    -------
+    FullVelocitySolution -- failures are a status and a message, never an exception.
+
+    Raises
+    ------
+    ValueError -- for programmer errors (theta outside (0, 90), mu_s <= 0, y outside
+        [0, 1], gamma_s_prime >= 0, unknown method or surface, not a PhiSolution).
+
+    References
+    ----------
+    Eqs. (1a), (2), (3b), (4a), (4b) (corrected) of the paper; docs/model.md section 7.
+    """
+    start = time.perf_counter()
+    theta, mu_s, y, g, rtol = _validate(solution, theta, mu_s, y, surface, gamma_s_prime,
+                                        rtol, method)
+    base = dict(method=method, surface=surface, rtol=rtol if method == "fast" else np.nan)
+    dense = solution.dense
+    if solution.status != Status.VALID or dense is None:
+        st = solution.status if solution.status != Status.VALID else Status.NOT_COMPUTED
+        return _empty(y, st, f"no numerical phi to solve on: {solution.message}", start,
+                      surface_traction=np.nan, **base)
+    traction = mu_s * dense.p_surface
+    coef = _Coefficient(dense, theta, mu_s)
+    base.update(kappa=coef.kappa, kappa_minus=coef.kappa_minus, surface_traction=traction)
+    if not coef.kappa > 0.0:
+        return _empty(y, Status.ETA_UNDEFINED, f"tan(theta) = {math.tan(math.radians(theta)):.6g}"
+                      f" <= mu_s = {mu_s:.6g}: the layer does not flow", start, **base)
+    if surface == "traction_free" and dense.p_surface > 0.0:
+        return _empty(y, Status.NOT_COMPUTED,
+                      f"traction-free surface at p_c(1) = {dense.p_surface:.6g} > 0 forces "
+                      "u''(1) = 0: the ratio u'(0)/u''(1) is undefined; use "
+                      f"surface='finite_curvature' (surface traction mu_s p_c(1) = "
+                      f"{traction:.6g})", start, **base)
+    s0 = dense.s0
+    phi_s_nodes = np.exp(dense.t_nodes)
+    if method == "fast":
+        segments, zero, failure, stats, k2 = _fast(coef, s0, rtol)
+        step_s = np.exp(np.concatenate([seg.step_points() for seg in segments if seg]))
+        mesh_s = np.concatenate((step_s, phi_s_nodes))
+        states = _segments_states(segments, zero, s0)
+    else:
+        panels, zero, stats, k2 = _reference(coef, s0, phi_s_nodes)
+        failure = None
+        mesh_s = np.concatenate([np.concatenate((p.a, p.b[-1:])) for p in panels if p] +
+                                [phi_s_nodes])
+        states = _panel_states(panels, zero)
+    base.update(n_steps=stats["n_steps"], n_rejected=stats["n_rejected"], nfev=stats["nfev"],
+                n_panels=stats.get("n_panels", 0), k2_surface=k2)
+    first_zero = np.nan if zero is None else 1.0 - math.exp(zero[0])
+    if failure is not None and failure != "overflow":
+        if zero is None:
+            return _empty(y, Status.NOT_CONVERGED, f"{MESSAGES[Status.NOT_CONVERGED]}: "
+                          f"{failure} ({stats['n_steps']} steps)", start, **base)
+        return _empty(y, Status.FLOW_REVERSAL, _reversal_message(
+            first_zero, f"; the w < 0 branch failed ({failure}): u is NaN"), start,
+            first_zero=first_zero, **base)
+    mesh = np.unique(np.clip(1.0 - mesh_s, 0.0, 1.0))
+    base_state = states(np.array([1.0]))[0]
+    u_total = float(base_state[2])
+    dv = DenseVelocity(states, s0, k2, -g, u_total, np.concatenate(([0.0, 1.0], mesh)))
+    overflow = failure == "overflow" or not np.all(np.isfinite(base_state))
+    if zero is not None:
+        extra = ("; the w < 0 branch (exponential) overflows float64 before the base: u is "
+                 "NaN" if overflow else "")
+        u = dv.u(y) if not overflow else np.full(y.shape, np.nan)
+        du = dv.du_dy(y) if not overflow else np.full(y.shape, np.nan)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            un = u / (-g * u_total)
+        return FullVelocitySolution(
+            u=u, u_normalized=un, du_dy=du, ratio=np.nan,
+            u_surface=-g * u_total if not overflow else np.nan, monotone=False,
+            first_zero=first_zero, status=int(Status.FLOW_REVERSAL),
+            message=_reversal_message(first_zero, extra), wall_time=time.perf_counter() - start,
+            dense=None if overflow else dv, **base)
+    ratio = -float(base_state[0])         # u'(0)/u''(1) = (-g) w(s=1) / g
+    u = dv.u(y)
+    cond = ("" if dense.p_surface == 0.0 else
+            f"; surface: Q(1) = 0 with finite u''(1) = {g:g}, shear traction mu_s p_c(1) = "
+            f"{traction:.6g}")
+    return FullVelocitySolution(
+        u=u, u_normalized=u / (-g * u_total), du_dy=dv.du_dy(y), ratio=ratio,
+        u_surface=-g * u_total, monotone=True, first_zero=np.nan, status=int(Status.VALID),
+        message=f"valid: monotone, ratio u'(0)/u''(1) = {ratio:.10g}{cond}",
+        wall_time=time.perf_counter() - start, dense=dv, **base)
+
+
+def _reversal_message(first_zero, extra=""):
+    return (f"{MESSAGES[Status.FLOW_REVERSAL]}: first zero of u' at y = {first_zero:.8g}; "
+            f"u continued on the w < 0 branch{extra}")
+
+
+def eta_bvp(theta, mu_s, solution, phi_bar):
+    r"""eta of (10b) with the alpha* and l* of a numerical phi solve.
+
+    .. math:: \eta^2 = \frac{(\tan\theta - \mu_s)\,\phi_{max}^3(\phi_{max} - \bar\phi)}
+                            {\mu_s\,\ell^{*2}\,\alpha^*}
+
+    Parameters
+    ----------
+    theta : float -- [degree]; mu_s : float -- [1]
+    solution : PhiSolution -- its alpha* (solved in regular mode), l* and phi_max
+    phi_bar : float -- the mean volume fraction the solve was given [1]
+
+    Returns
+    -------
+    eta : float -- [1], NaN where undefined; status : int -- VALID or ETA_UNDEFINED (or
+    the phi solve's status without a solution)
+    """
+    dense = solution.dense
+    if solution.status != Status.VALID or dense is None:
+        return np.nan, int(solution.status) if solution.status != Status.VALID else \
+            int(Status.NOT_COMPUTED)
+    eta, st = eta_from_material(theta, mu_s, dense.l_star, solution.alpha_star,
+                                dense.phi_max, phi_bar)
+    return float(eta), int(st)
+
+
+def compare_bvp(full, theta, mu_s, solution, phi_bar):
+    r"""(12) at ``eta_bvp`` and ``ratio_full_bvp`` against the full model's u on the same phi.
+
+    The L2 norm is integrated on the full solve's own mesh (``full.dense.mesh``) plus the
+    panels (12) needs; see :func:`granflow_cli.model.full_velocity.compare_with_analytic`.
+    ``y_m`` is (7a) of the same (phi_max, phi_bar).
+
+    Returns
+    -------
+    AnalyticComparison -- with ``eta`` and ``y_m``; status FLOW_REVERSAL (ratio NaN) when
+    the full model's flow reverses, the full solve's status when it failed.
+    """
+    eta, st = eta_bvp(theta, mu_s, solution, phi_bar)
+    y_m = float(matching_point(solution.dense.phi_max, phi_bar)) if solution.dense else np.nan
+    if st != Status.VALID:
+        return AnalyticComparison(np.nan, 0, np.nan, np.nan, np.nan, st, MESSAGES[Status(st)],
+                                  eta=eta, y_m=y_m)
+    if full.status == Status.FLOW_REVERSAL:
+        return AnalyticComparison(np.nan, 0, np.nan, np.nan, eta * (1.0 - y_m),
+                                  int(Status.FLOW_REVERSAL),
+                                  "no ratio: the full model's flow reverses", eta=eta, y_m=y_m)
+    if full.status != Status.VALID:
+        return AnalyticComparison(np.nan, 0, np.nan, np.nan, np.nan, full.status,
+                                  f"no full-model profile: {full.message}", eta=eta, y_m=y_m)
+    return compare_with_analytic(full.dense, full.dense.mesh, eta, y_m, full.ratio)
