@@ -560,6 +560,16 @@ NEW_KEYS = [
     ("grid-y-and-spacing", P + '[grid]\ny = [0.0, 0.5, 1.0]\nspacing = "surface"\n', [],
      "cfg.toml: grid.y = [0.0, 0.5, 1.0]: given together with grid.spacing; give either the "
      "nodes y or n_y (and spacing)"),
+    ("compression-unknown", Y + '[output]\ncompression = "gzip"\n', [],
+     'cfg.toml: output.compression.default = "gzip": allowed: none, zlib1, zlib4, zlib9, '
+     "shuffle+zlib1, shuffle+zlib4, shuffle+zlib9"),
+    ("compression-variable", Y + '[output]\ncompression = {uu = "none"}\n', [],
+     'cfg.toml: output.compression.uu = "none": unknown variable; did you mean "u"? give a '
+     "variable name or default"),
+    ("compression-not-a-name", Y + "[output]\ncompression = 1\n", [],
+     "cfg.toml: output.compression = 1: must be one of none, zlib1, zlib4, zlib9, "
+     "shuffle+zlib1, shuffle+zlib4, shuffle+zlib9, or a table of them by variable, e.g. "
+     '{u = "shuffle+zlib1", default = "none"}'),
     ("set-no-equals", P, ["--set", "phi_bvp.tol"],
      "--set = 'phi_bvp.tol': must be KEY=VALUE with a dotted KEY, e.g. --set "
      "phi_bvp.tol=1e-9"),
