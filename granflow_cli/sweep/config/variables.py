@@ -1,8 +1,8 @@
 """The variables a sweep can write: which a config makes available, and ``output.variables``.
 
-:func:`variable_groups` is the one place that says when a group of outputs is available
-(and why not); everything else (the default list, the refusals, the status flag that
-comes with a group) derives from it.  The names come from the glossary.
+:func:`variable_groups` (the solve kinds' own rules) says when a group of outputs is
+available (and why not); everything else (the default list, the refusals, the status flag that
+comes with a group) derives from it.  The names come from the glossary, the rules from the solve kinds.
 """
 
 from granflow_cli import glossary
@@ -37,26 +37,12 @@ ALWAYS_WITH_GROUP = {_status_of(g) for g in (CLOSURE_VARIABLES, BVP_VARIABLES, P
 def variable_groups(config):
     """``[(names, why_not), ...]`` in output order: ``why_not`` is None when ``config`` (a
     :class:`~granflow_cli.sweep.config.Config`, possibly a draft without its variables)
-    makes the group available, else why not, in words."""
-    material = config.material
-    theta = None if config.has_theta else "needs sweep.theta"
-    bvp = "needs a [phi_bvp] table" if config.phi_bvp is None else theta
-    full = None if config.velocity.full else 'needs velocity.model = "full" or "both"'
-    eta = None if (config.has_theta and material is not None and material.gives_eta
-                   and not config.eta_bvp) else \
-        "is a variable only when eta comes from [material]; otherwise it is an axis"
-    depth = None if config.has_theta and material is not None and material.gives_depth else \
-        "needs material.alpha_pa and material.rho_s with sweep.theta"
-    full_eta = full or (None if config.eta_from else
-                        'needs an eta: sweep.eta, [material] mu_s, l and alpha, or '
-                        'sweep.eta = "bvp"')
-    mu_s = None if material is not None and material.mu_s is not None else \
-        "needs material.mu_s"
-    full_bvp = bvp or mu_s or (None if config.velocity.full or config.eta_bvp else
-                               'needs velocity.model = "full" or "both", or sweep.eta = "bvp"')
-    return [(CLOSURE_VARIABLES, theta), (BVP_VARIABLES, bvp), (POINT_VARIABLES, None),
-            (("eta",), eta), (("depth",), depth), (FULL_VELOCITY_VARIABLES, full_eta),
-            (FULL_VELOCITY_BVP_VARIABLES, full_bvp)]
+    makes the group available, else why not, in words.  Each solve kind states its own
+    (:meth:`granflow_cli.sweep.kinds.base.Kind.groups`); imported here when a config is
+    parsed, so that ``--help`` does not load the physics."""
+    from granflow_cli.sweep.kinds import variable_groups as groups_of_the_kinds
+
+    return groups_of_the_kinds(config)
 
 
 def available_variables(config):

@@ -11,8 +11,9 @@ from .full_velocity import FullVelocity, FullVelocityBvp
 from .phi_bvp import PhiBvp
 from .points import Points
 
-#: Every kind, in run order (a kind after those it needs or runs inside).
-KINDS = (Closures(), PhiBvp(), FullVelocityBvp(), Points(), FullVelocity())
+#: Every kind, in the order of their variables in a file.  The run order follows from
+#: ``inside`` and ``needs`` (:func:`granflow_cli.sweep.execute.stages`).
+KINDS = (Closures(), PhiBvp(), Points(), FullVelocity(), FullVelocityBvp())
 BY_KEY = {kind.key: kind for kind in KINDS}
 
 
@@ -20,12 +21,10 @@ def kind(key):
     return BY_KEY[key]
 
 
-def available_variables(config):
-    """Every output ``config`` makes available, in glossary order of the kinds."""
-    out = []
-    for k in KINDS:
-        out.extend(name for name in k.available(config) if name not in out)
-    return tuple(out)
+def variable_groups(config):
+    """``[(names, why_not), ...]`` of every kind, in file order: the one availability rule
+    (see :meth:`~.base.Kind.groups`)."""
+    return [group for k in KINDS for group in k.groups(config)]
 
 
-__all__ = ["KINDS", "BY_KEY", "Kind", "kind", "available_variables"]
+__all__ = ["KINDS", "BY_KEY", "Kind", "kind", "variable_groups"]

@@ -54,13 +54,21 @@ class Kind:
     def outputs(self):
         return tuple(row.name for row in self.section)
 
+    def groups(self, config):
+        """``[(names, why_not), ...]``: groups of outputs and, for each, None where
+        ``config`` (possibly a draft without its variables) makes it available, or why not,
+        in words (``'needs a [phi_bvp] table'``).  The one availability rule of the kind:
+        config's ``output.variables`` and :meth:`available` derive from it."""
+        return [(self.outputs, None)]
+
     def available(self, config):
         """The outputs ``config`` makes available (before ``output.variables`` selects)."""
-        return ()
+        return tuple(n for names, why in self.groups(config) if why is None for n in names)
 
     def wanted(self, config):
         """The outputs this run writes."""
-        return tuple(name for name in self.outputs if config.wants(name))
+        available = self.available(config)
+        return tuple(name for name in self.outputs if name in available and config.wants(name))
 
     def enabled(self, config):
         return bool(self.wanted(config))

@@ -22,24 +22,22 @@ class Closures(Kind):
     trailing = {"phi": ("y",)}
     code = ("granflow_cli.model",)
 
-    def available(self, config):
-        if not config.has_theta:
-            return ()
-        names = ["phi_max", "phi_bar", "y_m", "closure_status", "phi"]
+    def groups(self, config):
         material = config.material
-        if config.eta_from_material:
-            names.append("eta")
-        if material is not None and material.gives_depth and config.phi_bvp is None:
-            names.append("depth")
-        return tuple(names)
+        theta = None if config.has_theta else "needs sweep.theta"
+        eta = None if (config.has_theta and material is not None and material.gives_eta
+                       and not config.eta_bvp) else \
+            "is a variable only when eta comes from [material]; otherwise it is an axis"
+        depth = None if config.has_theta and material is not None and material.gives_depth \
+            else "needs material.alpha_pa and material.rho_s with sweep.theta"
+        if depth is None and config.phi_bvp is not None:
+            depth = "comes from the numerical phi's alpha*"  # the phi_bvp kind's output then
+        return [(("phi_max", "phi_bar", "y_m", "closure_status", "phi"), theta),
+                (("eta",), eta), (("depth",), depth)]
 
     def enabled(self, config):
         # its attributes (the fits, eta's source) describe every theta sweep
         return config.has_theta
-
-    def wanted(self, config):
-        available = self.available(config)
-        return tuple(n for n in self.outputs if n in available and config.wants(n))
 
     def dims(self, plan):
         return ("theta",)

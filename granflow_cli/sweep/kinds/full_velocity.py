@@ -26,17 +26,14 @@ class FullVelocityBvp(Kind):
     code = ("granflow_cli.bvp", "granflow_cli.model", "granflow_cli.sweep.tasks")
     solve = "solve_full_velocity_entry"  #: granflow_cli.sweep.tasks.solve_full_velocity_entry
 
-    def available(self, config):
-        if not config.has_theta or config.phi_bvp is None or config.material is None or \
-                config.material.mu_s is None:
-            return ()
-        if config.velocity.full or config.eta_bvp:
-            return self.outputs
-        return ()
-
-    def wanted(self, config):
-        available = self.available(config)
-        return tuple(n for n in self.outputs if n in available and config.wants(n))
+    def groups(self, config):
+        material = config.material
+        why = ("needs a [phi_bvp] table" if config.phi_bvp is None else
+               "needs sweep.theta" if not config.has_theta else
+               "needs material.mu_s" if material is None or material.mu_s is None else
+               None if config.velocity.full or config.eta_bvp else
+               'needs velocity.model = "full" or "both", or sweep.eta = "bvp"')
+        return [(self.outputs, why)]
 
     def enabled(self, config):
         return bool(self.wanted(config)) or config.eta_bvp and bool(self.available(config))
@@ -93,12 +90,11 @@ class FullVelocity(Kind):
     small = False
     solve = "solve_full_velocity_chunk"  #: granflow_cli.sweep.tasks.solve_full_velocity_chunk
 
-    def available(self, config):
-        return self.outputs if config.velocity.full and config.eta_from else ()
-
-    def wanted(self, config):
-        available = self.available(config)
-        return tuple(n for n in self.outputs if n in available and config.wants(n))
+    def groups(self, config):
+        why = ('needs velocity.model = "full" or "both"' if not config.velocity.full else
+               None if config.eta_from else
+               'needs an eta: sweep.eta, [material] mu_s, l and alpha, or sweep.eta = "bvp"')
+        return [(self.outputs, why)]
 
     def needs_of(self, config):
         from ..plan import scene

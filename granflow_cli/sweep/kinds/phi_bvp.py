@@ -26,17 +26,13 @@ class PhiBvp(Kind):
             "granflow_cli.model.status", "granflow_cli.sweep.tasks")
     solve = "solve_phi_entry"  #: granflow_cli.sweep.tasks.solve_phi_entry
 
-    def available(self, config):
-        if not config.has_theta or config.phi_bvp is None:
-            return ()
-        names = list(glossary.NUMERICAL_PHI_NAMES)
-        if config.material is not None and config.material.gives_depth:
-            names.append("depth")
-        return tuple(names)
-
-    def wanted(self, config):
-        available = self.available(config)
-        return tuple(n for n in self.outputs if n in available and config.wants(n))
+    def groups(self, config):
+        bvp = "needs a [phi_bvp] table" if config.phi_bvp is None else \
+            None if config.has_theta else "needs sweep.theta"
+        material = config.material
+        depth = bvp or (None if material is not None and material.gives_depth else
+                        "needs material.alpha_pa and material.rho_s with sweep.theta")
+        return [(glossary.NUMERICAL_PHI_NAMES, bvp), (("depth",), depth)]
 
     def enabled(self, config):
         from . import BY_KEY

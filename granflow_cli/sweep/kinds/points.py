@@ -18,9 +18,6 @@ class Points(Kind):
     small = False
     solve = "solve_point_chunk"  #: granflow_cli.sweep.tasks.solve_point_chunk
 
-    def available(self, config):
-        return self.outputs
-
     def needs_of(self, config):
         from ..plan import scene
 
