@@ -12,6 +12,8 @@ import itertools
 import numpy as np
 
 from .data import require, status_words, usable_mask
+from .labels import distinct, value_label
+from .scale import evenly_spaced as _evenly_spaced
 from .style import TEXT_WIDTH, new_figure, styled
 
 #: Most panels along each side of the grid; a larger sweep shows evenly spaced values of
@@ -20,6 +22,8 @@ MAX_ROWS = 4
 MAX_COLS = 3
 #: Most ratios given a colour of their own and a legend entry; beyond, a colour scale.
 MAX_LEGEND_RATIOS = 8
+#: Most profiles in one panel; more ratios are thinned to evenly spaced ones (in the title).
+MAX_CURVES_PER_PANEL = 24
 #: Height of a row of panels of the small multiples [inch], by the number of rows: a
 #: single row is taller, so that its panels are not flat strips.
 ROW_HEIGHT = {1: 2.4, 2: 2.0}
@@ -69,6 +73,7 @@ class _Profiles:
         self.status = ds["status"].transpose(*dims, "ratio").values if ok is not None else None
         self.y = np.asarray(ds["y"].values, float)
         self.ratios = np.asarray(ds["ratio"].values, float)
+        self.ratio_labels = distinct(self.ratios)
         self.y_m = _matching_points(ds, first)
         self.eta_of_first = ds["eta"] if "eta" not in dims and "eta" in ds and \
             ds["eta"].dims == (first,) else None
@@ -87,19 +92,26 @@ class _Profiles:
                 values = self.ratios
             self.scale = cm.ScalarMappable(norm=norm, cmap="viridis")
             self.colors = [self.scale.to_rgba(v) for v in values]
+        self.shown = _evenly_spaced(n, MAX_CURVES_PER_PANEL)
+
+    def thinned(self):
+        """``"24 of 100 ratios"`` when not every ratio is drawn, else ``""``."""
+        if len(self.shown) == self.ratios.size:
+            return ""
+        return f"{len(self.shown)} of {self.ratios.size} ratios"
 
     def draw(self, ax, index):
         """The profiles of combination ``index`` on ``ax``; ``[(ratio, why not drawn)]``."""
         left_out = []
-        for r, ratio in enumerate(self.ratios):
+        for r in self.shown:
             profile = self.u[index + (r,)]
             code = None if self.status is None else self.status[index + (r,)]
             if code is not None and code not in (0, 1):
-                left_out.append((ratio, status_words([code]).replace("_", " ")))
+                left_out.append((self.ratio_labels[r], status_words([code]).replace("_", " ")))
             elif not np.all(np.isfinite(profile)):
-                left_out.append((ratio, "no profile"))
+                left_out.append((self.ratio_labels[r], "no profile"))
             else:
-                label = f"{ratio:g}" if self.scale is None else "_nolegend_"
+                label = self.ratio_labels[r] if self.scale is None else "_nolegend_"
                 ax.plot(profile, self.y, color=self.colors[r], label=label)
         return left_out
 
@@ -115,7 +127,7 @@ def _single(ds, profiles, dims):
     """The paper's figure 7: one axes, one line per ratio, y_m marked."""
     fig, ax = new_figure(width=4.4, height=3.6)
     index = (0,) * len(dims)
-    notes = [f"ratio {ratio:g}: {why}" for ratio, why in profiles.draw(ax, index)]
+    notes = [f"ratio {ratio}: {why}" for ratio, why in profiles.draw(ax, index)]
     value = profiles.matching_point(index)
     if value is not None:
         _mark_matching_point(ax, value, above=True)
@@ -128,6 +140,8 @@ def _single(ds, profiles, dims):
                   fontsize=7.5, title_fontsize=7.5, bbox_to_anchor=(0.0, 0.94))
     else:
         _colorbar(fig, profiles, ax)
+        if profiles.thinned():
+            title += ("\n" if title else "") + f"(showing {profiles.thinned()}, evenly spaced)"
         if title:
             ax.set_title(title, fontsize=8)
     if notes:
@@ -187,9 +201,10 @@ def _panels(ds, profiles, dims):
         axes[bottom, col].tick_params(labelbottom=True)
     for row in range(nrows):
         axes[row, 0].set_ylabel(r"height $y^*$ [-]")
-    fig.suptitle(_suptitle(ds, dims, varying, shown) + _missing_note(missing), fontsize=9)
+    fig.suptitle(_suptitle(ds, dims, varying, shown, profiles) + _missing_note(missing),
+                 fontsize=9)
     if profiles.scale is None:
-        handles, labels = _legend_entries(axes, profiles.ratios)
+        handles, labels = _legend_entries(axes, profiles.ratio_labels)
         fig.legend(handles, labels, loc="outside lower center", ncols=len(labels),
                    title=_RATIO_SYMBOL, title_fontsize=8, fontsize=8)
     else:
@@ -198,20 +213,13 @@ def _panels(ds, profiles, dims):
     return fig
 
 
-def _evenly_spaced(n, most):
-    """Indices ``0 .. n-1``, or ``most`` of them evenly spaced (first and last kept)."""
-    if n <= most:
-        return list(range(n))
-    return sorted({int(round(i)) for i in np.linspace(0, n - 1, most)})
-
-
-def _legend_entries(axes, ratios):
+def _legend_entries(axes, ratio_labels):
     """One legend entry per ratio drawn in any panel, in the file's order of the ratios."""
     entries = {}
     for ax in axes.ravel():
         for line in ax.get_lines():
             entries.setdefault(line.get_label(), line)
-    labels = [f"{ratio:g}" for ratio in ratios if f"{ratio:g}" in entries]
+    labels = [label for label in ratio_labels if label in entries]
     return [entries[label] for label in labels], labels
 
 
@@ -243,7 +251,8 @@ def _note(ax, notes):
 
 def _panel_title(ds, profiles, varying, dims, index):
     """The values of the varying axes at ``index`` (the fixed ones are in the suptitle)."""
-    parts = [f"{_name(d)} = {_value(d, ds[d].values[i])}" for d, i in zip(dims, index)
+    parts = [f"{_name(d)} = {value_label(d, ds[d].values[i], ds[d].values)}"
+             for d, i in zip(dims, index)
              if d in varying]
     if profiles.eta_of_first is not None:
         parts.append(f"$\\eta$ = {float(profiles.eta_of_first.values[index[0]]):.3g}")
@@ -270,7 +279,7 @@ def _missing_note(missing):
         if None in ratios:
             what = "every ratio"
         elif len(ratios) <= 3:
-            what = "ratio " + ", ".join(f"{r:g}" for r in sorted(ratios, reverse=True))
+            what = "ratio " + ", ".join(sorted(ratios, key=float, reverse=True))
         else:
             what = f"{len(ratios)} ratios"
         where = f"at {'; '.join(panels)}" if len(panels) <= 2 else f"in {len(panels)} panels"
@@ -278,11 +287,14 @@ def _missing_note(missing):
     return "\nnot drawn: " + "; ".join(parts)
 
 
-def _suptitle(ds, dims, varying, shown):
+def _suptitle(ds, dims, varying, shown, profiles):
     text = r"normalised velocity profiles $u^*/u^*(1)$"
-    fixed = [f"{_name(d)} = {_value(d, ds[d].values[0])}" for d in dims if d not in varying]
+    fixed = [f"{_name(d)} = {value_label(d, ds[d].values[0])}" for d in dims
+             if d not in varying]
     subsets = [f"{len(shown[d])} of {ds.sizes[d]} values of {_name(d)}" for d in varying
                if len(shown[d]) < ds.sizes[d]]
+    if profiles.thinned():
+        subsets.append(profiles.thinned())
     if fixed:
         text += ", " + ", ".join(fixed)
     if subsets:
@@ -293,9 +305,6 @@ def _suptitle(ds, dims, varying, shown):
 def _name(dim):
     return {"y_m": "$y^*_m$", "theta": "$\\theta$", "eta": "$\\eta$"}.get(dim, dim)
 
-
-def _value(dim, value):
-    return f"{float(value):g}$^\\circ$" if dim == "theta" else f"{float(value):g}"
 
 
 def _matching_points(ds, first):

@@ -2,7 +2,7 @@
 
 import pytest
 
-from .sweep_files import make_result_files, make_u_files
+from .sweep_files import make_result_files, make_scaling_files, make_u_files
 
 
 @pytest.fixture(scope="session")
@@ -17,7 +17,13 @@ def u_files(tmp_path_factory):
     return make_u_files(tmp_path_factory.mktemp("u-results"))
 
 
+@pytest.fixture(scope="session")
+def scaling_files(tmp_path_factory):
+    """``{"C_many": path, "phi_many": path}``: more curves than a legend takes."""
+    return make_scaling_files(tmp_path_factory.mktemp("scaling-results"))
+
+
 @pytest.fixture
-def any_file(result_files, u_files):
-    """``any_file(name)``: a file of either set."""
-    return lambda name: {**result_files, **u_files}[name]
+def any_file(result_files, u_files, scaling_files):
+    """``any_file(name)``: a file of any set."""
+    return lambda name: {**result_files, **u_files, **scaling_files}[name]

@@ -128,3 +128,58 @@ def make_u_files(folder):
     finally:
         os.chdir(cwd)
     return files
+
+
+#: More curves than the C figure's single axes takes (8): 8 theta x 30 eta, thinned to 24
+#: eta in each of the 8 panels, on a colour scale.  theta 20 .. 30 in 8 steps gives
+#: values such as 21.4286, labelled 21.4.  For the u figure: 12 panels of 8 x 30, with 24
+#: of the 30 ratios in each.
+C_MANY_CONFIG = """\
+[sweep]
+theta = {start = 20.0, stop = 30.0, num = 8}
+eta = {start = 2.0, stop = 10.0, num = 30}
+ratio = {start = -0.05, stop = -1000.0, num = 30, spacing = "log"}
+[grid]
+n_y = 11
+[compute]
+scheduler = "synchronous"
+[output]
+path = "c_many.nc"
+"""
+
+#: More inclinations than the phi figure's legend takes (8) and draws (16): 15 .. 35 deg
+#: in 20 steps; 15, 16.1 and 17.1 have no compressible solution, 16 of the other 17 shown.
+PHI_MANY_CONFIG = """\
+[sweep]
+theta = {start = 15.0, stop = 35.0, num = 20}
+[grid]
+n_y = 21
+[phi_bvp]
+l = 0.01
+tol = 1e-3
+[compute]
+scheduler = "synchronous"
+[output]
+path = "phi_many.nc"
+"""
+
+
+def make_scaling_files(folder):
+    """``{"C_many": path, "phi_many": path}``: figures past a few curves."""
+    from click.testing import CliRunner
+
+    from granflow_cli.cli.main import main
+
+    files = {}
+    cwd = os.getcwd()
+    os.chdir(folder)
+    try:
+        for name, text in (("C_many", C_MANY_CONFIG), ("phi_many", PHI_MANY_CONFIG)):
+            (folder / f"{name}.toml").write_text(text)
+            result = CliRunner().invoke(main, ["sweep", f"{name}.toml", "--quiet"],
+                                        catch_exceptions=False)
+            assert result.exit_code == 0, result.output
+            files[name] = folder / text.split('path = "')[1].split('"')[0]
+    finally:
+        os.chdir(cwd)
+    return files

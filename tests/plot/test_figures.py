@@ -11,22 +11,17 @@ from granflow_cli.model.status import Status
 from granflow_cli.plot import FIGURES, FigureDataError, no_solution_threshold, save_figure
 from granflow_cli.sweep.config import Closure
 
+from .checks import MAX_LEGEND_ENTRIES, assert_inside_the_figure, legend_texts, legends
+
 
 def _open(path):
     return xr.open_dataset(path)
 
 
 FIGURE_CASES = [("closures", "phi"), ("phi", "phi"), ("C", "C"), ("u", "u"), ("u", "default"),
-                ("u", "grid"), ("u", "flagged")]
-
-
-def _drawn(fig):
-    """Draw ``fig`` on an Agg canvas; returns the renderer (text sizes are known after)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    canvas = FigureCanvasAgg(fig)
-    canvas.draw()
-    return canvas.get_renderer()
+                ("u", "grid"), ("u", "flagged"), ("C", "default"), ("C", "grid"),
+                ("C", "C_many"), ("u", "C_many"), ("phi", "phi_many"),
+                ("closures", "phi_many")]
 
 
 def _labelled(ax, axes, which):
@@ -56,23 +51,20 @@ def test_every_axis_is_labelled_and_the_file_is_written(figure, source, any_file
     # a legend, or a colour scale for the ratios
     assert any(ax.get_legend() is not None for ax in fig.axes) or fig.legends or \
         any(ax.get_label() == "<colorbar>" for ax in fig.axes)
-    for suffix in (".png", ".pdf"):
-        path = save_figure(fig, tmp_path / f"{figure}{suffix}")
-        assert path.stat().st_size > 5000
+    # .pdf and .svg are written by the command's tests (tests/cli/test_bench_plot_report.py)
+    path = save_figure(fig, tmp_path / f"{figure}.png")
+    assert path.stat().st_size > 5000
 
 
 @pytest.mark.parametrize("figure, source", FIGURE_CASES)
-def test_nothing_is_clipped_by_the_figure_edge(figure, source, any_file):
+def test_nothing_is_clipped_by_the_figure_edge_and_every_legend_is_short(figure, source,
+                                                                        any_file):
     with _open(any_file(source)) as ds:
         fig = FIGURES[figure](ds)
-    renderer = _drawn(fig)
-    # the box of everything drawn (texts, tick labels, legends, colour bars) [inch]
-    drawn = fig.get_tightbbox(renderer)
-    width, height = fig.get_size_inches()
-    tolerance = 1 / fig.dpi  # a pixel
-    assert drawn.x0 >= -tolerance and drawn.y0 >= -tolerance, (figure, source, drawn)
-    assert drawn.x1 <= width + tolerance and drawn.y1 <= height + tolerance, \
-        (figure, source, drawn, width, height)
+    assert_inside_the_figure(fig, (figure, source))
+    # beyond a few curves a colour scale or small multiples, never a legend per curve
+    for legend in legends(fig):
+        assert len(legend_texts(legend)) <= MAX_LEGEND_ENTRIES, (figure, source)
 
 
 def test_phi_figure_leaves_out_the_inclination_without_a_solution(result_files):
@@ -83,7 +75,7 @@ def test_phi_figure_leaves_out_the_inclination_without_a_solution(result_files):
     # one line per drawable theta: 25 deg only; 15 deg is named in a note instead
     assert [line.get_label() for line in asym.get_lines()] == ["25$^\\circ$"]
     assert len(numerical.get_lines()) == 1
-    assert "no\ncompressible\nsolution" in " ".join(t.get_text() for t in asym.texts)
+    assert fig.get_suptitle() == "not drawn: 15$^\\circ$ (no compressible solution)"
 
 
 def test_c_figure_draws_only_points_with_a_root(result_files):
