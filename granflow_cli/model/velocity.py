@@ -11,7 +11,7 @@ Outer region ``y_m < y <= 1`` (the corrected (12b)):
 
 The inner integral is a composite Clenshaw-Curtis rule (17 Chebyshev-Lobatto nodes per
 panel) on the Bessel form, with panels sized to the local scale ``1/(2.5 s + 5)`` of the
-integrand, and barycentric interpolation of the cumulative integral to the requested y.
+integrand (graded: narrow at the base, where s = C, wider above), and barycentric interpolation of the cumulative integral to the requested y.
 Every sum is taken element-wise in a fixed order, without BLAS (a matrix product's
 blocking and threads change its last bits with the number of points): a point's profile
 has the same bits alone, in any batch of a sweep, and with any number of threads.
@@ -33,7 +33,7 @@ from .special import exp_one, is_scalar, log_one, outer_factors, outer_factors_s
 N_NODES = 17
 #: Panel width h times the largest rate of change 2.5 C + 5 of the integrand.
 PANEL_LAMBDA_H = 4.0
-#: Finest panel level (2**MAX_LEVEL panels); above it (C above about 2e5) u is NaN.
+#: Finest panel level (C up to about 2.1e5, 48128 graded panels); above it u is NaN.
 MAX_LEVEL = 17
 #: Numbers per chunk of points (bounds the points x (nodes + n_y) temporaries).
 _CHUNK = 400_000
@@ -203,12 +203,13 @@ def velocity_coefficients(C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
 
 
 def _panel_level(C):
-    """Panels of width ``h = 2**-k`` on [0, 1], with ``h (2.5 C + 5) <= PANEL_LAMBDA_H``.
+    """Panel level k of each C: the smallest k >= 1 with ``2.5 C + 5 <= PANEL_LAMBDA_H 2**k``.
 
     ``2.5 s + 5`` bounds the rate of change of the integrand (``I0(s)``, ``K0(s)`` vary
     like ``e^{+-s}`` and ``ds/dy = -2.5 s``; ``e^{-5y}`` where s is small); it is largest
-    at the base, s = C.  k is the exact ``ceil(log2(.))`` (from the binary exponent, no
-    rounded logarithm), at least 1; the single-point path computes the same.
+    at the base, s = C.  Level k's panels (:func:`_panel_edges`) resolve every C up to
+    :func:`_level_c`.  k is the exact ``ceil(log2(.))`` (from the binary exponent, no
+    rounded logarithm); the single-point path computes the same.
     """
     x = (2.5 * C + 5.0) / PANEL_LAMBDA_H
     with np.errstate(invalid="ignore"):
@@ -221,6 +222,38 @@ def _panel_level_one(C):
     """:func:`_panel_level` of one finite float."""
     m, e = math.frexp((2.5 * C + 5.0) / PANEL_LAMBDA_H)
     return max(e - (m == 0.5), 1)
+
+
+def _level_c(k):
+    """The largest C of panel level k: ``2.5 C + 5 = PANEL_LAMBDA_H 2**k``."""
+    return (PANEL_LAMBDA_H * 2.0 ** k - 5.0) / 2.5
+
+
+_EDGES = {}
+
+
+def _panel_edges(k):
+    """Panel edges of level k on [0, 1], graded: each panel as wide as the local scale of
+    the integrand allows at its lower end (where s, and the rate, are largest) for the
+    largest C of the level, ``h_p (2.5 C_k e^{-5 x_p/2} + 5) = PANEL_LAMBDA_H``.
+
+    Near the base the panels are those of a uniform mesh ``2**-k`` (the same criterion
+    with s = C); higher up s has decayed and the panels widen, about 2.5x fewer than the
+    uniform mesh for large C.  The last panel ends at 1.  Python floats, cached per level.
+    """
+    hit = _EDGES.get(k)
+    if hit is not None:
+        return hit
+    c_k = _level_c(k)
+    edges = [0.0]
+    while True:
+        x = edges[-1] + PANEL_LAMBDA_H / (2.5 * c_k * math.exp(-2.5 * edges[-1]) + 5.0)
+        if x >= 1.0:
+            break
+        edges.append(x)
+    edges.append(1.0)
+    _EDGES[k] = np.array(edges)
+    return _EDGES[k]
 
 
 _CACHE = {}
@@ -242,41 +275,66 @@ def _matmul_ordered(A, B):
     return out
 
 
+def _rows_per_group(counts):
+    """Rows R of the groups that hold the y of a panel (ceil(c / R) groups of a panel with
+    c points): the R of least work, ``G (2 n R + n)`` (the padded rows' 2n operations,
+    and the n node values a group gathers)."""
+    best, best_cost = 1, math.inf
+    for r in range(1, int(counts.max(initial=1)) + 1):
+        groups = int(np.sum(-(-counts // r)))
+        cost = groups * (2 * N_NODES * r + N_NODES)
+        if cost < best_cost:
+            best, best_cost = r, cost
+    return best
+
+
 class _Layout:
     """What the profile needs of the output grid y at panel level k (see :func:`_layout`).
 
-    ``e_nodes`` (P, n, 1): ``e^{-5 y/2}`` at the panel nodes; ``h``: panel width.  The
-    cumulative integral at y_j in panel p is ``start_p + (h/2) sum_k W_jk w_k`` with
-    ``W = B Q`` (B: the barycentric row of y_j, Q: :data:`_Q`) and w the integrand at the
-    nodes of panel p; ``start_p`` is the integral over the panels below.  W is stored in
-    padded blocks: ``occupied`` (Q,) are the panels holding at least one y, ``weights``
-    (n, Q, R) the rows of their y, node index first (zero-padded to R rows each), and
-    ``gather`` (n_y,) the position of y_j in the flattened (Q, R) result.
+    ``edges`` (P + 1,): the panels of :func:`_panel_edges`; ``mid``, ``half`` (P,): their
+    midpoints and half widths; ``e_nodes`` (P, n, 1): ``e^{-5 y/2}`` at their nodes.  The cumulative
+    integral at y_j in panel p is ``start_p + half_p sum_k W_jk w_k`` with ``W = B Q`` (B:
+    the barycentric row of y_j, Q: :data:`_Q`) and w the integrand at the nodes of panel
+    p; ``start_p`` is the integral over the panels below.  W is stored in groups of R rows
+    (the y of one panel, zero-padded): ``group_panel`` (G,) is the panel of each group,
+    ``weights`` (n, G, R) the rows, node index first, and ``gather`` (n_y,) the position
+    of y_j in the flattened (G, R) result.
     """
 
-    __slots__ = ("e_nodes", "h", "occupied", "weights", "gather", "all_occupied")
+    __slots__ = ("edges", "mid", "half", "e_nodes", "group_panel", "weights", "gather")
 
     def __init__(self, y, k):
-        n_pan = 2 ** int(k)
-        h = 1.0 / n_pan
-        y_nodes = (np.arange(n_pan)[:, None] + 0.5) * h + 0.5 * h * _NODES  # (P, n)
+        edges = _panel_edges(k)
+        n_pan = edges.size - 1
+        mid = 0.5 * (edges[:-1] + edges[1:])
+        half = 0.5 * (edges[1:] - edges[:-1])
+        y_nodes = mid[:, None] + half[:, None] * _NODES  # (P, n)
         # Panel of each y (y < 0 extrapolates from the first panel, y > 1 from the last).
-        panel = np.clip((y / h).astype(np.int64), 0, n_pan - 1)
-        W = _matmul_ordered(_barycentric((y - (panel + 0.5) * h) / (0.5 * h)), _Q)
+        panel = np.clip(np.searchsorted(edges, y, side="right") - 1, 0, n_pan - 1)
+        W = _matmul_ordered(_barycentric((y - mid[panel]) / half[panel]), _Q)
         occupied, slot, counts = np.unique(panel, return_inverse=True, return_counts=True)
-        rows = max(1, int(counts.max(initial=0)))
+        rows = _rows_per_group(counts)
+        n_groups = -(-counts // rows)  # per occupied panel
+        first_group = np.cumsum(n_groups) - n_groups
         order = np.argsort(slot, kind="stable")
-        first = np.cumsum(counts) - counts  # first row of each occupied panel, in order
+        first = np.cumsum(counts) - counts  # first y of each occupied panel, in order
         pos = np.empty(y.size, np.int64)
-        pos[order] = np.arange(y.size) - first[slot[order]]
-        weights = np.zeros((N_NODES, occupied.size, rows))
-        weights[:, slot, pos] = W.T
+        pos[order] = np.arange(y.size) - first[slot[order]]  # rank of y_j in its panel
+        group = first_group[slot] + pos // rows
+        weights = np.zeros((N_NODES, int(n_groups.sum()), rows))
+        weights[:, group, pos % rows] = W.T
+        self.edges = edges
+        self.mid = mid
+        self.half = half
         self.e_nodes = np.exp(-2.5 * y_nodes)[:, :, None]
-        self.h = h
-        self.occupied = occupied
+        self.group_panel = np.repeat(occupied, n_groups)
         self.weights = weights
-        self.gather = slot * rows + pos
-        self.all_occupied = occupied.size == n_pan
+        self.gather = group * rows + pos % rows
+
+    def panel_of(self, y_m):
+        """Panel of each y_m (array or float), as for the grid's y."""
+        return np.minimum(np.searchsorted(self.edges, y_m, side="right") - 1,
+                          self.half.size - 1)
 
 
 def _layout(y, k):
@@ -304,9 +362,12 @@ def _barycentric(t):
     d = t[:, None] - _NODES
     exact = d == 0.0
     q = _BARY / np.where(exact, 1.0, d)
-    total = q[:, 0].copy()
-    for k in range(1, N_NODES):
-        total += q[:, k]
+    if t.size < 64:  # cumsum adds in order: the same bits as the loop, in one call
+        total = np.cumsum(q, axis=1)[:, -1]
+    else:
+        total = q[:, 0].copy()
+        for k in range(1, N_NODES):
+            total += q[:, k]
     B = q / total[:, None]
     hit = exact.any(axis=1)
     B[hit] = exact[hit]
@@ -343,7 +404,8 @@ def _node_tree_sum(p):
 
 def _integrate(lay, w, n_y, y_m, pm):
     """u_i on the first ``n_y`` points of y (shape (n_y, m)) and at each point's own y_m
-    (shape (m,)), from the node values ``w`` (P', n, m) of :func:`_node_values`.
+    (shape (m,)), from the node values ``w`` (P', n, m) of :func:`_node_values`; ``pm``:
+    the panel of each y_m.
 
     Every sum over the nodes of a panel is taken in a fixed order, and the sum over the
     panels in panel order, with numpy's element-wise multiply and add: no matrix product,
@@ -353,26 +415,26 @@ def _integrate(lay, w, n_y, y_m, pm):
     order.  The n_y points lie in panels below P' (the caller's choice of P').
     """
     n_pan, _, m = w.shape
-    half_h = 0.5 * lay.h
+    half = lay.half[:n_pan]
     # Integral over each panel (Clenshaw-Curtis, nodes in order), then below each panel.
     tot = _CC[0] * w[:, 0]
     for k in range(1, N_NODES):
         tot += _CC[k] * w[:, k]
     below = np.zeros((n_pan, m))
-    np.cumsum(half_h * tot[:-1], axis=0, out=below[1:])  # sequential: in panel order
-    # The grid: start_p + (h/2) sum_k W_jk w_pk for each occupied panel p, in blocks of
-    # points that keep the (Q, R, block) partial sums in cache.
-    n_occ = int(np.searchsorted(lay.occupied, n_pan - 1, side="right"))
-    occ = lay.occupied[:n_occ]
-    wt = lay.weights[:, :n_occ, :, None]  # (n, Q, R, 1)
+    np.cumsum(half[:-1, None] * tot[:-1], axis=0, out=below[1:])  # in panel order
+    # The grid: start_p + half_p sum_k W_jk w_pk for each group of y, in blocks of points
+    # that keep the (G, R, block) partial sums in cache.
+    n_g = int(np.searchsorted(lay.group_panel, n_pan - 1, side="right"))
+    gp = lay.group_panel[:n_g]
+    wt = lay.weights[:, :n_g, :, None]  # (n, G, R, 1)
     rows = wt.shape[2]
-    out = np.empty((n_occ, rows, m))
-    step = max(1, _BLOCK // max(1, n_occ * rows))
-    pool = [np.empty((n_occ, rows, min(step, m))) for _ in range(6)]
+    half_g = half[gp, None, None]
+    out = np.empty((n_g, rows, m))
+    step = max(1, _BLOCK // max(1, n_g * rows))
+    pool = [np.empty((n_g, rows, min(step, m))) for _ in range(6)]
     for lo in range(0, m, step):
         hi = min(lo + step, m)
-        wb = w[occ, :, lo:hi] if not lay.all_occupied else w[:n_occ, :, lo:hi]
-        wb = wb[:, :, None, :]  # (Q, n, 1, b)
+        wb = w[gp, :, lo:hi][:, :, None, :]  # (G, n, 1, b)
         # The order of _node_tree_sum, one term at a time: a binary counter of partial
         # sums (at most four alive, plus the new term).
         free = [buf[..., :hi - lo] for buf in pool]
@@ -391,17 +453,17 @@ def _integrate(lay, w, n_y, y_m, pm):
         term = free.pop()
         np.multiply(wt[N_NODES - 1], wb[:, N_NODES - 1], out=term)
         np.add(a, term, out=a)
-        np.multiply(half_h, a, out=a)
-        np.add(below[occ, None, lo:hi], a, out=out[:, :, lo:hi])
+        np.multiply(half_g, a, out=a)
+        np.add(below[gp, None, lo:hi], a, out=out[:, :, lo:hi])
     grid = out.reshape(-1, m)[lay.gather[:n_y]]
     # u_i(y_m): the same rule at each point's own y_m, with W's row for y_m (b Q).
     ar = np.arange(m)
-    bq = _matmul_rows(_barycentric((y_m - (pm + 0.5) * lay.h) / (0.5 * lay.h)), _Q)
+    bq = _matmul_rows(_barycentric((y_m - lay.mid[pm]) / lay.half[pm]), _Q)
     wp = w[pm, :, ar]  # (m, n): the nodes of the panel of y_m
     s = bq[:, 0] * wp[:, 0]
     for k in range(1, N_NODES):
         s += bq[:, k] * wp[:, k]
-    return grid, below[pm, ar] + half_h * s
+    return grid, below[pm, ar] + lay.half[pm] * s
 
 
 def _matmul_rows(b, Q):
@@ -417,19 +479,18 @@ def _integrate_one(lay, w, n_y, y_m, pm):
     same sums in the same order, so the same bits, in a few numpy calls (``cumsum`` adds
     in order: its last element is the sequential sum)."""
     n_pan = w.shape[0]
-    half_h = 0.5 * lay.h
+    half = lay.half[:n_pan]
     tot = np.cumsum(_CC * w, axis=1)[:, -1]
     below = np.zeros(n_pan)
-    np.cumsum(half_h * tot[:-1], out=below[1:])
-    n_occ = int(np.searchsorted(lay.occupied, n_pan - 1, side="right"))
-    occ = lay.occupied[:n_occ]
-    wo = w[occ] if not lay.all_occupied else w[:n_occ]
-    part = _node_tree_sum(lay.weights[:, :n_occ] * wo.T[:, :, None])  # (Q, R)
-    grid = (below[occ, None] + half_h * part).ravel()[lay.gather[:n_y]]
-    b = _barycentric(np.array([(y_m - (pm + 0.5) * lay.h) / (0.5 * lay.h)]))[0]
+    np.cumsum(half[:-1] * tot[:-1], out=below[1:])
+    n_g = int(np.searchsorted(lay.group_panel, n_pan - 1, side="right"))
+    gp = lay.group_panel[:n_g]
+    part = _node_tree_sum(lay.weights[:, :n_g] * w[gp].T[:, :, None])  # (G, R)
+    grid = (below[gp, None] + half[gp, None] * part).ravel()[lay.gather[:n_y]]
+    b = _barycentric(np.array([(y_m - lay.mid[pm]) / lay.half[pm]]))[0]
     bq = np.cumsum(b[:, None] * _Q, axis=0)[-1]
     s = np.cumsum(bq * w[pm])[-1]
-    return grid, float(below[pm] + half_h * s)
+    return grid, float(below[pm] + lay.half[pm] * s)
 
 
 def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all):
@@ -445,12 +506,12 @@ def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all):
     for k in np.unique(k_all):
         lay = _layout(y, k)
         group = np.flatnonzero(k_all == k)
-        n_pan = lay.e_nodes.shape[0]
+        n_pan = lay.half.size
         rows = max(1, _CHUNK // (n_pan * N_NODES + y.size))
         for lo in range(0, group.size, rows):
             pts = group[lo:lo + rows]
             ym = y_m[pts]
-            pm = np.minimum((ym / lay.h).astype(np.int64), n_pan - 1)  # panel of y_m
+            pm = lay.panel_of(ym)
             n_in = int(np.searchsorted(y, float(ym.max()), side="right"))  # y <= max y_m
             w = _node_values(lay, int(pm.max()) + 1, C[pts], Cs[pts], g[pts], sign1[pts],
                              log1[pts], a2[pts])
@@ -479,8 +540,7 @@ def _u_profile_one(y, C, eta, y_m, g, ratio):
         return None
     sign1, log1, a2, Cs = coef
     lay = _layout(y, k)
-    h = lay.h
-    pm = min(int(y_m / h), lay.e_nodes.shape[0] - 1)  # panel of y_m
+    pm = int(lay.panel_of(y_m))
     n_in = int(np.searchsorted(y, y_m, side="right"))  # inner columns, y <= y_m
     w = _node_values(lay, pm + 1, C, Cs, g, sign1, log1, a2)[:, :, 0]
     u = np.empty(y.size)
@@ -521,7 +581,7 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
     Returns
     -------
     u : ndarray, shape S + (n_y,) -- u* [1]; NaN rows for invalid input or C above about
-        2e5 (more than 2**MAX_LEVEL panels; reached only within ~1e-4 of eta L = pi).
+        2e5 (beyond panel level MAX_LEVEL; reached only within ~1e-4 of eta L = pi).
 
     References
     ----------
