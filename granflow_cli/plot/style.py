@@ -30,6 +30,8 @@ RC = {
     "legend.frameon": False,
     "savefig.dpi": 200,
     "mathtext.fontset": "dejavusans",
+    # the same ids in every run: an .svg of the same figure is the same file
+    "svg.hashsalt": "granflow",
 }
 
 
@@ -52,9 +54,12 @@ def new_figure(ncols=1, nrows=1, width=TEXT_WIDTH, height=2.8, **subplot_kw):
 
 
 def save_figure(fig, path):
-    """Write ``fig`` to ``path``; the format follows the suffix (.png or .pdf)."""
+    """Write ``fig`` to ``path``; the format follows the suffix (.png, .pdf or .svg)."""
+    # no creation date in .svg and .pdf: the same figure is the same file
+    suffix = str(path).lower().rsplit(".", 1)[-1]
+    metadata = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(suffix)
     with mpl.rc_context(RC), contextlib.suppress(AttributeError):
-        fig.savefig(path)
+        fig.savefig(path, metadata=metadata)
     return path
 
 

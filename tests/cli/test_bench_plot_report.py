@@ -14,9 +14,12 @@ def files(tmp_path_factory):
     return make_result_files(tmp_path_factory.mktemp("cli-results"))
 
 
+MAGIC = {".png": b"\x89PNG", ".pdf": b"%PDF", ".svg": b"<?xml"}
+
+
 @pytest.mark.parametrize("figure, source, suffix", [("closures", "phi", ".png"),
                                                     ("phi", "phi", ".pdf"),
-                                                    ("C", "C", ".png"), ("u", "u", ".pdf")])
+                                                    ("C", "C", ".svg"), ("u", "u", ".pdf")])
 def test_plot_writes_a_non_empty_image(cli, files, tmp_path, figure, source, suffix):
     out = tmp_path / f"figure{suffix}"
     result = cli("plot", files[source], "--figure", figure, "-o", out)
@@ -24,7 +27,43 @@ def test_plot_writes_a_non_empty_image(cli, files, tmp_path, figure, source, suf
     assert result.output.strip() == f"wrote {out}"
     data = out.read_bytes()
     assert len(data) > 5000
-    assert data.startswith(b"\x89PNG" if suffix == ".png" else b"%PDF")
+    assert data.startswith(MAGIC[suffix])
+    if suffix == ".svg":
+        assert b"<svg" in data[:2000]
+
+
+def test_plot_svg_and_pdf_of_the_same_figure_are_the_same_file(cli, files, tmp_path):
+    for suffix in (".svg", ".pdf"):
+        first, second = tmp_path / f"a{suffix}", tmp_path / f"b{suffix}"
+        for out in (first, second):
+            assert cli("plot", files["C"], "--figure", "C", "-o", out).exit_code == 0
+        assert first.read_bytes() == second.read_bytes()
+
+
+def test_plot_sel_restricts_the_file_and_says_the_nearest_values(cli, files, tmp_path):
+    # the C file: y_m 0.90, 0.93; eta 3, 7.3
+    out = tmp_path / "sel.png"
+    result = cli("plot", files["C"], "--figure", "C", "--sel", "y_m=0.92", "--sel", "eta=7",
+                 "-o", out)
+    assert result.exit_code == 0, result.output
+    assert result.stdout.strip() == f"wrote {out}"
+    assert result.stderr.splitlines() == ["--sel: y_m = 0.93 (nearest to 0.92)",
+                                          "--sel: eta = 7.3 (nearest to 7)"]
+    assert out.stat().st_size > 5000
+
+
+def test_plot_help_shows_every_figure_and_the_new_options_with_examples(cli):
+    from granflow_cli.plot import FIGURES
+
+    result = cli("plot", "--help")
+    assert result.exit_code == 0
+    text = " ".join(result.output.split())
+    for name in FIGURES:
+        assert f"{name}: {FIGURES.description(name)}" in text
+    assert "--sel DIM=VALUES" in text
+    assert "granflow plot outputs/large.nc --figure u --sel theta=25 --sel eta=3,7.3" in text
+    assert "--sel ratio=-10:-0.1" in text
+    assert ".png, .pdf or .svg" in text and "-o fig6_two.svg" in text
 
 
 def test_plot_default_output_is_next_to_the_file(cli, files):
@@ -35,14 +74,33 @@ def test_plot_default_output_is_next_to_the_file(cli, files):
 
 @pytest.mark.parametrize("args, message", [
     (["--figure", "phi"], "Error: --figure = 'phi': the file has no dimension 'theta'"),
-    (["--figure", "C", "-o", "x.jpg"], "must end in .png or .pdf"),
+    (["--figure", "C", "-o", "x.jpg"], "Error: --output = 'x.jpg': must end in .png, .pdf or "
+                                       ".svg"),
     (["--figure", "C", "-o", "no/such/x.png"], "does not exist"),
+    (["--figure", "C", "--sel", "eta"], "Error: --sel = 'eta': must be DIM=VALUE[,VALUE...] "
+                                        "or DIM=LOW:HIGH; e.g. --sel theta=25"),
+    (["--figure", "C", "--sel", "eta=three"], "Error: --sel = 'eta=three': 'three' is not a "
+                                              "number"),
+    (["--figure", "C", "--sel", "theta=25"], "Error: --sel = 'theta=25': this file is swept "
+                                             "over y_m, not theta (its dimensions: y_m(2), "
+                                             "eta(2), ratio(3)); e.g. --sel y_m=0.9"),
+    (["--figure", "C", "--sel", "phi=0.5"], "Error: --sel = 'phi=0.5': the file has no "
+                                            "dimension 'phi' (its dimensions: y_m(2), eta(2), "
+                                            "ratio(3)); e.g. --sel theta=25"),
+    (["--figure", "C", "--sel", "etta=3"], "(did you mean eta?"),
+    (["--figure", "C", "--sel", "eta=30"], "Error: --sel = 'eta=30': outside the file's eta: "
+                                           "3, 7.3"),
+    (["--figure", "C", "--sel", "ratio=1:2"], "no ratio value of the file lies in 1 .. 2"),
+    (["--figure", "C", "--sel", "eta=3", "--sel", "eta=7.3"], "eta is selected twice"),
+    (["--figure", "C", "-o", "x.svg", "--sel", "eta="], "must be DIM=VALUE"),
 ])
 def test_plot_user_errors_are_one_line_and_exit_2(cli, files, args, message):
     result = cli("plot", files["C"], *args)
     assert result.exit_code == 2
     assert message in result.output
     assert len(result.output.strip().splitlines()) == 1
+    assert "Traceback" not in result.output
+    assert not list(files["C"].parent.glob("c_C.svg"))  # nothing written
 
 
 def test_plot_missing_file(cli):
@@ -104,3 +162,13 @@ def test_report_refuses_a_missing_config(cli, tmp_path):
     result = cli("report", "--no-bench", "--configs", tmp_path / "empty", "-o", "r.md")
     assert result.exit_code == 2
     assert "has no fig4_5_phi.toml" in result.output
+
+
+def test_readme_shows_the_plot_options():
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    (line,) = [text for text in readme.splitlines() if "--sel" in text]
+    assert "granflow plot outputs/large.nc --figure C --sel theta=25 --sel eta=3,7.3" in line
+    assert "--sel ratio=-10:-0.1" in line
+    assert any("granflow plot" in text and ".svg" in text for text in readme.splitlines())
