@@ -33,6 +33,9 @@ Methods.
   scalar stepper written for this 3-state system, with the error measured against
   ``rtol * max(|y|, running max |y|)`` per component (an oscillation's relative error at
   its own zeros is meaningless); the first zero of w is located on the dense output.
+  Past it, a few steps of the w < 0 branch in the same form, then its Riccati form
+  ``(rho = v/w, ln|w|, U/w)``, in which the exponential growth (up to e^1500 at
+  l* = 1e-3) is a log and nothing overflows; at ``max(rtol, 1e-10)``.
 * ``"reference"``: the same equation in ``s`` (not t), in integral (Picard) form
   ``w(s) = w_a + w_a'(s - a) + int_a^s (s - r) c(r) w(r) dr`` collocated at
   ``N_CHEB = 24`` Chebyshev-Lobatto points on each panel of the phi solver's mesh
@@ -68,8 +71,6 @@ N_CHEB = 24
 REFERENCE_KH = 1.0
 #: Most steps of the fast method before it gives up (NOT_CONVERGED).
 MAX_STEPS = 200_000
-#: Largest |state| before the reversed (exponential) branch is declared an overflow.
-_STATE_MAX = 1e250
 
 
 # --------------------------------------------------------------------------------------
@@ -175,6 +176,13 @@ _C_EXTRA = _dop.C[_NS + 1:]
 _D = _dop.D
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 _EXPONENT = -1.0 / 8.0
+#: Steps of the linear form after a first zero before the w < 0 branch switches to its
+#: Riccati form (the log-derivative is singular at the zero itself).
+N_LINEAR_AFTER_ZERO = 8
+#: The w < 0 continuation of a reversing flow (Riccati form) runs at max(rtol, this): its
+#: steps are accuracy-limited at about rho h = 0.17 at 1e-12 and twice as long at 1e-10,
+#: while u(1) still agrees with the reference to ~1e-9 (docs/model.md 7.6).
+REVERSED_RTOL_FLOOR = 1e-10
 
 
 def _dot(a, k):
@@ -182,11 +190,17 @@ def _dot(a, k):
 
 
 class _Segment:
-    """Accepted DOP853 steps on one branch, with their dense output (built on demand)."""
+    """Accepted DOP853 steps of one system, with dense output (built on demand).
 
-    def __init__(self, branch, coef):
-        self.branch = branch
-        self.coef = coef
+    ``kind`` "linear": state ``(w, v = s dw/ds, U)`` on the branch ``branch`` (+1: w > 0,
+    -1: w < 0).  "riccati" (w < 0 branch only): ``(rho = v/w, ln|w|, Phi = U/w)`` with
+    ``rho_t = rho + s^2 k_-^2 - rho^2``, ``(ln|w|)_t = rho``, ``Phi_t = s - rho Phi``: the
+    exponential growth of w is carried in ``ln|w|``, so the steps are not limited by it
+    (only by the stability of the decaying mode, about 3/rho) and nothing overflows.
+    """
+
+    def __init__(self, kind, branch, coef):
+        self.kind, self.branch, self.coef = kind, branch, coef
         self.t_old, self.h, self.y_old, self.k = [], [], [], []
         self._F = None
 
@@ -201,11 +215,35 @@ class _Segment:
     def t_end(self):
         return self.t_old[-1] + self.h[-1]
 
-    def _rhs_vec(self, t, Y):
+    def scalar_rhs(self):
+        """The right-hand side for the stepper, on floats."""
+        coef, exp = self.coef, math.exp
+        qf = coef.q_scalar_plus if self.branch > 0 else coef.q_scalar_minus
+        if self.kind == "riccati":
+            def rhs(t, rho, lw, phi):
+                return rho + qf(t) - rho * rho, rho, exp(t) - rho * phi
+        else:
+            sgn = float(self.branch)
+
+            def rhs(t, w, v, U):
+                return v, v - sgn * qf(t) * w, exp(t) * w
+        return rhs
+
+    def rhs_vec(self, t, Y):
         """The right-hand side on arrays: t (n,), Y (n, 3)."""
         q = self.coef.q(t, self.branch)
-        w, v = Y[:, 0], Y[:, 1]
-        return np.stack((v, v - self.branch * q * w, np.exp(t) * w), axis=1)
+        a, b, c = Y[:, 0], Y[:, 1], Y[:, 2]
+        if self.kind == "riccati":
+            return np.stack((a + q - a * a, a, np.exp(t) - a * c), axis=1)
+        return np.stack((b, b - self.branch * q * a, np.exp(t) * a), axis=1)
+
+    def scales(self, rtol, y, yn, run, t):
+        """Per-component error scales: relative to the running amplitude (linear form);
+        rho relative, ln|w| absolute (relative error of w), Phi against s/rho (Riccati)."""
+        if self.kind == "riccati":
+            rho = max(abs(y[0]), abs(yn[0]), 1.0)
+            return (rtol * rho, rtol, rtol * max(abs(y[2]), abs(yn[2]), math.exp(t) / rho))
+        return tuple(rtol * max(abs(a), abs(b), r) for a, b, r in zip(y, yn, run))
 
     def dense(self):
         """F (n, 7, 3) of DOP853's dense output for every step (3 extra stages each)."""
@@ -218,9 +256,9 @@ class _Segment:
         K[:, :_NS + 1] = np.asarray(self.k).transpose(0, 2, 1)     # stored as (3, 13)
         for s, (a, c) in enumerate(zip(_A_EXTRA, _C_EXTRA), start=_NS + 1):
             dy = np.einsum("nsk,s->nk", K[:, :s], a[:s]) * h[:, None]
-            K[:, s] = self._rhs_vec(t + c * h, y + dy)
+            K[:, s] = self.rhs_vec(t + c * h, y + dy)
         f_old, f_new = K[:, 0], K[:, _NS]
-        y_new = self._y_new(y, h, K)
+        y_new = y + h[:, None] * np.einsum("nsk,s->nk", K[:, :_NS], np.asarray(_B))
         delta = y_new - y
         F = np.empty((t.size, _dop.INTERPOLATOR_POWER, 3))
         F[:, 0] = delta
@@ -230,12 +268,8 @@ class _Segment:
         self._F = F
         return F
 
-    @staticmethod
-    def _y_new(y, h, K):
-        return y + h[:, None] * np.einsum("nsk,s->nk", K[:, :_NS], np.asarray(_B))
-
     def evaluate(self, t):
-        """States (len(t), 3) at t inside the segment (dense output)."""
+        """The segment's own states (len(t), 3) at t (dense output)."""
         t = np.asarray(t, float)
         F = self.dense()
         t_old = np.asarray(self.t_old)
@@ -252,68 +286,71 @@ class _Segment:
                 y *= 1.0 - x
         return y + np.asarray(self.y_old)[j]
 
+    def wsU(self, t, log_scale):
+        """``(w, dw/ds, U) e^{-log_scale}`` at t, shape (len(t), 3)."""
+        raw = self.evaluate(t)
+        s = np.exp(t)
+        if self.kind == "riccati":
+            w = -np.exp(raw[:, 1] - log_scale)
+            return np.stack((w, raw[:, 0] * w / s, raw[:, 2] * w), axis=1)
+        out = raw * math.exp(-log_scale)
+        out[:, 1] /= s
+        return out
+
     def step_points(self):
         return np.append(np.asarray(self.t_old), self.t_end)
 
 
-def _dop853_segment(coef, branch, t0, y0, t_end, rtol, h0, stats, stop_at_zero):
-    """Integrate one branch from t0 to t_end; returns (segment, zero) with zero =
-    (t_z, state) at the first sign change of w (when ``stop_at_zero``), else None.
+def _dop853_segment(seg, t0, y0, t_end, rtol, h0, stats, stop_at_zero=False,
+                    max_steps=MAX_STEPS):
+    """Integrate ``seg``'s system from t0 towards t_end; returns (event, failure).
 
-    The error norm is DOP853's (err5 with the err3 correction, RMS over components) with
-    ``scale_i = rtol * max(|y_i|, |y_new_i|, running max |y_i|)``.
+    event: ("zero", t_z, state) at the first sign change of w (``stop_at_zero``), or
+    ("steps", t, state) after ``max_steps`` accepted steps, or None at t_end.  The error
+    norm is DOP853's (err5 with the err3 correction, RMS over the components) with the
+    per-component scales of :meth:`_Segment.scales`.
     """
-    seg = _Segment(branch, coef)
-    qf = coef.q_scalar_plus if branch > 0 else coef.q_scalar_minus
-    sgn = float(branch)
-    exp = math.exp
-
-    def rhs(t, w, v, U):
-        return v, v - sgn * qf(t) * w, exp(t) * w
-
+    rhs = seg.scalar_rhs()
     t = t0
-    w, v, U = y0
-    f = rhs(t, w, v, U)
+    a, b, c = y0
+    f = rhs(t, a, b, c)
     stats["nfev"] += 1
-    run = [abs(w), abs(v), abs(U)]
+    run = [abs(a), abs(b), abs(c)]
     h_abs = h0
     A, B, C, E3, E5 = _A, _B, _C, _E3, _E5
     n = 0
     while t < t_end:
-        if n >= MAX_STEPS:
-            return seg, None, "too many steps"
+        if n >= max_steps:
+            return ("steps", t, (a, b, c)), None
         rejected = False
         while True:
             h = min(h_abs, t_end - t)
             if h <= 10.0 * abs(math.nextafter(t, math.inf) - t):
-                return seg, None, f"step size underflow at t = {t:.6g}"
+                return None, f"step size underflow at t = {t:.6g}"
             K0, K1, K2 = [f[0]], [f[1]], [f[2]]
             for s in range(1, _NS):
-                a = A[s]
-                ws = w + h * _dot(a, K0)
-                vs = v + h * _dot(a, K1)
-                us = U + h * _dot(a, K2)
-                d0, d1, d2 = rhs(t + C[s] * h, ws, vs, us)
+                co = A[s]
+                d0, d1, d2 = rhs(t + C[s] * h, a + h * _dot(co, K0), b + h * _dot(co, K1),
+                                 c + h * _dot(co, K2))
                 K0.append(d0)
                 K1.append(d1)
                 K2.append(d2)
-            wn = w + h * _dot(B, K0)
-            vn = v + h * _dot(B, K1)
-            un = U + h * _dot(B, K2)
-            fn = rhs(t + h, wn, vn, un)
+            an = a + h * _dot(B, K0)
+            bn = b + h * _dot(B, K1)
+            cn = c + h * _dot(B, K2)
+            fn = rhs(t + h, an, bn, cn)
             stats["nfev"] += _NS
             K0.append(fn[0])
             K1.append(fn[1])
             K2.append(fn[2])
-            sc = (rtol * max(abs(w), abs(wn), run[0]), rtol * max(abs(v), abs(vn), run[1]),
-                  rtol * max(abs(U), abs(un), run[2]))
+            sc = seg.scales(rtol, (a, b, c), (an, bn, cn), run, t)
             e5 = (_dot(E5, K0) / sc[0], _dot(E5, K1) / sc[1], _dot(E5, K2) / sc[2])
             e3 = (_dot(E3, K0) / sc[0], _dot(E3, K1) / sc[1], _dot(E3, K2) / sc[2])
             n5 = e5[0] ** 2 + e5[1] ** 2 + e5[2] ** 2
             n3 = e3[0] ** 2 + e3[1] ** 2 + e3[2] ** 2
             err = 0.0 if n5 == 0.0 and n3 == 0.0 else h * n5 / math.sqrt((n5 + 0.01 * n3) * 3.0)
             if not math.isfinite(err):
-                return seg, None, f"non-finite state at t = {t:.6g}"
+                return None, f"non-finite state at t = {t:.6g}"
             if err < 1.0:
                 factor = _MAX_FACTOR if err == 0.0 else min(_MAX_FACTOR, _SAFETY * err**_EXPONENT)
                 if rejected:
@@ -323,104 +360,130 @@ def _dop853_segment(coef, branch, t0, y0, t_end, rtol, h0, stats, stop_at_zero):
             h_abs = h * max(_MIN_FACTOR, _SAFETY * err**_EXPONENT)
             rejected = True
             stats["n_rejected"] += 1
-        seg.append(t, h, (w, v, U), (K0, K1, K2))
+        seg.append(t, h, (a, b, c), (K0, K1, K2))
         n += 1
         stats["n_steps"] += 1
-        if stop_at_zero and wn <= 0.0 < w:
+        if stop_at_zero and an <= 0.0 < a:
             tz = brentq(lambda tt: seg.evaluate(np.array([tt]))[0, 0], t, t + h,
                         xtol=1e-15, rtol=1e-15)
-            state = seg.evaluate(np.array([tz]))[0]
-            return seg, (tz, state), None
-        t, w, v, U, f = t + h, wn, vn, un, fn
-        run = [max(run[0], abs(w)), max(run[1], abs(v)), max(run[2], abs(U))]
-        if branch < 0 and max(run) > _STATE_MAX:     # the exponential w < 0 branch
-            return seg, None, "overflow"
-    return seg, None, None
+            return ("zero", tz, tuple(seg.evaluate(np.array([tz]))[0])), None
+        t, a, b, c, f = t + h, an, bn, cn, fn
+        run = [max(run[0], abs(a)), max(run[1], abs(b)), max(run[2], abs(c))]
+    return None, None
+
+
+def _fast(coef, s0, rtol):
+    """DOP853 from s0 to the base: (segments, zero, failure, stats, k2(1)).
+
+    Segments: the w > 0 branch (linear form) to the first zero or the base; after a zero,
+    :data:`N_LINEAR_AFTER_ZERO` steps of the w < 0 branch in linear form (from w = 0 with
+    w' continuous), then the rest in Riccati form at ``max(rtol, REVERSED_RTOL_FLOOR)``.
+    """
+    t0 = math.log(s0)
+    k2 = coef.q_scalar_plus(t0) / s0**2
+    y0 = (s0 - k2 * s0**3 / 6.0, s0 - k2 * s0**3 / 2.0, s0**2 / 2.0 - k2 * s0**4 / 24.0)
+    stats = dict(nfev=0, n_steps=0, n_rejected=0)
+    seg1 = _Segment("linear", 1, coef)
+    event, failure = _dop853_segment(seg1, t0, y0, 0.0, rtol, 0.05, stats, stop_at_zero=True)
+    segments, zero = [seg1], None
+    if event is None or failure is not None:
+        return segments, zero, failure, stats, k2
+    _, tz, state = event
+    zero = (tz, state)
+    # the first segment ends with the step holding the zero (its dense output is used up
+    # to tz only); w = 0 exactly there, v and U continuous
+    seg2 = _Segment("linear", -1, coef)
+    h0 = max(1e-3 * abs(seg1.h[-1]), 1e-12)
+    event, failure = _dop853_segment(seg2, tz, (0.0, state[1], state[2]), 0.0, rtol, h0,
+                                     stats, max_steps=N_LINEAR_AFTER_ZERO)
+    segments.append(seg2)
+    if event is None or failure is not None:
+        return segments, zero, failure, stats, k2
+    _, t1, (w1, v1, U1) = event
+    seg3 = _Segment("riccati", -1, coef)
+    _, failure = _dop853_segment(seg3, t1, (v1 / w1, math.log(-w1), U1 / w1), 0.0,
+                                 max(rtol, REVERSED_RTOL_FLOOR), seg2.h[-1], stats)
+    segments.append(seg3)
+    return segments, zero, failure, stats, k2
+
+
+def _segments_states(segments):
+    """``states(s, log_scale) -> (w, dw/ds, U) e^{-log_scale}`` of the fast method, and
+    the natural log scale ``ln|w(base)|`` of a Riccati segment (0 without one)."""
+    used = [seg for seg in segments if seg.t_old]
+    ends = np.array([seg.t_end for seg in used[:-1]])
+    if len(segments) > 1 and segments[0].t_old:
+        ends[0] = min(ends[0], segments[1].t_old[0]) if segments[1].t_old else ends[0]
+
+    def states(s, log_scale=0.0):
+        t = np.log(s)
+        out = np.empty((s.size, 3))
+        which = np.searchsorted(ends, t, side="left")
+        for i, seg in enumerate(used):
+            m = which == i
+            if m.any():
+                out[m] = seg.wsU(t[m], log_scale)
+        return out
+
+    last = used[-1]
+    log_scale = float(last.evaluate(np.array([0.0]))[0, 1]) if last.kind == "riccati" else 0.0
+    return states, log_scale
 
 
 class DenseVelocity:
-    """Continuous u(y), u'(y) of a full-velocity solve (either method).
+    """Continuous u(y), u'(y) and u/u(1) of a full-velocity solve (either method).
 
     ``u(y) = (-gamma_s') (U(1) - U(1 - y))`` with ``U(s) = int_0^s w ds`` and
     ``u'(y) = (-gamma_s') w(1 - y)``; below the solver's first point ``s0`` the series
-    ``w = s - k^2(1) s^3/6``.  Call it for u/u(1).
+    ``w = s - k^2(1) s^3/6``.  ``log_scale`` (``ln|w|`` at the base of a reversing flow's
+    exponential branch) keeps u/u(1) finite where u itself exceeds float64; u and u' are
+    NaN there.  Call it for u/u(1).
     """
 
-    def __init__(self, states_at_s, s0, k2_surface, scale, u_total, mesh):
+    def __init__(self, states_at_s, s0, k2_surface, scale, log_scale, mesh):
         self._states_at_s = states_at_s
         self.s0 = float(s0)
         self.k2_surface = float(k2_surface)
         self.scale = float(scale)
-        self.U_total = float(u_total)
+        self.log_scale = float(log_scale)
         #: y break points of the solve (its steps or panels and the phi solver's nodes)
         self.mesh = np.asarray(mesh, float)
+        self.U_total_scaled = float(self._states(np.array([0.0]), self.log_scale)[0, 2])
 
-    def _states(self, y):
+    def _states(self, y, log_scale):
         y = np.asarray(y, float)
         s = np.clip(1.0 - y, 0.0, 1.0)
         out = np.empty((s.size, 3))
         tail = s < self.s0
         k2 = self.k2_surface
         st = s[tail]
-        out[tail, 0] = st - k2 * st**3 / 6.0
-        out[tail, 1] = 1.0 - k2 * st**2 / 2.0        # dw/ds
-        out[tail, 2] = st**2 / 2.0 - k2 * st**4 / 24.0
+        f = math.exp(-log_scale)
+        out[tail, 0] = f * (st - k2 * st**3 / 6.0)
+        out[tail, 1] = f * (1.0 - k2 * st**2 / 2.0)        # dw/ds
+        out[tail, 2] = f * (st**2 / 2.0 - k2 * st**4 / 24.0)
         if (~tail).any():
-            out[~tail] = self._states_at_s(s[~tail])
+            out[~tail] = self._states_at_s(s[~tail], log_scale)
         return out
+
+    def _finite(self, v):
+        return np.where(np.isfinite(v), v, np.nan)
 
     def u(self, y):
-        """u(y) [1] at the solve's gamma_s'."""
-        return self.scale * (self.U_total - self._states(np.ravel(y))[:, 2])
+        """u(y) [1] at the solve's gamma_s' (NaN where it exceeds float64)."""
+        y = np.ravel(y)
+        with np.errstate(over="ignore", invalid="ignore"):
+            st = self._states(np.append(y, 0.0), 0.0)[:, 2]
+            return self._finite(self.scale * (st[-1] - st[:-1]))
 
     def du_dy(self, y):
-        """u'(y) [1]."""
-        return self.scale * self._states(np.ravel(y))[:, 0]
+        """u'(y) [1] (NaN where it exceeds float64)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._finite(self.scale * self._states(np.ravel(y), 0.0)[:, 0])
 
     def __call__(self, y):
-        """u(y)/u(1)."""
-        return (self.U_total - self._states(np.ravel(y))[:, 2]) / self.U_total
-
-
-def _fast(coef, s0, rtol):
-    """(segments, zero, failure, stats); segments cover [ln s0, 0]."""
-    t0 = math.log(s0)
-    k2 = coef.q_scalar_plus(t0) / s0**2
-    y0 = (s0 - k2 * s0**3 / 6.0, s0 - k2 * s0**3 / 2.0, s0**2 / 2.0 - k2 * s0**4 / 24.0)
-    stats = dict(nfev=0, n_steps=0, n_rejected=0)
-    seg1, zero, failure = _dop853_segment(coef, 1, t0, y0, 0.0, rtol, 0.05, stats, True)
-    segments = [seg1]
-    if zero is not None and failure is None:
-        tz, state = zero
-        # continuity of w, w' at the zero: w = 0 exactly, v and U from the dense output
-        h0 = max(1e-3 * abs(seg1.h[-1]), 1e-12)
-        seg2, _, failure = _dop853_segment(coef, -1, tz, (0.0, state[1], state[2]), 0.0,
-                                           rtol, h0, stats, False)
-        # the first segment ends with the step holding the zero; its dense output is
-        # used up to tz only
-        segments.append(seg2 if seg2.t_old else None)
-    return segments, zero, failure, stats, k2
-
-
-def _segments_states(segments, zero, s0):
-    """states_at_s for the DenseVelocity of the fast method."""
-    seg1 = segments[0]
-    seg2 = segments[1] if len(segments) > 1 else None
-    tz = zero[0] if zero is not None else None
-
-    def states(s):
-        t = np.log(s)
-        out = np.empty((s.size, 3))
-        first = np.ones(s.size, bool) if tz is None else t <= tz
-        if first.any():
-            out[first] = seg1.evaluate(t[first])
-        if (~first).any():
-            out[~first] = seg2.evaluate(t[~first]) if seg2 is not None else np.nan
-        # v = s dw/ds -> dw/ds
-        out[:, 1] /= s
-        return out
-
-    return states
+        """u(y)/u(1) [1]."""
+        U = self._states(np.ravel(y), self.log_scale)[:, 2]
+        return (self.U_total_scaled - U) / self.U_total_scaled
 
 
 # --------------------------------------------------------------------------------------
@@ -463,12 +526,13 @@ def _panel_transfer(a, b, c):
 
 
 class _ChebPanels:
-    """Panels with node values of (w, dw/ds, U); evaluation by barycentric interpolation."""
+    """Panels with node values of (w, dw/ds, U) times ``e^{-logs}`` per panel;
+    evaluation by barycentric interpolation."""
 
-    def __init__(self, a, b, vals):
-        self.a, self.b, self.vals = a, b, vals                   # vals (P, N, 3)
+    def __init__(self, a, b, vals, logs):
+        self.a, self.b, self.vals, self.logs = a, b, vals, logs    # vals (P, N, 3)
 
-    def evaluate(self, s):
+    def evaluate(self, s, log_scale=0.0):
         j = np.clip(np.searchsorted(self.a, s, side="right") - 1, 0, self.a.size - 1)
         xs = (2.0 * s - self.a[j] - self.b[j]) / (self.b[j] - self.a[j])
         d = xs[:, None] - _CHEB[None, :]
@@ -477,7 +541,13 @@ class _ChebPanels:
         Wb = q / q.sum(axis=1, keepdims=True)
         hit = exact.any(axis=1)
         Wb[hit] = exact[hit]
-        return np.einsum("mn,mnk->mk", Wb, self.vals[j])
+        with np.errstate(over="ignore"):
+            factor = np.exp(self.logs[j] - log_scale)[:, None]
+        return np.einsum("mn,mnk->mk", Wb, self.vals[j]) * factor
+
+    def log_abs_w_end(self):
+        """ln|w| at the last node."""
+        return float(np.log(abs(self.vals[-1, -1, 0])) + self.logs[-1])
 
 
 def _reference_panels(coef, s_edges, branch):
@@ -495,26 +565,37 @@ def _reference_panels(coef, s_edges, branch):
     return a, b, nodes
 
 
+#: The reference chain rescales its state when it exceeds this (the w < 0 branch grows
+#: exponentially), carrying the factor as a log per panel.
+_RESCALE_ABOVE = 1e100
+
+
 def _propagate(coef, a, b, nodes, branch, start):
-    """Chain panels from the start state (w, dw/ds, U) at a[0]; returns node values."""
+    """Chain panels from the start state (w, dw/ds, U) at a[0]; node values and logs."""
     c = -branch * coef.q(np.log(nodes), branch) / nodes**2     # w'' = c w in s
     W, Wp, Ui = _panel_transfer(a, b, c)
     P = a.size
-    vals = np.empty((P, N_CHEB, 3))
     w, wp, U = start
+    log = 0.0
     # end-of-panel transfer coefficients as plain lists (the chain is sequential)
     W1, W2 = W[:, -1, 0].tolist(), W[:, -1, 1].tolist()
     P1, P2 = Wp[:, -1, 0].tolist(), Wp[:, -1, 1].tolist()
     U1, U2 = Ui[:, -1, 0].tolist(), Ui[:, -1, 1].tolist()
     starts = np.empty((P, 3))
+    logs = np.empty(P)
     for p in range(P):
         starts[p] = (w, wp, U)
+        logs[p] = log
         w, wp, U = W1[p] * w + W2[p] * wp, P1[p] * w + P2[p] * wp, U + U1[p] * w + U2[p] * wp
+        m = max(abs(w), abs(wp), abs(U))
+        if m > _RESCALE_ABOVE:
+            w, wp, U, log = w / m, wp / m, U / m, log + math.log(m)
     sw, swp, sU = starts[:, 0, None], starts[:, 1, None], starts[:, 2, None]
+    vals = np.empty((P, N_CHEB, 3))
     vals[:, :, 0] = W[:, :, 0] * sw + W[:, :, 1] * swp
     vals[:, :, 1] = Wp[:, :, 0] * sw + Wp[:, :, 1] * swp
     vals[:, :, 2] = sU + Ui[:, :, 0] * sw + Ui[:, :, 1] * swp
-    return vals
+    return vals, logs
 
 
 def _reference(coef, s0, s_nodes):
@@ -524,47 +605,48 @@ def _reference(coef, s0, s_nodes):
     start = (math.sin(k * s0) / k, math.cos(k * s0), (1.0 - math.cos(k * s0)) / k2)
     edges = np.unique(np.concatenate(([s0, 1.0], s_nodes[(s_nodes > s0) & (s_nodes < 1.0)])))
     a, b, nodes = _reference_panels(coef, edges, 1)
-    vals = _propagate(coef, a, b, nodes, 1, start)
+    vals, logs = _propagate(coef, a, b, nodes, 1, start)
     stats = dict(n_panels=int(a.size), n_steps=0, n_rejected=0, nfev=0)
     w_nodes = vals[:, :, 0]
     neg = np.flatnonzero((w_nodes <= 0.0).any(axis=1))
-    first = _ChebPanels(a, b, vals)
+    first = _ChebPanels(a, b, vals, logs)
     if neg.size == 0:
         return [first], None, stats, k2
     p = int(neg[0])
     j = int(np.flatnonzero(w_nodes[p] <= 0.0)[0])
     lo_s = a[p] + 0.5 * (b[p] - a[p]) * (1.0 + _CHEB[j - 1]) if j > 0 else a[p]
     hi_s = a[p] + 0.5 * (b[p] - a[p]) * (1.0 + _CHEB[j])
-    one = _ChebPanels(a[p:p + 1], b[p:p + 1], vals[p:p + 1])
+    one = _ChebPanels(a[p:p + 1], b[p:p + 1], vals[p:p + 1], logs[p:p + 1])
     sz = brentq(lambda ss: one.evaluate(np.array([ss]))[0, 0], lo_s, hi_s,
                 xtol=1e-16 * max(1.0, hi_s), rtol=1e-15)
     zstate = one.evaluate(np.array([sz]))[0]
-    rest = np.concatenate(([sz], edges[edges > sz]))
-    if rest.size < 2 or rest[-1] <= sz:
-        return [first, None], (math.log(sz), zstate), stats, k2
-    a2, b2, nodes2 = _reference_panels(coef, rest, -1)
-    vals2 = _propagate(coef, a2, b2, nodes2, -1, (0.0, zstate[1], zstate[2]))
-    stats["n_panels"] += int(a2.size)
     keep = np.flatnonzero(a < sz)
-    first = _ChebPanels(a[keep], b[keep], vals[keep])
-    return [first, _ChebPanels(a2, b2, vals2)], (math.log(sz), zstate), stats, k2
+    first = _ChebPanels(a[keep], b[keep], vals[keep], logs[keep])
+    rest = np.concatenate(([sz], edges[edges > sz]))
+    if rest.size < 2:
+        return [first], (math.log(sz), zstate), stats, k2
+    a2, b2, nodes2 = _reference_panels(coef, rest, -1)
+    vals2, logs2 = _propagate(coef, a2, b2, nodes2, -1, (0.0, zstate[1], zstate[2]))
+    stats["n_panels"] += int(a2.size)
+    return [first, _ChebPanels(a2, b2, vals2, logs2)], (math.log(sz), zstate), stats, k2
 
 
 def _panel_states(panels, zero):
+    """``states(s, log_scale)`` of the reference method, and its natural log scale."""
     first = panels[0]
     second = panels[1] if len(panels) > 1 else None
     sz = math.exp(zero[0]) if zero is not None else None
 
-    def states(s):
+    def states(s, log_scale=0.0):
         out = np.empty((s.size, 3))
-        one = np.ones(s.size, bool) if sz is None else s <= sz
+        one = np.ones(s.size, bool) if sz is None or second is None else s <= sz
         if one.any():
-            out[one] = first.evaluate(s[one])
+            out[one] = first.evaluate(s[one], log_scale)
         if (~one).any():
-            out[~one] = second.evaluate(s[~one]) if second is not None else np.nan
+            out[~one] = second.evaluate(s[~one], log_scale)
         return out
 
-    return states
+    return states, (second.log_abs_w_end() if second is not None else 0.0)
 
 
 # --------------------------------------------------------------------------------------
@@ -577,8 +659,9 @@ class FullVelocitySolution:
 
     Attributes
     ----------
-    u : ndarray (n_y,) -- u* on the output y at the given gamma_s' [1]
-    u_normalized : ndarray (n_y,) -- u/u(1) [1]
+    u : ndarray (n_y,) -- u* on the output y at the given gamma_s' [1] (NaN where a
+        reversing flow's w < 0 branch exceeds float64)
+    u_normalized : ndarray (n_y,) -- u/u(1) [1] (finite also then)
     du_dy : ndarray (n_y,) -- u' on y [1]
     ratio : float -- u'(0)/u''(1) [1]; NaN for a reversing flow
     u_surface : float -- u(1) [1]
@@ -727,51 +810,49 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
     phi_s_nodes = np.exp(dense.t_nodes)
     if method == "fast":
         segments, zero, failure, stats, k2 = _fast(coef, s0, rtol)
-        step_s = np.exp(np.concatenate([seg.step_points() for seg in segments if seg]))
-        mesh_s = np.concatenate((step_s, phi_s_nodes))
-        states = _segments_states(segments, zero, s0)
+        if failure is None:
+            step_s = np.exp(np.concatenate([seg.step_points() for seg in segments
+                                            if seg.t_old]))
+            mesh_s = np.concatenate((step_s, phi_s_nodes))
+            states, log_scale = _segments_states(segments)
     else:
         panels, zero, stats, k2 = _reference(coef, s0, phi_s_nodes)
         failure = None
-        mesh_s = np.concatenate([np.concatenate((p.a, p.b[-1:])) for p in panels if p] +
+        mesh_s = np.concatenate([np.concatenate((p.a, p.b[-1:])) for p in panels] +
                                 [phi_s_nodes])
-        states = _panel_states(panels, zero)
+        states, log_scale = _panel_states(panels, zero)
     base.update(n_steps=stats["n_steps"], n_rejected=stats["n_rejected"], nfev=stats["nfev"],
                 n_panels=stats.get("n_panels", 0), k2_surface=k2)
     first_zero = np.nan if zero is None else 1.0 - math.exp(zero[0])
-    if failure is not None and failure != "overflow":
+    if failure is not None:
         if zero is None:
             return _empty(y, Status.NOT_CONVERGED, f"{MESSAGES[Status.NOT_CONVERGED]}: "
                           f"{failure} ({stats['n_steps']} steps)", start, **base)
         return _empty(y, Status.FLOW_REVERSAL, _reversal_message(
-            first_zero, f"; the w < 0 branch failed ({failure}): u is NaN"), start,
+            first_zero, f"; the w < 0 branch did not converge ({failure}): u is NaN"), start,
             first_zero=first_zero, **base)
     mesh = np.unique(np.clip(1.0 - mesh_s, 0.0, 1.0))
-    base_state = states(np.array([1.0]))[0]
-    u_total = float(base_state[2])
-    dv = DenseVelocity(states, s0, k2, -g, u_total, np.concatenate(([0.0, 1.0], mesh)))
-    overflow = failure == "overflow" or not np.all(np.isfinite(base_state))
-    if zero is not None:
-        extra = ("; the w < 0 branch (exponential) overflows float64 before the base: u is "
-                 "NaN" if overflow else "")
-        u = dv.u(y) if not overflow else np.full(y.shape, np.nan)
-        du = dv.du_dy(y) if not overflow else np.full(y.shape, np.nan)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            un = u / (-g * u_total)
-        return FullVelocitySolution(
-            u=u, u_normalized=un, du_dy=du, ratio=np.nan,
-            u_surface=-g * u_total if not overflow else np.nan, monotone=False,
-            first_zero=first_zero, status=int(Status.FLOW_REVERSAL),
-            message=_reversal_message(first_zero, extra), wall_time=time.perf_counter() - start,
-            dense=None if overflow else dv, **base)
-    ratio = -float(base_state[0])         # u'(0)/u''(1) = (-g) w(s=1) / g
+    dv = DenseVelocity(states, s0, k2, -g, log_scale, np.concatenate(([0.0, 1.0], mesh)))
     u = dv.u(y)
+    u_surface = float(dv.u(np.array([1.0]))[0])
+    w_base = float(states(np.array([1.0]), 0.0)[0, 0]) if log_scale < 700.0 else np.nan
+    if zero is not None:
+        extra = ""
+        if not math.isfinite(u_surface):
+            extra = (f"; u exceeds float64 (|u'(0)| ~ e^{log_scale:.0f}): u and u(1) are NaN, "
+                     "u/u(1) is kept")
+        return FullVelocitySolution(
+            u=u, u_normalized=dv(y), du_dy=dv.du_dy(y), ratio=np.nan, u_surface=u_surface,
+            monotone=False, first_zero=first_zero, status=int(Status.FLOW_REVERSAL),
+            message=_reversal_message(first_zero, extra), wall_time=time.perf_counter() - start,
+            dense=dv, **base)
+    ratio = -w_base                    # u'(0)/u''(1) = (-g) w(s=1) / g
     cond = ("" if dense.p_surface == 0.0 else
             f"; surface: Q(1) = 0 with finite u''(1) = {g:g}, shear traction mu_s p_c(1) = "
             f"{traction:.6g}")
     return FullVelocitySolution(
-        u=u, u_normalized=u / (-g * u_total), du_dy=dv.du_dy(y), ratio=ratio,
-        u_surface=-g * u_total, monotone=True, first_zero=np.nan, status=int(Status.VALID),
+        u=u, u_normalized=dv(y), du_dy=dv.du_dy(y), ratio=ratio, u_surface=u_surface,
+        monotone=True, first_zero=np.nan, status=int(Status.VALID),
         message=f"valid: monotone, ratio u'(0)/u''(1) = {ratio:.10g}{cond}",
         wall_time=time.perf_counter() - start, dense=dv, **base)
 

@@ -267,3 +267,17 @@ def test_comparison_of_a_reversing_flow_is_flagged(phi_cache):
     cmp = compare_bvp(full, 25.0, MU_S, sol, fits(25.0)[1])
     assert cmp.status == Status.FLOW_REVERSAL and np.isnan(cmp.C)
     assert np.isfinite(cmp.eta)
+
+
+def test_reversal_beyond_float64_keeps_the_normalized_profile():
+    """l* = 1e-3: the w < 0 branch grows by e^1486; u/u(1) is finite, u is NaN, flagged."""
+    sol = solve_phi(*fits(25.0), 0.001, y=Y_GRID, tol=1e-6)
+    fast = solve_full_velocity(sol, 25.0, MU_S, y=Y_GRID)
+    ref = solve_full_velocity(sol, 25.0, MU_S, y=Y_GRID, method="reference")
+    for res in (fast, ref):
+        assert res.status == Status.FLOW_REVERSAL and "exceeds float64" in res.message
+        assert np.all(np.isnan(res.u)) and np.isnan(res.u_surface)
+        assert np.all(np.isfinite(res.u_normalized)) and res.u_normalized[-1] == 1.0
+    assert fast.first_zero == pytest.approx(ref.first_zero, rel=1e-10)
+    assert fast.dense.log_scale == pytest.approx(ref.dense.log_scale, rel=1e-10)
+    np.testing.assert_allclose(fast.u_normalized, ref.u_normalized, rtol=0, atol=1e-10)
