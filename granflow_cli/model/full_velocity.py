@@ -220,17 +220,21 @@ def _outer_zero_bessel(x):
     a = z1 - np.pi
     b = z1 - np.pi / np.sqrt(1.0 + B_LIOUVILLE / a**2)
     fa, fb = f(a), f(b)
+    # Each element iterates until its own bracket is closed, then is left alone, so a
+    # point's result does not depend on the other points of the batch.
     for _ in range(80):
-        if np.all((np.abs(b - a) <= 4e-16 * z1) | (fb == 0.0)):
+        act = np.flatnonzero(~((np.abs(b - a) <= 4e-16 * z1) | (fb == 0.0)))
+        if not act.size:
             break
-        c = b - fb * (b - a) / (fb - fa)
-        c = np.where(np.isfinite(c) & (c > np.minimum(a, b)) & (c < np.maximum(a, b)),
-                     c, 0.5 * (a + b))
-        fc = f(c)
-        keep_a = np.sign(fc) == np.sign(fb)
+        aa, bb, ffa, ffb = a[act], b[act], fa[act], fb[act]
+        c = bb - ffb * (bb - aa) / (ffb - ffa)
+        c = np.where(np.isfinite(c) & (c > np.minimum(aa, bb)) & (c < np.maximum(aa, bb)),
+                     c, 0.5 * (aa + bb))
+        fc = jp1[act] * jv(-1.0 / 7.0, c) - jm1[act] * jv(1.0 / 7.0, c)
+        keep_a = np.sign(fc) == np.sign(ffb)
         # Illinois: the end kept twice has its value halved
-        a, fa = np.where(keep_a, a, b), np.where(keep_a, 0.5 * fa, fb)
-        b, fb = c, fc
+        a[act], fa[act] = np.where(keep_a, aa, bb), np.where(keep_a, 0.5 * ffa, ffb)
+        b[act], fb[act] = c, fc
     zz = np.where(np.abs(fb) <= np.abs(fa), b, a)
     return (zz / z1) ** (2.0 / 7.0)
 
@@ -446,30 +450,38 @@ def _comparison_status(c_status, x):
     return st.astype(np.int8)
 
 
-def _l2_groups(pts, eta, y_m, C, ratio, full_at, mesh=()):
-    """u_l2_error at the points ``pts``, grouped by y_m (the quadrature splits at y_m).
+def _levels(v):
+    """``ceil(log2(max(v, 1)))``: the power-of-two bucket of a C or an eta."""
+    return np.ceil(np.log2(np.maximum(v, 1.0))).astype(np.int64)
 
+
+def _l2_groups(pts, eta, y_m, C, ratio, full_at, mesh=()):
+    """u_l2_error at the points ``pts``, in groups that share a quadrature.
+
+    A point's quadrature depends on its own y_m (where it splits), the power of two above
+    its C (the layer panels) and above its eta (the outer panels), never on the other
+    points of the batch: a point has the same result alone and in any batch.
     ``full_at(yq, idx)`` returns the full model's u/u(1) at the nodes yq for the points
     idx, shape (len(idx), len(yq)).  Returns (errors, resolved) for pts, in order.
     """
     errs = np.full(pts.size, np.nan)
     resolved = np.ones(pts.size, bool)
-    keys, inverse = np.unique(y_m[pts], return_inverse=True)
-    for j, ym in enumerate(keys):
-        sel = np.flatnonzero(inverse == j)
+    ym_p, C_p, eta_p = y_m[pts], C[pts], eta[pts]
+    good = ((C_p * np.exp(-2.5 * ym_p) <= CS_RESOLVED_MAX)
+            & (np.ceil(eta_p * (1.0 - ym_p) / 2.0) <= MAX_OUTER_PANELS))
+    resolved[~good] = False
+    keys = np.stack((ym_p, _levels(C_p), _levels(eta_p)), axis=1)[good]
+    if not keys.size:
+        return errs, resolved
+    uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+    inverse = np.ravel(inverse)
+    good_sel = np.flatnonzero(good)
+    for j, (ym, c_level, e_level) in enumerate(uniq):
+        sel = good_sel[inverse == j]
         idx = pts[sel]
-        Cg, eg, rg = C[idx], eta[idx], ratio[idx]
-        a = math.exp(-2.5 * ym)
-        good = Cg * a <= CS_RESOLVED_MAX
-        good &= np.ceil(eg * (1.0 - ym) / 2.0) <= MAX_OUTER_PANELS
-        resolved[sel[~good]] = False
-        if not good.any():
-            continue
-        sel, idx = sel[good], idx[good]
-        Cg, eg, rg = Cg[good], eg[good], rg[good]
-        yq, wq = _quadrature(ym, float(Cg.max()), float(eg.max()), mesh)
+        yq, wq = _quadrature(float(ym), 2.0 ** c_level, 2.0 ** e_level, mesh)
         y_all = np.append(yq, 1.0)
-        u12 = _u12(y_all, Cg, eg, ym, rg)
+        u12 = _u12(y_all, C[idx], eta[idx], float(ym), ratio[idx])
         with np.errstate(divide="ignore", invalid="ignore"):
             u12n = u12[:, :-1] / u12[:, -1:]
         uf = full_at(yq, idx)

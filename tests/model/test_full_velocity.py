@@ -220,3 +220,18 @@ def test_layer_quadrature_of_12_matches_u_profile():
                 np.testing.assert_allclose(a, b, rtol=0, atol=1e-11 * np.max(np.abs(b)))
                 checked += 1
     assert checked >= 4
+
+
+def test_a_point_has_the_same_bits_alone_and_in_a_batch():
+    """The full model's fields are elementwise; the L2 quadrature of a point depends on its
+    own (y_m, C, eta) only.  C itself comes from solve_c, whose own batch invariance is
+    solve_c's to guarantee: given equal C, u_l2_error must be equal too."""
+    etas = np.array([3.0, 7.3, 60.0, 150.0, 1e4, 9.0, 40.0])
+    yms = np.array([0.92, 0.92, 0.92, 0.92, 0.5, 0.999, 0.8])
+    batch = full_velocity_asymptotic(Y, etas, yms)
+    for i in range(etas.size):
+        one = full_velocity_asymptotic(Y, etas[i], yms[i])
+        for name in ("ratio_full", "u_full", "u_full_normalized", "first_zero", "status"):
+            np.testing.assert_array_equal(getattr(one, name), getattr(batch, name)[i])
+        if float(one.C_at_ratio_full) == batch.C_at_ratio_full[i]:
+            np.testing.assert_array_equal(one.u_l2_error, batch.u_l2_error[i])
