@@ -106,20 +106,24 @@ def _text(dim, wanted):
 
 
 def _check_dimension(ds, dim, text):
-    if dim in ds.dims and dim in ds.variables:
+    if dim in ds.dims and dim in ds.coords:
         return
-    have = ", ".join(f"{d}({ds.sizes[d]})" for d in ds.dims) or "none"
+    # the axes a value can be picked on: dimensions with coordinates (not, say, an
+    # index of task errors)
+    axes = [d for d in ds.dims if d in ds.coords]
+    have = ", ".join(f"{d}({ds.sizes[d]})" for d in axes) or "none"
     if dim in ds.variables and ds[dim].dims:
         along = ds[dim].dims
-        raise UserError(KEY, text, f"{dim} is not a dimension of this file but a variable "
-                                  f"along {', '.join(along)}: select {along[0]} instead, "
-                                  f"e.g. --sel {along[0]}=25")
+        example = _g(ds[along[0]].values[0]) if along[0] in ds.coords else "25"
+        raise UserError(KEY, text, f"{dim} is not a dimension of this file; it varies along "
+                                  f"{', '.join(along)}: select {along[0]} instead, e.g. "
+                                  f"--sel {along[0]}={example}")
     other = {"theta": "y_m", "y_m": "theta"}.get(dim)
-    if other in ds.dims:  # the two ways of posing the first axis
+    if other in axes:  # the two ways of posing the first axis
         raise UserError(KEY, text, f"this file is swept over {other}, not {dim} (its "
                                    f"dimensions: {have}); e.g. --sel {other}="
                                    f"{_g(ds[other].values[0])}")
-    close = difflib.get_close_matches(dim, list(map(str, ds.dims)), n=1, cutoff=0.8)
+    close = difflib.get_close_matches(dim, list(map(str, axes)), n=1, cutoff=0.8)
     hint = f"did you mean {close[0]}? " if close else ""
     raise UserError(KEY, text, f"the file has no dimension {dim!r} ({hint}its dimensions: "
                               f"{have}); {EXAMPLE}")

@@ -73,8 +73,8 @@ def test_a_selection_restricts_what_the_figure_draws(u_files):
     (["tehta=25"], "--sel = 'tehta=25': the file has no dimension 'tehta' (did you mean "
                    "theta? its dimensions: theta(6), y(11), eta(4), ratio(9)); e.g. "
                    "--sel theta=25"),
-    (["y_m=0.92"], "--sel = 'y_m=0.92': y_m is not a dimension of this file but a variable "
-                   "along theta: select theta instead, e.g. --sel theta=25"),
+    (["y_m=0.92"], "--sel = 'y_m=0.92': y_m is not a dimension of this file; it varies "
+                   "along theta: select theta instead, e.g. --sel theta=21"),
     (["theta=100"], "--sel = 'theta=100': outside the file's theta: 21, 23, 25, 27, 29, 31"),
     (["eta=-1"], "outside the file's eta: 2, 4, 6, 8"),
     (["theta=40:50"], "--sel = 'theta=40:50': no theta value of the file lies in 40 .. 50"),
