@@ -118,8 +118,8 @@ def _horner(coef, p):
     return out
 
 
-def _series(x, xi):
-    r"""``A, B, dA/dxi, dB/dxi, int_0^xi A, int_0^xi B`` of the module docstring (series).
+def _series(x, xi, derivatives=True):
+    r"""``A, B`` and (``derivatives``) ``dA/dxi, dB/dxi`` of the module docstring (series).
 
     x and xi broadcast; meant for ``x <= X_SERIES``, ``0 <= xi <= 1``.
     """
@@ -129,11 +129,18 @@ def _series(x, xi):
     p = q * xi6 * xi
     A = _horner(_A_COEF, p)
     B = xi * _horner(_B_COEF, p)
+    if not derivatives:
+        return A, B
     dA = q * xi6 * _horner(_DA_COEF[1:], p)
     dB = _horner(_DB_COEF, p)
-    IA = xi * _horner(_IA_COEF, p)
-    IB = xi * xi * _horner(_IB_COEF, p)
-    return A, B, dA, dB, IA, IB
+    return A, B, dA, dB
+
+
+def _series_integrals(x, xi):
+    r"""``int_0^xi A`` and ``int_0^xi B`` (series), on arrays of the same shape."""
+    q = (np.asarray(x, float) / 7.0) ** 2
+    p = q * xi**7
+    return xi * _horner(_IA_COEF, p), xi * xi * _horner(_IB_COEF, p)
 
 
 def _surface_values(x):
@@ -143,7 +150,7 @@ def _surface_values(x):
     A1 = np.empty(x.shape)
     B1 = np.empty(x.shape)
     if small.any():
-        a, b = _series(x[small], 1.0)[:2]
+        a, b = _series(x[small], 1.0, derivatives=False)
         A1[small], B1[small] = a, b
     big = ~small
     if big.any():
@@ -192,12 +199,12 @@ def _outer_zero_series(x, A1, B1):
     hi = 1.0 - np.pi / (2.0 * x)
     for _ in range(12):                       # bisection to 2e-4, then Newton
         mid = 0.5 * (lo + hi)
-        A, B = _series(x, mid)[:2]
+        A, B = _series(x, mid, derivatives=False)
         neg = B1 * A - A1 * B < 0
         lo, hi = np.where(neg, mid, lo), np.where(neg, hi, mid)
     xi = 0.5 * (lo + hi)
     for _ in range(6):
-        A, B, dA, dB = _series(x, xi)[:4]
+        A, B, dA, dB = _series(x, xi)
         xi = np.clip(xi - (B1 * A - A1 * B) / (B1 * dA - A1 * dB), lo, hi)
     return xi
 
@@ -313,19 +320,25 @@ def _validate_gamma(gamma_s_prime):
 
 
 def _profile7(y, x, y_m, g, A1, B1, R):
-    """u of the full model on (7) at y (any shape broadcasting with the point arrays).
+    """u of the full model on (7): y (n_y,) for the points' arrays (m,), shape (m, n_y).
 
-    Inner: ``u = g R y + g A1 y^2/2``; outer ``u(y_m) + L^2 g [A1 IB(xi) - B1 IA(xi)]``.
+    Inner: ``u = g R y + g A1 y^2/2``; outer ``u(y_m) + L^2 g [A1 IB(xi) - B1 IA(xi)]``
+    (the series only where y > y_m).
     """
-    L = 1.0 - y_m
-    wp_m = g * A1
-    w0 = g * R
-    inner = w0 * y + 0.5 * wp_m * y * y
-    u_m = y_m * (w0 + 0.5 * wp_m * y_m)
-    xi = np.clip((y - y_m) / L, 0.0, 1.0)
-    _, _, _, _, IA, IB = _series(x, xi)
-    outer = u_m + L * L * g * (A1 * IB - B1 * IA)
-    return np.where(y <= y_m, inner, outer)
+    col = (slice(None), None)
+    L, ym, a1, b1 = 1.0 - y_m[col], y_m[col], A1[col], B1[col]
+    wp_m = g * a1
+    w0 = g * R[col]
+    yy = y[None, :]
+    u = w0 * yy + 0.5 * wp_m * yy * yy
+    rows, cols = np.nonzero(yy > ym)
+    if rows.size:
+        Lr = L[rows, 0]
+        xi = np.minimum((y[cols] - y_m[rows]) / Lr, 1.0)
+        IA, IB = _series_integrals(x[rows], xi)
+        u_m = ym[rows, 0] * (w0[rows, 0] + 0.5 * wp_m[rows, 0] * ym[rows, 0])
+        u[rows, cols] = u_m + Lr * Lr * g * (a1[rows, 0] * IB - b1[rows, 0] * IA)
+    return u
 
 
 def full_velocity_asymptotic(y, eta, y_m, gamma_s_prime=-1.0, *, compare=True):
@@ -401,10 +414,9 @@ def full_velocity_asymptotic(y, eta, y_m, gamma_s_prime=-1.0, *, compare=True):
     u_surface = np.full(n, np.nan)
     m = np.flatnonzero(monotone)
     if m.size:
-        col = (slice(None), None)
-        args = (x[m][col], ym[m][col], g, A1[m][col], B1[m][col], R[m][col])
-        u[m] = _profile7(y[None, :], *args)
-        u_surface[m] = _profile7(np.ones((m.size, 1)), *args)[:, 0]
+        args = (x[m], ym[m], g, A1[m], B1[m], R[m])
+        u[m] = _profile7(y, *args)
+        u_surface[m] = _profile7(np.ones(1), *args)[:, 0]
     with np.errstate(divide="ignore", invalid="ignore"):
         u_norm = u / u_surface[:, None]
     C = np.full(n, np.nan)
@@ -420,10 +432,8 @@ def full_velocity_asymptotic(y, eta, y_m, gamma_s_prime=-1.0, *, compare=True):
             pts = m[found]
 
             def full_at(yq, idx):
-                col = (slice(None), None)
-                args = (x[idx][col], ym[idx][col], g, A1[idx][col], B1[idx][col],
-                        R[idx][col])
-                return _profile7(yq[None, :], *args) / u_surface[idx][col]
+                args = (x[idx], ym[idx], g, A1[idx], B1[idx], R[idx])
+                return _profile7(yq, *args) / u_surface[idx][:, None]
 
             errs, resolved = _l2_groups(pts, eta, ym, C, ratio, full_at)
             l2[pts] = errs
