@@ -5,8 +5,9 @@ the layer it measures).  A part that is missing or raises is reported with a not
 the others still run.  The suite writes, into an output folder:
 
 * ``bench_<part>.csv`` -- the rows of each part, as the part wrote them;
-* ``bench.png`` -- log-log plot of error against time per solve, one marker per method
-  and setting, for the parts whose rows carry both (model, bvp);
+* ``bench.png`` -- speed against error, one log-log panel per problem of
+  :data:`BENCH_PANELS` (C + u, the phi solve): a line per method through its settings,
+  the same error measure for every method of a panel;
 * ``bench.md`` -- the tables in Markdown (what ``granflow report`` embeds).
 
 Run: ``granflow bench [--quick] [-o DIR]`` or ``python -m granflow_cli.bench.suite``.
@@ -34,15 +35,6 @@ PARTS = {
 #: Columns that hold a time, with their factor to seconds, in order of preference.
 TIME_KEYS = (("time_per_solve_s", 1.0), ("time_s", 1.0), ("seconds", 1.0),
              ("time_ms", 1e-3), ("time_per_solve_ms", 1e-3), ("time_us", 1e-6))
-#: Columns that hold an error against the reference, in order of preference.  (The bvp
-#: rows' ``l2_error`` is the distance from the asymptotic profile (7), not an error of the
-#: method, so it is never used here.)
-ERROR_KEYS = ("max_rel_error", "rel_error", "max_abs_error", "max_abs_dphi", "abs_error",
-              "error")
-#: Errors above this are drawn at it (open marker): a method that did not converge.
-ERROR_CAP = 1.0
-#: Columns that name a method and its setting, joined into the marker label.
-LABEL_KEYS = ("method", "path", "case", "tol", "dps", "setting", "scheduler")
 #: Long free-text columns left out of the Markdown table (they stay in the CSV).
 TEXT_KEYS = ("message",)
 
@@ -118,7 +110,7 @@ def run_suite(quick=False, parts=tuple(PARTS), progress=None):
 
 
 # ---------------------------------------------------------------------------------------
-# Reading time, error and label out of rows written by different hands
+# bench.png: speed against error, one panel per problem
 # ---------------------------------------------------------------------------------------
 def row_time(row):
     """Time per solve of a row [s], or NaN if it has no time column."""
@@ -128,34 +120,132 @@ def row_time(row):
     return math.nan
 
 
-def row_error(row):
-    """Error of a row against its reference, or NaN if it has none."""
-    for key in ERROR_KEYS:
-        if key in row and _is_number(row[key]):
-            return float(row[key])
-    return math.nan
-
-
-def row_label(row):
-    """``method setting`` of a row, e.g. ``logit tol=1e-06``."""
-    parts = []
-    for key in LABEL_KEYS:
-        if key in row and row[key] not in (None, ""):
-            value = row[key]
-            parts.append(str(value) if key in ("method", "path", "case")
-                         else f"{key}={_short(value)}")
-    return " ".join(parts) or "?"
-
-
 def _is_number(value):
     return isinstance(value, (int, float)) and not isinstance(value, bool) and \
         math.isfinite(float(value))
 
 
-def _short(value):
+def _is_reference(row):
+    return "reference" in str(row.get("method", ""))
+
+
+@dataclass(frozen=True)
+class BenchPanel:
+    """One panel of ``bench.png``: one problem, one error measure for every method.
+
+    ``part`` names the bench part whose rows the panel draws and ``include(row)`` picks
+    them (the reference rows, error 0 against themselves, are always left out).  Every
+    method (``row["method"]``) is one line through its values of ``setting`` (e.g. the
+    tolerance), at the median time and the largest error over the other columns (the
+    inclinations, say); each row is also a small dot, so the spread shows.
+    """
+
+    title: str
+    part: str
+    error_key: str
+    error_label: str
+    include: object = None  # callable(row) -> bool; None: every row of the part
+    setting: str = ""  # column a method's line runs through ("" : one point per method)
+    setting_label: str = ""  # how a setting value is written beside its point ("tol ")
+    method_keys: tuple = ()  # columns appended to the method's name ("dps": meijer-g dps=15)
+
+    def method(self, row):
+        """The legend name of a row's method: ``method`` and its ``method_keys``."""
+        name = str(row.get("method", "?"))
+        extra = [f"{key}={row[key]}" for key in self.method_keys
+                 if row.get(key) not in (None, "")]
+        return " ".join([name, *extra])
+
+    def rows(self, result):
+        part = next((p for p in result.parts if p.name == self.part), None)
+        if part is None:
+            return []
+        return [row for row in part.rows if not _is_reference(row)
+                and (self.include is None or self.include(row))
+                and self.error_key in row]
+
+
+#: The panels of bench.png, in order.  A panel whose part has no rows is left out, so a
+#: new problem (the full velocity of issue 10, say) is one more entry here, naming its
+#: bench part, its rows and the one error column all its methods report.
+BENCH_PANELS = [
+    BenchPanel("C (13) and u (12): one point, 1001-node profile", "model",
+               "max_rel_error", "max relative error of $C$ and $u/u(1)$ [-]",
+               include=lambda row: str(row.get("case", "")).startswith("C + u"),
+               method_keys=("dps",)),
+    BenchPanel(r"numerical $\phi$: (4a)+(1b)+(2)", "bvp", "max_abs_dphi",
+               r"max $|\phi - \phi_\mathrm{ref}|$ [-]", setting="tol", setting_label=""),
+]
+
+#: Errors above this are drawn at it (open marker): a method that did not converge.
+ERROR_CAP = 1.0
+
+
+@dataclass
+class MethodLine:
+    """One method of a panel: its settings in order, median time and worst error of each."""
+
+    method: str
+    settings: list
+    times: list
+    errors: list
+    dots: list  # (time, error) of every row
+    statuses: set
+
+
+def panel_lines(panel, result):
+    """The :class:`MethodLine` of each method of ``panel`` (rows with a time and an error)."""
+    import numpy as np
+
+    grouped = {}
+    for row in panel.rows(result):
+        t, e = row_time(row), row.get(panel.error_key)
+        if not (math.isfinite(t) and t > 0 and isinstance(e, (int, float))
+                and not math.isnan(float(e)) and float(e) > 0):
+            continue
+        setting = row.get(panel.setting) if panel.setting else None
+        grouped.setdefault(panel.method(row), {}).setdefault(setting, []).append(
+            (t, float(e), row.get("status")))
+    lines = []
+    for method, by_setting in grouped.items():
+        # loosest setting first: the line runs from fast and coarse to slow and fine
+        order = sorted(by_setting, key=lambda s: -float(s) if _is_number(s) else 0.0)
+        values = [by_setting[s] for s in order]
+        lines.append(MethodLine(
+            method=method, settings=order,
+            times=[float(np.median([t for t, _, _ in v])) for v in values],
+            errors=[max(e for _, e, _ in v) for v in values],
+            dots=[(t, e) for v in values for t, e, _ in v],
+            statuses={int(s) for v in values for _, _, s in v
+                      if _is_number(s) and int(s) != 0}))
+    return lines
+
+
+def _setting_text(panel, value):
+    if value is None:
+        return ""
     if isinstance(value, float):
-        return f"{value:.3g}"
-    return str(value)
+        text = f"{value:.0e}".replace("e-0", "e-").replace("e+0", "e")
+    else:
+        text = str(value)
+    return panel.setting_label + text
+
+
+def _wrap(text, width):
+    """``text`` in lines of at most ``width`` characters, never breaking inside $...$."""
+    words = []
+    for word in text.split(" "):
+        if words and words[-1].count("$") % 2:  # inside mathtext: keep going
+            words[-1] += " " + word
+        else:
+            words.append(word)
+    lines = [""]
+    for word in words:
+        if lines[-1] and len(lines[-1]) + 1 + len(word) > width:
+            lines.append(word)
+        else:
+            lines[-1] = f"{lines[-1]} {word}".strip()
+    return "\n".join(lines)
 
 
 # ---------------------------------------------------------------------------------------
@@ -175,73 +265,89 @@ def write_csv(part, folder):
     return path
 
 
-def plot_points(result):
-    """``[(part, label, time_s, error), ...]`` of every row with a time and a positive error.
+def plot_error_vs_time(result, path, panels=None):
+    """Write :func:`figure_error_vs_time` to ``path`` (.png, .pdf or .svg); returns it."""
+    from granflow_cli.plot.style import save_figure
 
-    Rows without an error (throughput rows) or with zero error (a reference against
-    itself) cannot sit on a log-log error axis and are left to the tables.
-    """
-    points = []
-    for part in result.parts:
-        for row in part.rows:
-            t, e = row_time(row), row_error(row)
-            if math.isfinite(t) and t > 0 and math.isfinite(e) and e > 0:
-                where = f" theta={row['theta']:g}" if _is_number(row.get("theta")) else ""
-                if _is_number(row.get("status")) and int(row["status"]) != 0:
-                    where += f" [status {int(row['status'])}]"
-                points.append((part.name, row_label(row) + where, t, e))
-    return points
-
-
-def plot_error_vs_time(result, path):
-    """Log-log plot of error against time per solve; one marker per method and setting."""
-    import matplotlib as mpl
-
-    from granflow_cli.plot.style import RC, new_figure, save_figure
-
-    import numpy as np
-
-    points = plot_points(result)
-    with mpl.rc_context(RC):
-        n_labels = len({(p, lab) for p, lab, _, _ in points})
-        fig, ax = new_figure(width=6.5, height=3.4 + 0.16 * n_labels)
-        if not points:
-            ax.text(0.5, 0.5, "no part reported both a time and an error", ha="center",
-                    transform=ax.transAxes)
-        markers = "osD^v<>pP*Xh"
-        by_label = {}
-        for part, label, t, e in points:
-            by_label.setdefault((part, label), []).append((t, e))
-        for k, ((part, label), values) in enumerate(sorted(by_label.items())):
-            ts, es = (np.array(v, float) for v in zip(*values))
-            # An unconverged method's "error" can be 1e76: drawn at the cap, open marker,
-            # with the value in the legend, so it does not squash every other point.
-            off = es > ERROR_CAP
-            if np.any(off):
-                label += f" (error {es[off].max():.0e}, drawn at {ERROR_CAP:g})"
-            color, marker = f"C{k % 10}", markers[k % len(markers)]
-            ax.loglog(ts[~off], es[~off], linestyle="none", marker=marker, color=color, ms=5,
-                      label=f"{part}: {label}" if not np.all(off) else None)
-            if np.any(off):
-                ax.loglog(ts[off], np.full(off.sum(), ERROR_CAP), linestyle="none",
-                          marker=marker, mfc="none", color=color, ms=6,
-                          label=f"{part}: {label}")
-        from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
-        # times span a decade or two: label 1-3-10 steps in plain numbers, not overlapping
-        # minor labels
-        ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 3.0)))
-        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.xaxis.set_minor_formatter(NullFormatter())
-        ax.yaxis.set_minor_formatter(NullFormatter())
-        ax.set_xlabel("time per solve [s]")
-        ax.set_ylabel("error against the reference [-]")
-        if points:
-            fig.legend(loc="outside lower center", fontsize=7, ncols=1)
-        ax.set_title(f"granflow bench{' --quick' if result.quick else ''}: error against time "
-                     "(lower left is better)", fontsize=8)
-    save_figure(fig, path)
+    save_figure(figure_error_vs_time(result, panels), path)
     return path
+
+
+def figure_error_vs_time(result, panels=None):
+    """Speed against error: one log-log panel per problem of :data:`BENCH_PANELS`.
+
+    In a panel, each method is one line through its settings (the tolerances of the phi
+    solve), the same error measure on the y axis for all, and one legend entry.  An error
+    above :data:`ERROR_CAP` (a method that did not converge) is drawn at the cap with an
+    open marker and its value in the legend.  ``panels`` replaces :data:`BENCH_PANELS`.
+    Returns the :class:`~matplotlib.figure.Figure`.
+    """
+    import matplotlib as mpl
+    import numpy as np
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    from granflow_cli.plot.style import RC, TEXT_WIDTH, new_figure
+
+    panels = BENCH_PANELS if panels is None else panels
+    drawn = [(panel, lines) for panel in panels
+             for lines in [panel_lines(panel, result)] if lines]
+    markers = "osD^v<>pP*Xh"
+    with mpl.rc_context(RC):
+        longest = max((len(lines) for _, lines in drawn), default=0)
+        fig, axes = new_figure(ncols=max(1, len(drawn)), width=TEXT_WIDTH,
+                               height=3.3 + 0.22 * longest)
+        axes = np.atleast_1d(axes)
+        if not drawn:
+            axes[0].text(0.5, 0.5, "no part reported both a time and an error",
+                         ha="center", transform=axes[0].transAxes)
+        for ax, (panel, lines) in zip(axes, drawn):
+            for k, line in enumerate(lines):
+                color, marker = f"C{k % 10}", markers[k % len(markers)]
+                times, errors = np.array(line.times), np.array(line.errors)
+                off = errors > ERROR_CAP
+                shown = np.where(off, ERROR_CAP, errors)
+                label = line.method
+                if line.statuses:
+                    from granflow_cli.model.status import Status
+
+                    label += ": " + ", ".join(Status(s).name.lower() for s in
+                                              sorted(line.statuses))
+                if np.any(off):
+                    label += f"\n(error up to {errors.max():.0e}, drawn at {ERROR_CAP:g})"
+                ax.loglog(times, shown, color=color, marker=marker, ms=5, lw=1.2,
+                          mfc="none" if np.all(off) else color, label=label)
+                if np.any(off) and not np.all(off):
+                    ax.loglog(times[off], shown[off], linestyle="none", marker=marker,
+                              mfc="white", color=color, ms=5)
+                dots = np.array(line.dots)
+                if len(dots) > len(times):  # the rows behind each point, when several
+                    ax.loglog(dots[:, 0], np.minimum(dots[:, 1], ERROR_CAP),
+                              linestyle="none", marker=".", ms=3, color=color, alpha=0.5)
+                if panel.setting:
+                    for t, e, s in zip(times, shown, line.settings):
+                        ax.annotate(_setting_text(panel, s), (t, e), xytext=(4, 3),
+                                    textcoords="offset points", fontsize=6.5, color=color)
+            low, high = ax.get_ylim()  # room above and below the extreme points (log)
+            ax.set_ylim(low / 3.0, high * 3.0)
+            low, high = ax.get_xlim()  # and right of the last one, for its setting
+            ax.set_xlim(low / 1.3, high * (2.0 if panel.setting else 1.3))
+            ax.set_title(_wrap(panel.title, 66 // len(drawn)), fontsize=8.5)
+            ax.set_xlabel("time per solve [s]")
+            ax.set_ylabel(panel.error_label)
+            low, high = ax.get_xlim()
+            if high / low < 1e3:  # a decade or two: 1-3-10 steps in plain numbers
+                ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 3.0)))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.yaxis.set_minor_formatter(NullFormatter())
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=7,
+                      title="method" + (f" (labels: {panel.setting})" if panel.setting
+                                        else ""), title_fontsize=7)
+        fig.suptitle(f"granflow bench{' --quick' if result.quick else ''}: error against "
+                     "time per solve (lower left is better)", fontsize=9)
+        # constrained layout settles the legends below the panels on its second pass
+        fig.draw_without_rendering()
+    return fig
 
 
 def markdown_table(rows, max_width=60):

@@ -164,6 +164,107 @@ def test_report_refuses_a_missing_config(cli, tmp_path):
     assert "has no fig4_5_phi.toml" in result.output
 
 
+# ---------------------------------------------------------------------------------------
+# bench.png: one panel per problem, a line per method through its tolerances
+# ---------------------------------------------------------------------------------------
+def _model_rows():
+    rows = []
+    for method, t, err, dps in (("fast single", 1.5e-4, 3.9e-14, None),
+                                ("fast vectorised", 4.5e-5, 3.9e-14, None),
+                                ("meijer-g", 3.4, 2.1e-15, 15), ("mpmath", 0.7, 5.2e-17, 30)):
+        for case, factor in (("C", 0.3), ("u 1001", 0.7), ("C + u 1001", 1.0)):
+            row = dict(method=method, case=case, time_per_solve_s=t * factor,
+                       max_rel_error=err, n_cases=2)
+            if dps:
+                row["dps"] = dps
+            rows.append(row)
+    return rows
+
+
+def _bvp_rows():
+    rows = []
+    for theta, slower in ((20.0, 1.0), (30.0, 1.5)):
+        rows.append(dict(theta=theta, method="logit (reference)", tol=1e-10, status=0,
+                         time_ms=380.0, max_abs_dphi=0.0, l2_error=0.06))
+        for tol, t, err in ((1e-3, 10.0, 1e-7), (1e-6, 15.0, 1e-9), (1e-9, 100.0, 1e-12)):
+            rows.append(dict(theta=theta, method="logit", tol=tol, status=0,
+                             time_ms=t * slower, max_abs_dphi=err * slower, l2_error=0.06))
+            rows.append(dict(theta=theta, method="fixed_alpha x2", tol=tol, status=0,
+                             time_ms=5 * t * slower, max_abs_dphi=50 * err, l2_error=0.06))
+        rows.append(dict(theta=theta, method="paper", tol=1e-3, status=7, time_ms=250.0,
+                         max_abs_dphi=2e76 if theta == 30.0 else 0.87, l2_error=float("nan")))
+    return rows
+
+
+def _result(**parts):
+    from granflow_cli.bench.suite import Part, SuiteResult
+
+    return SuiteResult(quick=False, parts=[Part(name, rows=rows) for name, rows in
+                                           parts.items()], started="now", machine="here")
+
+
+def _method_lines(ax):
+    return {line.get_label(): line for line in ax.get_lines()
+            if not line.get_label().startswith("_")}
+
+
+def test_bench_figure_is_one_panel_per_problem_with_a_line_per_method():
+    from granflow_cli.bench.suite import figure_error_vs_time
+    from tests.plot.checks import assert_inside_the_figure, legend_texts
+
+    fig = figure_error_vs_time(_result(model=_model_rows(), bvp=_bvp_rows(),
+                                       sweep=[dict(scheduler="threads", seconds=3.0)]))
+    model, bvp = fig.axes
+    # one error measure per panel, said on its axis
+    assert model.get_ylabel() == "max relative error of $C$ and $u/u(1)$ [-]"
+    assert bvp.get_ylabel() == r"max $|\phi - \phi_\mathrm{ref}|$ [-]"
+    assert {ax.get_xlabel() for ax in fig.axes} == {"time per solve [s]"}
+    assert model.get_xscale() == model.get_yscale() == bvp.get_yscale() == "log"
+    # a short legend: one entry per method, the references left out
+    assert legend_texts(model.get_legend()) == ["fast single", "fast vectorised",
+                                                "meijer-g dps=15", "mpmath dps=30"]
+    labels = legend_texts(bvp.get_legend())
+    assert labels[:2] == ["logit", "fixed_alpha x2"]
+    assert labels[2] == "paper: bvp_not_converged\n(error up to 2e+76, drawn at 1)"
+    # C + u only: the single point of each method is its C + u row
+    lines = _method_lines(model)
+    assert lines["meijer-g dps=15"].get_xdata().tolist() == [pytest.approx(3.4)]
+    # the phi solve: logit through its three tolerances, loosest (fastest) first, at the
+    # median time and the worst error over the inclinations
+    logit = _method_lines(bvp)["logit"]
+    assert logit.get_xdata().tolist() == pytest.approx([1.25e-2, 1.875e-2, 0.125])
+    assert logit.get_ydata().tolist() == pytest.approx([1.5e-7, 1.5e-9, 1.5e-12])
+    assert [t.get_text() for t in bvp.texts if t.get_color() == logit.get_color()] == \
+        ["1e-3", "1e-6", "1e-9"]
+    paper = _method_lines(bvp)[labels[2]]
+    assert paper.get_ydata().tolist() == [1.0]  # 2e76, drawn at the cap
+    assert_inside_the_figure(fig, "bench")
+
+
+def test_bench_figure_takes_a_new_problem_as_one_more_panel():
+    # the hook for the full velocity: one BenchPanel naming its part and error column
+    from granflow_cli.bench.suite import BENCH_PANELS, BenchPanel, figure_error_vs_time
+    from tests.plot.checks import assert_inside_the_figure, legend_texts
+
+    velocity = [dict(method=m, tol=tol, time_s=t, u_rel_error=e) for m, scale in
+                (("collocation", 1.0), ("shooting", 3.0))
+                for tol, t, e in ((1e-4, 0.01 * scale, 1e-5), (1e-8, 0.05 * scale, 1e-9))]
+    panel = BenchPanel("full velocity: u from (4b)", "u_full", "u_rel_error",
+                       "max relative error of $u$ [-]", setting="tol")
+    fig = figure_error_vs_time(_result(model=_model_rows(), bvp=_bvp_rows(), u_full=velocity),
+                               panels=[*BENCH_PANELS, panel])
+    # (titles wrapped to the panel's width)
+    assert [" ".join(ax.get_title().split()) for ax in fig.axes] == \
+        [p.title for p in BENCH_PANELS] + [panel.title]
+    assert legend_texts(fig.axes[2].get_legend()) == ["collocation", "shooting"]
+    assert_inside_the_figure(fig, "bench with three panels")
+    # a problem that was not measured is no panel, and no problem at all is said
+    fig = figure_error_vs_time(_result(bvp=_bvp_rows()), panels=[*BENCH_PANELS, panel])
+    assert [" ".join(ax.get_title().split()) for ax in fig.axes] == [BENCH_PANELS[1].title]
+    fig = figure_error_vs_time(_result(sweep=[dict(seconds=1.0)]))
+    assert "no part reported both a time and an error" in fig.axes[0].texts[0].get_text()
+
+
 def test_readme_shows_the_plot_options():
     from pathlib import Path
 
