@@ -114,7 +114,56 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
     else:
         return
     click.echo(f"granflow: {message}", err=True)
+    _exit_now_if_solves_run(128 + int(signum))
     ctx.exit(128 + int(signum))  # 130 after Ctrl-C, 143 after SIGTERM
+
+
+def _cmdline(process):
+    import psutil
+
+    try:
+        return process.cmdline()
+    except psutil.Error:
+        return []
+
+
+def _exit_now_if_solves_run(status):
+    """Exit at once when workers of this run are still inside a solve after a signal.
+
+    A thread cannot be stopped, and the interpreter would wait at exit for its solve to
+    end (17-35 s with a fixed_alpha solve at tol 1e-9, the threads scheduler); worker
+    processes would be waited for too (11 s, processes).  Nothing is lost: tasks only
+    return arrays, the files were never renamed into place, and every finished task's
+    cache entry is complete (written under a temporary name, then renamed).  So the
+    worker processes started here are killed, and the process exits without waiting for
+    dask's worker threads."""
+    import threading
+
+    import psutil
+
+    everyone = psutil.Process().children(recursive=True)
+    # multiprocessing's resource tracker last: killed first, it is relaunched (and warns),
+    # left alone it warns of the workers' semaphores
+    trackers = [c for c in everyone if "resource_tracker" in " ".join(_cmdline(c))]
+    children = [c for c in everyone if c not in trackers]
+    threads = any(t.is_alive() and "Dask-Default-Threads" in t.name
+                  for t in threading.enumerate())
+    if not (children or threads):
+        return
+    for child in children:
+        try:
+            child.kill()
+        except psutil.NoSuchProcess:
+            pass
+    psutil.wait_procs(children, timeout=1.0)
+    for tracker in trackers:
+        try:
+            tracker.kill()
+        except psutil.NoSuchProcess:
+            pass
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
 
 
 def _prepared(config, options, shard):

@@ -19,6 +19,8 @@ ALLOWED_FAILURES = 3
 #: How long to wait for an existing dask scheduler to answer: a running one answers in
 #: milliseconds, a wrong address should fail fast (it took 21.5 s at 20 s).
 CONNECT_TIMEOUT = "5s"
+#: How long closing may take when a signal stops the run [s] (the target: stopped in 2 s).
+STOP_TIMEOUT = 0.5
 
 
 class SynchronousExecutor:
@@ -34,7 +36,7 @@ class SynchronousExecutor:
             except Exception as error:
                 yield tag, None, _error_text(error)
 
-    def close(self):
+    def close(self, interrupted=False):
         pass
 
 
@@ -88,12 +90,28 @@ class DaskExecutor:
             result = None
             submit_next()
 
-    def close(self):
+    def close(self, interrupted=False):
+        """Close the client and the cluster started here.  ``interrupted`` (a signal is
+        stopping the run): without waiting for running tasks (a thread in the middle of a
+        solve cannot be stopped, and waiting for it took 38-40 s), and a close that times
+        out is not an error -- the process is about to exit."""
+        timeout = STOP_TIMEOUT if interrupted else 5
+        if interrupted:  # tasks cancelled mid-run log tracebacks: the CLI says it in one line
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
         try:
-            self.client.close(timeout=5)
+            if interrupted:
+                self.client.cancel(list(self.client.futures.values()), force=True)
+            self.client.close(timeout=timeout)
+        except Exception:
+            if not interrupted:
+                raise
         finally:
             if self.cluster is not None:
-                self.cluster.close(timeout=5)
+                try:
+                    self.cluster.close(timeout=timeout)
+                except Exception:
+                    if not interrupted:
+                        raise
 
 
 def default_workers():
@@ -206,7 +224,9 @@ def executor_for(compute, n_tasks=None):
             executor = DaskExecutor(client, cluster)
     try:
         yield executor
-    finally:
-        executor.close()
+    except BaseException:
+        executor.close(interrupted=True)
+        raise
+    executor.close()
 
 

@@ -162,3 +162,47 @@ def test_sigterm_is_handled_like_sigint_and_exits_143(tmp_path):
     # the count said is the tasks finished (the entry being saved at the signal may be one more)
     assert int(match.group(1)) <= kept <= int(match.group(1)) + 1
     assert not (tmp_path / "out.nc").exists() and not (tmp_path / ".out.nc.partial").exists()
+
+
+LONG_SOLVES = """\
+[sweep]
+theta = [20.0, 22.0, 24.0, 26.0]
+[phi_bvp]
+mode = "fixed_alpha"
+l = 0.001
+alpha = 1e-8
+tol = 1e-9
+[compute]
+scheduler = "SCHEDULER"
+workers = 2
+[output]
+path = "out.nc"
+"""
+
+
+@pytest.mark.parametrize("scheduler,signum", [("threads", signal.SIGINT),
+                                              ("processes", signal.SIGTERM)])
+def test_a_signal_during_long_solves_stops_without_waiting_for_them(tmp_path, scheduler,
+                                                                    signum):
+    """Each of these solves takes 5-40 s; the stop must not wait for the running ones.
+
+    The bound below is not a speed target (that is 2 s, measured in the closing note):
+    it only tells "did not wait for a solve" from "waited"."""
+    (tmp_path / "s.toml").write_text(LONG_SOLVES.replace("SCHEDULER", scheduler))
+    process = subprocess.Popen([sys.executable, "-m", "granflow_cli.cli.main", "sweep",
+                                "s.toml"], cwd=tmp_path, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not any(tmp_path.glob(".out.nc.partial")):  # the run has started its tasks
+        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
+        time.sleep(0.05)
+    time.sleep(2.0)  # well inside the first solves
+    assert process.poll() is None, "the solves ended before the signal"
+    sent = time.monotonic()
+    process.send_signal(signum)
+    _, err = process.communicate(timeout=60)
+    took = time.monotonic() - sent
+    assert process.returncode == 128 + signum
+    assert err.strip().count("\n") == 0 and err.startswith("granflow: stopped by "), err
+    assert took < 5.0, f"waited {took:.1f} s for the running solves"
+    assert not (tmp_path / "out.nc").exists() and not any(tmp_path.glob(".out.nc.partial"))
