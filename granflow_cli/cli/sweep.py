@@ -31,7 +31,9 @@ EXIT_INVALID = 3
               help="Reuse the tasks finished by an earlier, interrupted run of the same sweep "
                    "(kept in <output>.cache); --no-resume recomputes everything.")
 @click.option("--keep-cache", is_flag=True,
-              help="Keep <output>.cache after a successful run.")
+              help="Keep <output>.cache after a successful run, as [output] cache = \"keep\" "
+                   "(within [output] cache_limit, 1 GiB by default): a changed config then "
+                   "recomputes only what it changes.  Remove the folder to clear it.")
 @click.option("--shard", default=None, metavar="K/N",
               help="Compute only the K-th of N disjoint parts of the sweep (job arrays); the "
                    "output defaults to <stem>.shard-K-of-N.nc.")

@@ -1,10 +1,13 @@
 """Result cache: one small NetCDF file per finished task, keyed by a hash of its inputs.
 
 A sweep keeps each finished chunk here as it finishes, so that an interrupted run
-(SIGINT, SIGTERM, SIGKILL, a lost node) can be rerun and compute only what is missing.
-The key hashes everything that changes the numbers (the inputs of the task and the
-settings of the solvers, plus the granflow version), so a changed config invalidates
-only the tasks whose inputs changed.  Entries are written under a temporary name and
+(SIGINT, SIGTERM, SIGKILL, a lost node) can be rerun and compute only what is missing;
+with ``[output] cache = "keep"`` it stays after a clean run too (up to ``cache_limit``,
+the oldest entries removed first), so that a changed config recomputes only what it
+changes.
+The key hashes everything that changes the numbers (the inputs of the task, the
+settings of the solvers, and the source of the code that computes them), so a changed
+config or a changed solver invalidates only the tasks it changes.  Entries are written under a temporary name and
 renamed into place, so an entry is either complete or absent.
 """
 
@@ -100,6 +103,22 @@ class ChunkCache:
 
     def entries(self):
         return sorted(self.directory.glob("*-*.nc")) if self.directory.is_dir() else []
+
+    def nbytes(self):
+        """Size of the entries [bytes]."""
+        return sum(p.stat().st_size for p in self.entries())
+
+    def prune(self, max_bytes):
+        """Remove the oldest entries (by modification time) until at most ``max_bytes``
+        remain; returns the number removed."""
+        entries = sorted(self.entries(), key=lambda p: p.stat().st_mtime_ns, reverse=True)
+        total, removed = 0, 0
+        for path in entries:
+            total += path.stat().st_size
+            if total > max_bytes:
+                path.unlink(missing_ok=True)
+                removed += 1
+        return removed
 
     def clear(self):
         """Remove the whole cache folder."""

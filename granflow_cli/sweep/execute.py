@@ -85,7 +85,8 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
     shard : (K, N) or None -- compute only the K-th of N parts (the rest is not_computed)
     overwrite : bool -- replace existing outputs (atomically, at the end)
     resume : bool -- reuse finished tasks from the cache (False: clear the cache first)
-    keep_cache : bool -- keep the cache after a clean run
+    keep_cache : bool -- keep the cache after a clean run (as ``[output] cache = "keep"``,
+        within ``cache_limit``)
     yes : bool -- accept an output above the size limit
     progress : bool -- show a progress bar on stderr
     command_line : str -- for the ``history`` attribute
@@ -165,7 +166,10 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
             if raw_writer is not None:
                 raw_writer.abort()
             raise
-    if keep_cache or stats.task_errors:
+    if stats.task_errors:
+        stats.cache_kept = cache.directory.is_dir()
+    elif keep_cache or config.output.cache == "keep":
+        cache.prune(config.output.cache_limit)
         stats.cache_kept = cache.directory.is_dir()
     else:
         cache.clear()

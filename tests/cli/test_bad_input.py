@@ -570,6 +570,10 @@ NEW_KEYS = [
      "cfg.toml: output.compression = 1: must be one of none, zlib1, zlib4, zlib9, "
      "shuffle+zlib1, shuffle+zlib4, shuffle+zlib9, or a table of them by variable, e.g. "
      '{u = "shuffle+zlib1", default = "none"}'),
+    ("cache-policy", Y + '[output]\ncache = "kept"\n', [],
+     'cfg.toml: output.cache = "kept": did you mean "keep"? allowed: clear, keep'),
+    ("cache-limit", Y + '[output]\ncache_limit = "lots"\n', [],
+     'cfg.toml: output.cache_limit = "lots": must be a size like "500MB" or "2GiB"'),
     ("set-no-equals", P, ["--set", "phi_bvp.tol"],
      "--set = 'phi_bvp.tol': must be KEY=VALUE with a dotted KEY, e.g. --set "
      "phi_bvp.tol=1e-9"),

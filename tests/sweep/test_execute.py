@@ -365,3 +365,23 @@ def test_references_point_to_the_paper_and_the_project_docs(tmp_path):
         texts = [str(v) for v in ds.attrs.values()] + [
             str(v) for name in ds.variables for v in ds[name].attrs.values()]
         assert not [t for t in texts if "MODEL.md" in t]
+
+
+def test_a_kept_cache_serves_a_changed_config_and_stays_within_its_limit(tmp_path):
+    """[output] cache = "keep": after a clean run the cache stays, so a config with one
+    more theta computes that theta's chunk only; cache_limit drops the oldest entries."""
+    base = ("[sweep]\ntheta = [22.0, 25.0]\neta = [3.0, 7.3]\nratio = [-0.1, -1.0]\n"
+            "[grid]\nn_y = 11\n[compute]\nscheduler = \"synchronous\"\nchunk_size = 4\n"
+            "[output]\ncache = \"keep\"\n")
+    first = run_sweep(config_at(tmp_path, base))
+    assert first.cache_kept and first.tasks_computed == 2
+    more = base.replace("[22.0, 25.0]", "[22.0, 25.0, 28.0]")
+    second = run_sweep(config_at(tmp_path, more), overwrite=True)
+    assert (second.tasks_from_cache, second.tasks_computed) == (2, 1)
+    from granflow_cli.io.cache import ChunkCache, cache_dir_for
+
+    cache = ChunkCache(cache_dir_for(tmp_path / "out.nc"))
+    one = max(p.stat().st_size for p in cache.entries())
+    limited = more + f"cache_limit = {2 * one}\n"
+    run_sweep(config_at(tmp_path, limited), overwrite=True)
+    assert len(cache.entries()) == 2 and cache.nbytes() <= 2 * one

@@ -31,6 +31,8 @@ SPACINGS = ("linear", "log")
 #: ``[grid] spacing``; a grid given as ``[grid] y`` has the spacing "explicit".
 GRID_SPACINGS = ("uniform", "surface")
 VELOCITY_MODELS = ("asymptotic", "full", "both")
+#: ``[output] cache``: what happens to the cache of finished tasks after a clean run.
+CACHE_POLICIES = ("clear", "keep")
 #: Largest y grid accepted: beyond this a single profile row is ~8 MB and more nodes
 #: only multiply the file size.
 MAX_N_Y = 1_000_000
@@ -202,6 +204,12 @@ class Output:
     compression: dict = key(check=lambda name, value: _compression(name, value), factory=dict,
                             doc='filters: a name of io.schema.COMPRESSIONS for every variable, '
                                 'or a table {u = "shuffle+zlib1", default = "none"}')
+    cache: str = key("clear", choice(CACHE_POLICIES),
+                     '"clear": the cache of finished tasks is removed after a clean run; '
+                     '"keep": kept, so that a changed config recomputes only what it changes')
+    cache_limit: int = key(1 << 30, lambda name, value: _size(name, value),
+                           'largest cache kept with cache = "keep" (oldest entries go first), '
+                           'e.g. "2GiB"')
     #: where the path came from: "default", "output.path" or "--output" (for messages)
     path_from: str = derived("default")
 
@@ -216,6 +224,21 @@ class Output:
     def paths(self):
         """The files this output writes, in ``formats`` order."""
         return tuple(self.netcdf_path if f == "netcdf" else self.hdf5_path for f in self.formats)
+
+
+_SIZE = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*([KMGT]i?)?B?\s*$", re.IGNORECASE)
+_SIZE_UNITS = {"": 1, "k": 10**3, "m": 10**6, "g": 10**9, "t": 10**12,
+               "ki": 2**10, "mi": 2**20, "gi": 2**30, "ti": 2**40}
+
+
+def _size(name, value):
+    """A size in bytes: a positive integer, or a string like "500MB" or "2GiB"."""
+    if isinstance(value, int) and not isinstance(value, bool) and value > 0:
+        return value
+    match = _SIZE.match(value) if isinstance(value, str) else None
+    if match is None or not float(match.group(1)) > 0:
+        raise ConfigError(name, value, 'must be a size like "500MB" or "2GiB"')
+    return int(float(match.group(1)) * _SIZE_UNITS[(match.group(2) or "").lower()])
 
 
 def _compression(name, value):
