@@ -26,7 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import i0e, i1e, k0e, k1e
 
-from .special import is_scalar, outer_factors, outer_factors_scalar
+from .special import (exp_one, expm1_one, is_scalar, log1p_one, log_one, outer_factors,
+                      outer_factors_scalar)
 from .status import Status
 
 #: Length of the last axis of :attr:`CSolution.roots`.
@@ -63,10 +64,11 @@ def _conditioning(C, S, P, T, r0, d1):
 
 
 def _conditioning_scalar(C, S, P, T, r0, d1):
-    """:func:`_conditioning` for Python floats: ``(kappa, max(forward, backward))``."""
+    """:func:`_conditioning` for Python floats: ``(kappa, fmax(forward, backward))``, with
+    the array path's bits (numpy's exp, see :func:`~granflow_cli.model.special.exp_one`)."""
     eps = _EPS_FLOAT
     try:
-        denom = abs(S) + abs(r0) * math.exp(-C * d1)
+        denom = abs(S) + abs(r0) * exp_one(-C * d1)
         noise = eps * T / denom
         kappa = S / (C * P)
         forward = abs(kappa) * (eps + noise)
@@ -74,7 +76,7 @@ def _conditioning_scalar(C, S, P, T, r0, d1):
     except ZeroDivisionError:  # the degenerate cases, with numpy's inf/NaN semantics
         kappa, forward, backward = (float(v) for v in _conditioning(
             *(np.float64(v) for v in (C, S, P, T, r0, d1))))
-    return kappa, max(forward, backward)
+    return kappa, float(np.fmax(forward, backward))
 
 
 def _decay(y_m):
@@ -104,9 +106,10 @@ def _scaled_relation(C, Wg, Dg, a):
 
 
 def _scaled_relation_scalar(C, Wg, Dg, a):
-    """:func:`_scaled_relation` for one Python float (the single-point fast path)."""
+    """:func:`_scaled_relation` for one Python float (the single-point fast path; the same
+    operations, so the same bits)."""
     Cs = C * a
-    E2 = math.exp(-2.0 * (C - Cs))
+    E2 = exp_one(-2.0 * (C - Cs))
     i0c, i0s, i1c, i1s = float(i0e(C)), float(i0e(Cs)), float(i1e(C)), float(i1e(Cs))
     k0c, k0s, k1c, k1s = float(k0e(C)), float(k0e(Cs)), float(k1e(C)), float(k1e(Cs))
     wc = Wg * Cs
@@ -261,9 +264,13 @@ _C_CAP = 1e250
 _TAIL_T = np.linspace(0.0, 1.0, _N_TAIL)[1:]
 
 
-def _scan_grid(R, Wg, Dg, a, d1):
-    """Per-point grid (N, G) of C values, ascending."""
-    n = R.size
+def _scan_bounds(R, Wg, Dg, a, d1):
+    """``(c_main, c_s, c_hi)`` of the scan grid of each point (1-D arrays).
+
+    ``c_main``: top of the dense part (depends on y_m); ``c_s``: the large-C zero of S
+    (eta, y_m); ``c_hi``: end of the tail, the largest of c_main, 1.3 c_s and the asymptotic
+    root of the ratio.  The grid is a function of these three (:func:`_grid_rows`).
+    """
     # R(C) changes on the scale of D = C (1 - a): stretch the dense part for small y_m.
     c_main = 100.0 * np.maximum(1.0, 0.9 / d1)
     with np.errstate(all="ignore"):
@@ -276,12 +283,49 @@ def _scan_grid(R, Wg, Dg, a, d1):
     c_r = np.minimum(np.nan_to_num(c_r, nan=_C_CAP, posinf=_C_CAP), _C_CAP)
     c_s = np.minimum(np.nan_to_num(c_s, nan=0.0, posinf=_C_CAP), _C_CAP)
     c_hi = np.maximum(np.maximum(c_r, 1.3 * c_s), c_main)
-    t = np.linspace(0.0, 1.0, _N_TAIL)[1:]
-    tail = c_main[:, None] * (c_hi / c_main)[:, None] ** t
+    return c_main, c_s, c_hi
+
+
+def _grid_rows(c_main, c_s, c_hi):
+    """Per-point grid (N, G) of C values, ascending, from :func:`_scan_bounds`."""
+    n = c_main.size
+    tail = c_main[:, None] * (c_hi / c_main)[:, None] ** _TAIL_T
     cluster = np.where(c_s[:, None] > 1.0, c_s[:, None] * _CLUSTER, c_main[:, None])
     grid = np.concatenate((np.broadcast_to(_SMALL_C, (n, _SMALL_C.size)),
                            c_main[:, None] * _MAIN, tail, cluster), axis=1)
     return np.sort(grid, axis=1)
+
+
+def _scan(eta, y_m, R, Wg, Dg, a, d1):
+    """The scan grid (N, G), S on it and ``e^{-D}`` on it, for N points (1-D arrays).
+
+    The grid and S depend on (eta, y_m, c_hi) only, not on the ratio itself (wherever the
+    ratio's asymptotic root is below the dense part, as it is along a sweep's ratio axis):
+    they are computed once per distinct (eta, y_m, c_hi) of the batch, and once per
+    distinct C of a grid row (the tail and the cluster repeat c_main where they are not
+    needed).  Every value is the one the point alone would get, bit for bit; only the
+    work is shared.
+    """
+    _, c_s, c_hi = _scan_bounds(R, Wg, Dg, a, d1)
+    if R.size > 1:
+        keys = np.stack((eta, y_m, c_hi), axis=1)
+        _, first, inv = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        inv = inv.reshape(-1)
+    else:
+        first = inv = np.zeros(R.size, np.int64)
+    c_main = 100.0 * np.maximum(1.0, 0.9 / d1[first])
+    grid = _grid_rows(c_main, c_s[first], c_hi[first])
+    new = np.ones(grid.shape, bool)
+    new[:, 1:] = grid[:, 1:] != grid[:, :-1]  # first of each run of equal C in a row
+    rows, cols = np.nonzero(new)
+    Sg = np.empty(grid.shape)
+    with np.errstate(all="ignore"):
+        f = first[rows]
+        Sg[rows, cols] = _scaled_relation_only(grid[rows, cols], Wg[f], Dg[f], a[f])
+        ED = np.exp(-grid * d1[first, None])
+    src = np.maximum.accumulate(np.where(new, np.arange(grid.shape[1]), 0), axis=1)
+    Sg = np.take_along_axis(Sg, src, axis=1)
+    return grid[inv], Sg[inv], ED[inv]
 
 
 def _residual(C, S, R, d1):
@@ -329,17 +373,63 @@ def _fold_brackets(lo, hi, f_lo, f_mid, R, Wg, Dg, a, d1, rounds=6, m=8):
     return tuple(np.concatenate(parts) for parts in zip(*found))
 
 
-def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
-    """Safeguarded Newton (rtsafe) for one bracket; returns (C, converged, S, P, T)."""
-    log_r = math.log(abs(R)) if use_log else 0.0
-    x = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
-    S = P = T = math.nan
+def _divide(p, q):
+    """``p / q`` with numpy's semantics (inf or NaN, no exception) for Python floats."""
+    with np.errstate(all="ignore"):
+        return float(np.divide(p, q))
+
+
+def _newton_start(lo, hi, v_lo, v_hi, use_log):
+    """First iterate in (lo, hi): the secant through the bracket's ends, whose residuals
+    the scan already has (in ln C for the residual F on a wide bracket, where F varies
+    like ln C), else the midpoint.  Arrays or floats; a function of the point alone."""
+    wide = hi > 2.0 * lo
+    in_log = wide & ~use_log
+    with np.errstate(all="ignore"):
+        t_lo = np.where(in_log, np.log(lo), lo)
+        t_hi = np.where(in_log, np.log(hi), hi)
+        t = t_lo - v_lo * ((t_hi - t_lo) / (v_hi - v_lo))
+        x = np.where(in_log, np.exp(t), t)
+        mid = np.where(wide, np.sqrt(lo * hi), 0.5 * (lo + hi))
+    return np.where((x > lo) & (x < hi), x, mid)
+
+
+def _newton_start_scalar(lo, hi, v_lo, v_hi, use_log):
+    """:func:`_newton_start` for Python floats (the same operations, the same bits)."""
+    wide = hi > 2.0 * lo
+    in_log = wide and not use_log
+    t_lo, t_hi = (log_one(lo), log_one(hi)) if in_log else (lo, hi)
+    dv = v_hi - v_lo
+    x = math.nan
+    if dv != 0.0 and math.isfinite(dv) and math.isfinite(v_lo):
+        t = t_lo - v_lo * ((t_hi - t_lo) / dv)
+        x = exp_one(t) if in_log else t
+    if lo < x < hi:
+        return x
+    return math.sqrt(lo * hi) if wide else 0.5 * (lo + hi)
+
+
+def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1, s_lo, s_hi):
+    """Safeguarded Newton (rtsafe) for one bracket; returns (C, converged, S, P, T).
+
+    The same iteration as :func:`_newton_bracketed`, operation for operation (numpy's exp
+    and log): a point solved alone gets the bits it gets in a batch.
+    """
+    log_r = log_one(abs(R)) if use_log else 0.0
+    if use_log:
+        v_lo = log_one(abs(s_lo)) + lo * d1 - log_r
+        v_hi = log_one(abs(s_hi)) + hi * d1 - log_r
+    else:
+        v_lo = s_lo - R * exp_one(-lo * d1)
+        v_hi = s_hi - R * exp_one(-hi * d1)
+    x = _newton_start_scalar(lo, hi, v_lo, v_hi, use_log)
     for _ in range(_MAX_ITER):
         S, P, T = _scaled_relation_scalar(x, Wg, Dg, a)
         if use_log:  # g = ln|S| + D - ln|R|, g' = P / S
-            v, dv = math.log(abs(S)) + x * d1 - log_r, P / S
+            v = log_one(abs(S)) + x * d1 - log_r
+            dv = P / S if S != 0.0 else _divide(P, S)
         else:  # F = S - R e^{-D}, F' = P - (1 - a) F
-            v = S - R * math.exp(-x * d1)
+            v = S - R * exp_one(-x * d1)
             dv = P - d1 * v
         if v == 0.0:
             return x, True, S, P, T
@@ -348,30 +438,42 @@ def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
         else:
             hi = x
         xn = x - v / dv if dv != 0.0 else math.nan
+        if abs(xn - x) <= 4.0 * _EPS_FLOAT * x:  # the step is below the rounding of x
+            return (xn if lo <= xn <= hi else x), True, S, P, T
         if not (lo < xn < hi):
             xn = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
-        elif abs(xn - x) <= 4.0 * _EPS_FLOAT * x:
-            return (xn, True) + _scaled_relation_scalar(xn, Wg, Dg, a)
         if hi - lo <= 4.0 * _EPS_FLOAT * hi:
-            return (xn, True) + _scaled_relation_scalar(xn, Wg, Dg, a)
+            return xn, True, S, P, T
         x = xn
-    return x, False, S, P, T
+    return math.nan, False, math.nan, math.nan, math.nan
 
 
-def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
-    """Vectorised safeguarded Newton over many brackets at once (the sweep path)."""
+def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1, s_lo, s_hi):
+    """Vectorised safeguarded Newton over many brackets at once (the sweep path).
+
+    Each bracket's iterates depend on its own data only (element-wise operations): a root
+    has the same bits whatever the batch.  Starts at the secant of the bracket
+    (:func:`_newton_start`); stops when the Newton step falls below the rounding of C
+    (4 eps C), when the bracket is that narrow, or at an exact zero.  S, P and T are
+    those of the last evaluation (at most 4 eps C from the root), for the conditioning.
+    """
     nb = lo.size
     root = np.full(nb, np.nan)
     conv = np.zeros(nb, bool)
+    S_out, P_out, T_out = (np.full(nb, np.nan) for _ in range(3))
     with np.errstate(all="ignore"):
         log_r = np.where(use_log, np.log(np.abs(R)), 0.0)
-    x = np.where(hi > 2.0 * lo, np.sqrt(lo * hi), 0.5 * (lo + hi))
+        v_lo = np.where(use_log, np.log(np.abs(s_lo)) + lo * d1 - log_r,
+                        s_lo - R * np.exp(-lo * d1))
+        v_hi = np.where(use_log, np.log(np.abs(s_hi)) + hi * d1 - log_r,
+                        s_hi - R * np.exp(-hi * d1))
+        x = _newton_start(lo, hi, v_lo, v_hi, use_log)
     act = np.arange(nb)
     with np.errstate(all="ignore"):
         for _ in range(_MAX_ITER):
             if act.size == 0:
                 break
-            S, P, _ = _scaled_relation(x, Wg[act], Dg[act], a[act])
+            S, P, T = _scaled_relation(x, Wg[act], Dg[act], a[act])
             ul = use_log[act]
             F = S - R[act] * np.exp(-x * d1[act])
             v = np.where(ul, np.log(np.abs(S)) + x * d1[act] - log_r[act], F)
@@ -381,17 +483,20 @@ def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1):
             hi_a = np.where(same, hi[act], x)
             lo[act], hi[act] = lo_a, hi_a
             xn = x - v / dv
+            small = np.abs(xn - x) <= 4.0 * _EPS * x
             newton_ok = (xn > lo_a) & (xn < hi_a)
             mid = np.where(hi_a > 2.0 * lo_a, np.sqrt(lo_a * hi_a), 0.5 * (lo_a + hi_a))
-            done = ((v == 0) | (newton_ok & (np.abs(xn - x) <= 4.0 * _EPS * x))
-                    | (hi_a - lo_a <= 4.0 * _EPS * hi_a))
+            done = (v == 0) | small | (hi_a - lo_a <= 4.0 * _EPS * hi_a)
+            inside = (xn >= lo_a) & (xn <= hi_a)
+            final = np.where(v == 0, x, np.where(small, np.where(inside, xn, x),
+                                                 np.where(newton_ok, xn, mid)))
             xn = np.where(newton_ok, xn, mid)
-            xn = np.where(v == 0, x, xn)
-            root[act[done]] = xn[done]
-            conv[act[done]] = True
+            d = act[done]
+            root[d] = final[done]
+            conv[d] = True
+            S_out[d], P_out[d], T_out[d] = S[done], P[done], T[done]
             act, x = act[~done], xn[~done]
-    S, P, T = _scaled_relation(np.where(conv, root, 1.0), Wg, Dg, a)
-    return root, conv, S, P, T
+    return root, conv, S_out, P_out, T_out
 
 
 def _solve_valid(eta, y_m, R):
@@ -399,10 +504,9 @@ def _solve_valid(eta, y_m, R):
     n = R.size
     _, Wg, Dg = outer_factors(eta, y_m)
     a, d1 = _decay(y_m)
-    grid = _scan_grid(R, Wg, Dg, a, d1)
+    grid, Sg, ED = _scan(eta, y_m, R, Wg, Dg, a, d1)
     with np.errstate(all="ignore"):
-        Sg = _scaled_relation_only(grid, Wg[:, None], Dg[:, None], a[:, None])
-        Fg = _residual(grid, Sg, R[:, None], d1[:, None])
+        Fg = Sg - R[:, None] * ED  # _residual on the grid
     pos = Fg > 0
     rows, cols = np.nonzero(pos[:, :-1] != pos[:, 1:])
     owner = [rows]
@@ -430,40 +534,50 @@ def _solve_valid(eta, y_m, R):
     use_log = (np.sign(s_lo) == sr) & (np.sign(s_hi) == sr) & (sr != 0)
     lo_pos = np.where(use_log, (f_lo > 0) == (Rb > 0), f_lo > 0)
     args = (Rb, Wg[owner], Dg[owner], a[owner], d1[owner])
-    root, conv, S, P, T = _newton_bracketed(lo.copy(), hi.copy(), lo_pos, use_log, *args)
+    root, conv, S, P, T = _newton_bracketed(lo.copy(), hi.copy(), lo_pos, use_log, *args,
+                                            s_lo, s_hi)
     kappa, forward, backward = _conditioning(root, S, P, T, (Wg - y_m * Dg)[owner], d1[owner])
     return owner, root, conv, kappa, np.fmax(forward, backward), n
 
 
+def _scan_one(R, Wg, Dg, a, d1):
+    """:func:`_scan` of one point given as Python floats: the grid of
+    :func:`_scan_bounds` and :func:`_grid_rows` built with floats (numpy's log and log1p),
+    S, e^{-D} and the residual F on it; the same bits as the point gets in a batch."""
+    c_main = 100.0 * max(1.0, 0.9 / d1)
+    with np.errstate(all="ignore"):
+        l_wg = log_one(abs(Wg))
+        c_r = 1.5 * (log1p_one(abs(R)) + 2.0 * abs(l_wg) + 10.0) / d1
+        c_r = _C_CAP if math.isnan(c_r) else min(c_r, _C_CAP)
+        q = 0.4 * Dg / Wg if Wg != 0.0 else _divide(0.4 * Dg, Wg)
+        c_s = (q - 0.375) / a if q > 0 else 0.0
+        c_s = 0.0 if math.isnan(c_s) else min(c_s, _C_CAP)
+        c_hi = max(max(c_r, 1.3 * c_s), c_main)
+        cluster = c_s * _CLUSTER if c_s > 1.0 else np.full(_CLUSTER.size, c_main)
+        C = np.concatenate((_SMALL_C, c_main * _MAIN, c_main * (c_hi / c_main) ** _TAIL_T,
+                            cluster))
+        C.sort()
+        # _scaled_relation_only, without its stacking (the same operations)
+        Cs = C * a
+        E2 = np.exp(-2.0 * (C - Cs))
+        i0c, k0c = i0e(C), k0e(C)
+        S = (Wg * Cs * (i0c * k1e(Cs) + i1e(Cs) * k0c * E2)
+             + 0.4 * Dg * (i0e(Cs) * k0c * E2 - i0c * k0e(Cs)))
+        ED = np.exp(-C * d1)
+        return C, S, ED, S - R * ED
+
+
 def _solve_one(eta, y_m, R):
-    """:func:`_solve_valid` for one point, with Python floats where numpy overhead dominates.
+    """:func:`_solve_valid` for one point, with Python floats where numpy overhead
+    dominates, and the same operations (so the same bits as in a batch).
 
     Returns lists (roots ascending, converged, kappa, backward) and R0.
     """
     Wg, Dg = outer_factors_scalar(eta, y_m)
-    a = math.exp(-2.5 * y_m)
-    d1 = -math.expm1(-2.5 * y_m)
+    a = exp_one(-2.5 * y_m)
+    d1 = -expm1_one(-2.5 * y_m)
     r0 = Wg - y_m * Dg
-    # The grid of _scan_grid, built with floats.
-    c_main = 100.0 * max(1.0, 0.9 / d1)
-    c_r = _C_CAP if Wg == 0.0 else min(
-        _C_CAP, 1.5 * (math.log1p(abs(R)) + 2.0 * abs(math.log(abs(Wg))) + 10.0) / d1)
-    q = 0.4 * Dg / Wg if Wg != 0.0 else -1.0
-    c_s = min(_C_CAP, (q - 0.375) / a) if q > 0 else 0.0
-    c_hi = max(c_r, 1.3 * c_s, c_main)
-    grid = np.concatenate((_SMALL_C, c_main * _MAIN, c_main * (c_hi / c_main) ** _TAIL_T,
-                           (c_s if c_s > 1.0 else c_main) * _CLUSTER))
-    grid.sort()
-    n = grid.size
-    z = np.concatenate((grid, grid * a))
-    with np.errstate(all="ignore"):
-        i0, k0 = i0e(z), k0e(z)
-        Cs = z[n:]
-        ED = np.exp(-d1 * grid)  # e^{-D}; its square may underflow harmlessly
-        E2 = ED * ED
-        Sg = (Wg * Cs * (i0[:n] * k1e(Cs) + i1e(Cs) * k0[:n] * E2)
-              + 0.4 * Dg * (i0[n:] * k0[:n] * E2 - i0[:n] * k0[n:]))
-        Fg = Sg - R * ED
+    grid, Sg, ED, Fg = _scan_one(R, Wg, Dg, a, d1)
     pos = Fg > 0
     ks = np.flatnonzero(pos[:-1] != pos[1:]).tolist()
     gl, sl, fl = grid.tolist(), Sg.tolist(), Fg.tolist()
@@ -488,10 +602,11 @@ def _solve_one(eta, y_m, R):
         use_log = sr != 0 and ((slo > 0) - (slo < 0)) == sr and ((shi > 0) - (shi < 0)) == sr
         lo_pos = ((flo > 0) == (R > 0)) if use_log else bool(flo > 0)
         C, conv, S, P, T = _newton_bracketed_scalar(float(lo), float(hi), lo_pos, use_log,
-                                                    R, Wg, Dg, a, d1)
+                                                    R, Wg, Dg, a, d1, slo, shi)
         kappa, backward = _conditioning_scalar(C, S, P, T, r0, d1)
         out.append((C, conv, kappa, backward))
-    out.sort()
+    # Ascending, unconverged (NaN) last, ties in bracket order: np.lexsort's order.
+    out.sort(key=lambda r: (math.isnan(r[0]), 0.0 if math.isnan(r[0]) else r[0]))
     return out, r0
 
 

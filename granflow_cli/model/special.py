@@ -10,6 +10,7 @@ import numpy as np
 from scipy.special import i0e, i1e, k0e, k1e
 
 _np_exp, _np_log, _np_sin, _np_cos = np.exp, np.log, np.sin, np.cos
+_np_expm1, _np_log1p = np.expm1, np.log1p
 
 #: Below this |x| = eta L, ``cos x - sin x / x`` is taken from its series (hard case y_m -> 1:
 #: at x = 1e-8 the direct form returns pure rounding noise).
@@ -103,6 +104,16 @@ def exp_one(x):
 def log_one(x):
     """``ln x`` of one float, as numpy's ``log`` gives it (see :func:`exp_one`)."""
     return float(_np_log(x))
+
+
+def expm1_one(x):
+    """``e^x - 1`` of one float, as numpy's ``expm1`` gives it (see :func:`exp_one`)."""
+    return float(_np_expm1(x))
+
+
+def log1p_one(x):
+    """``ln(1 + x)`` of one float, as numpy's ``log1p`` gives it (see :func:`exp_one`)."""
+    return float(_np_log1p(x))
 
 
 def sin_one(x):
