@@ -82,6 +82,21 @@ def test_distributed_two_workers_equals_local_run(cli, tmp_path, two_workers):
     xr.testing.assert_identical(data_of(tmp_path / "local.nc", without_wall_time=True), data_of(tmp_path / "remote.nc", without_wall_time=True))
 
 
+def test_the_full_model_on_a_distributed_cluster_equals_a_local_run(cli, tmp_path,
+                                                                     two_workers):
+    """Both full-velocity kinds (the one inside the phi solve's task too), byte for byte."""
+    from ..sweep.test_full_velocity_outputs import both
+
+    (tmp_path / "s.toml").write_text(both(True, "synchronous"))
+    assert cli("sweep", "s.toml", "-o", "local.nc", "--quiet").exit_code == 0
+    remote = cli("sweep", "s.toml", "-o", "remote.nc", "--quiet", "--scheduler",
+                 "distributed", "--address", two_workers.scheduler_address)
+    assert remote.exit_code == 0, remote.output
+    local, far = (data_of(tmp_path / n, without_wall_time=True) for n in ("local.nc", "remote.nc"))
+    for name in local.data_vars:
+        assert local[name].values.tobytes() == far[name].values.tobytes(), name
+
+
 def _kill_a_busy_worker(client, process, cache, min_entries, timeout=60):
     """Once ``min_entries`` chunks are cached, SIGKILL a worker that is running a task.
 

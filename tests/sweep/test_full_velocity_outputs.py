@@ -1,0 +1,125 @@
+"""The full model's velocity in a sweep: the files equal direct calls of the physics, on
+both phis, with and without l as an axis, whatever the scheduler; eta = "bvp"."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from granflow_cli.bvp import solve_phi
+from granflow_cli.bvp.velocity import compare_bvp, eta_bvp, solve_full_velocity
+from granflow_cli.model import closures
+from granflow_cli.model.full_velocity import full_velocity_asymptotic
+from granflow_cli.model.status import Status
+from granflow_cli.sweep.config import parse_config
+from granflow_cli.sweep.execute import run_sweep
+from granflow_cli.sweep.plan import make_plan
+
+from ..results import data_of
+
+BOTH = """
+[sweep]
+theta = [21.0, 24.0]
+eta = [3.0, 7.3]
+ratio = [-0.1, -10.0]
+L_AXIS
+[grid]
+n_y = 41
+[material]
+mu_s = 0.38
+[velocity]
+model = "both"
+[phi_bvp]
+L_TABLE
+[compute]
+scheduler = "SCHEDULER"
+"""
+
+
+def both(l_axis=True, scheduler="synchronous"):
+    text = BOTH.replace("SCHEDULER", scheduler)
+    if l_axis:
+        return text.replace("L_AXIS", "l = [0.3, 3.0]").replace("L_TABLE", "")
+    return text.replace("L_AXIS", "").replace("L_TABLE", "l = 3.0")
+
+
+def run(tmp_path, text, name="out.nc", **kwargs):
+    config = parse_config(text, source="t.toml", output_path=tmp_path / name)
+    stats = run_sweep(config, **kwargs)
+    return stats, data_of(tmp_path / name, without_wall_time=True)
+
+
+@pytest.mark.parametrize("l_axis", [True, False])
+def test_model_both_equals_direct_calls(tmp_path, l_axis):
+    stats, ds = run(tmp_path, both(l_axis))
+    plan = make_plan(parse_config(both(l_axis)))
+    y = plan.y
+    ls = [0.3, 3.0] if l_axis else [3.0]
+    # one phi solve and one full-velocity solve per (theta, l*), never per ratio or eta
+    assert plan.n_bvp_solves == 2 * len(ls) and stats.bvp_solves == 2 * len(ls)
+    for theta in (21.0, 24.0):
+        phi_max, phi_bar = closures.phi_max(theta), closures.phi_bar(theta)
+        y_m = closures.matching_point(phi_max, phi_bar)
+        for l_star in ls:
+            at = ds.sel(theta=theta, l=l_star) if l_axis else ds.sel(theta=theta)
+            solution = solve_phi(phi_max, phi_bar, l_star, y=y)
+            full = solve_full_velocity(solution, theta, 0.38, y=y)
+            np.testing.assert_array_equal(at.u_full_bvp.values, full.u)
+            np.testing.assert_array_equal(at.ratio_full_bvp.values, full.ratio)
+            np.testing.assert_array_equal(at.full_first_zero_bvp.values, full.first_zero)
+            eta, _ = eta_bvp(theta, 0.38, solution, phi_bar)
+            np.testing.assert_array_equal(at.eta_bvp.values, eta)
+            expected = int(full.status)
+            if full.status == Status.VALID:
+                comparison = compare_bvp(full, theta, 0.38, solution, phi_bar)
+                np.testing.assert_array_equal(at.u_l2_error_bvp.values, comparison.u_l2_error)
+                np.testing.assert_array_equal(at.C_at_ratio_full_bvp.values, comparison.C)
+                expected = comparison.status
+            assert int(at.velocity_status_bvp) == expected
+        # on phi (7): per (theta, eta), independent of l*
+        direct = full_velocity_asymptotic(y, np.array([3.0, 7.3]), y_m)
+        sel = ds.sel(theta=theta)
+        np.testing.assert_array_equal(sel.ratio_full.values, direct.ratio_full)
+        np.testing.assert_array_equal(sel.u_full.values, direct.u_full)
+        np.testing.assert_array_equal(sel.u_l2_error.values, direct.u_l2_error)
+        np.testing.assert_array_equal(sel.velocity_status.values, direct.status)
+    # every entry is valid or flagged with a reason, none silently NaN
+    for name, flag in (("ratio_full_bvp", "velocity_status_bvp"), ("ratio_full", "velocity_status")):
+        silent = np.isnan(ds[name].values) & (ds[flag].values == Status.VALID)
+        assert not silent.any(), name
+
+
+def test_eta_bvp_sweeps_the_analytic_model_at_the_solved_eta(tmp_path):
+    text = both(True).replace("eta = [3.0, 7.3]", 'eta = "bvp"')
+    _, ds = run(tmp_path, text)
+    assert ds.C.dims == ("theta", "l", "ratio") and ds.u_full.dims == ("theta", "l", "y")
+    from granflow_cli.model.ratio import solve_c
+
+    for theta in (21.0, 24.0):
+        y_m = closures.matching_point(closures.phi_max(theta), closures.phi_bar(theta))
+        for l_star in (0.3, 3.0):
+            at = ds.sel(theta=theta, l=l_star)
+            eta = float(at.eta_bvp)
+            direct = solve_c(np.full(2, eta), np.full(2, y_m), np.array([-0.1, -10.0]))
+            np.testing.assert_array_equal(at.C.values, direct.C)
+
+
+def test_schedulers_give_identical_files(tmp_path):
+    _, reference = run(tmp_path, both(True, "synchronous"), "sync.nc")
+    for scheduler in ("threads", "processes"):
+        _, other = run(tmp_path, both(True, scheduler), f"{scheduler}.nc")
+        for name in reference.data_vars:
+            a, b = reference[name].values, other[name].values
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), (scheduler, name)
+
+
+def test_a_resume_finds_the_phi_and_solves_only_the_velocity(tmp_path):
+    """The dense phi is cached with the phi solve: a config that adds the full model later
+    reads the phi back and runs the velocity on it, equal to a run from scratch."""
+    phi_only = both(True).replace('model = "both"', 'model = "asymptotic"')
+    run(tmp_path, phi_only, keep_cache=True)
+    stats, resumed = run(tmp_path, both(True), overwrite=True)
+    # the C/u chunk is unchanged: from the cache; the 4 phi solves too (bvp_solves 0), and
+    # their tasks run the velocity only; the chunk of the full model on phi (7) is new
+    assert (stats.tasks_from_cache, stats.tasks_computed, stats.bvp_solves) == (1, 5, 0)
+    _, scratch = run(tmp_path, both(True), "scratch.nc")
+    xr.testing.assert_identical(resumed.drop_attrs(), scratch.drop_attrs())
