@@ -20,6 +20,7 @@ from .scale import ColourScale, colorbar, draw_curves, evenly_spaced
 from .style import TEXT_WIDTH, new_figure, styled
 
 _STYLES = ("-", "--", ":", "-.")
+_MARKERS = ("o", "s", "^", "D")
 #: Most curves in the single-axes figure (the paper's has 6).
 MAX_SINGLE_CURVES = 8
 #: Most panels of the small multiples along each side.
@@ -82,6 +83,8 @@ class _Curves:
             self.keep &= (status == Status.VALID) | (status == Status.VALID_ILL_CONDITIONED)
             self.ill = self.keep & (status == Status.VALID_ILL_CONDITIONED)
         self.n_dropped = int(np.count_nonzero(~self.keep))
+        #: a single ratio (--sel ratio=-1, say) gives points, not curves
+        self.marker = "o" if self.ratio.size == 1 else None
         self.any_positive = bool(np.any(positive))
         # y_m of each theta, for the panel titles of a theta file
         self.y_m = None
@@ -134,13 +137,16 @@ def _single(curves):
                 label = f"$\\eta$ = {eta_labels[j]}, " + curves.first_label(i)
             if np.isnan(curves.firsts[i]):
                 label = f"$\\eta$ = {eta_labels[j]}"
-            ax.plot(*curves.curve(i, j), color=color, linestyle=style, label=label)
+            # one ratio: points, told apart by their marker instead of the line style
+            marker = _MARKERS[i % len(_MARKERS)] if curves.marker else None
+            ax.plot(*curves.curve(i, j), color=color, linestyle=style, label=label,
+                    marker=marker)
             x, y = curves.crosses(i, j)
             if x.size:
                 ax.plot(x, y, "x", color=color, ms=4, label="_nolegend_")
     ax.set_xlabel(_X_LABEL)
     ax.set_ylabel(_Y_LABEL)
-    ax.set_xlim(0.0, None)
+    _x_limits(ax, curves, range(nf), range(ne))
     handles, _ = ax.get_legend_handles_labels()
     if curves.ill.any():
         handles.append(_ill_handle())
@@ -173,7 +179,13 @@ def _panels(curves):
         if scale.is_legend:
             for c, j in enumerate(shown_eta):
                 ax.plot(*curves.curve(i, j), color=scale.colors[c],
-                        label=f"{scale.labels[c]}")
+                        label=f"{scale.labels[c]}", marker=curves.marker)
+        elif curves.marker:  # one ratio: a point per eta, no curve to draw
+            points = [curves.curve(i, j) for j in shown_eta]
+            ax.scatter(np.concatenate([x for x, _ in points]),
+                       np.concatenate([y for _, y in points]), s=12,
+                       c=[scale.colors[c] for c, (x, _) in enumerate(points)
+                          for _ in range(x.size)])
         else:
             draw_curves(ax, [curves.curve(i, j) for j in shown_eta], scale.colors,
                         linewidth=0.9)
@@ -188,9 +200,7 @@ def _panels(curves):
                        c=cross_colors, linewidths=0.8, zorder=3)
         if not np.isnan(curves.firsts[i]):
             ax.set_title(curves.first_label(i), fontsize=8)
-    drawn = curves.C[np.ix_(shown_first, shown_eta)][curves.keep[np.ix_(shown_first, shown_eta)]]
-    if drawn.size:  # shared x: the limits of every panel at once
-        axes[0, 0].set_xlim(0.0, 1.03 * max(float(drawn.max()), 0.0) or 1.0)
+    _x_limits(axes[0, 0], curves, shown_first, shown_eta)  # shared: every panel
     visible = [ax for ax in axes.ravel() if ax.get_visible()]
     for ax in visible:
         ax.label_outer()
@@ -213,6 +223,14 @@ def _panels(curves):
         if extra:
             fig.legend(handles=extra, loc="outside lower left", fontsize=7)
     return fig
+
+
+def _x_limits(ax, curves, firsts, etas):
+    """C from 0 to a little beyond the largest C drawn."""
+    cells = np.ix_(list(firsts), list(etas))
+    drawn = curves.C[cells][curves.keep[cells]]
+    high = float(drawn.max()) if drawn.size else 0.0
+    ax.set_xlim(0.0, 1.03 * high if high > 0 else 1.0)
 
 
 def _suptitle(curves, shown_first, shown_eta):

@@ -92,3 +92,21 @@ def test_a_single_valued_axis_takes_only_its_value(result_files):
         assert select(ds, {"eta": [7.3]})[0].sizes["eta"] == 1
         with pytest.raises(UserError, match="outside the file's eta: 7.3 only"):
             select(ds, {"eta": [7.0]})
+
+
+def test_one_ratio_gives_points_not_invisible_curves(result_files, u_files):
+    # --sel ratio=-1: one C per (y_m, eta); a one-point line would draw nothing
+    with xr.open_dataset(result_files["C"]) as ds:
+        chosen, _ = select(ds, {"ratio": [-1.0]})
+        fig = FIGURES["C"](chosen)
+        C = chosen["C"].transpose("y_m", "eta", "ratio").values
+    lines = [line for line in fig.axes[0].get_lines() if line.get_label().startswith("$")]
+    assert len(lines) == 4 and all(line.get_marker() not in ("None", None) for line in lines)
+    assert sorted(line.get_xdata()[0] for line in lines) == pytest.approx(sorted(C.ravel()))
+    # small multiples on a colour scale: the points as one scatter per panel
+    with xr.open_dataset(u_files["grid"]) as ds:
+        many = xr.concat([ds.assign_coords(eta=ds.eta + k / 10) for k in range(3)], "eta",
+                         data_vars="minimal", coords="minimal", compat="override")
+        chosen, _ = select(many, {"ratio": [-1.0]})
+        fig = FIGURES["C"](chosen)
+    assert all(len(ax.collections[0].get_offsets()) == 12 for ax in panels(fig))
