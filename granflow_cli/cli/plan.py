@@ -50,7 +50,7 @@ def plan(config, output, format_, scheduler, workers, sets, overwrite, shard, ye
     preflight(parsed, p, overwrite=overwrite, yes=yes, path_key=path_key,
               create_folder=create_folder, dry_run=True)
     lines = [f"{parsed.source}: {parsed.title}".rstrip(": "), "axes:"]
-    for axis in (parsed.first, parsed.eta, parsed.ratio):
+    for axis in (parsed.first, parsed.eta, parsed.l, parsed.ratio):
         if axis is None:
             continue
         values = axis.array()
@@ -60,18 +60,17 @@ def plan(config, output, format_, scheduler, workers, sets, overwrite, shard, ye
                      f"{span}{_UNITS.get(axis.name, '')}  ({axis.given_as})")
     if parsed.eta_from_material:
         lines.append("  eta    from [material] by (10b), one value per theta")
-    lines.append(f"  {'y':<6} {plural(parsed.n_y, 'node'):<11} 0 .. 1")
+    if parsed.eta_bvp:
+        lines.append("  eta    from (10b) with the alpha* of each numerical phi, per (theta, l*)")
+    grid = "0 .. 1" if parsed.grid.spacing == "uniform" else \
+        f"0 .. 1 ({parsed.grid.spacing}: nodes clustered toward the surface)" \
+        if parsed.grid.spacing == "surface" else "0 .. 1 (as given)"
+    lines.append(f"  {'y':<6} {plural(parsed.n_y, 'node'):<11} {grid}")
     lines.append(f"points: {p.n_points} ({' x '.join(map(str, p.point_shape)) or 'none'})")
     lines.append("distinct solves:")
-    if p.n_theta_closures:
-        lines.append(f"  phi closures (8a, 8b, 7)   {p.n_theta_closures:>8}  (one per theta)")
-    if parsed.phi_bvp is not None:
-        lines.append(f"  numerical phi (BVP)        {p.n_bvp_solves:>8}  (one per theta with a "
-                     "compressible solution)")
-    if p.computes_points:
-        lines.append(f"  C (13)                     {p.n_c_solves:>8}  (one per (y_m, eta, ratio) "
-                     "with valid y_m and eta)")
-        lines.append(f"  u (12)                     {p.n_c_solves if p.computes_u else 0:>8}")
+    for kind in p.kinds:
+        for label, count, note in kind.solves(p):
+            lines.append(f"  {label:<26} {count:>8}" + (f"  ({note})" if note else ""))
     chunks = f", chunks of up to {plural(p.chunk_size, 'point')}" if p.chunks else ""
     lines.append(f"tasks: {p.n_tasks(own=False)} ({task_parts(p.task_counts(own=False))})"
                  f"{chunks}")

@@ -109,6 +109,10 @@ class Kind:
     def attrs(self, config):
         return {}
 
+    def solves(self, plan):
+        """``[(label, count, note), ...]``: the distinct solves ``granflow plan`` lists."""
+        return []
+
     def theta_of(self, plan, start):
         """The inclination of the entry ``start`` (the error table), NaN if none."""
         return np.nan

@@ -62,6 +62,9 @@ class Closures(Kind):
                                                             first.values), np.nan)
         return {k: v for k, v in values.items() if k in self.wanted(config)}
 
+    def solves(self, plan):
+        return [("phi closures (8a, 8b, 7)", len(plan.first.values), "one per theta")]
+
     def attrs(self, config):
         attrs = {}
         if config.has_theta:

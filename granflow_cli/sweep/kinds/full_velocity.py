@@ -73,6 +73,11 @@ class FullVelocityBvp(Kind):
 
         return PhiBvp().theta_of(plan, start)
 
+    def solves(self, plan):
+        per = "(theta, l*)" if plan.config.has_l_axis else "theta"
+        return [("full velocity (4b), BVP", plan.n_bvp_solves,
+                 f"one per {per}, in the phi solve's task")]
+
     def attrs(self, config):
         return {"full_velocity_bvp_solver": (
             "granflow_cli.bvp.velocity.solve_full_velocity: (4b) on the numerical phi "
@@ -126,6 +131,11 @@ class FullVelocity(Kind):
         return {"start": start, "stop": stop, "y_m": y_m, "eta": eta, "status": status,
                 "y": plan.y, "gamma_s_prime": _gamma_s_prime(config),
                 "compares": any(config.wants(n) for n in ("u_l2_error", "C_at_ratio_full"))}
+
+    def solves(self, plan):
+        n = int(np.prod(plan.spaces[self.key][1]))
+        return [("full velocity (4b), (7)", n,
+                 "one per (" + ", ".join(self.dims(plan)) + "), closed form")]
 
     def attrs(self, config):
         return {"full_velocity_solver": (

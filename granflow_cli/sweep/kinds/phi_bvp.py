@@ -114,6 +114,11 @@ class PhiBvp(Kind):
                 out[name] = np.full(shape, row.fill)
         return out
 
+    def solves(self, plan):
+        per = "(theta, l*)" if plan.config.has_l_axis else "theta"
+        return [("numerical phi (BVP)", plan.n_bvp_solves,
+                 f"one per {per} with a compressible solution")]
+
     def attrs(self, config):
         if config.phi_bvp is None:
             return {}

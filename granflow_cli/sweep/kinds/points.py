@@ -62,6 +62,10 @@ class Points(Kind):
             "computes_u_normalized": config.wants("u_normalized"),
         }
 
+    def solves(self, plan):
+        return [("C (13)", plan.n_c_solves, "one per (y_m, eta, ratio) with valid y_m and eta"),
+                ("u (12)", plan.n_c_solves if plan.computes_u else 0, "")]
+
     def attrs(self, config):
         v = config.velocity
         return {
