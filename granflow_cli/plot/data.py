@@ -26,6 +26,16 @@ def require(ds, figure, dims=(), variables=(), hint=""):
                               f"{have}){more}")
 
 
+def require_profiles(ds, figure):
+    """Raise :class:`FigureDataError` if ``ds`` has fewer than two heights ``y`` (a
+    selection ``--sel y=0.5`` of a profile figure would draw nothing)."""
+    if ds.sizes.get("y", 0) < 2:
+        raise FigureDataError("--figure", figure,
+                              f"draws profiles over y and the file (after any --sel) has "
+                              f"{ds.sizes.get('y', 0)} value of y; keep a range, e.g. "
+                              f"--sel y=0.5:1")
+
+
 def usable_mask(ds, status_name):
     """Boolean array of points with a number (valid or valid but ill-conditioned).
 

@@ -10,7 +10,7 @@ the figure's title.
 
 import numpy as np
 
-from .data import require, status_words, usable_mask
+from .data import require, require_profiles, status_words, usable_mask
 from .labels import distinct
 from .scale import ColourScale, colorbar, draw_curves, evenly_spaced
 from .style import new_figure, styled
@@ -43,6 +43,7 @@ def figure_phi(ds, zoom_from=0.85):
     """
     require(ds, "phi", dims=("theta", "y"), variables=("phi",),
             hint="the phi figure needs theta in [sweep] (e.g. configs/fig4_5_phi.toml)")
+    require_profiles(ds, "phi")
     y = np.asarray(ds["y"].values, float)
     theta = np.asarray(ds["theta"].values, float)
     names = [text + "$^\\circ$" for text in distinct(theta)]

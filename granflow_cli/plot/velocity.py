@@ -11,7 +11,7 @@ import itertools
 
 import numpy as np
 
-from .data import require, status_words, usable_mask
+from .data import require, require_profiles, status_words, usable_mask
 from .labels import distinct, value_label
 from .scale import evenly_spaced as _evenly_spaced
 from .style import TEXT_WIDTH, new_figure, styled
@@ -55,6 +55,7 @@ def figure_u(ds):
     require(ds, "u", dims=("ratio", "y"), variables=("u_normalized",),
             hint="the u figure needs ratio in [sweep] and the velocity variables "
                  "(e.g. configs/fig7_u.toml)")
+    require_profiles(ds, "u")
     first = "y_m" if "y_m" in ds["u_normalized"].dims else "theta"
     dims = [d for d in (first, "eta") if d in ds["u_normalized"].dims]
     profiles = _Profiles(ds, first, dims)

@@ -110,3 +110,15 @@ def test_one_ratio_gives_points_not_invisible_curves(result_files, u_files):
         chosen, _ = select(many, {"ratio": [-1.0]})
         fig = FIGURES["C"](chosen)
     assert all(len(ax.collections[0].get_offsets()) == 12 for ax in panels(fig))
+
+
+@pytest.mark.parametrize("figure", ["phi", "u"])
+def test_a_profile_figure_of_one_height_is_refused(u_files, figure):
+    with xr.open_dataset(u_files["default"]) as ds:
+        chosen, _ = select(ds, {"y": [0.5]})
+        with pytest.raises(UserError) as error:
+            FIGURES[figure](chosen)
+        assert FIGURES[figure](select(ds, {"y": (0.5, 1.0)})[0]) is not None
+    assert str(error.value) == (f"--figure = {figure!r}: draws profiles over y and the file "
+                                "(after any --sel) has 1 value of y; keep a range, e.g. "
+                                "--sel y=0.5:1")
