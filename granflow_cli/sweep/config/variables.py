@@ -25,13 +25,13 @@ RENAMED = glossary.RENAMED
 ETA_VARIABLES = POINT_VARIABLES + FULL_VELOCITY_VARIABLES
 
 
-def _status_of(names):
-    return next(n for n in names if n == "status" or "_status" in n)
-
-
 #: Written whenever their group is: a value without its flag cannot be interpreted.
-ALWAYS_WITH_GROUP = {_status_of(g) for g in (CLOSURE_VARIABLES, BVP_VARIABLES, POINT_VARIABLES,
-                                            FULL_VELOCITY_VARIABLES, FULL_VELOCITY_BVP_VARIABLES)}
+ALWAYS_WITH_GROUP = {row.name for row in glossary.GLOSSARY if row.is_flag}
+
+
+def _flags(names):
+    """The flag variables among ``names`` (the glossary marks them)."""
+    return [n for n in names if glossary.entry(n).is_flag]
 
 
 def variable_groups(config):
@@ -80,6 +80,6 @@ def resolve_variables(config, requested, points_by_default=True):
     # A value is useless without its flag: add the status variable of each group asked for.
     chosen = set(requested)
     for names, _ in groups:
-        if chosen & set(names) and (status := [n for n in names if n in ALWAYS_WITH_GROUP]):
+        if chosen & set(names) and (status := _flags(names)):
             chosen.update(status)
     return tuple(v for v in available if v in chosen)
