@@ -117,6 +117,10 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
                                           point_dims=plan.point_dims)
             writer = _Deferring(raw_writer, interrupts)
             cache = _Deferring(cache, interrupts)
+            # the small kinds' values are gathered here and written once at the end:
+            # hundreds of tiny writes, alternating netCDF4 (text) and h5py, took 139 s of a
+            # 148 s run of 600 (theta, l*) solves
+            writer = SmallKindsBuffer(writer, plan)
             write_initial(writer, plan)
             # The tasks compress whole storage chunks of the profiles themselves (the
             # writer would otherwise spend most of a large sweep compressing).
@@ -147,6 +151,7 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
                     stats.compute_phase_time = time.perf_counter() - phase
             finally:
                 bar.close()
+            writer.flush()
             _write_errors(writer, stats)
             stats.wall_time = time.perf_counter() - started
             writer.set_attrs(run_attrs(stats))
@@ -201,6 +206,50 @@ def _progress(enabled, total):
     disable = not (enabled and sys.stderr.isatty())
     return tqdm(total=total, disable=disable, file=sys.stderr, unit="task",
                 desc="granflow", leave=False, dynamic_ncols=True)
+
+
+class SmallKindsBuffer:
+    """The writer, with the variables of small kinds (per theta, per (theta, l*)) held in
+    memory until :meth:`flush` writes each whole; everything else goes through."""
+
+    def __init__(self, writer, plan):
+        from granflow_cli import glossary
+
+        from .kinds.base import numpy_dtype
+
+        self._writer = writer
+        self.arrays = {}
+        for kind in plan.kinds:
+            if not kind.small:
+                continue
+            for name in kind.wanted(plan.config):
+                spec = plan.schema.variable(name)
+                row = glossary.entry(name)
+                self.arrays[name] = np.full(plan.schema.shape(spec), row.fill,
+                                            dtype=numpy_dtype(row.dtype))
+
+    def __getattr__(self, name):
+        return getattr(self._writer, name)
+
+    def write(self, name, data, index=Ellipsis):
+        if name in self.arrays:
+            self.arrays[name][index] = data
+        else:
+            self._writer.write(name, data, index=index)
+
+    def write_range(self, name, start, stop, data):
+        if name not in self.arrays:
+            return self._writer.write_range(name, start, stop, data)
+        target = self.arrays[name]
+        n_trailing = target.ndim - len([d for d in self._writer.schema.variable(name).dims
+                                        if d != "y"])
+        flat = target.reshape((-1,) + target.shape[target.ndim - n_trailing:])
+        flat[start:stop] = np.asarray(data).reshape((stop - start,) + flat.shape[1:])
+
+    def flush(self):
+        for name, values in self.arrays.items():
+            self._writer.write(name, values)
+        self.arrays = {}
 
 
 def write_initial(writer, plan):
