@@ -11,7 +11,8 @@ Outer region ``y_m < y <= 1`` (the corrected (12b)):
 
 The inner integral is a composite Clenshaw-Curtis rule (17 Chebyshev-Lobatto nodes per
 panel) on the Bessel form, with panels sized to the local scale ``1/(2.5 s + 5)`` of the
-integrand (graded: narrow at the base, where s = C, wider above), and barycentric interpolation of the cumulative integral to the requested y.
+integrand (graded: narrow at the base, where s = C, wider above), and barycentric
+interpolation of the cumulative integral to the requested y.
 Every sum is taken element-wise in a fixed order, without BLAS (a matrix product's
 blocking and threads change its last bits with the number of points): a point's profile
 has the same bits alone, in any batch of a sweep, and with any number of threads.

@@ -286,3 +286,45 @@ def test_random_ratios_below_R0_are_reproduced(eta, y_m, u):
     assert _crosses(float(sol.C), eta, y_m, ratio, sensitivity=float(sol.sensitivity))
     if sol.status == Status.VALID:
         assert _reproduces(sol, eta, y_m, ratio)
+
+
+def _counting(monkeypatch, name):
+    """Count the values at which ``ratio.<name>`` is evaluated."""
+    from granflow_cli.model import ratio as ratio_module
+
+    counts = []
+    original = getattr(ratio_module, name)
+
+    def counted(C, *args):
+        counts.append(np.size(C))
+        return original(C, *args)
+
+    monkeypatch.setattr(ratio_module, name, counted)
+    return counts
+
+
+def test_refinement_needs_few_evaluations(monkeypatch):
+    # Newton from the secant of the scan bracket, ending when the step is below the
+    # rounding of C: about 3 evaluations of (13) and R' per point, never the ~50 of a
+    # bisection restarted from the far end of the bracket by a rounding-level step.
+    rng = np.random.default_rng(4)
+    n = 2000
+    eta, y_m = rng.uniform(2.0, 9.0, n), rng.uniform(0.88, 0.95, n)
+    ratio = -10.0 ** rng.uniform(-1.0, 3.0, n)
+    counts = _counting(monkeypatch, "_scaled_relation")
+    sol = solve_c(eta, y_m, ratio)
+    assert (sol.status == Status.VALID).all()
+    assert sum(counts) / n <= 3.5 and len(counts) <= 12
+
+
+def test_the_scan_is_shared_along_the_ratio_axis(monkeypatch):
+    # A sweep's ratio axis (200 ratios at each of 2 (eta, y_m)) is scanned once per
+    # (eta, y_m), with the values each point gets alone (test_batch_invariance.py).
+    ratio = np.tile(-np.geomspace(0.1, 1000.0, 200), 2)
+    eta, y_m = np.repeat([3.0, 7.3], 200), np.repeat([0.9, 0.92], 200)
+    counts = _counting(monkeypatch, "_scaled_relation_only")
+    sol = solve_c(eta, y_m, ratio)
+    assert sum(counts[:1]) <= 2 * 70  # the scan: the first call
+    for i in (0, 199, 200, 399):
+        one = solve_c(eta[i], y_m[i], ratio[i])
+        assert one.C.tobytes() == sol.C[i].tobytes()

@@ -237,3 +237,48 @@ def test_single_point_path_equals_the_array_path(y):
             np.testing.assert_allclose(one, arr[0], rtol=1e-15, atol=0)
     assert np.isnan(u_profile(y, np.nan, 3.0, 0.9)).all()
     assert np.isnan(u_profile(y, 2.0, 3.0, 1.0)).all()
+
+
+def test_integration_matrix_is_the_40_digit_one():
+    # Q[i, k] = int_{-1}^{t_i} l_k for the 17 Lobatto nodes, from Lagrange interpolation at
+    # 40 digits (mpmath), independent of the Chebyshev closed form the module uses.
+    from granflow_cli.model import velocity
+
+    n = velocity.N_NODES
+    with mp.workdps(40):
+        t = [-mp.cos(mp.pi * j / (n - 1)) for j in range(n)]
+        for k in (0, 5, 8, 16):
+            # l_k as a polynomial: prod_{j != k} (x - t_j) / (t_k - t_j), integrated exactly
+            coeffs = [mp.mpf(1)]
+            for j in range(n):
+                if j != k:
+                    coeffs = [a - t[j] * b for a, b in zip([mp.mpf(0)] + coeffs,
+                                                           coeffs + [mp.mpf(0)])]
+                    coeffs = [c / (t[k] - t[j]) for c in coeffs]
+            integral = [mp.mpf(0)] + [c / (p + 1) for p, c in enumerate(coeffs)]
+
+            def L(x):
+                return sum(c * x ** p for p, c in enumerate(integral))
+
+            for i in range(n):
+                exact = float(L(t[i]) - L(mp.mpf(-1)))
+                assert abs(velocity._Q[i, k] - exact) <= 2e-16, (i, k)
+    assert (velocity._Q[0] == 0.0).all()  # u(0) = 0 exactly
+
+
+@pytest.mark.parametrize("k", [1, 2, 4, 7, 10, 17])
+def test_graded_panels_resolve_every_c_of_their_level(k):
+    # Each panel is no wider than the local scale allows at its lower end, where s and the
+    # rate 2.5 s + 5 of the integrand are largest, for the largest C of the level; the
+    # bottom panel is the uniform mesh's 2**-k.
+    from granflow_cli.model import velocity
+
+    edges = velocity._panel_edges(k)
+    c_k = velocity._level_c(k)
+    assert edges[0] == 0.0 and edges[-1] == 1.0 and np.all(np.diff(edges) > 0)
+    rate = 2.5 * c_k * np.exp(-2.5 * edges[:-1]) + 5.0
+    assert np.all(np.diff(edges) * rate <= velocity.PANEL_LAMBDA_H * (1 + 1e-9))  # rounding
+    assert np.diff(edges)[0] == pytest.approx(2.0 ** -k, rel=1e-12)
+    # every C of the level has (2.5 C + 5) <= lambda 2**k, i.e. C <= c_k
+    C = np.array([c_k * (1 - 1e-12), c_k, c_k * 0.51])
+    assert np.all(velocity._panel_level(C) <= k)
