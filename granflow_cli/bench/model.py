@@ -7,7 +7,13 @@ Paths, each timed for C alone, for the profile alone (C given) and for both:
   cost per point (the profile in chunks of 1 000 points to bound memory);
 * ``meijer-g dps=15``: the paper's route, ``reference.u_profile_meijerg`` (two mpmath
   Meijer-G per point), with C by ``reference.solve_c_mp`` at 15 digits;
-* ``mpmath dps=30``: the closed-form reference ``reference.u_profile_mp`` at 30 digits.
+* ``mpmath dps=30``: the closed-form reference ``reference.u_profile_mp`` at 30 digits;
+* ``fast sweep path``: C and the 201-point u on issue 11's box (eta 2-9, y_m 0.88-0.95,
+  ratio -0.1..-1000) as a sweep computes them, in chunks of points: 1e4 random points,
+  and a sweep grid y_m x eta x ratio (10 x 50 x 200, ratio log-spaced and fastest, as the
+  sweep flattens it; quick: 4 x 10 x 50 and 2 000 random points).  Each is computed
+  twice, in chunks of 5 000 (C) or 1 000 (u) points and in chunks of 1 234, and
+  ``bit_identical`` says whether every byte agreed.
 
 Errors are against the 40-digit closed-form reference (``solve_c_mp``, ``u_profile_mp``):
 the relative error of C, and the largest pointwise relative error of u/u(1) over y > 0 on
@@ -33,6 +39,7 @@ import numpy as np
 
 from granflow_cli.model.ratio import solve_c
 from granflow_cli.model.reference import solve_c_mp, u_profile_meijerg, u_profile_mp
+from granflow_cli.model.status import Status
 from granflow_cli.model.velocity import u_normalized, u_profile
 
 Y = np.linspace(0.0, 1.0, 1001)
@@ -44,6 +51,12 @@ QUICK_GRID = [(eta, y_m, ratio) for eta in (3.0, 9.0) for y_m in (0.90, 0.93)
               for ratio in (-0.1, -100.0)]
 SLOW_CASES = [(7.3, 0.92, -1.0), (9.0, 0.90, -0.1)]
 REFERENCE_DPS = 40
+
+#: The sweep path's profile grid (issue 11's n_y) and its reference points (every 10th).
+SWEEP_Y = np.linspace(0.0, 1.0, 201)
+SWEEP_CHECK = slice(0, None, 10)
+#: Points per chunk: the timed run, then the other chunking (issue 11's chunk_size).
+C_CHUNK, U_CHUNK, OTHER_CHUNK = 5000, 1000, 1234
 
 
 def _reference(case):
@@ -127,6 +140,76 @@ def _fast_vectorised(cases, refs, n_points):
                  sweep_points=n_points)]
 
 
+def _random_box(n):
+    """n random points of issue 11's box: eta 2-9, y_m 0.88-0.95, ratio -0.1..-1000."""
+    rng = np.random.default_rng(11)
+    return (rng.uniform(2.0, 9.0, n), rng.uniform(0.88, 0.95, n),
+            -10.0 ** rng.uniform(-1.0, 3.0, n))
+
+
+def _sweep_grid(quick):
+    """A sweep's points: y_m x eta x ratio (ratio log-spaced), flattened in C order with
+    the ratio fastest, as the sweep lays them out."""
+    n_ym, n_eta, n_r = (4, 10, 50) if quick else (10, 50, 200)
+    y_m, eta, ratio = np.meshgrid(np.linspace(0.88, 0.95, n_ym), np.linspace(2.0, 9.0, n_eta),
+                                  -np.geomspace(0.1, 1000.0, n_r), indexing="ij")
+    return eta.ravel(), y_m.ravel(), ratio.ravel()
+
+
+def _chunked(fn, n, size):
+    """``fn(slice)`` over consecutive chunks of ``size`` points, concatenated."""
+    return np.concatenate([fn(slice(i, min(i + size, n))) for i in range(0, n, size)])
+
+
+def _solve_chunked(eta, y_m, ratio, size):
+    n = eta.size
+    parts = [solve_c(eta[i:i + size], y_m[i:i + size], ratio[i:i + size])
+             for i in range(0, n, size)]
+    return {f: np.concatenate([getattr(p, f) for p in parts])
+            for f in ("C", "roots", "n_roots", "status", "sensitivity", "ratio_limit")}
+
+
+def _sweep_path(quick):
+    """Rows of the sweep path: C and the 201-point u per point, on random points and on a
+    sweep grid, with the errors at a few of their points and the bit check."""
+    rows = []
+    for label, (eta, y_m, ratio) in (("random", _random_box(2000 if quick else 10_000)),
+                                     ("sweep grid", _sweep_grid(quick))):
+        n = eta.size
+        t0 = time.perf_counter()
+        sol = _solve_chunked(eta, y_m, ratio, C_CHUNK)
+        t_c = time.perf_counter() - t0
+        other = _solve_chunked(eta, y_m, ratio, OTHER_CHUNK)
+        c_same = all(sol[f].tobytes() == other[f].tobytes() for f in sol)
+        C = sol["C"]
+
+        def profile(s):
+            return u_profile(SWEEP_Y, C[s], eta[s], y_m[s], ratio=ratio[s])
+
+        t0 = time.perf_counter()
+        u = _chunked(profile, n, U_CHUNK)
+        t_u = time.perf_counter() - t0
+        u_same = u.tobytes() == _chunked(profile, n, OTHER_CHUNK).tobytes()
+        # Errors against the 40-digit reference at a few points spread over the set.
+        valid = np.flatnonzero(sol["status"] == Status.VALID)
+        check = valid[np.unique(np.linspace(0, valid.size - 1, 2 if quick else 6).astype(int))]
+        e_c, e_u = [], []
+        for k in check:
+            c_ref = solve_c_mp(eta[k], y_m[k], ratio[k], dps=REFERENCE_DPS)
+            u_ref = u_profile_mp(SWEEP_Y[SWEEP_CHECK], c_ref, eta[k], y_m[k],
+                                 dps=REFERENCE_DPS, ratio=ratio[k])
+            e_c.append(_c_error(C[k], c_ref))
+            e_u.append(_u_error(u[k][SWEEP_CHECK], u_ref))
+        extra = dict(sweep_points=n, bit_identical=bool(c_same and u_same))
+        rows += [_row("fast sweep path", f"C ({label})", t_c / n, max(e_c), None, check.size,
+                      bit_identical=c_same, sweep_points=n),
+                 _row("fast sweep path", f"u 201 ({label})", t_u / n, None, max(e_u),
+                      check.size, bit_identical=u_same, sweep_points=n),
+                 _row("fast sweep path", f"C, u 201 ({label})", (t_c + t_u) / n, max(e_c),
+                      max(e_u), check.size, **extra)]
+    return rows
+
+
 def _mpmath_path(method, dps, profile, cases, refs):
     t_c, t_u, e_c, e_u = [], [], [], []
     for (eta, y_m, ratio), (_, c_ref, u_ref) in zip(cases, refs):
@@ -152,6 +235,7 @@ def run(quick=False):
     slow_refs = [refs[cases.index(c)] if c in cases else _reference(c) for c in slow_cases]
     rows = _fast_single(cases, refs, repeats=5 if quick else 20)
     rows += _fast_vectorised(cases, refs, 2000 if quick else 10000)
+    rows += _sweep_path(quick)
     rows += _mpmath_path("meijer-g", 15, u_profile_meijerg, slow_cases, slow_refs)
     rows += _mpmath_path("mpmath", 30, u_profile_mp, slow_cases, slow_refs)
     by = {(r["method"], r["case"]): r for r in rows}
@@ -163,8 +247,8 @@ def run(quick=False):
 
 
 def format_table(rows):
-    head = (f"{'method':<16} {'case':<11} {'time/point':>12} {'max rel err':>12} "
-            f"{'C err':>9} {'u/u(1) err':>10} {'cases':>5} {'x Meijer-G':>10}")
+    head = (f"{'method':<16} {'case':<20} {'time/point':>12} {'max rel err':>12} "
+            f"{'C err':>9} {'u/u(1) err':>10} {'cases':>5} {'x Meijer-G':>10} {'chunks':>7}")
     lines = [head, "-" * len(head)]
     for r in rows:
         t = r["time_per_solve_s"]
@@ -172,10 +256,11 @@ def format_table(rows):
                                                        f"{t:10.2f} s")
         fmt = (lambda v: f"{v:.1e}" if v is not None else "-")
         sp = r.get("speedup_vs_meijerg")
+        bits = {True: "same", False: "DIFFER"}.get(r.get("bit_identical"), "")
         lines.append(f"{r['method'] + (' dps=' + str(r['dps']) if 'dps' in r else ''):<16} "
-                     f"{r['case']:<11} {t_txt:>12} {fmt(r['max_rel_error']):>12} "
+                     f"{r['case']:<20} {t_txt:>12} {fmt(r['max_rel_error']):>12} "
                      f"{fmt(r['c_rel_error']):>9} {fmt(r['u_rel_error']):>10} "
-                     f"{r['n_cases']:>5} {(f'{sp:.0f}' if sp else ''):>10}")
+                     f"{r['n_cases']:>5} {(f'{sp:.0f}' if sp else ''):>10} {bits:>7}")
     return "\n".join(lines)
 
 
@@ -190,6 +275,13 @@ def main(argv=None):
     print(f"\nfast single C + 1001-point u: {fast['time_per_solve_s'] * 1e3:.3f} ms "
           f"(target < 0.3 ms), {fast['speedup_vs_meijerg']:.0f}x faster than Meijer-G "
           f"(target >= 5000x), max rel error {fast['max_rel_error']:.1e} (target <= 1e-13)")
+    sweep = [r for r in rows if r["method"] == "fast sweep path"]
+    if sweep:
+        same = all(r["bit_identical"] for r in sweep)
+        print("sweep path: " + ", ".join(f"{r['case']} {r['time_per_solve_s'] * 1e6:.1f} us"
+                                         for r in sweep if not r["case"].startswith("C, u"))
+              + f"; chunks of {C_CHUNK}/{U_CHUNK} and of {OTHER_CHUNK} give "
+              + ("the same bits" if same else "DIFFERENT bits"))
     print(f"benchmark wall time {time.perf_counter() - t0:.0f} s")
 
 
