@@ -45,6 +45,12 @@ class GranflowGroup(click.Group):
             raise UserFacingError(str(error)) from None
         except (click.exceptions.Exit, click.ClickException, click.Abort):
             raise
+        except BrokenPipeError:
+            # the reader went away (`granflow info x.nc | head`): not an error of ours; the
+            # rest of stdout goes nowhere, as the Python docs advise
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            ctx.exit(141)  # 128 + SIGPIPE, as a shell reports a reader that closed
         except Exception as error:
             if show_traceback:
                 raise

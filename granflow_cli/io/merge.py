@@ -21,7 +21,7 @@ from granflow_cli.glossary import RENAMED, status_of
 from granflow_cli.wording import plural
 
 from .errors import UserError
-from .schema import FileSchema, VariableSpec
+from .schema import COMPRESSIONS, FileSchema, VariableSpec
 from .slabs import flat_slabs
 from .writer import ResultWriter
 
@@ -135,13 +135,26 @@ def _schema_of(ds, extra_dims=("task_error",)):
     dims = {d: int(s) for d, s in ds.sizes.items() if d not in extra_dims}
     coords = {d: np.asarray(ds[d].values) for d in dims if d in ds.coords}
     variables = []
-    for name, var in ds.data_vars.items():
+    # the data variables and the auxiliary coordinates (y_m over theta: CF coordinates)
+    names = [n for n in ds.variables if n not in ds.dims]
+    for name in names:
+        var = ds[name].variable
         if any(d in extra_dims for d in var.dims):
             continue
         dtype = "str" if var.dtype.kind in "OU" else _DTYPE_CODES[var.dtype]
         chunks = var.encoding.get("chunksizes") if dtype != "str" else None
-        variables.append(VariableSpec(name, tuple(var.dims), dtype, dict(var.attrs),
-                                      tuple(chunks) if chunks else None))
+        attrs = dict(var.attrs)
+        if var.encoding.get("coordinates"):  # xarray keeps CF coordinates in the encoding
+            attrs["coordinates"] = var.encoding["coordinates"]
+        filters = var.encoding.get("zlib") or var.encoding.get("compression")
+        compression = None
+        if dtype != "str" and var.dims:
+            level = var.encoding.get("complevel", 1) if filters else None
+            shuffle = bool(var.encoding.get("shuffle"))
+            compression = next((k for k, v in COMPRESSIONS.items() if v == (shuffle, level)),
+                               None)
+        variables.append(VariableSpec(name, tuple(var.dims), dtype, attrs,
+                                      tuple(chunks) if chunks else None, compression))
     return FileSchema(dims=dims, coords=coords, variables=tuple(variables))
 
 

@@ -422,6 +422,7 @@ def build_schema(config, draft, enabled, layouts):
                                          flags if row.is_flag else {}, chunks,
                                          _compression(config, k, name))
     variables = tuple(by_name[name] for name in config.output.variables if name in by_name)
+    variables = _with_auxiliary_coordinates(variables)
     for spec in variables:
         for d in spec.dims:
             if d != "y":
@@ -432,6 +433,26 @@ def build_schema(config, draft, enabled, layouts):
     for k in enabled:
         attrs.update(k.attrs(config))
     return FileSchema(dims=dims, coords=coords, variables=variables, attrs=attrs)
+
+
+#: Variables over theta that are coordinates of everything over theta (CF ``coordinates``):
+#: xarray then carries them with ``ds.C``, and ``--sel`` can name them.
+AUXILIARY_COORDINATES = ("y_m", "eta")
+
+
+def _with_auxiliary_coordinates(variables):
+    """Each variable with the CF ``coordinates`` attribute naming the auxiliary coordinates
+    (:data:`AUXILIARY_COORDINATES`) written with it whose dims it has."""
+    from dataclasses import replace
+
+    auxiliary = [spec for spec in variables if spec.name in AUXILIARY_COORDINATES]
+    out = []
+    for spec in variables:
+        names = [a.name for a in auxiliary if a is not spec and set(a.dims) <= set(spec.dims)]
+        if names and spec.name not in AUXILIARY_COORDINATES:
+            spec = replace(spec, attrs={**spec.attrs, "coordinates": " ".join(names)})
+        out.append(spec)
+    return tuple(out)
 
 
 def _compression(config, kind, name):
