@@ -53,11 +53,14 @@ def likely_causes(ds):
             continue
         meaning = max(meanings, key=meanings.get)
         share = "all" if bad == total else f"{100.0 * bad / total:.0f} %"
-        found.setdefault((share, meaning), []).append(name)
+        mostly = "" if meanings[meaning] == bad else \
+            f", mostly {meaning} ({meanings[meaning]} of {total})"
+        found.setdefault((share, meaning, mostly), []).append(name)
     warnings = []
-    for (share, meaning), names in found.items():
+    for (share, meaning, mostly), names in found.items():
+        what = f"is {meaning}" if not mostly else f"is not valid{mostly}"
         cause = _cause(ds, meaning)
-        warnings.append(f"{share} of {' and '.join(names)} is {meaning}"
+        warnings.append(f"{share} of {' and '.join(names)} {what}"
                         + (f": {cause}" if cause else ""))
     return warnings
 
@@ -79,6 +82,10 @@ def _cause(ds, meaning):
                 "real root: use more negative ratios")
     if meaning in ("bvp_below_threshold",):
         return "alpha* below the threshold alpha*_c: raise phi_bvp.alpha or use mode = \"regular\""
+    if meaning == "flow_reversal":
+        return ("u' of the full model vanishes inside the layer, at full_first_zero*: the "
+                "model has no monotone flow there (granflow plot --figure regime maps where "
+                "it has one)")
     if meaning == "task_error":
         return "tasks raised: see task_error_message (granflow info)"
     return ""
