@@ -1,4 +1,4 @@
-"""Result cache: one small NetCDF file per finished task, keyed by a hash of its inputs.
+"""Result cache: one small ``.npz`` file per finished task, keyed by a hash of its inputs.
 
 A sweep keeps each finished chunk here as it finishes, so that an interrupted run
 (SIGINT, SIGTERM, SIGKILL, a lost node) can be rerun and compute only what is missing;
@@ -20,7 +20,9 @@ from pathlib import Path
 import numpy as np
 
 #: Bump when the layout of entries changes, to ignore old entries.
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
+#: Names inside an entry: arrays, texts, and the entry's format and key.
+_ARRAY, _TEXT, _HEADER, _KEY = "a_", "t_", "_format", "_key"
 
 
 def cache_key(kind, settings, arrays):
@@ -42,67 +44,58 @@ def cache_dir_for(output_path):
 
 
 class ChunkCache:
-    """A folder of entries ``<kind>-<key>.nc``, each a dict of arrays and of strings."""
+    """A folder of entries ``<kind>-<key>.npz``, each a dict of arrays and of strings.
+
+    An entry is numpy's own ``.npz`` (a zip of ``.npy`` arrays, read with
+    ``allow_pickle=False``): 0.7 ms to save and 3 ms to load an entry of a numerical phi
+    solve against 12 ms and 6 ms as a NetCDF file -- a (theta, l*) map of 600 solves saves
+    1200 entries, and the single writer did little else.  The cache is granflow's own
+    scratch, never a result: the result files are NetCDF/HDF5.
+    """
 
     def __init__(self, directory):
         self.directory = Path(directory)
 
     def path(self, kind, key):
-        return self.directory / f"{kind}-{key}.nc"
+        return self.directory / f"{kind}-{key}.npz"
 
     def has(self, kind, key):
         return self.path(kind, key).is_file()
 
     def save(self, kind, key, arrays, texts=None):
         """Store ``arrays`` (name -> ndarray) and ``texts`` (name -> str) atomically."""
-        import netCDF4
-
         self.directory.mkdir(parents=True, exist_ok=True)
         final = self.path(kind, key)
         temp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
-        with netCDF4.Dataset(temp, "w", format="NETCDF4") as ds:
-            ds.setncattr("granflow_cache_format", CACHE_FORMAT)
-            ds.setncattr("granflow_cache_key", key)
-            for name, value in (texts or {}).items():
-                ds.setncattr(f"text_{name}", str(value))
-            for name, value in arrays.items():
-                value = np.asarray(value)
-                dims = []
-                for size in value.shape:
-                    dim = f"n{size}"
-                    if dim not in ds.dimensions:
-                        ds.createDimension(dim, size)
-                    dims.append(dim)
-                var = ds.createVariable(name, value.dtype, tuple(dims), fill_value=False)
-                var.set_auto_mask(False)
-                var[...] = value
+        content = {_ARRAY + name: np.asarray(value) for name, value in arrays.items()}
+        content.update({_TEXT + name: np.array(str(value)) for name, value in
+                        (texts or {}).items()})
+        content[_HEADER] = np.array([CACHE_FORMAT])
+        content[_KEY] = np.array(key)
+        with open(temp, "wb") as handle:
+            np.savez(handle, **content)
         os.replace(temp, final)
         return final
 
     def load(self, kind, key):
         """``(arrays, texts)`` of an entry, or None if absent or unreadable (then deleted)."""
-        import netCDF4
-
         path = self.path(kind, key)
         if not path.is_file():
             return None
         try:
-            with netCDF4.Dataset(path, "r") as ds:
-                if ds.getncattr("granflow_cache_key") != key:
-                    raise ValueError("key mismatch")
-                arrays = {}
-                for name, var in ds.variables.items():
-                    var.set_auto_mask(False)
-                    arrays[name] = np.asarray(var[...])
-                texts = {k[len("text_"):]: ds.getncattr(k) for k in ds.ncattrs()
-                         if k.startswith("text_")}
+            with np.load(path, allow_pickle=False) as entry:
+                if int(entry[_HEADER][0]) != CACHE_FORMAT or str(entry[_KEY]) != key:
+                    raise ValueError("another format or key")
+                arrays = {n[len(_ARRAY):]: entry[n] for n in entry.files if n.startswith(_ARRAY)}
+                texts = {n[len(_TEXT):]: str(entry[n]) for n in entry.files
+                         if n.startswith(_TEXT)}
             return arrays, texts
         except Exception:  # a damaged entry is recomputed, never trusted
             path.unlink(missing_ok=True)
             return None
 
     def entries(self):
-        return sorted(self.directory.glob("*-*.nc")) if self.directory.is_dir() else []
+        return sorted(self.directory.glob("*-*.npz")) if self.directory.is_dir() else []
 
     def nbytes(self):
         """Size of the entries [bytes]."""

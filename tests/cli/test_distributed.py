@@ -108,11 +108,11 @@ def _kill_a_busy_worker(client, process, cache, min_entries, timeout=60):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         assert process.poll() is None, "the sweep ended before a worker could be killed"
-        done = len(list(cache.glob("points-*.nc"))) if cache.is_dir() else 0
+        done = len(list(cache.glob("points-*.npz"))) if cache.is_dir() else 0
         if done >= min_entries:
             with frozen(process):
                 assert process.poll() is None, "the sweep ended before a worker was killed"
-                done = len(list(cache.glob("points-*.nc")))
+                done = len(list(cache.glob("points-*.npz")))
                 busy = {addr: keys for addr, keys in client.processing().items() if keys}
                 if busy:
                     address, keys = next(iter(busy.items()))
@@ -154,7 +154,7 @@ def test_a_worker_killed_mid_run_is_replaced_and_the_data_are_unchanged(tmp_path
         assert ds.attrs["run_tasks_computed"] == N_KILL_CHUNKS
         assert ds.attrs["run_task_errors"] == 0 and ds.attrs["run_lost_tasks"] == 0
         assert not (ds.status.values == Status.TASK_ERROR).any()
-    assert len(list((work / "out.nc.cache").glob("points-*.nc"))) == N_KILL_CHUNKS
+    assert len(list((work / "out.nc.cache").glob("points-*.npz"))) == N_KILL_CHUNKS
     xr.testing.assert_identical(data_of(ref / "out.nc", without_wall_time=True), data_of(work / "out.nc", without_wall_time=True))
 
 

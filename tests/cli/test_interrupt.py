@@ -46,7 +46,7 @@ def start(tmp_path, scheduler):
 def cached(tmp_path):
     """Number of finished chunks in the cache."""
     cache = tmp_path / "out.nc.cache"
-    return len(list(cache.glob("points-*.nc"))) if cache.is_dir() else 0
+    return len(list(cache.glob("points-*.npz"))) if cache.is_dir() else 0
 
 
 def wait_for_entries(tmp_path, process, n, timeout=120):

@@ -27,7 +27,7 @@ def test_save_load_round_trip(tmp_path):
     for name in arrays:
         np.testing.assert_array_equal(loaded[name], arrays[name])
         assert loaded[name].dtype == arrays[name].dtype
-    assert [p.name for p in cache.entries()] == ["points-abc.nc"]
+    assert [p.name for p in cache.entries()] == ["points-abc.npz"]
 
 
 def test_damaged_entry_is_dropped_not_trusted(tmp_path):

@@ -119,7 +119,7 @@ def test_resume_computes_only_missing_chunks_and_gives_the_same_data(tmp_path):
     # (the data and the attributes other than history and run_* must match)
     assert reference.tasks_computed == 5 and not (tmp_path / "ref.nc.cache").exists()
     first = run_sweep(config_at(tmp_path, POINTS), keep_cache=True)
-    entries = sorted((tmp_path / "out.nc.cache").glob("points-*.nc"))
+    entries = sorted((tmp_path / "out.nc.cache").glob("points-*.npz"))
     assert len(entries) == 5 and first.cache_kept
     (tmp_path / "out.nc").unlink()
     entries[0].unlink()
@@ -159,7 +159,7 @@ def test_interrupt_keeps_finished_chunks_and_the_old_output(tmp_path, monkeypatc
         run_sweep(config_at(tmp_path, POINTS), overwrite=True)
     assert (tmp_path / "out.nc").read_bytes() == b"previous"
     assert not (tmp_path / ".out.nc.partial").exists()
-    assert len(list((tmp_path / "out.nc.cache").glob("points-*.nc"))) == 2
+    assert len(list((tmp_path / "out.nc.cache").glob("points-*.npz"))) == 2
     monkeypatch.setattr(tasks, "solve_point_chunk", real)
     stats = run_sweep(config_at(tmp_path, POINTS), overwrite=True)
     assert stats.tasks_from_cache == 2 and stats.tasks_computed == 3
@@ -261,7 +261,7 @@ def test_sigint_during_a_netcdf_write_that_swallows_it_still_interrupts(tmp_path
     assert (tmp_path / "out.nc").read_bytes() == b"previous"
     assert not (tmp_path / ".out.nc.partial").exists()
     # the third chunk was cached before its write: the rerun computes the last two only
-    assert len(list((tmp_path / "out.nc.cache").glob("points-*.nc"))) == 3
+    assert len(list((tmp_path / "out.nc.cache").glob("points-*.npz"))) == 3
     monkeypatch.setattr(writer_module.ResultWriter, "write_range", real)
     stats = run_sweep(config_at(tmp_path, POINTS), overwrite=True)
     assert stats.tasks_from_cache == 3 and stats.tasks_computed == 2
