@@ -38,7 +38,8 @@ EXIT_INVALID = 3
               help="Compute only the K-th of N disjoint parts of the sweep (job arrays); the "
                    "output defaults to <stem>.shard-K-of-N.nc.")
 @click.option("-y", "--yes", is_flag=True,
-              help="Write an output above the size limit (2 GiB estimated) without asking.")
+              help="Write an output above the size limit (2 GiB estimated); without it such a "
+                   "sweep is refused before anything is computed.")
 @click.option("--strict", is_flag=True,
               help="Exit with status 3 if any value of the result is flagged not valid (the "
                    "file is still written): for batch jobs that must fail loudly.")

@@ -305,17 +305,25 @@ class ResultWriter:
 
     # -- ending -------------------------------------------------------------------------
     def publish(self):
-        """Close the file, copy it for the other formats, rename each atomically into place.
+        """Close the file, give it the other formats' names, rename each atomically into place.
 
-        Every copy is complete before the first rename, so a failure leaves every final
-        path as it was.
+        The ``.h5`` of ``formats = ["netcdf", "hdf5"]`` holds the same bytes as the ``.nc``
+        (a NetCDF-4 file is an HDF5 file), so it is a hard link to it: no second copy on
+        disk and no time copying (a 400 MB result took ~1 s and 400 MB more); where the
+        folder cannot hold hard links it is a copy.  Every name is complete before the first
+        rename, so a failure leaves every final path as it was.
         """
         sink = self.sinks[0]
         sink.close()
         self._closed = True
         try:
             for path in self.copies:
-                shutil.copyfile(sink.temp_path, partial_path(path))
+                partial = partial_path(path)
+                partial.unlink(missing_ok=True)
+                try:
+                    os.link(sink.temp_path, partial)
+                except OSError:  # another file system, or none with hard links
+                    shutil.copyfile(sink.temp_path, partial)
         except BaseException:
             self.abort()
             raise
