@@ -299,10 +299,13 @@ class _Layout:
     p; ``start_p`` is the integral over the panels below.  W is stored in groups of R rows
     (the y of one panel, zero-padded): ``group_panel`` (G,) is the panel of each group,
     ``weights`` (n, G, R) the rows, node index first, and ``gather`` (n_y,) the position
-    of y_j in the flattened (G, R) result.
+    of y_j in the flattened (G, R) result.  For one point (no groups): ``panel`` (n_y,)
+    of each y, ``panel_start`` (P + 1,) the first y of each panel (y ascending), and
+    ``weights_y`` (n, n_y), the rows of W in the order of y.
     """
 
-    __slots__ = ("edges", "mid", "half", "e_nodes", "group_panel", "weights", "gather")
+    __slots__ = ("edges", "mid", "half", "e_nodes", "group_panel", "weights", "gather",
+                 "panel", "panel_start", "weights_y")
 
     def __init__(self, y, k):
         edges = _panel_edges(k)
@@ -331,6 +334,9 @@ class _Layout:
         self.group_panel = np.repeat(occupied, n_groups)
         self.weights = weights
         self.gather = group * rows + pos % rows
+        self.panel = panel
+        self.panel_start = np.searchsorted(panel, np.arange(n_pan + 1))
+        self.weights_y = np.ascontiguousarray(W.T)
 
     def panel_of(self, y_m):
         """Panel of each y_m (array or float), as for the grid's y."""
@@ -373,6 +379,22 @@ def _barycentric(t):
     hit = exact.any(axis=1)
     B[hit] = exact[hit]
     return B
+
+
+def _barycentric_one(t):
+    """:func:`_barycentric` of one float t, in Python floats (the same operations in the
+    same order, so the same bits; no numpy overhead): a row of weights, shape (n,)."""
+    nodes = _NODES_LIST
+    if t in nodes:  # t on a node
+        return (_NODES == t).astype(float)
+    q = [b / (t - x) for b, x in zip(_BARY_LIST, nodes)]
+    total = q[0]
+    for v in q[1:]:
+        total += v
+    return np.array([v / total for v in q])
+
+
+_NODES_LIST, _BARY_LIST = _NODES.tolist(), _BARY.tolist()
 
 
 def _node_values(lay, n_pan, C, Cs, g, sign1, log1, a2):
@@ -477,18 +499,19 @@ def _matmul_rows(b, Q):
 
 def _integrate_one(lay, w, n_y, y_m, pm):
     """:func:`_integrate` for one point, ``w`` of shape (P', n): the same products and the
-    same sums in the same order, so the same bits, in a few numpy calls (``cumsum`` adds
-    in order: its last element is the sequential sum)."""
+    same sums in the same order, so the same bits, in a few numpy calls on the y in
+    their own order (``cumsum`` adds in order: its last element is the sequential sum)."""
     n_pan = w.shape[0]
     half = lay.half[:n_pan]
     tot = np.cumsum(_CC * w, axis=1)[:, -1]
     below = np.zeros(n_pan)
     np.cumsum(half[:-1] * tot[:-1], out=below[1:])
-    n_g = int(np.searchsorted(lay.group_panel, n_pan - 1, side="right"))
-    gp = lay.group_panel[:n_g]
-    part = _node_tree_sum(lay.weights[:, :n_g] * w[gp].T[:, :, None])  # (G, R)
-    grid = (below[gp, None] + half[gp, None] * part).ravel()[lay.gather[:n_y]]
-    b = _barycentric(np.array([(y_m - lay.mid[pm]) / lay.half[pm]]))[0]
+    p = lay.panel[:n_y]
+    # w at each y's panel: y ascending, so repeats of each panel's nodes (a fast copy)
+    w_y = np.repeat(w.T, np.diff(lay.panel_start[:n_pan + 1]), axis=1)[:, :n_y]
+    part = _node_tree_sum(lay.weights_y[:, :n_y] * w_y)  # (n_y,)
+    grid = below[p] + half[p] * part
+    b = _barycentric_one((y_m - lay.mid[pm]) / lay.half[pm])
     bq = np.cumsum(b[:, None] * _Q, axis=0)[-1]
     s = np.cumsum(bq * w[pm])[-1]
     return grid, float(below[pm] + lay.half[pm] * s)
