@@ -3,8 +3,8 @@
 A sweep evaluates its points in chunks whose size and position depend on ``chunk_size``,
 the scheduler and the shards; the threads of BLAS depend on the machine and the scheduler
 (a dask worker runs with one BLAS thread).  None of that may change a single bit of a
-result: these tests compare bytes (``np.array_equal`` on the raw bits, NaN included), not
-values to a tolerance.
+result: these tests compare the raw bytes of the arrays (NaN included), not values to a
+tolerance.
 """
 
 import os
@@ -15,14 +15,14 @@ import textwrap
 import numpy as np
 import pytest
 
-from granflow_cli.model.ratio import solve_c
-from granflow_cli.model.velocity import u_normalized, u_profile
+from granflow_cli.model.ratio import log_ratio_of_c, ratio_of_c, solve_c
+from granflow_cli.model.velocity import u_normalized, u_profile, velocity_coefficients
 
 Y = np.linspace(0.0, 1.0, 201)
 #: Sub-batch sizes: one point, small odd batches, and chunk_size = 1234 of issue 11.
 SIZES = (1, 2, 7, 64, 1234)
 
-#: Hard cases mixed into the batch: very negative ratios (C ~ 800, 2**10 panels), the steep
+#: Hard cases mixed into the batch: very negative ratios (C ~ 800, panel level 10), the steep
 #: crossing (eta 12, y_m 0.85), two roots (eta 9, y_m 0.9, ratio 0.3; eta L above pi),
 #: eta L near pi, a small y_m, y_m on the grid, no root, and invalid points.
 HARD = [(3.0, 0.9, -1e300), (3.0, 0.9, -1e12), (12.0, 0.85, -1.0), (9.0, 0.9, 0.3),
@@ -160,6 +160,24 @@ def test_u_profile_does_not_depend_on_the_order_of_levels():
         assert _same_bits(u_profile(Y, C[perm], eta[perm], y_m[perm]), whole[perm])
     for i in range(C.size):
         assert _same_bits(u_profile(Y, C[i:i + 1], eta[i:i + 1], y_m[i:i + 1])[0], whole[i])
+
+
+def test_the_other_model_functions_do_not_depend_on_the_batch(points):
+    eta, y_m, ratio, sol = points
+    C = np.where(np.isfinite(sol.C), sol.C, 1.0)
+    whole = {"R": ratio_of_c(C, eta, y_m), "lnR": log_ratio_of_c(C, eta, y_m),
+             "coef": velocity_coefficients(C, eta, y_m, ratio=ratio),
+             "coef_c": velocity_coefficients(C, eta, y_m)}
+    for i in range(0, eta.size, 13):
+        s = slice(i, i + 1)
+        assert _same_bits(ratio_of_c(C[s], eta[s], y_m[s]), whole["R"][s])
+        for got, ref in zip(log_ratio_of_c(C[s], eta[s], y_m[s]), whole["lnR"]):
+            assert _same_bits(got, ref[s])
+        for got, ref in zip(velocity_coefficients(C[s], eta[s], y_m[s], ratio=ratio[s]),
+                            whole["coef"]):
+            assert _same_bits(got, ref[s])
+        for got, ref in zip(velocity_coefficients(C[s], eta[s], y_m[s]), whole["coef_c"]):
+            assert _same_bits(got, ref[s])
 
 
 _CHILD = textwrap.dedent("""
