@@ -35,8 +35,9 @@ from . import tasks
 from .executors import SynchronousExecutor, check_scheduler, executor_for, runs_in_process
 from .interrupts import Interrupts, SweepInterrupted, _Deferring
 from .kinds import BY_KEY
-from .kinds.base import fill_arrays
 from .memory import release_freed_memory
+from .results import (SmallKindsBuffer, entry_result, save_entry, share, write_errors,
+                      write_initial, write_result)
 from .plan import make_plan, unit_key
 from .provenance import global_attrs, run_attrs
 from .stats import SweepStats
@@ -152,7 +153,7 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
             finally:
                 bar.close()
             writer.flush()
-            _write_errors(writer, stats)
+            write_errors(writer, stats)
             stats.wall_time = time.perf_counter() - started
             writer.set_attrs(run_attrs(stats))
             interrupts.check()
@@ -208,82 +209,6 @@ def _progress(enabled, total):
                 desc="granflow", leave=False, dynamic_ncols=True)
 
 
-class SmallKindsBuffer:
-    """The writer, with the variables of small kinds (per theta, per (theta, l*)) held in
-    memory until :meth:`flush` writes each whole; everything else goes through."""
-
-    def __init__(self, writer, plan):
-        from granflow_cli import glossary
-
-        from .kinds.base import numpy_dtype
-
-        self._writer = writer
-        self.arrays = {}
-        for kind in plan.kinds:
-            if not kind.small:
-                continue
-            for name in kind.wanted(plan.config):
-                spec = plan.schema.variable(name)
-                row = glossary.entry(name)
-                self.arrays[name] = np.full(plan.schema.shape(spec), row.fill,
-                                            dtype=numpy_dtype(row.dtype))
-
-    def __getattr__(self, name):
-        return getattr(self._writer, name)
-
-    def write(self, name, data, index=Ellipsis):
-        if name in self.arrays:
-            self.arrays[name][index] = data
-        else:
-            self._writer.write(name, data, index=index)
-
-    def write_range(self, name, start, stop, data):
-        if name not in self.arrays:
-            return self._writer.write_range(name, start, stop, data)
-        target = self.arrays[name]
-        n_trailing = target.ndim - len([d for d in self._writer.schema.variable(name).dims
-                                        if d != "y"])
-        flat = target.reshape((-1,) + target.shape[target.ndim - n_trailing:])
-        flat[start:stop] = np.asarray(data).reshape((stop - start,) + flat.shape[1:])
-
-    def flush(self):
-        for name, values in self.arrays.items():
-            self._writer.write(name, values)
-        self.arrays = {}
-
-
-def write_initial(writer, plan):
-    """Everything known before any task: closed formulas, the flags of unsolved entries.
-
-    Small kinds write their :meth:`~.kinds.base.Kind.initial` values over the whole
-    index; a range kind (the points) writes not_computed for the ranges of other shards,
-    range by range (bounded memory).
-    """
-    config = plan.config
-    for kind in plan.kinds:
-        for name, value in (kind.initial(plan) or {}).items():
-            writer.write(name, value)
-        if kind.small or kind.key not in plan.ranges:
-            continue
-        owned = set(plan.own[kind.key])
-        wanted = [n for n in kind.wanted(config) if not _nan_filled(n)]
-        for index, (start, stop) in enumerate(plan.ranges[kind.key]):
-            if index in owned:
-                continue
-            values = fill_arrays(wanted, stop - start, len(plan.y), kind.trailing)
-            if kind.status in values:
-                values[kind.status][...] = Status.NOT_COMPUTED
-            for name, value in values.items():
-                writer.write_range(name, start, stop, value)
-
-
-def _nan_filled(name):
-    from granflow_cli import glossary
-
-    row = glossary.entry(name)
-    return row.dtype == "f8" and np.isnan(row.fill)
-
-
 def _streamed_profiles(plan):
     """Profiles of range kinds whose storage chunks the tasks compress themselves (n_y
     values per entry: nearly all of the bytes); everything else stays with the writer."""
@@ -334,7 +259,7 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
             key = unit_key(kind, inputs)
             if kind is host:
                 host_key = key
-            entry = _from_entry(kind, cache.load(kind.key, key))
+            entry = entry_result(kind, cache.load(kind.key, key))
             if entry is None:
                 members.append((kind.key, inputs, key))
             else:
@@ -344,7 +269,7 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
         if not members:
             for kind, result in cached:
                 write_result(writer, plan, kind, start, stop, result)
-                _share(plan, kind, start, stop, result, upstream)
+                share(plan, kind, start, stop, result, upstream)
             stats.tasks_from_cache += 1
             bar.update(1)
             continue
@@ -353,35 +278,11 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
                 write_result(writer, plan, kind, start, stop, result)
         if host_result is not None:
             write_result(writer, plan, host, start, stop, host_result)
-            _share(plan, host, start, stop, host_result, upstream)
+            share(plan, host, start, stop, host_result, upstream)
         task = Task(host.key, index, start, stop, tuple(members), -minus_cost)
         yield task, tasks.run_chain, {
             "members": [(k, getattr(tasks, BY_KEY[k].solve), i) for k, i, _ in members],
             "host": host_result}
-
-
-def _from_entry(kind, entry):
-    """A cached result, or None for a missing entry or one that lacks an output (written
-    by a version with fewer of them): then the task is computed again."""
-    if entry is None:
-        return None
-    arrays, texts = entry
-    chunks = {}
-    for name in [n[len(_BYTES):] for n in arrays if n.startswith(_BYTES)]:
-        data, offsets = arrays.pop(_BYTES + name), arrays.pop(_OFFSETS + name)
-        ends = np.cumsum(arrays.pop(_SIZES + name))
-        chunks[name] = [(tuple(int(i) for i in offset), data[end - size:end].tobytes())
-                        for offset, end, size in zip(offsets, ends, np.diff(ends, prepend=0))]
-    if any(name not in arrays and name not in texts and name not in chunks
-           for name in kind.outputs if name not in kind.derived):
-        return None
-    out = dict(arrays)
-    if chunks:
-        out["chunks"] = chunks
-    for name, text in texts.items():
-        out[name] = np.array(text.split("\x1e") if text else [""], dtype=object) \
-            if name.endswith("message") else text
-    return out
 
 
 def _handle(task, result, error, plan, cache, writer, stats, upstream):
@@ -402,7 +303,7 @@ def _handle(task, result, error, plan, cache, writer, stats, upstream):
             stats.errors.append((key, task.start, task.stop - 1,
                                  kind.theta_of(plan, task.start), one["error"]))
         else:
-            _save(cache, kind, cache_key, one)
+            save_entry(cache, kind, cache_key, one)
             if kind.small:
                 stats.compute_time_bvp += float(one.get("compute_time", 0.0))
                 stats.bvp_solves += key == "phi_bvp"
@@ -411,67 +312,8 @@ def _handle(task, result, error, plan, cache, writer, stats, upstream):
                 if key == "points":
                     stats.c_solves += int(np.count_nonzero(inputs["status"] == Status.VALID))
         write_result(writer, plan, kind, task.start, task.stop, one)
-        _share(plan, kind, task.start, task.stop, one, upstream)
+        share(plan, kind, task.start, task.stop, one, upstream)
     stats.tasks_computed += 1
     stats.write_time += time.perf_counter() - t0
 
 
-#: Names in a cache entry of a variable cached as the storage chunks its task encoded.
-_BYTES, _OFFSETS, _SIZES = "chunk_bytes__", "chunk_offsets__", "chunk_sizes__"
-
-
-def _save(cache, kind, key, result):
-    """Cache a kind's result: its arrays but the derived ones, and its messages.
-
-    A profile the task encoded as storage chunks is cached as those bytes, so a resume
-    copies them into the file as they are (never decoded and encoded again)."""
-    arrays, texts = {}, {}
-    encoded = result.get("chunks", {})
-    for name, chunks in encoded.items():
-        arrays[_BYTES + name] = np.frombuffer(b"".join(data for _, data in chunks), np.uint8)
-        arrays[_OFFSETS + name] = np.array([offset for offset, _ in chunks], dtype=np.int64)
-        arrays[_SIZES + name] = np.array([len(data) for _, data in chunks], dtype=np.int64)
-    for name, value in result.items():
-        if name in kind.derived or name in encoded or name in ("chunks", "error"):
-            continue
-        if isinstance(value, np.ndarray) and value.dtype == object:
-            texts[name] = "\x1e".join(str(v) for v in value.ravel())
-        elif isinstance(value, np.ndarray):
-            arrays[name] = value
-    cache.save(kind.key, key, arrays, texts=texts)
-
-
-def write_result(writer, plan, kind, start, stop, result):
-    """Write a kind's result over the flat range ``[start, stop)`` of its index."""
-    encoded = result.get("chunks", {})  # compressed by the task: written as they are
-    for name in kind.wanted(plan.config):
-        if name in encoded:
-            writer.write_chunks(name, encoded[name])
-        elif name in result:
-            writer.write_range(name, start, stop, result[name])
-        elif name in kind.derived:  # a cache entry holds the source only
-            writer.write_range(name, start, stop,
-                               tasks.derive(name, result[kind.derived[name]]))
-
-
-def _share(plan, kind, start, stop, result, upstream):
-    """Keep the outputs later kinds read (``Kind.shared``), over the kind's index."""
-    for name in kind.shared:
-        if name not in upstream:
-            upstream[name] = np.full(int(np.prod(plan.spaces[kind.key][1])), np.nan)
-        if name in result:
-            upstream[name][start:stop] = np.asarray(result[name], dtype=np.float64).ravel()
-
-
-def _write_errors(writer, stats):
-    """The table of failed tasks, if any: their kind, range or inclination, and the text."""
-    if not stats.errors:
-        return
-    kind, first, last, theta, message = zip(*stats.errors)
-    writer.add_table("task_error", {
-        "task_error_kind": ("str", np.asarray(kind, dtype=object)),
-        "task_error_first_point": ("i8", np.asarray(first, dtype=np.int64)),
-        "task_error_last_point": ("i8", np.asarray(last, dtype=np.int64)),
-        "task_error_theta": ("f8", np.asarray(theta, dtype=np.float64)),
-        "task_error_message": ("str", np.asarray(message, dtype=object)),
-    })

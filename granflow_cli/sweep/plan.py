@@ -22,13 +22,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from granflow_cli.io.cache import cache_key
-from granflow_cli.io.schema import (DEFAULT_COMPRESSION, DEFAULT_PROFILE_COMPRESSION,
-                                    FileSchema, VariableSpec, aligned_point_chunks, flag_attrs)
+from granflow_cli.io.schema import FileSchema, aligned_point_chunks
 from granflow_cli.model import closures
-from granflow_cli.model.status import FLAG_MEANINGS, FLAG_VALUES, Status
+from granflow_cli.model.status import Status
 from granflow_cli.wording import plural
 
 from . import kinds as registry
+from .layout import build_schema
 from .provenance import source_hash
 
 #: Automatic chunk size: a fixed amount of results per task [bytes], whatever the size of
@@ -377,116 +377,6 @@ def unit_key(kind, inputs):
         else:
             settings[name] = value
     return cache_key(kind.key, settings, arrays)
-
-
-# ---------------------------------------------------------------------------------------
-# The file layout
-# ---------------------------------------------------------------------------------------
-def build_schema(config, draft, enabled, layouts):
-    """The :class:`FileSchema` of the result: only the variables asked for.
-
-    Each kind's outputs have its index dims, then their trailing dims (``y``); per-point
-    variables get the storage chunks the plan aligned with the tasks.
-    """
-    from granflow_cli import glossary
-
-    dims, coords = {}, {}
-
-    def add_dim(name):
-        if name in dims:
-            return
-        dims[name] = draft.sizes[name]
-        if name == draft.first.name:
-            coords[name] = draft.first.values
-        elif name == "y":
-            coords[name] = draft.y
-        elif name == "l":
-            coords[name] = draft.l_values
-        else:
-            coords[name] = getattr(config, name).array()
-
-    add_dim(draft.first.name)
-    flags = flag_attrs(FLAG_VALUES, FLAG_MEANINGS)
-    by_name = {}
-    for k in enabled:
-        index_dims = draft.spaces[k.key][0]
-        for name in k.wanted(config):
-            trailing = k.trailing.get(name, ())
-            var_dims = index_dims + tuple(trailing)
-            row = glossary.entry(name)
-            chunks = None
-            storage = layouts.get(k.key)
-            if storage is not None:
-                chunks = tuple(storage) + tuple(draft.sizes[d] for d in trailing)
-            by_name[name] = VariableSpec(name, var_dims, row.dtype,
-                                         flags if row.is_flag else {}, chunks,
-                                         _compression(config, k, name))
-    variables = tuple(by_name[name] for name in config.output.variables if name in by_name)
-    variables = _with_auxiliary_coordinates(variables)
-    for spec in variables:
-        for d in spec.dims:
-            if d != "y":
-                add_dim(d)
-    if any("y" in spec.dims for spec in variables):  # no profile asked for: no y axis
-        add_dim("y")
-    attrs = {}
-    for k in enabled:
-        attrs.update(k.attrs(config))
-    return FileSchema(dims=dims, coords=coords, variables=variables, attrs=attrs)
-
-
-#: Variables over theta that are coordinates of everything over theta (CF ``coordinates``):
-#: xarray then carries them with ``ds.C``, and ``--sel`` can name them.
-AUXILIARY_COORDINATES = ("y_m", "eta")
-
-
-def _with_auxiliary_coordinates(variables):
-    """Each variable with the CF ``coordinates`` attribute naming the auxiliary coordinates
-    (:data:`AUXILIARY_COORDINATES`) written with it whose dims it has."""
-    from dataclasses import replace
-
-    auxiliary = [spec for spec in variables if spec.name in AUXILIARY_COORDINATES]
-    out = []
-    for spec in variables:
-        names = [a.name for a in auxiliary if a is not spec and set(a.dims) <= set(spec.dims)]
-        if names and spec.name not in AUXILIARY_COORDINATES:
-            spec = replace(spec, attrs={**spec.attrs, "coordinates": " ".join(names)})
-        out.append(spec)
-    return tuple(out)
-
-
-def _compression(config, kind, name):
-    """The filters of ``name``: ``[output] compression`` if it names them, else none for the
-    profiles of a range kind (the points' u: most bytes, most time) and shuffle + zlib 1
-    for the rest."""
-    given = config.output.compression
-    if name in given:
-        return given[name]
-    if "default" in given:
-        return given["default"]
-    if not kind.small and kind.trailing.get(name):
-        return DEFAULT_PROFILE_COMPRESSION
-    return DEFAULT_COMPRESSION
-
-
-def solver_attrs(config):
-    """Global attributes recording the solver settings (the config text is there too)."""
-    attrs = {}
-    for k in registry.KINDS:
-        if k.enabled(config):
-            attrs.update(k.attrs(config))
-    return attrs
-
-
-def storage_layout(draft, key, trailing_bytes, chunk_size=None):
-    """``(ranges, storage)`` of a range kind whose entries carry ``trailing_bytes`` each."""
-    dims, shape = draft.spaces[key]
-    n = math.prod(shape)
-    if not n:
-        return (), None
-    n_y = max(1, trailing_bytes // 8)
-    size, storage = point_layout(shape, n_y, trailing_bytes > 8, chunk_size)
-    return tuple((s, min(s + size, n)) for s in range(0, n, size)), storage
 
 
 def unit_inputs(plan, key, index, upstream=None):

@@ -1,0 +1,177 @@
+"""How results reach the cache and the file: one kind's range at a time, any kind alike.
+
+* :func:`write_initial` -- what no task computes (closed forms, flags of unsolved entries);
+* :class:`SmallKindsBuffer` -- small kinds' values gathered, written once;
+* :func:`write_result` -- a task's (or a cache entry's) result over its range;
+* :func:`save_entry` / :func:`entry_result` -- a result as a cache entry and back (encoded
+  profiles as their bytes);
+* :func:`share` -- the outputs later kinds read; :func:`write_errors` -- failed tasks.
+"""
+
+import numpy as np
+
+from granflow_cli.model.status import Status
+
+from . import tasks
+from .kinds.base import fill_arrays
+
+
+class SmallKindsBuffer:
+    """The writer, with the variables of small kinds (per theta, per (theta, l*)) held in
+    memory until :meth:`flush` writes each whole; everything else goes through."""
+
+    def __init__(self, writer, plan):
+        from granflow_cli import glossary
+
+        from .kinds.base import numpy_dtype
+
+        self._writer = writer
+        self.arrays = {}
+        for kind in plan.kinds:
+            if not kind.small:
+                continue
+            for name in kind.wanted(plan.config):
+                spec = plan.schema.variable(name)
+                row = glossary.entry(name)
+                self.arrays[name] = np.full(plan.schema.shape(spec), row.fill,
+                                            dtype=numpy_dtype(row.dtype))
+
+    def __getattr__(self, name):
+        return getattr(self._writer, name)
+
+    def write(self, name, data, index=Ellipsis):
+        if name in self.arrays:
+            self.arrays[name][index] = data
+        else:
+            self._writer.write(name, data, index=index)
+
+    def write_range(self, name, start, stop, data):
+        if name not in self.arrays:
+            return self._writer.write_range(name, start, stop, data)
+        target = self.arrays[name]
+        n_trailing = target.ndim - len([d for d in self._writer.schema.variable(name).dims
+                                        if d != "y"])
+        flat = target.reshape((-1,) + target.shape[target.ndim - n_trailing:])
+        flat[start:stop] = np.asarray(data).reshape((stop - start,) + flat.shape[1:])
+
+    def flush(self):
+        for name, values in self.arrays.items():
+            self._writer.write(name, values)
+        self.arrays = {}
+
+
+def write_initial(writer, plan):
+    """Everything known before any task: closed formulas, the flags of unsolved entries.
+
+    Small kinds write their :meth:`~.kinds.base.Kind.initial` values over the whole
+    index; a range kind (the points) writes not_computed for the ranges of other shards,
+    range by range (bounded memory).
+    """
+    config = plan.config
+    for kind in plan.kinds:
+        for name, value in (kind.initial(plan) or {}).items():
+            writer.write(name, value)
+        if kind.small or kind.key not in plan.ranges:
+            continue
+        owned = set(plan.own[kind.key])
+        wanted = [n for n in kind.wanted(config) if not _nan_filled(n)]
+        for index, (start, stop) in enumerate(plan.ranges[kind.key]):
+            if index in owned:
+                continue
+            values = fill_arrays(wanted, stop - start, len(plan.y), kind.trailing)
+            if kind.status in values:
+                values[kind.status][...] = Status.NOT_COMPUTED
+            for name, value in values.items():
+                writer.write_range(name, start, stop, value)
+
+
+def _nan_filled(name):
+    from granflow_cli import glossary
+
+    row = glossary.entry(name)
+    return row.dtype == "f8" and np.isnan(row.fill)
+
+
+def entry_result(kind, entry):
+    """A cached result, or None for a missing entry or one that lacks an output (written
+    by a version with fewer of them): then the task is computed again."""
+    if entry is None:
+        return None
+    arrays, texts = entry
+    chunks = {}
+    for name in [n[len(_BYTES):] for n in arrays if n.startswith(_BYTES)]:
+        data, offsets = arrays.pop(_BYTES + name), arrays.pop(_OFFSETS + name)
+        ends = np.cumsum(arrays.pop(_SIZES + name))
+        chunks[name] = [(tuple(int(i) for i in offset), data[end - size:end].tobytes())
+                        for offset, end, size in zip(offsets, ends, np.diff(ends, prepend=0))]
+    if any(name not in arrays and name not in texts and name not in chunks
+           for name in kind.outputs if name not in kind.derived):
+        return None
+    out = dict(arrays)
+    if chunks:
+        out["chunks"] = chunks
+    for name, text in texts.items():
+        out[name] = np.array(text.split("\x1e") if text else [""], dtype=object) \
+            if name.endswith("message") else text
+    return out
+
+
+#: Names in a cache entry of a variable cached as the storage chunks its task encoded.
+_BYTES, _OFFSETS, _SIZES = "chunk_bytes__", "chunk_offsets__", "chunk_sizes__"
+
+
+def save_entry(cache, kind, key, result):
+    """Cache a kind's result: its arrays but the derived ones, and its messages.
+
+    A profile the task encoded as storage chunks is cached as those bytes, so a resume
+    copies them into the file as they are (never decoded and encoded again)."""
+    arrays, texts = {}, {}
+    encoded = result.get("chunks", {})
+    for name, chunks in encoded.items():
+        arrays[_BYTES + name] = np.frombuffer(b"".join(data for _, data in chunks), np.uint8)
+        arrays[_OFFSETS + name] = np.array([offset for offset, _ in chunks], dtype=np.int64)
+        arrays[_SIZES + name] = np.array([len(data) for _, data in chunks], dtype=np.int64)
+    for name, value in result.items():
+        if name in kind.derived or name in encoded or name in ("chunks", "error"):
+            continue
+        if isinstance(value, np.ndarray) and value.dtype == object:
+            texts[name] = "\x1e".join(str(v) for v in value.ravel())
+        elif isinstance(value, np.ndarray):
+            arrays[name] = value
+    cache.save(kind.key, key, arrays, texts=texts)
+
+
+def write_result(writer, plan, kind, start, stop, result):
+    """Write a kind's result over the flat range ``[start, stop)`` of its index."""
+    encoded = result.get("chunks", {})  # compressed by the task: written as they are
+    for name in kind.wanted(plan.config):
+        if name in encoded:
+            writer.write_chunks(name, encoded[name])
+        elif name in result:
+            writer.write_range(name, start, stop, result[name])
+        elif name in kind.derived:  # a cache entry holds the source only
+            writer.write_range(name, start, stop,
+                               tasks.derive(name, result[kind.derived[name]]))
+
+
+def share(plan, kind, start, stop, result, upstream):
+    """Keep the outputs later kinds read (``Kind.shared``), over the kind's index."""
+    for name in kind.shared:
+        if name not in upstream:
+            upstream[name] = np.full(int(np.prod(plan.spaces[kind.key][1])), np.nan)
+        if name in result:
+            upstream[name][start:stop] = np.asarray(result[name], dtype=np.float64).ravel()
+
+
+def write_errors(writer, stats):
+    """The table of failed tasks, if any: their kind, range or inclination, and the text."""
+    if not stats.errors:
+        return
+    kind, first, last, theta, message = zip(*stats.errors)
+    writer.add_table("task_error", {
+        "task_error_kind": ("str", np.asarray(kind, dtype=object)),
+        "task_error_first_point": ("i8", np.asarray(first, dtype=np.int64)),
+        "task_error_last_point": ("i8", np.asarray(last, dtype=np.int64)),
+        "task_error_theta": ("f8", np.asarray(theta, dtype=np.float64)),
+        "task_error_message": ("str", np.asarray(message, dtype=object)),
+    })
