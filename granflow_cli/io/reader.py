@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from granflow_cli.glossary import RENAMED
 from granflow_cli.wording import plural
 
 from .errors import UserError
@@ -19,7 +20,8 @@ def _flag_variables(ds):
 
 
 def open_result(path):
-    """The result file at ``path`` as an :class:`xarray.Dataset` (lazy), by its own format."""
+    """The result file at ``path`` as an :class:`xarray.Dataset` (lazy), by its own format,
+    with today's names (``bvp_status`` of older files reads as ``phi_bvp_status``)."""
     import xarray as xr
 
     path = Path(path)
@@ -27,10 +29,13 @@ def open_result(path):
         raise UserError("FILE", str(path), "no such file")
     engine = "h5netcdf" if path.suffix.lower() in (".h5", ".hdf5") else "netcdf4"
     try:
-        return xr.open_dataset(path, engine=engine)
+        ds = xr.open_dataset(path, engine=engine)
     except Exception as error:
         raise UserError("FILE", str(path), f"cannot be read as NetCDF/HDF5: "
                         f"{type(error).__name__}: {error}") from None
+    # files written before the phi-solve diagnostics took the phi_bvp_ prefix
+    old = {name: new for name, new in RENAMED.items() if name in ds.variables}
+    return ds.rename(old) if old else ds
 
 
 def flag_counts(variable):

@@ -28,7 +28,7 @@ def figure_phi(ds, zoom_from=0.85):
     Panel (a): the asymptotic profile (7) per theta.  Panel (b): the numerical profile
     (``phi_bvp``, if the file has it) with its L2 relative difference from (7).  Panel (c):
     both near the free surface (``y >= zoom_from``), where they differ.  Inclinations
-    whose closure or numerical solve is flagged (``closure_status``/``bvp_status`` not
+    whose closure or numerical solve is flagged (``closure_status``/``phi_bvp_status`` not
     valid, e.g. 15 deg: no compressible solution with the fits) are left out and named in
     the title, never drawn.  More than 8 inclinations: a colour scale instead of legends.
 
@@ -61,11 +61,11 @@ def figure_phi(ds, zoom_from=0.85):
     l2 = None
     if has_bvp:
         phi_bvp = np.asarray(ds["phi_bvp"].transpose("theta", "y").values, float)
-        bvp_ok = usable_mask(ds, "bvp_status")
+        bvp_ok = usable_mask(ds, "phi_bvp_status")
         bvp_ok = np.ones(theta.size, bool) if bvp_ok is None else bvp_ok
         num_ok = bvp_ok & np.all(np.isfinite(phi_bvp), axis=1)
         for i in np.flatnonzero(asym_ok & ~num_ok):
-            why = status_words([ds["bvp_status"].values[i]]) if "bvp_status" in ds \
+            why = status_words([ds["phi_bvp_status"].values[i]]) if "phi_bvp_status" in ds \
                 else "no values"
             not_drawn.setdefault(f"numerical: {why.replace('_', ' ')}", []).append(i)
         if "phi_l2_error" in ds:
