@@ -259,9 +259,9 @@ def _panel_edges(k):
 
 _CACHE = {}
 
-#: Numbers per block of the contraction of :func:`_integrate` (about 256 kB per array, in
+#: Numbers per block of the contraction of :func:`_integrate` (about 512 kB per array, in
 #: the core's cache: each of the 17 passes then reads and writes cached numbers).
-_BLOCK = 32_768
+_BLOCK = 65_536
 
 
 def _matmul_ordered(A, B):
