@@ -235,3 +235,24 @@ def test_a_point_has_the_same_bits_alone_and_in_a_batch():
             np.testing.assert_array_equal(getattr(one, name), getattr(batch, name)[i])
         if float(one.C_at_ratio_full) == batch.C_at_ratio_full[i]:
             np.testing.assert_array_equal(one.u_l2_error, batch.u_l2_error[i])
+
+
+def test_layer_quadrature_converges_at_C_1e6(monkeypatch):
+    """eta L = pi - 1e-4 at y_m = 0.92 puts C at 1.6e6 (beyond u_profile's 2e5): halving
+    the layer panels and widening their span leaves u and u_l2_error unchanged to 1e-13.
+    (At C = 1.6e4 the layer quadrature agrees with 30-digit mpmath to 6e-15, measured; the
+    mpmath evaluation takes minutes there, so it is not repeated here.)"""
+    from granflow_cli.model import full_velocity as fv
+    eta = (np.pi - 1e-4) / 0.08
+    res = full_velocity_asymptotic(Y, eta, 0.92)
+    C, R = float(res.C_at_ratio_full), float(res.ratio_full)
+    assert 1e6 < C < 1e7 and np.isfinite(res.u_l2_error)
+    assert int(res.status) == Status.VALID_ILL_CONDITIONED    # C's digits, not u's
+    y = np.sort(np.concatenate((Y, np.logspace(-9, -5, 30), 0.92 - np.logspace(-8, -4, 30))))
+    a = u12_layers(y, C, eta, 0.92, R)
+    monkeypatch.setattr(fv, "_LAYER_STEP", 1.0)
+    monkeypatch.setattr(fv, "_LAYER_SPAN", 70.0)
+    b = u12_layers(y, C, eta, 0.92, R)
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * np.max(np.abs(b)))
+    finer = full_velocity_asymptotic(Y, eta, 0.92)
+    assert float(finer.u_l2_error) == pytest.approx(float(res.u_l2_error), rel=1e-13)
