@@ -6,7 +6,9 @@ returns a :class:`matplotlib.figure.Figure`:
 * :func:`figure_closures` -- figures 2-3: the fits (8a), (8b) and y_m(theta);
 * :func:`figure_phi` -- figures 4-5: asymptotic and numerical phi(y);
 * :func:`figure_c` -- figure 6: the ratio against C;
-* :func:`figure_u` -- figure 7: u/u(1) against y.
+* :func:`figure_u` -- figure 7: u/u(1) against y;
+* :func:`figure_u_full` -- the full model's u/u(1) (4b) against (12) at its ratio;
+* :func:`figure_regime` -- monotone against reversing flow over (theta, l*).
 
 :data:`FIGURES` is the one list of figure names: ``granflow plot --figure`` takes its
 keys and shows its descriptions in ``--help``, and ``granflow report`` draws from it.  A
@@ -33,6 +35,11 @@ FIGURE_TABLE = {
     "phi": ("phi", "figure_phi", "asymptotic and numerical phi(y) (fig. 4-5)"),
     "C": ("ratio", "figure_c", "the ratio against C (fig. 6)"),
     "u": ("velocity", "figure_u", "u/u(1) against y (fig. 7)"),
+    "u_full": ("u_full", "figure_u_full",
+               "the full model's u/u(1) against (12) at the ratio it implies, on each phi"),
+    "regime": ("regime", "figure_regime",
+               "monotone or reversing flow of the full model over (theta, l*), l*_min and "
+               "eta contours"),
 }
 
 
@@ -64,6 +71,7 @@ FIGURES = _Figures(FIGURE_TABLE)
 _LAZY = {
     "figure_closures": "closures", "fits": "closures", "no_solution_threshold": "closures",
     "figure_phi": "phi", "figure_c": "ratio", "figure_u": "velocity",
+    "figure_u_full": "u_full", "figure_regime": "regime",
     "FigureDataError": "data", "save_figure": "style",
     "select": "selection", "parse_selection": "selection",
 }

@@ -26,6 +26,17 @@ def require(ds, figure, dims=(), variables=(), hint=""):
                               f"{have}){more}")
 
 
+def require_any(ds, figure, variables, hint=""):
+    """Raise :class:`FigureDataError` unless ``ds`` has at least one of ``variables``."""
+    if any(v in ds.variables for v in variables):
+        return
+    have = ", ".join(f"{d}({ds.sizes[d]})" for d in ds.dims) or "none"
+    more = f"; {hint}" if hint else ""
+    missing = " and no ".join(f"variable {v!r}" for v in variables)
+    raise FigureDataError("--figure", figure,
+                          f"the file has no {missing} (its dimensions: {have}){more}")
+
+
 def require_profiles(ds, figure):
     """Raise :class:`FigureDataError` if ``ds`` has fewer than two heights ``y`` (a
     selection ``--sel y=0.5`` of a profile figure would draw nothing)."""

@@ -15,7 +15,8 @@ MAX_DIGITS = 10
 
 #: Mathtext symbol of each sweep axis.
 SYMBOLS = {"theta": r"$\theta$", "y_m": r"$y^*_m$", "eta": r"$\eta$",
-           "ratio": r"$\dot\gamma^*_b/\dot\gamma^{*\prime}_s$", "y": r"$y^*$"}
+           "ratio": r"$\dot\gamma^*_b/\dot\gamma^{*\prime}_s$", "y": r"$y^*$",
+           "l": r"$\ell^*$"}
 #: Unit appended to a value of the axis.
 UNITS = {"theta": r"$^\circ$"}
 
@@ -69,3 +70,31 @@ def name_value(dim, value, among=None):
 def symbol(dim):
     """Mathtext symbol of axis ``dim`` (the name itself for an unknown axis)."""
     return SYMBOLS.get(dim, dim)
+
+
+def visible_length(text):
+    """Roughly how many characters ``text`` shows (mathtext commands as one character)."""
+    import re
+
+    shown = re.sub(r"\\[A-Za-z]+", "x", text)
+    return len(shown.replace("$", "").replace("{", "").replace("}", "").replace("^", "")
+               .replace("_", ""))
+
+
+def wrap_parts(parts, width, separator="; "):
+    """Join ``parts`` with ``separator`` into lines of at most ``width`` visible characters.
+
+    Lines break only between parts, never inside one (a mathtext ``$...$`` split over two
+    lines would not render); a part longer than ``width`` gets a line of its own.
+    """
+    lines, line = [], ""
+    for part in parts:
+        candidate = f"{line}{separator}{part}" if line else part
+        if line and visible_length(candidate) > width:
+            lines.append(line + separator.rstrip())
+            line = part
+        else:
+            line = candidate
+    if line:
+        lines.append(line)
+    return "\n".join(lines)
