@@ -407,27 +407,30 @@ def _fast(coef, s0, rtol):
     return segments, zero, failure, stats, k2
 
 
-def _segments_states(segments):
-    """``states(s, log_scale) -> (w, dw/ds, U) e^{-log_scale}`` of the fast method, and
-    the natural log scale ``ln|w(base)|`` of a Riccati segment (0 without one)."""
-    used = [seg for seg in segments if seg.t_old]
-    ends = np.array([seg.t_end for seg in used[:-1]])
-    if len(segments) > 1 and segments[0].t_old:
-        ends[0] = min(ends[0], segments[1].t_old[0]) if segments[1].t_old else ends[0]
+class _FastStates:
+    """``states(s, log_scale) -> (w, dw/ds, U) e^{-log_scale}`` of the fast method (a class,
+    not a closure, so that a solution pickles); ``log_scale`` is ``ln|w(base)|`` of a
+    Riccati segment (0 without one)."""
 
-    def states(s, log_scale=0.0):
+    def __init__(self, segments):
+        self.used = [seg for seg in segments if seg.t_old]
+        ends = [seg.t_end for seg in self.used[:-1]]
+        if len(self.used) > 1:
+            ends[0] = min(ends[0], self.used[1].t_old[0])   # the first zero
+        self.ends = np.array(ends)
+        last = self.used[-1]
+        self.log_scale = (float(last.evaluate(np.array([0.0]))[0, 1])
+                          if last.kind == "riccati" else 0.0)
+
+    def __call__(self, s, log_scale=0.0):
         t = np.log(s)
         out = np.empty((s.size, 3))
-        which = np.searchsorted(ends, t, side="left")
-        for i, seg in enumerate(used):
+        which = np.searchsorted(self.ends, t, side="left")
+        for i, seg in enumerate(self.used):
             m = which == i
             if m.any():
                 out[m] = seg.wsU(t[m], log_scale)
         return out
-
-    last = used[-1]
-    log_scale = float(last.evaluate(np.array([0.0]))[0, 1]) if last.kind == "riccati" else 0.0
-    return states, log_scale
 
 
 class DenseVelocity:
@@ -631,22 +634,26 @@ def _reference(coef, s0, s_nodes):
     return [first, _ChebPanels(a2, b2, vals2, logs2)], (math.log(sz), zstate), stats, k2
 
 
-def _panel_states(panels, zero):
-    """``states(s, log_scale)`` of the reference method, and its natural log scale."""
-    first = panels[0]
-    second = panels[1] if len(panels) > 1 else None
-    sz = math.exp(zero[0]) if zero is not None else None
+class _PanelStates:
+    """``states(s, log_scale)`` of the reference method (picklable), with its natural log
+    scale ``ln|w(base)|`` on the w < 0 branch (0 without one)."""
 
-    def states(s, log_scale=0.0):
+    def __init__(self, panels, zero):
+        self.first = panels[0]
+        self.second = panels[1] if len(panels) > 1 else None
+        self.sz = math.exp(zero[0]) if zero is not None else None
+        self.log_scale = self.second.log_abs_w_end() if self.second is not None else 0.0
+
+    def __call__(self, s, log_scale=0.0):
         out = np.empty((s.size, 3))
-        one = np.ones(s.size, bool) if sz is None or second is None else s <= sz
+        one = (np.ones(s.size, bool) if self.sz is None or self.second is None
+               else s <= self.sz)
         if one.any():
-            out[one] = first.evaluate(s[one], log_scale)
+            out[one] = self.first.evaluate(s[one], log_scale)
         if (~one).any():
-            out[~one] = second.evaluate(s[~one], log_scale)
+            out[~one] = self.second.evaluate(s[~one], log_scale)
         return out
 
-    return states, (second.log_abs_w_end() if second is not None else 0.0)
 
 
 # --------------------------------------------------------------------------------------
@@ -814,13 +821,15 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
             step_s = np.exp(np.concatenate([seg.step_points() for seg in segments
                                             if seg.t_old]))
             mesh_s = np.concatenate((step_s, phi_s_nodes))
-            states, log_scale = _segments_states(segments)
+            states = _FastStates(segments)
+            log_scale = states.log_scale
     else:
         panels, zero, stats, k2 = _reference(coef, s0, phi_s_nodes)
         failure = None
         mesh_s = np.concatenate([np.concatenate((p.a, p.b[-1:])) for p in panels] +
                                 [phi_s_nodes])
-        states, log_scale = _panel_states(panels, zero)
+        states = _PanelStates(panels, zero)
+        log_scale = states.log_scale
     base.update(n_steps=stats["n_steps"], n_rejected=stats["n_rejected"], nfev=stats["nfev"],
                 n_panels=stats.get("n_panels", 0), k2_surface=k2)
     first_zero = np.nan if zero is None else 1.0 - math.exp(zero[0])

@@ -281,3 +281,14 @@ def test_reversal_beyond_float64_keeps_the_normalized_profile():
     assert fast.first_zero == pytest.approx(ref.first_zero, rel=1e-10)
     assert fast.dense.log_scale == pytest.approx(ref.dense.log_scale, rel=1e-10)
     np.testing.assert_allclose(fast.u_normalized, ref.u_normalized, rtol=0, atol=1e-10)
+
+
+def test_a_solution_pickles(phi_cache):
+    """Sweeps move results between processes: the solution and its dense profile pickle."""
+    import pickle
+    sol = phi_cache(21.0, 0.01)
+    for method in ("fast", "reference"):
+        res = solve_full_velocity(sol, 21.0, MU_S, y=Y_GRID, method=method)
+        back = pickle.loads(pickle.dumps(res))
+        np.testing.assert_array_equal(back.u_normalized, res.u_normalized)
+        np.testing.assert_array_equal(back.dense(Y_GRID), res.dense(Y_GRID))
