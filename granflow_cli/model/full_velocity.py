@@ -291,7 +291,8 @@ class FullVelocityAsymptotic:
         text = MESSAGES[st]
         x = float(self.x[index])
         if st == Status.FLOW_REVERSAL:
-            text += f": first zero of u' at y = {float(self.first_zero[index]):.6g} (eta L = {x:.6g})"
+            text += (f": first zero of u' at y = {float(self.first_zero[index]):.6g} "
+                     f"(eta L = {x:.6g})")
         elif st == Status.OUTER_NOT_MONOTONE:
             text += f" (eta L = {x:.6g}); C = {float(self.C_at_ratio_full[index]):.6g} kept"
         elif st == Status.NO_ROOT_AT_RATIO_FULL:
@@ -724,7 +725,8 @@ def compare_with_analytic(u_full_normalized_at, mesh, eta, y_m, ratio):
     pts = np.array([0])
     errs, resolved = _l2_groups(pts, np.array([eta]), np.array([y_m]), np.array([C]),
                                 np.array([ratio]), full_at, mesh)
-    n_nodes = _quadrature(y_m, C, eta, mesh)[0].size if resolved[0] else 0
+    n_nodes = (_quadrature(y_m, 2.0 ** int(_levels(C)), 2.0 ** int(_levels(eta)), mesh)[0].size
+               if resolved[0] else 0)
     if not resolved[0]:
         st = int(Status.NOT_RESOLVED)
         msg = (f"{MESSAGES[Status.NOT_RESOLVED]}: (12) at C = {C:.6g} (C* = "
