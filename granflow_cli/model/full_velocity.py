@@ -461,15 +461,20 @@ def _comparison_status(c_status, x):
     return st.astype(np.int8)
 
 
+#: The quadrature of a point is built for the power of LEVEL_BASE above its C and its eta:
+#: coarse buckets keep the batches of u_profile calls large (one call per bucket and y_m).
+LEVEL_BASE = 16.0
+
+
 def _levels(v):
-    """``ceil(log2(max(v, 1)))``: the power-of-two bucket of a C or an eta."""
-    return np.ceil(np.log2(np.maximum(v, 1.0))).astype(np.int64)
+    """``ceil(log_16(max(v, 1)))``: the bucket of a C or an eta."""
+    return np.ceil(np.log(np.maximum(v, 1.0)) / math.log(LEVEL_BASE)).astype(np.int64)
 
 
 def _l2_groups(pts, eta, y_m, C, ratio, full_at, mesh=()):
     """u_l2_error at the points ``pts``, in groups that share a quadrature.
 
-    A point's quadrature depends on its own y_m (where it splits), the power of two above
+    A point's quadrature depends on its own y_m (where it splits), the power of 16 above
     its C (the layer panels) and above its eta (the outer panels), never on the other
     points of the batch: a point has the same result alone and in any batch.
     ``full_at(yq, idx)`` returns the full model's u/u(1) at the nodes yq for the points
@@ -490,7 +495,7 @@ def _l2_groups(pts, eta, y_m, C, ratio, full_at, mesh=()):
     for j, (ym, c_level, e_level) in enumerate(uniq):
         sel = good_sel[inverse == j]
         idx = pts[sel]
-        yq, wq = _quadrature(float(ym), 2.0 ** c_level, 2.0 ** e_level, mesh)
+        yq, wq = _quadrature(float(ym), LEVEL_BASE ** c_level, LEVEL_BASE ** e_level, mesh)
         y_all = np.append(yq, 1.0)
         u12 = _u12(y_all, C[idx], eta[idx], float(ym), ratio[idx])
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -725,8 +730,8 @@ def compare_with_analytic(u_full_normalized_at, mesh, eta, y_m, ratio):
     pts = np.array([0])
     errs, resolved = _l2_groups(pts, np.array([eta]), np.array([y_m]), np.array([C]),
                                 np.array([ratio]), full_at, mesh)
-    n_nodes = (_quadrature(y_m, 2.0 ** int(_levels(C)), 2.0 ** int(_levels(eta)), mesh)[0].size
-               if resolved[0] else 0)
+    n_nodes = (_quadrature(y_m, LEVEL_BASE ** int(_levels(C)), LEVEL_BASE ** int(_levels(eta)),
+                           mesh)[0].size if resolved[0] else 0)
     if not resolved[0]:
         st = int(Status.NOT_RESOLVED)
         msg = (f"{MESSAGES[Status.NOT_RESOLVED]}: (12) at C = {C:.6g} (C* = "
