@@ -83,25 +83,23 @@ def points():
 
 def test_solve_c_does_not_depend_on_the_batch(points):
     # The scan is shared between the points of a batch with the same (eta, y_m): in
-    # batches of one nothing is shared, and the bits must not change.
+    # batches of one nothing is shared, and the bits must not change.  (Batches of one
+    # and two on every 3rd point: the array path's overhead per call is large.)
     eta, y_m, ratio, whole = points
     n = eta.size
     rng = np.random.default_rng(3)
     for size, order in [(s, None) for s in SIZES] + [(n, rng.permutation(n)),
                                                      (97, rng.permutation(n))]:
-        sols = {}
-
-        def solve(i):
+        if order is None:
+            order = np.arange(n) if size > 2 else np.arange(0, n, 3)
+        got = {field: np.empty_like(getattr(whole, field)) for field in FIELDS}
+        for lo in range(0, order.size, size):
+            i = order[lo:lo + size]
             sol = solve_c(eta[i], y_m[i], ratio[i])
-            sols.setdefault("parts", []).append((i, sol))
-            return sol.C
-
-        _in_batches(solve, n, size, order)
+            for field in FIELDS:
+                got[field][i] = getattr(sol, field)
         for field in FIELDS:
-            got = np.empty_like(getattr(whole, field))
-            for i, sol in sols["parts"]:
-                got[i] = getattr(sol, field)
-            assert _same_bits(got, getattr(whole, field)), (size, field)
+            assert _same_bits(got[field][order], getattr(whole, field)[order]), (size, field)
 
 
 def test_solve_c_of_one_point_is_the_array_result(points):
