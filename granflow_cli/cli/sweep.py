@@ -121,15 +121,6 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
     ctx.exit(128 + int(signum))  # 130 after Ctrl-C, 143 after SIGTERM
 
 
-def _cmdline(process):
-    import psutil
-
-    try:
-        return process.cmdline()
-    except psutil.Error:
-        return []
-
-
 def _exit_now_if_solves_run(status):
     """Exit at once when workers of this run are still inside a solve after a signal.
 
@@ -142,31 +133,14 @@ def _exit_now_if_solves_run(status):
     dask's worker threads."""
     import threading
 
-    import psutil
+    from granflow_cli.sweep.executors import kill_local_workers
 
-    everyone = psutil.Process().children(recursive=True)
-    # multiprocessing's resource tracker last: killed first, it is relaunched (and warns),
-    # left alone it warns of the workers' semaphores
-    trackers = [c for c in everyone if "resource_tracker" in " ".join(_cmdline(c))]
-    children = [c for c in everyone if c not in trackers]
     threads = any(t.is_alive() and "Dask-Default-Threads" in t.name
                   for t in threading.enumerate())
-    if not (children or threads):
-        return
-    for child in children:
-        try:
-            child.kill()
-        except psutil.NoSuchProcess:
-            pass
-    psutil.wait_procs(children, timeout=1.0)
-    for tracker in trackers:
-        try:
-            tracker.kill()
-        except psutil.NoSuchProcess:
-            pass
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(status)
+    if kill_local_workers(trackers_too=True) or threads:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
 
 
 def _prepared(config, options, shard):

@@ -227,6 +227,21 @@ def _merge_into(writer, parts, schema, point_dims=None):
                     if mask.any():
                         merged[mask] = np.asarray(part[spec.name].isel(index).values)[mask]
                 writer.write(spec.name, merged, index=slices)
+    for spec in schema.variables:  # a flag's messages: each entry's from its shard
+        if "messages" in first[spec.name].attrs:
+            writer.set_variable_attrs(spec.name, {"messages": _merged_messages(parts, spec.name)})
+
+
+def _merged_messages(parts, flag):
+    """The ``messages`` attribute of ``flag``: line i from the shard that computed entry i."""
+    not_computed = _not_computed_value(parts[0][flag])
+    lines = [str(p[flag].attrs["messages"]).split("\n") for p in parts]
+    values = [np.asarray(p[flag].values).ravel() for p in parts]
+    out = list(lines[0])
+    for part_lines, part_values in zip(lines[1:], values[1:]):
+        for i in np.flatnonzero(part_values != not_computed):
+            out[i] = part_lines[i]
+    return "\n".join(out)
 
 
 def _block_points(chunks, n_point_dims):

@@ -114,3 +114,13 @@ def format_summary(summary):
         lines.append(f"task errors ({len(summary['errors'])}):")
         lines.extend(f"  {message}" for message in summary["errors"])
     return "\n".join(lines)
+
+
+def messages(ds, flag):
+    """The per-entry messages of the flag variable ``flag`` (its ``messages`` attribute, one
+    line per entry in C order) as a string array of its shape; None without them."""
+    text = ds[flag].attrs.get("messages")
+    if text is None:
+        return None
+    lines = [line.split(": ", 1)[1] if ": " in line else line for line in str(text).split("\n")]
+    return np.array(lines, dtype=object).reshape(ds[flag].shape)

@@ -295,6 +295,14 @@ class ResultWriter:
                     var.setncattr(key, value)
                 var[:] = np.asarray(values, dtype=object if dtype == "str" else DTYPES[dtype])
 
+    def set_variable_attrs(self, name, attrs):
+        """Set attributes of the variable ``name`` (None values are skipped)."""
+        for sink in self.sinks:
+            var = sink.netcdf().variables[name]
+            for key, value in attrs.items():
+                if value is not None:
+                    var.setncattr(key, value)
+
     def set_attrs(self, attrs, sinks=None):
         """Set global attributes (None values are skipped)."""
         for sink in sinks or self.sinks:

@@ -98,6 +98,10 @@ class DaskExecutor:
         timeout = STOP_TIMEOUT if interrupted else 5
         if interrupted:  # tasks cancelled mid-run log tracebacks: the CLI says it in one line
             logging.getLogger("distributed").setLevel(logging.CRITICAL)
+            if self.cluster is not None:
+                # before the scheduler goes: workers left without one log tracebacks to the
+                # terminal (they share its stderr)
+                kill_local_workers()
         try:
             if interrupted:
                 self.client.cancel(list(self.client.futures.values()), force=True)
@@ -112,6 +116,42 @@ class DaskExecutor:
                 except Exception:
                     if not interrupted:
                         raise
+
+
+def _cmdline(process):
+    import psutil
+
+    try:
+        return process.cmdline()
+    except psutil.Error:
+        return []
+
+
+def kill_local_workers(trackers_too=False):
+    """Kill the worker processes this process started (a local cluster's nannies and
+    workers); returns whether there were any.  multiprocessing's resource tracker is left
+    (killed first, it is relaunched and warns) unless ``trackers_too``, and then killed
+    last (left alone at an abrupt exit, it warns of the workers' semaphores)."""
+    import psutil
+
+    everyone = psutil.Process().children(recursive=True)
+    trackers = [c for c in everyone if "resource_tracker" in " ".join(_cmdline(c))]
+    workers = [c for c in everyone if c not in trackers]
+    _kill(workers)
+    psutil.wait_procs(workers, timeout=1.0)
+    if trackers_too:
+        _kill(trackers)
+    return bool(workers)
+
+
+def _kill(processes):
+    import psutil
+
+    for process in processes:
+        try:
+            process.kill()
+        except psutil.NoSuchProcess:
+            pass
 
 
 def default_workers():

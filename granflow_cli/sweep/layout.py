@@ -39,9 +39,11 @@ def build_schema(config, draft, enabled, layouts):
     for k in enabled:
         index_dims = draft.spaces[k.key][0]
         for name in k.wanted(config):
+            row = glossary.entry(name)
+            if row.dtype == "str":  # a flag variable's messages attribute (results.py)
+                continue
             trailing = k.trailing.get(name, ())
             var_dims = index_dims + tuple(trailing)
-            row = glossary.entry(name)
             chunks = None
             storage = layouts.get(k.key)
             if storage is not None:

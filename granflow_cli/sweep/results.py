@@ -18,7 +18,14 @@ from .kinds.base import fill_arrays
 
 class SmallKindsBuffer:
     """The writer, with the variables of small kinds (per theta, per (theta, l*)) held in
-    memory until :meth:`flush` writes each whole; everything else goes through."""
+    memory until :meth:`flush` writes each whole; everything else goes through.
+
+    A small kind's text outputs (the solvers' messages) are not variables of the file:
+    cdo skips string variables ("Unsupported data type") and CF checkers flag them.  They
+    become the ``messages`` attribute of the kind's flag variable, one line per entry in
+    C order of its index, each ``theta = 22, l = 0.01: <message>``
+    (:func:`granflow_cli.io.reader.messages` reads them back as an array).
+    """
 
     def __init__(self, writer, plan):
         from granflow_cli import glossary
@@ -26,15 +33,22 @@ class SmallKindsBuffer:
         from .kinds.base import numpy_dtype
 
         self._writer = writer
+        self._plan = plan
         self.arrays = {}
+        self.index_dims = {}
+        self.texts = {}   #: text output -> the flag variable it annotates
         for kind in plan.kinds:
             if not kind.small:
                 continue
+            dims, shape = plan.spaces[kind.key]
             for name in kind.wanted(plan.config):
-                spec = plan.schema.variable(name)
                 row = glossary.entry(name)
-                self.arrays[name] = np.full(plan.schema.shape(spec), row.fill,
+                trailing = tuple(plan.schema.dims[d] for d in kind.trailing.get(name, ()))
+                self.arrays[name] = np.full(shape + trailing, row.fill,
                                             dtype=numpy_dtype(row.dtype))
+                self.index_dims[name] = dims
+                if row.dtype == "str":
+                    self.texts[name] = kind.status
 
     def __getattr__(self, name):
         return getattr(self._writer, name)
@@ -49,15 +63,28 @@ class SmallKindsBuffer:
         if name not in self.arrays:
             return self._writer.write_range(name, start, stop, data)
         target = self.arrays[name]
-        n_trailing = target.ndim - len([d for d in self._writer.schema.variable(name).dims
-                                        if d != "y"])
-        flat = target.reshape((-1,) + target.shape[target.ndim - n_trailing:])
+        n_index = len(self.index_dims[name])
+        flat = target.reshape((-1,) + target.shape[n_index:])
         flat[start:stop] = np.asarray(data).reshape((stop - start,) + flat.shape[1:])
 
     def flush(self):
         for name, values in self.arrays.items():
-            self._writer.write(name, values)
+            if name in self.texts:
+                self._writer.set_variable_attrs(self.texts[name], {
+                    "messages": message_lines(self._plan, self.index_dims[name], values)})
+            else:
+                self._writer.write(name, values)
         self.arrays = {}
+
+
+def message_lines(plan, dims, values):
+    """The ``messages`` attribute: ``"theta = 22, l = 0.01: <text>"``, one line per entry."""
+    coords = [plan.schema.coords[d] for d in dims]
+    lines = []
+    for index in np.ndindex(values.shape):
+        where = ", ".join(f"{d} = {float(c[i]):.10g}" for d, c, i in zip(dims, coords, index))
+        lines.append(f"{where}: {' '.join(str(values[index]).split())}")
+    return "\n".join(lines)
 
 
 def write_initial(writer, plan):

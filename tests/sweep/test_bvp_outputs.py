@@ -108,7 +108,12 @@ def test_fixed_alpha_above_and_below_the_threshold_equals_solve_phi(tmp_path):
     for name in NEW + ("phi_l2_error", "phi_bvp_mass_error"):
         assert np.isnan(float(at[name])), name
     assert np.isnan(at.phi_bvp.values).all()
-    assert "threshold" in str(at.phi_bvp_message.values)
+    # the solver's message is in the messages attribute of the flag (cdo skips strings)
+    assert "phi_bvp_message" not in ds
+    from granflow_cli.io.reader import messages
+
+    text = messages(ds, "phi_bvp_status")
+    assert "threshold" in str(text[list(ds.theta.values).index(float(at.theta))])
 
 
 def test_a_resume_writes_the_same_values_and_an_older_cache_entry_is_solved_again(tmp_path):

@@ -66,7 +66,8 @@ def test_numerical_phi_equals_solve_phi_and_theta_15_is_flagged(tmp_path):
         assert ds.phi_bvp_status.values.tolist() == [Status.NO_COMPRESSIBLE_SOLUTION, Status.VALID]
         assert np.isnan(ds.phi_bvp.sel(theta=15.0).values).all()
         assert int(ds.phi_bvp_n_nodes.sel(theta=15.0)) == 0
-        assert "phi_bar >= phi_max" in str(ds.phi_bvp_message.values[0])
+        lines = ds.phi_bvp_status.attrs["messages"].split("\n")
+        assert lines[0].startswith("theta = 15: ") and "phi_bar >= phi_max" in lines[0]
 
 
 def test_a_raising_task_becomes_task_error_points(tmp_path, monkeypatch):
