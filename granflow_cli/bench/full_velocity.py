@@ -21,9 +21,10 @@ eta in 3-9 x y_m in 0.85-0.95 (40 x 25 = 1000 points; quick 20 x 10) on a 201-po
 * ``mpmath dps=30``: the largest relative error of ratio_full and u_full (u/u(1) on every
   10th y) against ``reference_full`` on a sample of the grid's points.
 
-Time is ``time.perf_counter``: the median over repeats (numerical phi), the minimum over
-repeats (the vectorised (7) rows, per point); other processes on the machine make it
-noisy, so compare ratios from one run.
+Time is ``time.perf_counter`` (wall) and ``time.thread_time`` (the CPU time of this
+thread, which other processes on a shared machine inflate much less): the median over
+repeats (numerical phi), the minimum over interleaved repeats (the vectorised (7) rows,
+per point).  Compare ratios from one run.
 
 Run: ``python -m granflow_cli.bench.full_velocity [--quick]``.
 """
@@ -51,12 +52,14 @@ Y = np.linspace(0.0, 1.0, 201)
 
 
 def _median_time(fn, repeats):
-    times, out = [], None
+    """(result, median wall time [s], median CPU time of this thread [s])."""
+    times, cpu, out = [], [], None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         out = fn()
+        cpu.append(time.thread_time() - c0)
         times.append(time.perf_counter() - t0)
-    return out, float(np.median(times))
+    return out, float(np.median(times)), float(np.median(cpu))
 
 
 def _rel(a, b):
@@ -84,32 +87,32 @@ def bvp_rows(thetas, l_stars, repeats):
     for theta in thetas:
         pm, pb = float(phi_max(theta)), float(phi_bar(theta))
         for l_star in l_stars:
-            sol, t_phi = _median_time(lambda: solve_phi(pm, pb, l_star, y=Y, tol=PHI_TOL),
-                                      repeats)
+            sol, t_phi, c_phi = _median_time(
+                lambda: solve_phi(pm, pb, l_star, y=Y, tol=PHI_TOL), repeats)
             common = dict(theta=theta, l_star=l_star, mu_s=MU_S)
             rows.append(dict(common, method="phi solve", tol=PHI_TOL, status=sol.status,
-                             time_ms=1e3 * t_phi, message=sol.message))
+                             time_ms=1e3 * t_phi, cpu_ms=1e3 * c_phi, message=sol.message))
             if sol.status != Status.VALID:
                 continue
-            ref, t_ref = _median_time(lambda: solve_full_velocity(
+            ref, t_ref, c_ref = _median_time(lambda: solve_full_velocity(
                 sol, theta, MU_S, y=Y, method="reference"), max(1, repeats // 2))
             rows.append(dict(common, method="reference", tol=np.nan, status=ref.status,
-                             time_ms=1e3 * t_ref, monotone=ref.monotone, ratio=ref.ratio,
+                             time_ms=1e3 * t_ref, cpu_ms=1e3 * c_ref, monotone=ref.monotone, ratio=ref.ratio,
                              first_zero=ref.first_zero, u_surface=ref.u_surface,
                              n_panels=ref.n_panels, max_rel_error=0.0, message=ref.message))
             for rtol in RTOLS:
-                res, t = _median_time(lambda: solve_full_velocity(
+                res, t, c = _median_time(lambda: solve_full_velocity(
                     sol, theta, MU_S, y=Y, method="fast", rtol=rtol), repeats)
                 rows.append(dict(common, method="fast", tol=rtol, status=res.status,
-                                 time_ms=1e3 * t, monotone=res.monotone, ratio=res.ratio,
+                                 time_ms=1e3 * t, cpu_ms=1e3 * c, monotone=res.monotone, ratio=res.ratio,
                                  first_zero=res.first_zero, u_surface=res.u_surface,
                                  n_steps=res.n_steps, n_rejected=res.n_rejected,
                                  **_errors(res, ref), message=res.message))
             fast = solve_full_velocity(sol, theta, MU_S, y=Y)
-            cmp, t_cmp = _median_time(lambda: compare_bvp(fast, theta, MU_S, sol, pb),
-                                      max(1, repeats // 2))
+            cmp, t_cmp, c_cmp = _median_time(lambda: compare_bvp(fast, theta, MU_S, sol, pb),
+                                             max(1, repeats // 2))
             rows.append(dict(common, method="compare (12)", tol=np.nan, status=cmp.status,
-                             time_ms=1e3 * t_cmp, eta_bvp=cmp.eta, x=cmp.x, C=cmp.C,
+                             time_ms=1e3 * t_cmp, cpu_ms=1e3 * c_cmp, eta_bvp=cmp.eta, x=cmp.x, C=cmp.C,
                              u_l2_error=cmp.u_l2_error, n_nodes=cmp.n_nodes,
                              message=cmp.message))
     return rows
@@ -119,24 +122,27 @@ def asymptotic_rows(n_eta, n_ym, repeats, n_mp):
     """Rows of the phi (7) part: the full model against C + u of (12), and mpmath."""
     eta, y_m = np.meshgrid(np.linspace(3.0, 9.0, n_eta), np.linspace(0.85, 0.95, n_ym))
     n = eta.size
-    best, res = np.inf, None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+    best, cbest, res = np.inf, np.inf, None
+    best12, cbest12 = np.inf, np.inf
+    ratio = None
+    for _ in range(repeats):          # interleaved, so that both see the same load
+        t0, c0 = time.perf_counter(), time.thread_time()
         res = full_velocity_asymptotic(Y, eta, y_m)
+        cbest = min(cbest, time.thread_time() - c0)
         best = min(best, time.perf_counter() - t0)
-    ratio = np.where(np.isfinite(res.ratio_full), res.ratio_full, -1.0)
-    best12 = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+        ratio = np.where(np.isfinite(res.ratio_full), res.ratio_full, -1.0)
+        t0, c0 = time.perf_counter(), time.thread_time()
         cs = solve_c(eta, y_m, ratio)
         u_profile(Y, cs.C, eta, y_m, ratio=ratio)
+        cbest12 = min(cbest12, time.thread_time() - c0)
         best12 = min(best12, time.perf_counter() - t0)
     counts = {Status(int(s)).name.lower(): int(np.sum(res.status == s))
               for s in np.unique(res.status)}
     rows = [dict(method="full (7): ratio_full + u_full + u_l2_error", points=n,
-                 time_us=1e6 * best / n, statuses=counts),
+                 time_us=1e6 * best / n, cpu_us=1e6 * cbest / n, statuses=counts),
             dict(method="(12): C + u", points=n, time_us=1e6 * best12 / n,
-                 cost_ratio=best / best12)]
+                 cpu_us=1e6 * cbest12 / n, cost_ratio=best / best12,
+                 cpu_cost_ratio=cbest / cbest12)]
     # mpmath agreement on a sample of the grid (monotone points)
     idx = np.linspace(0, n - 1, n_mp).astype(int)
     err_r, err_u = 0.0, 0.0
@@ -176,6 +182,7 @@ def _fmt(v, spec):
 def format_table(rows):
     bvp = [r for r in rows if "theta" in r]
     head = (f"{'theta':>5} {'l*':>6} {'method':<13} {'tol':>7} {'status':>6} {'time/ms':>8} "
+            f"{'cpu/ms':>7} "
             f"{'ratio':>13} {'first zero':>10} {'err R':>8} {'err u(1)':>8} "
             f"{'err zero':>8} {'steps':>6}")
     lines = ["Full velocity on a numerical phi (mu_s = 0.38, phi tol 1e-6):", head,
@@ -183,13 +190,14 @@ def format_table(rows):
     for r in bvp:
         if r["method"] == "compare (12)":
             lines.append(f"{r['theta']:5.1f} {r['l_star']:6g} {r['method']:<13} {'':>7} "
-                         f"{r['status']:6d} {r['time_ms']:8.1f}   eta_bvp "
+                         f"{r['status']:6d} {r['time_ms']:8.1f} {r['cpu_ms']:7.1f}   eta_bvp "
                          f"{_fmt(r['eta_bvp'], '.4g')}, eta L {_fmt(r['x'], '.4g')}, C "
                          f"{_fmt(r['C'], '.4g')}, u_l2_error {_fmt(r['u_l2_error'], '.4g')}")
             continue
         lines.append(
             f"{r['theta']:5.1f} {r['l_star']:6g} {r['method']:<13} {_fmt(r['tol'], '7.0e')} "
-            f"{r['status']:6d} {r['time_ms']:8.1f} {_fmt(r.get('ratio'), '13.9g')} "
+            f"{r['status']:6d} {r['time_ms']:8.1f} {r['cpu_ms']:7.1f} "
+            f"{_fmt(r.get('ratio'), '13.9g')} "
             f"{_fmt(r.get('first_zero'), '10.6g')} {_fmt(r.get('rel_error_ratio'), '8.1e')} "
             f"{_fmt(r.get('rel_error_u_surface'), '8.1e')} "
             f"{_fmt(r.get('rel_error_first_zero'), '8.1e')} {_fmt(r.get('n_steps'), '6d')}")
@@ -199,14 +207,16 @@ def format_table(rows):
             continue
         extra = ""
         if "cost_ratio" in r:
-            extra = f"  cost ratio full / (12) = {r['cost_ratio']:.2f}"
+            extra = (f"  cost ratio full / (12) = {r['cost_ratio']:.2f} (CPU time: "
+                     f"{r['cpu_cost_ratio']:.2f})")
         if "max_rel_error" in r:
             extra = (f"  max error vs mpmath: ratio {r['rel_error_ratio']:.1e}, u/u(1) "
                      f"{r['max_abs_error_u_normalized']:.1e}")
         if "statuses" in r:
             extra = f"  statuses {r['statuses']}"
+        cpu = f" ({r['cpu_us']:.1f} CPU)" if "cpu_us" in r else ""
         lines.append(f"  {r['method']:<44} {r['points']:5d} points {r['time_us']:10.1f} "
-                     f"us/point{extra}")
+                     f"us/point{cpu}{extra}")
     return "\n".join(lines)
 
 
@@ -218,11 +228,13 @@ def target_lines(rows):
         return []
     mono = [r for r in fast if r.get("monotone")]
     rev = [r for r in fast if not r.get("monotone")]
-    out = [f"target <= 60 ms per (theta, l*) on top of the phi solve, rtol 1e-12: max "
-           f"{max(r['time_ms'] for r in fast):.1f} ms (monotone max "
-           f"{max((r['time_ms'] for r in mono), default=np.nan):.1f} ms, reversing max "
-           f"{max((r['time_ms'] for r in rev), default=np.nan):.1f} ms; "
-           f"{sum(r['time_ms'] <= 60.0 for r in fast)} of {len(fast)} within 60 ms)"]
+    out = []
+    for key, what in (("time_ms", "wall"), ("cpu_ms", "CPU")):
+        out.append(f"target <= 60 ms per (theta, l*) on top of the phi solve, rtol 1e-12, "
+                   f"{what} time: max {max(r[key] for r in fast):.1f} ms (monotone max "
+                   f"{max((r[key] for r in mono), default=np.nan):.1f} ms, reversing max "
+                   f"{max((r[key] for r in rev), default=np.nan):.1f} ms; "
+                   f"{sum(r[key] <= 60.0 for r in fast)} of {len(fast)} within 60 ms)")
     if mono:
         out.append(f"target R to 1e-8 against the reference: max "
                    f"{max(r['rel_error_ratio'] for r in mono):.1e} over {len(mono)} "
