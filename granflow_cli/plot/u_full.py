@@ -5,7 +5,9 @@ the file has, side by side:
 
 * (a) on the asymptotic phi (7): ``u_full_normalized`` (solid) and (12) at ``ratio_full``
   (dashed).  The file's ``u_normalized`` is (12) at the *swept* ratios, so it is not what
-  is drawn: (12) is evaluated here, on the file's y, by
+  is drawn: (12) is evaluated here, on the file's y and on points clustered at its two
+  boundary layers (above the base and below y_m, thinner than a grid spacing at large C:
+  see :func:`analytic_heights`), by
   :func:`~granflow_cli.model.velocity.u_profile` at ``C_at_ratio_full`` (by
   :func:`~granflow_cli.model.full_velocity.u12_layers` for C above ``C_LAYER``, where
   the inner solution is two boundary layers), and divided by its own u(1).
@@ -106,7 +108,7 @@ class _Side:
         return "no profile"
 
     def analytic(self, k, y):
-        """``(u/u(1) of (12), why not)`` of entry k at the full model's ratio."""
+        """``((heights, u/u(1) of (12)), why not)`` of entry k at the full model's ratio."""
         if not self.has_C:
             return None, "(12) not in the file"
         code = self.status[k]
@@ -114,10 +116,23 @@ class _Side:
             return None, status_words([int(code)]).replace("_", " ")
         if not np.isfinite(self.C[k]):
             return None, "no C"
-        profile = analytic_profile(y, self.C[k], self.eta[k], self.y_m[k], self.ratio[k])
+        heights = analytic_heights(y, self.y_m[k])
+        profile = analytic_profile(heights, self.C[k], self.eta[k], self.y_m[k],
+                                   self.ratio[k])
         if profile is None:
             return None, "not resolved"
-        return profile, ""
+        return (heights, profile), ""
+
+
+def analytic_heights(y, y_m):
+    """The heights (12) is drawn at: the file's ``y``, 101 uniform points, and points
+    clustered geometrically (down to 1e-7) above the base and below ``y_m``, where (12)'s
+    boundary layers lie (width ~ 20 / C above the base: 1e-4 at C = 2e5)."""
+    parts = [np.asarray(y, float), np.linspace(0.0, 1.0, 101),
+             np.geomspace(1e-7, 0.2, 60)]
+    if 0.0 < y_m < 1.0:
+        parts.append(y_m - np.geomspace(1e-7, 0.5 * y_m, 60))
+    return np.unique(np.clip(np.concatenate(parts), 0.0, 1.0))
 
 
 def analytic_profile(y, C, eta, y_m, ratio):
@@ -191,6 +206,8 @@ def figure_u_full(ds):
                            height=3.0 + legend_height + 0.14 * title.count("\n"),
                            gridspec_kw={"height_ratios": [3.0, legend_height]})
     grid = np.asarray(grid).reshape(2, len(sides))
+    for ax in grid[0, 1:]:  # one height axis for the panels side by side
+        ax.sharey(grid[0, 0])
     for n, (side, plan) in enumerate(zip(sides, plans)):
         ax, key = grid[0, n], grid[1, n]
         _draw(ax, side, plan, y)
@@ -251,8 +268,9 @@ def _draw(ax, side, plan, y):
         ax.plot(full, y, color=color, label=label)
         x_all.append(full)
         if plan["analytic"][k] is not None:
-            ax.plot(plan["analytic"][k], y, color=color, linestyle="--", label="_nolegend_")
-            x_all.append(plan["analytic"][k])
+            heights, analytic = plan["analytic"][k]
+            ax.plot(analytic, heights, color=color, linestyle="--", label="_nolegend_")
+            x_all.append(analytic)
     y_ms = sorted({round(float(side.y_m[k]), 12) for k in plan["shown"]
                    if 0 < side.y_m[k] < 1})
     for value in y_ms:

@@ -2,7 +2,8 @@
 
 import pytest
 
-from .sweep_files import make_result_files, make_scaling_files, make_u_files
+from .sweep_files import (make_full_velocity_files, make_result_files, make_scaling_files,
+                          make_u_files)
 
 
 @pytest.fixture(scope="session")
@@ -23,7 +24,13 @@ def scaling_files(tmp_path_factory):
     return make_scaling_files(tmp_path_factory.mktemp("scaling-results"))
 
 
+@pytest.fixture(scope="session")
+def full_files(tmp_path_factory):
+    """``{"full_paper": path, "full_map": path, "l_only": path}``: the full model's velocity."""
+    return make_full_velocity_files(tmp_path_factory.mktemp("full-velocity-results"))
+
+
 @pytest.fixture
-def any_file(result_files, u_files, scaling_files):
+def any_file(result_files, u_files, scaling_files, full_files):
     """``any_file(name)``: a file of any set."""
-    return lambda name: {**result_files, **u_files, **scaling_files}[name]
+    return lambda name: {**result_files, **u_files, **scaling_files, **full_files}[name]

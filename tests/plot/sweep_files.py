@@ -183,3 +183,67 @@ def make_scaling_files(folder):
     finally:
         os.chdir(cwd)
     return files
+
+
+#: The full model on phi (7) at the paper's (eta, y_m): 2 x 5 = 10 entries, more than the
+#: u_full figure draws (8); 201 heights, so that a trapezoid L2 on the file's y is close to
+#: the file's own (on the solvers' meshes).
+FULL_PAPER_CONFIG = """\
+[sweep]
+y_m = [0.90, 0.93]
+eta = [3.0, 5.0, 7.3, 9.0, 12.0]
+[grid]
+n_y = 201
+[velocity]
+model = "full"
+[compute]
+scheduler = "synchronous"
+"""
+
+#: The full model on both phis over (theta, l*): 20.7 deg is below tan(theta) = mu_s (no
+#: flow: eta_undefined), 21 and 21.6 deg monotone for l* >= 1 (reversing at 0.03), 22.4
+#: deg reversing at every l*.  model "both" with one eta and one ratio: the asymptotic
+#: side per (theta, eta) too.
+FULL_MAP_CONFIG = """\
+[sweep]
+theta = [20.7, 21.0, 21.6, 22.4]
+l = [0.03, 1.0, 30.0]
+eta = [3.0]
+ratio = [-1.0]
+[grid]
+n_y = 21
+spacing = "surface"
+[material]
+mu_s = 0.38
+[velocity]
+model = "both"
+[phi_bvp]
+tol = 1e-6
+[compute]
+scheduler = "synchronous"
+"""
+
+#: An l axis but no full-model velocity (model "asymptotic"): the regime figure refuses it.
+L_ONLY_CONFIG = """\
+[sweep]
+theta = [21.0, 25.0]
+l = [0.1, 1.0]
+[grid]
+n_y = 11
+[phi_bvp]
+tol = 1e-3
+[compute]
+scheduler = "synchronous"
+"""
+
+
+def make_full_velocity_files(folder):
+    """``{"full_paper": path, "full_map": path, "l_only": path}`` by ``granflow_cli.run``."""
+    from granflow_cli import run
+
+    files = {}
+    for name, text in (("full_paper", FULL_PAPER_CONFIG), ("full_map", FULL_MAP_CONFIG),
+                       ("l_only", L_ONLY_CONFIG)):
+        files[name] = Path(folder) / f"{name}.nc"
+        run(text, output=files[name], formats=["netcdf"])
+    return files

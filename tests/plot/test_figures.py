@@ -21,7 +21,8 @@ def _open(path):
 FIGURE_CASES = [("closures", "phi"), ("phi", "phi"), ("C", "C"), ("u", "u"), ("u", "default"),
                 ("u", "grid"), ("u", "flagged"), ("C", "default"), ("C", "grid"),
                 ("C", "C_many"), ("u", "C_many"), ("phi", "phi_many"),
-                ("closures", "phi_many")]
+                ("closures", "phi_many"), ("u_full", "full_paper"), ("u_full", "full_map"),
+                ("regime", "full_map")]
 
 
 def _labelled(ax, axes, which):
