@@ -135,9 +135,11 @@ def _exit_now_if_solves_run(status):
 
     from granflow_cli.sweep.executors import kill_local_workers
 
-    threads = any(t.is_alive() and "Dask-Default-Threads" in t.name
-                  for t in threading.enumerate())
-    if kill_local_workers(trackers_too=True) or threads:
+    # dask's threads of a cluster or client of this run (worker threads, its IO loop)
+    dask = any(t.is_alive() and (t.name.startswith("Dask-") or "-Dask-" in t.name
+                                 or t.name == "IO loop") for t in threading.enumerate())
+    if dask:
+        kill_local_workers(trackers_too=True)
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)

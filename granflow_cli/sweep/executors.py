@@ -66,8 +66,9 @@ class DaskExecutor:
                 tag, function, arg = next(items)
             except StopIteration:
                 return False
-            future = self.client.submit(function, arg, pure=False, key=f"{getattr(tag, 'kind', 'task')}-{getattr(tag, 'index', 0)}-"
-                                        f"{os.getpid()}-{time.monotonic_ns()}")
+            key = (f"{getattr(tag, 'kind', 'task')}-{getattr(tag, 'index', 0)}-{os.getpid()}-"
+                   f"{time.monotonic_ns()}")
+            future = self.client.submit(function, arg, pure=False, key=key)
             pending[future.key] = tag
             completed.add(future)
             return True
@@ -98,10 +99,9 @@ class DaskExecutor:
         timeout = STOP_TIMEOUT if interrupted else 5
         if interrupted:  # tasks cancelled mid-run log tracebacks: the CLI says it in one line
             logging.getLogger("distributed").setLevel(logging.CRITICAL)
-            if self.cluster is not None:
-                # before the scheduler goes: workers left without one log tracebacks to the
-                # terminal (they share its stderr)
-                kill_local_workers()
+            # before the scheduler goes: workers left without one log tracebacks to the
+            # terminal (they share its stderr)
+            kill_local_workers()
         try:
             if interrupted:
                 self.client.cancel(list(self.client.futures.values()), force=True)
@@ -110,6 +110,7 @@ class DaskExecutor:
             if not interrupted:
                 raise
         finally:
+            STARTED_WORKERS.clear()
             if self.cluster is not None:
                 try:
                     self.cluster.close(timeout=timeout)
@@ -127,20 +128,38 @@ def _cmdline(process):
         return []
 
 
+#: Process ids of the worker processes (nannies) of the clusters started here: the only
+#: processes an interrupted run kills (a test's or a user's own cluster is left alone).
+STARTED_WORKERS = set()
+
+
+def _record_workers(cluster):
+    for nanny in getattr(cluster, "workers", {}).values():
+        pid = getattr(nanny, "pid", None)
+        if pid:
+            STARTED_WORKERS.add(int(pid))
+
+
 def kill_local_workers(trackers_too=False):
-    """Kill the worker processes this process started (a local cluster's nannies and
-    workers); returns whether there were any.  multiprocessing's resource tracker is left
-    (killed first, it is relaunched and warns) unless ``trackers_too``, and then killed
-    last (left alone at an abrupt exit, it warns of the workers' semaphores)."""
+    """Kill the worker processes of the clusters started here (nannies, workers); returns
+    whether there were any.  With ``trackers_too`` (the process is about to exit),
+    multiprocessing's resource tracker last: killed earlier it is relaunched (and warns),
+    left alone at an abrupt exit it warns of the workers' semaphores."""
     import psutil
 
-    everyone = psutil.Process().children(recursive=True)
-    trackers = [c for c in everyone if "resource_tracker" in " ".join(_cmdline(c))]
-    workers = [c for c in everyone if c not in trackers]
+    workers = []
+    for pid in sorted(STARTED_WORKERS):
+        try:
+            nanny = psutil.Process(pid)
+            workers += [nanny] + nanny.children(recursive=True)
+        except psutil.NoSuchProcess:
+            pass
+    STARTED_WORKERS.clear()
     _kill(workers)
     psutil.wait_procs(workers, timeout=1.0)
     if trackers_too:
-        _kill(trackers)
+        _kill([c for c in psutil.Process().children()
+               if "resource_tracker" in " ".join(_cmdline(c))])
     return bool(workers)
 
 
@@ -256,6 +275,8 @@ def executor_for(compute, n_tasks=None):
             cluster = make_cluster(compute)
             if compute.scheduler in ("slurm", "pbs"):
                 cluster.scale(jobs=compute.jobs)
+            else:
+                _record_workers(cluster)
             try:
                 client = Client(cluster)
             except BaseException:

@@ -270,6 +270,7 @@ def solve_full_velocity_entry(inputs, host):
         status = int(full.status)
         out["ratio_full_bvp"][0] = full.ratio
         out["u_full_bvp"][0] = full.u
+        out["u_full_bvp_normalized"][0] = full.u_normalized
         out["full_first_zero_bvp"][0] = full.first_zero
         out["surface_traction_bvp"][0] = full.surface_traction
         if inputs["compares"] and status == Status.VALID:
@@ -281,7 +282,6 @@ def solve_full_velocity_entry(inputs, host):
     except Exception as error:  # one bad solve must not sink the sweep
         out["velocity_status_bvp"][0] = Status.TASK_ERROR
         out["error"] = _error_text(error)
-    out["u_full_bvp_normalized"] = derive("u_full_bvp_normalized", out["u_full_bvp"])
     out["compute_time"] = time.perf_counter() - started
     return out
 

@@ -20,7 +20,8 @@ class FullVelocityBvp(Kind):
     section = glossary.FULL_VELOCITY_BVP
     status = "velocity_status_bvp"
     trailing = {"u_full_bvp": ("y",), "u_full_bvp_normalized": ("y",)}
-    derived = {"u_full_bvp_normalized": "u_full_bvp"}
+    # not derived from u_full_bvp: a reversing flow at small l* overflows u (NaN) while
+    # the solver keeps u/u(1)
     inside = "phi_bvp"
     shared = ("eta_bvp",)
     code = ("granflow_cli.bvp", "granflow_cli.model", "granflow_cli.sweep.tasks")
