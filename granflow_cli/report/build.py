@@ -6,6 +6,7 @@ the figures are drawn from the files those sweeps write, the claims are recomput
 :mod:`.claims`, and the benchmark is :mod:`granflow_cli.bench.suite`.
 """
 
+import math
 import platform
 import shutil
 import subprocess
@@ -36,9 +37,30 @@ CAPTIONS = {
          "R0 and 0 have no real root and are not drawn.",
     "u": "Paper figure 7. u*/u*(1) at y*_m = 0.92, η = 7.3 for ratios -0.1 to -100 "
          "(corrected (12a), (12b)).",
-    "bench": "Error against time per solve, one marker per method and setting "
-             "(from `granflow bench`).",
+    "u_full": "The full model's velocity (4b) on the asymptotic φ (7) at the paper's own "
+              "(η, y*_m) (solid), and (12) at the ratio γ̇_b/γ̇_s' the full model implies "
+              "(dashed; evaluated at C of (13) at that ratio); legend: the relative L2 "
+              "difference of u/u(1).",
+    "u_full_bvp": "The same on the numerical φ, at a few (θ, ℓ*) of the monotone band "
+                  "(`--sel`); (12) at η of (10b) with the solved α*.",
+    "regime": "The full model's flow over (θ, ℓ*) on the numerical φ (μ_s = {mu_s}): "
+              "monotone or reversing u', grey where the layer does not flow (tan θ ≤ μ_s); "
+              "black: the least ℓ* of the map with a monotone profile; red: ℓ*_min(θ) and "
+              "the band's upper edge by root-finding (claims table); contours: η of (10b) "
+              "with the solved α* (log levels). θ 20.6-24° of the map (which runs on to 36°, all "
+              "reversing): 20.6-22.4° by 0.2°, then by 1°; ℓ* by half decades; a 41-point "
+              "surface grid (coarse, to keep the report's run short; the L2 differences use "
+              "the solvers' own meshes).",
+    "bench": "Error against time per solve: one panel per problem, a line per method "
+             "through its tolerances or settings (from `granflow bench`).",
 }
+
+#: The full-model sweeps (``claims.FULL_SWEEPS``) -> their figures: ``(figure name,
+#: --sel of the file or None)``.
+FULL_FIGURES = {"full_paper": (("u_full", "u_full", None),),
+                "full_map": (("regime", "regime", {"theta": (20.6, 24.0)}),
+                             ("u_full_bvp", "u_full", {"theta": [21.0, 21.6, 22.0],
+                                                       "l": [0.1, 100.0]}))}
 
 
 def repository_root():
@@ -66,6 +88,27 @@ def run_figure_sweeps(configs_dir, work_dir, progress=None):
     return files
 
 
+def run_full_velocity_sweeps(work_dir, progress=None, sweeps=None):
+    """Run the full model's sweeps (:data:`~.claims.FULL_SWEEPS`) into ``work_dir`` through
+    the sweep machinery; ``{name: path of the NetCDF file}``."""
+    from granflow_cli.sweep.config import parse_config
+    from granflow_cli.sweep.execute import run_sweep
+
+    from .claims import FULL_SWEEPS
+
+    files = {}
+    for name, text in (sweeps or FULL_SWEEPS).items():
+        if progress:
+            progress(f"sweep {name} (built in: granflow_cli/report/claims.py) ...")
+        config = parse_config(text, source=f"{name}.toml", output_path=Path(work_dir) /
+                              f"{name}.nc", formats=("netcdf",), scheduler="threads",
+                              workers=2)
+        stats = run_sweep(config, overwrite=True, resume=False, progress=False,
+                          command_line=f"granflow report ({name})")
+        files[name] = Path(stats.paths[0])
+    return files
+
+
 def git_revision(root):
     """Short commit hash, with ``+dirty`` if tracked files are modified; '' without git."""
     try:
@@ -86,6 +129,29 @@ def claims_table(rows):
         cells = [str(k), row.claim, row.paper, row.granflow, f"**{row.verdict}**", row.reason]
         lines.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
     return "\n".join(lines)
+
+
+def draw_full_velocity_figures(datasets, figures_dir, band=None):
+    """Draw :data:`FULL_FIGURES` from the full model's datasets into ``figures_dir``.
+
+    ``band``: the values of the claims' band row (upper edge and l*_min by
+    root-finding), drawn on the regime map.  Returns ``{figure key: path}``.
+    """
+    from granflow_cli.plot import FIGURES, save_figure, select
+
+    paths = {}
+    for name, figures in FULL_FIGURES.items():
+        ds = datasets[name]
+        for key, figure, selection in figures:
+            chosen = select(ds, selection)[0] if selection else ds
+            if figure == "regime" and band:
+                pairs = sorted(band.get("l_star_min", {}).items())
+                fig = FIGURES[figure](chosen, upper_edge=band.get("upper_deg"),
+                                      l_star_min=pairs or None)
+            else:
+                fig = FIGURES[figure](chosen)
+            paths[key] = save_figure(fig, Path(figures_dir) / f"{key}.png")
+    return paths
 
 
 def _fig7_profiles(ds):
@@ -116,7 +182,7 @@ def build_report(output="docs/report.md", *, quick=False, configs_dir=None, work
     from granflow_cli.plot import FIGURES, save_figure
     from granflow_cli.plot.closures import closure_from_dataset
 
-    from .claims import all_claims
+    from .claims import FULL_VELOCITY, MU_S, MU_S_SOURCE, all_claims
 
     started = time.perf_counter()
     output = Path(output)
@@ -149,11 +215,20 @@ def build_report(output="docs/report.md", *, quick=False, configs_dir=None, work
                     bvp_solver = str(ds.attrs.get("phi_bvp_solver", ""))
                 if stem == "fig7_u":
                     fig7 = _fig7_profiles(ds)
+        full_files = run_full_velocity_sweeps(work, progress)
         if progress:
             progress("claims ...")
         claim_started = time.perf_counter()
-        claims = all_claims(closure=closure, fig7_profiles=fig7)
+        with open_result(full_files["full_paper"]) as full_paper, \
+                open_result(full_files["full_map"]) as full_map:
+            full_paper, full_map = full_paper.load(), full_map.load()
+        claims = all_claims(closure=closure, fig7_profiles=fig7, full_paper=full_paper,
+                            full_map=full_map)
         claim_seconds = time.perf_counter() - claim_started
+        band = next(row.values for row in claims if "upper_deg" in row.values)
+        figure_paths.update(draw_full_velocity_figures(
+            {"full_paper": full_paper, "full_map": full_map}, figures_dir, band))
+        full_map_attrs = full_map.attrs
 
         bench_md = "*The benchmark was left out of this run (`--no-bench`).*"
         if bench:
@@ -175,6 +250,7 @@ def build_report(output="docs/report.md", *, quick=False, configs_dir=None, work
     rel = {k: Path(v).relative_to(output.parent).as_posix() for k, v in figure_paths.items()}
     counts = {v: sum(r.verdict == v for r in claims) for v in
               ("reproduced", "not reproduced", "corrected")}
+    full_rows = [k for k, row in enumerate(claims, 1) if row.section == FULL_VELOCITY]
     lines = [
         "# granflow: reproduction report",
         "",
@@ -182,8 +258,9 @@ def build_report(output="docs/report.md", *, quick=False, configs_dir=None, work
         + (f" (commit {revision})" if revision else "")
         + f" on {platform.node() or 'this machine'}: {_machine()}.",
         "",
-        f"Regenerate with: `{command}` (this run: {'--quick' if quick else 'full'} benchmark"
-        f"{'' if bench else ', benchmark left out'}; {time.perf_counter() - started:.0f} s in "
+        f"Regenerate with: `{command}` (this run: "
+        + (f"{'--quick' if quick else 'full'} benchmark" if bench else "benchmark left out")
+        + f"; {time.perf_counter() - started:.0f} s in "
         "all). Every number below is computed by that command; none is copied from the "
         "paper or from earlier runs.",
         "",
@@ -221,6 +298,26 @@ def build_report(output="docs/report.md", *, quick=False, configs_dir=None, work
         "at y = 0 and its slope, and the fixed Meijer-G form against the closed form "
         "(`granflow_cli.model.reference`). (12b): u''' + η² u' on (y*_m, 1], u''(1) and "
         "the jump of u' at y*_m by `mpmath.diff`, printed and fixed.",
+    ]
+    if full_rows:
+        lines += [
+            f"* **The full model's velocity** (rows {full_rows[0]}-{full_rows[-1]}; mu_s = "
+            f"{MU_S:g}, {MU_S_SOURCE}: the paper states no value). Two sweeps through the "
+            "sweep machinery, their TOML in `granflow_cli/report/claims.py` (`FULL_SWEEPS`): "
+            "`full_paper`, the full model (4b) on φ (7) at the paper's own (η, y*_m) "
+            "(`ratio_full`, `u_l2_error`: closed form in J_±1/7, (12) at that ratio by C of "
+            "(13)); `full_map`, on the numerical φ over (θ, ℓ*) "
+            f"({float(full_map_attrs.get('run_wall_time', math.nan)):.0f} s; θ 20.6-22.4° by 0.2° then by "
+            "1° to 36°, ℓ* 0.01-100 by half decades, a 41-point surface grid: coarse, so the "
+            "report runs in minutes; the L2 differences use the solvers' own meshes). η "
+            "(10b) and the ratios are the files' `eta_bvp`, `ratio_full`, `ratio_full_bvp` "
+            "(monotone cells only); the band: `brentq` on the indicator -ratio (monotone) / "
+            "-(depth of the first zero of u') (reversing), which is continuous through 0 "
+            "where a zero of u' enters at the base, along θ at ℓ* = 1000 (and 100, the "
+            "change said) for the upper edge, along ln ℓ* at four θ of the band for "
+            "ℓ*_min, bracketed by a scan of ℓ* = 1e-3..1e3; η = 9 by `brentq` on ln η.",
+        ]
+    lines += [
         "",
         "## Figures",
         "",
@@ -230,6 +327,22 @@ def build_report(output="docs/report.md", *, quick=False, configs_dir=None, work
     ]
     for name in ("closures", "phi", "C", "u"):
         lines += [f"![{name}]({rel[name]})", "", f"*{CAPTIONS[name]}*", ""]
+    full_names = [key for figures in FULL_FIGURES.values() for key, _, _ in figures
+                  if key in rel]
+    if full_names:
+        selections = "; ".join(
+            f"`{key}`: `granflow plot {stem}.nc --figure {figure}"
+            + "".join(f" --sel {d}=" + (f"{vs[0]:g}:{vs[1]:g}" if isinstance(vs, tuple)
+                                         else ",".join(f"{v:g}" for v in vs))
+                      for d, vs in (sel or {}).items()) + "`"
+            for stem, figures in FULL_FIGURES.items() for key, figure, sel in figures)
+        lines += ["### The full model's velocity", "",
+                  "Drawn from the files of the report's sweeps `full_paper` and `full_map` "
+                  f"({selections}).", ""]
+        for name in ("regime", "u_full", "u_full_bvp"):
+            if name in rel:
+                lines += [f"![{name}]({rel[name]})", "",
+                          f"*{CAPTIONS[name].format(mu_s=f'{MU_S:g}')}*", ""]
     lines += ["## Speed against error (`granflow bench`)", ""]
     if "bench" in rel:
         lines += [f"![bench]({rel['bench']})", "", f"*{CAPTIONS['bench']}*", ""]

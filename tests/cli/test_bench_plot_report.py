@@ -6,12 +6,18 @@ import pytest
 
 from granflow_cli.report import claims
 from granflow_cli.sweep.config import Closure
-from tests.plot.sweep_files import C_CONFIG, PHI_CONFIG, U_CONFIG, make_result_files
+from tests.plot.sweep_files import (C_CONFIG, PHI_CONFIG, U_CONFIG, make_full_velocity_files,
+                                    make_result_files)
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     return make_result_files(tmp_path_factory.mktemp("cli-results"))
+
+
+@pytest.fixture(scope="module")
+def full_files(tmp_path_factory):
+    return make_full_velocity_files(tmp_path_factory.mktemp("cli-full-results"))
 
 
 MAGIC = {".png": b"\x89PNG", ".pdf": b"%PDF", ".svg": b"<?xml"}
@@ -30,6 +36,29 @@ def test_plot_writes_a_non_empty_image(cli, files, tmp_path, figure, source, suf
     assert data.startswith(MAGIC[suffix])
     if suffix == ".svg":
         assert b"<svg" in data[:2000]
+
+
+@pytest.mark.parametrize("figure, source, selections", [
+    ("regime", "full_map", ["--sel", "theta=20.7:22"]),
+    ("regime", "full_map", ["--sel", "l=1"]),
+    ("u_full", "full_map", ["--sel", "l=1,30", "--sel", "theta=21"]),
+    ("u_full", "full_paper", []),
+])
+def test_plot_draws_the_full_models_figures_with_a_selection(cli, full_files, tmp_path,
+                                                             figure, source, selections):
+    out = tmp_path / f"{figure}.png"
+    result = cli("plot", full_files[source], "--figure", figure, *selections, "-o", out)
+    assert result.exit_code == 0, result.output
+    assert result.stdout.strip() == f"wrote {out}"
+    assert out.read_bytes().startswith(MAGIC[".png"]) and out.stat().st_size > 5000
+
+
+def test_plot_regime_of_a_file_without_l_is_one_line_exit_2(cli, files):
+    result = cli("plot", files["phi"], "--figure", "regime")
+    assert result.exit_code == 2
+    assert result.output.startswith("Error: --figure = 'regime': the file has no dimension "
+                                    "'l'")
+    assert len(result.output.strip().splitlines()) == 1
 
 
 def test_plot_svg_and_pdf_of_the_same_figure_are_the_same_file(cli, files, tmp_path):
@@ -131,7 +160,27 @@ def test_bench_reports_a_missing_part_and_keeps_going():
     assert result.parts[0].note == part.note
 
 
-def test_report_writes_markdown_with_figures_and_computed_claims(cli, tmp_path):
+def _small_full_velocity_report(monkeypatch):
+    """The report's full-model sweeps and root-finding on small grids (the real ones take
+    a minute): a 4 x 3 map, one band inclination, one favourable l*."""
+    from granflow_cli.report import build
+    from tests.plot.sweep_files import FULL_MAP_CONFIG, FULL_PAPER_CONFIG
+
+    paper = FULL_PAPER_CONFIG.replace("eta = [3.0, 5.0, 7.3, 9.0, 12.0]", "eta = [3.0, 9.0]")
+    monkeypatch.setattr(claims, "FULL_SWEEPS", {"full_paper": paper,
+                                                "full_map": FULL_MAP_CONFIG})
+    monkeypatch.setattr(claims, "BAND_FRACTIONS", (0.5,))
+    monkeypatch.setattr(claims, "L_FAVOURABLE", (1000.0,))
+    monkeypatch.setattr(claims, "L_SCAN", (0.03, 1.0))
+    monkeypatch.setattr(claims, "EDGE_SCAN", (21.5, 22.5))
+    monkeypatch.setattr(build, "FULL_FIGURES", {
+        "full_paper": (("u_full", "u_full", None),),
+        "full_map": (("regime", "regime", {"theta": (20.6, 24.0)}),
+                     ("u_full_bvp", "u_full", {"theta": [21.0, 21.6], "l": [1.0]}))})
+
+
+def test_report_writes_markdown_with_figures_and_computed_claims(cli, tmp_path, monkeypatch):
+    _small_full_velocity_report(monkeypatch)
     configs = tmp_path / "configs"
     configs.mkdir()
     # the phi config with shifted closure coefficients: the y_m row must follow them
@@ -143,11 +192,15 @@ def test_report_writes_markdown_with_figures_and_computed_claims(cli, tmp_path):
     result = cli("report", "--no-bench", "--configs", configs, "-o", "docs/report.md")
     assert result.exit_code == 0, result.output
     text = (tmp_path / "docs" / "report.md").read_text()
-    for name in ("closures", "phi", "C", "u"):
+    for name in ("closures", "phi", "C", "u", "regime", "u_full", "u_full_bvp"):
         assert f"](figures/{name}.png)" in text
         assert (tmp_path / "docs" / "figures" / f"{name}.png").stat().st_size > 5000
     rows = [line for line in text.splitlines() if re.match(r"\| \d+ \|", line)]
-    assert len(rows) == 13
+    assert len(rows) == 18
+    # the full model's rows, numbered and explained; mu_s said with its source
+    assert "(rows 14-18; mu_s = 0.38, Jop, Forterre & Pouliquen 2006" in text
+    assert rows[13].startswith("| 14 | eta of (10b) with the solved alpha* (mu_s = 0.38)")
+    assert "--figure u_full --sel theta=21,21.6 --sel l=1" in text
     verdicts = [re.search(r"\*\*(.+?)\*\*", row).group(1) for row in rows]
     assert set(verdicts) <= {"reproduced", "not reproduced", "corrected"}
     (with_shift,) = claims.claim_y_m_band(closure=Closure(phi_bar_intercept=0.99))
@@ -155,6 +208,13 @@ def test_report_writes_markdown_with_figures_and_computed_claims(cli, tmp_path):
     assert with_shift.granflow in text and default.granflow not in text
     assert "granflow report --no-bench" in text  # the command that regenerates it
     assert "benchmark was left out" in text
+
+
+def test_report_bench_caption_says_what_the_bench_figure_draws():
+    from granflow_cli.report.build import CAPTIONS
+
+    assert "one panel per problem, a line per method" in CAPTIONS["bench"]
+    assert "marker per method and setting" not in CAPTIONS["bench"]
 
 
 def test_report_refuses_a_missing_config(cli, tmp_path):
