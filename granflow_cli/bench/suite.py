@@ -29,7 +29,13 @@ PARTS = {
              "mpmath reference at 30 digits",
     "bvp": "numerical phi: regular mode at tol 1e-3/1e-6/1e-9, the paper's shooting method, "
            "and fixed_alpha mode above the threshold",
-    "sweep": "whole sweeps: points per second, threads and processes, dask overhead, memory",
+    "full_velocity": "the full model's velocity (4b): on a numerical phi, fast DOP853 at three "
+                     "tolerances against the Chebyshev reference; on phi (7), its cost "
+                     "against C and u of (12)",
+    "sweep": "whole sweeps: points per second against the I0/K0 floor, threads and processes, "
+             "dask overhead, a (theta, l*) map with the full velocity, memory",
+    "engine": "the sweep engine: a resume at half time against a whole run, and the "
+              "profiles' filters (bytes against time)",
 }
 
 #: Columns that hold a time, with their factor to seconds, in order of preference.
@@ -175,6 +181,9 @@ BENCH_PANELS = [
                method_keys=("dps",)),
     BenchPanel(r"numerical $\phi$: (4a)+(1b)+(2)", "bvp", "max_abs_dphi",
                r"max $|\phi - \phi_\mathrm{ref}|$ [-]", setting="tol", setting_label=""),
+    BenchPanel("full velocity (4b) on a numerical phi", "full_velocity", "rel_error_u_surface",
+               "relative error of $u(1)$ against the reference [-]", setting="tol",
+               setting_label="rtol ", include=lambda row: row.get("method") == "fast"),
 ]
 
 #: Errors above this are drawn at it (open marker): a method that did not converge.

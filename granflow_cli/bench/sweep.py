@@ -142,14 +142,14 @@ def run_case(name, text, kind):
         with xr.open_dataset(folder / "out.nc") as ds:
             attrs = dict(ds.attrs)
             n_points = int(ds["status"].size) if "status" in ds else 0
-            n_theta = int(ds.sizes["theta"])
+            n_solves = int(ds["phi_bvp_status"].size) if "phi_bvp_status" in ds else 0
         size = (folder / "out.nc").stat().st_size
     from granflow_cli.sweep.stats import dask_overhead
 
     busy = attrs["run_compute_time_points"] + attrs["run_compute_time_bvp"]
     phase = attrs.get("run_compute_phase_time", float("nan"))  # absent in files of older versions
     overhead = dask_overhead(busy, phase, attrs["run_slots"])
-    solves = n_points if kind == "analytic" else n_theta
+    solves = n_points if kind == "analytic" else n_solves
     return {
         "case": name, "scheduler": attrs["run_scheduler"], "slots": attrs["run_slots"],
         "points": n_points, "distinct_solves": solves, "tasks": attrs["run_tasks"],
@@ -166,6 +166,43 @@ def run_case(name, text, kind):
     }
 
 
+MAP = """\
+[sweep]
+theta = {{ start = 21.0, stop = 35.0, num = {n_theta} }}
+l = {{ start = 0.01, stop = 10.0, num = {n_l}, spacing = "log" }}
+[grid]
+n_y = 201
+spacing = "surface"
+[material]
+mu_s = 0.38
+[velocity]
+model = "full"
+[phi_bvp]
+[compute]
+scheduler = "{scheduler}"
+workers = {workers}
+[output]
+path = "out.nc"
+"""
+
+
+def bessel_floor(n_points, n_y=201, block=2048):
+    """Seconds per point of evaluating I0 and K0 once per y node (scaled, scipy): the floor
+    of any u(y) of (12), which needs both at every node."""
+    import numpy as np
+    from scipy.special import i0e, k0e
+
+    rng = np.random.default_rng(0)
+    s = rng.uniform(0.05, 30.0, (min(block, n_points), n_y))
+    started = time.perf_counter()
+    done = 0
+    while done < n_points:
+        i0e(s)
+        k0e(s)
+        done += s.shape[0]
+    return (time.perf_counter() - started) / done
+
+
 def run(quick=False, workers=2, sizes=None, memory=True):
     """All cases; ``quick`` shrinks them ~10x.  Returns a list of dict rows.
 
@@ -174,13 +211,22 @@ def run(quick=False, workers=2, sizes=None, memory=True):
     """
     rows = []
     n_theta = 4 if quick else 40
+    floor = bessel_floor(n_theta * 3000)
     for scheduler in ("threads", "processes"):
         text = ANALYTIC.format(n_theta=n_theta, scheduler=scheduler, workers=workers, chunk="")
-        rows.append(run_case(f"analytic {n_theta * 3000} pts", text, "analytic"))
+        row = run_case(f"analytic {n_theta * 3000} pts", text, "analytic")
+        # the issue-11 target: end to end (writing included) at <= 3x this floor
+        row["floor_us_per_pt"] = round(1e6 * floor, 2)
+        row["x_floor"] = round(row["wall_s"] / row["points"] / floor, 2)
+        rows.append(row)
     n_bvp = 12 if quick else 40
     for scheduler in ("threads", "processes"):
         text = BVP.format(n_theta=n_bvp, scheduler=scheduler, workers=workers)
         rows.append(run_case(f"bvp {n_bvp} theta", text, "bvp"))
+    n_map = (6, 4) if quick else (30, 20)
+    for scheduler in ("threads", "processes"):
+        text = MAP.format(n_theta=n_map[0], n_l=n_map[1], scheduler=scheduler, workers=workers)
+        rows.append(run_case(f"map {n_map[0]}x{n_map[1]} full", text, "bvp"))
     if memory:
         from . import memory as memory_bench
 
@@ -198,7 +244,7 @@ def format_rows(rows):
     """A plain-text table of the rows."""
     columns = ["case", "scheduler", "slots", "points", "distinct_solves", "tasks", "wall_s",
                "setup_s", "phase_s", "busy_s", "write_s", "wait_s", "points_per_s",
-               "solves_per_s", "overhead_%", "peak_rss_main_MiB", "peak_rss_tree_MiB",
+               "x_floor", "solves_per_s", "overhead_%", "peak_rss_main_MiB", "peak_rss_tree_MiB",
                "file_MiB", "vs_smallest"]
     columns = [c for c in columns if any(c in r for r in rows)]
     widths = {c: max(len(c), *(len(str(r.get(c, ""))) for r in rows)) for c in columns}

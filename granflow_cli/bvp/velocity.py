@@ -45,6 +45,9 @@ Methods.
   integrator with the fast method.
 
 Imports only numpy, scipy and granflow_cli.model.
+
+Over 400 lines: two independent methods (the fast stepper and the Chebyshev reference)
+of one equation, their surface start and reversal branch, and the comparison with (12).
 """
 
 import bisect
@@ -739,7 +742,7 @@ def _validate(solution, theta, mu_s, y, surface, gamma_s_prime, rtol, method):
         raise ValueError(f"surface must be one of {SURFACES}, got {surface!r}")
     y = np.asarray(y, float)
     if y.ndim != 1 or not np.all(np.isfinite(y)) or (y.size and (y.min() < 0 or y.max() > 1)):
-        raise ValueError("y must be a 1-D array of depths in [0, 1]")
+        raise ValueError("y must be a 1-D array of heights in [0, 1]")
     if not hasattr(solution, "dense") or not hasattr(solution, "status"):
         raise ValueError("solution must be a PhiSolution (from solve_phi)")
     return theta, mu_s, y, g, rtol
@@ -770,7 +773,7 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
         fixed_alpha mode); its l*, alpha*, phi_max, p_c(1) and continuous state are used
     theta : float -- inclination [degree]
     mu_s : float -- static friction coefficient mu_s [1]
-    y : ndarray (n_y,) -- output depths in [0, 1] [1]
+    y : ndarray (n_y,) -- output heights in [0, 1] [1]
     surface : "finite_curvature" (default) or "traction_free" -- the surface condition
         when p_c(1) > 0 (fixed_alpha above threshold): Q(1) = 0 with a finite u''(1) and the
         traction mu_s p_c(1) left at the surface, or sigma(1) = 0, which forces u''(1) = 0

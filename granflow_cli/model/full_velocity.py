@@ -55,6 +55,9 @@ on [0, 1], by composite Gauss-Legendre quadrature on panels that resolve both pr
 passes: the numerical phi's solver mesh), never on the output grid.
 
 Pure functions on numpy arrays (numpy, scipy only).
+
+Over 400 lines: the closed form, its first zero, and the comparison with (12) at the
+full model's own ratio (with its layer-fitted quadrature) are one computation.
 """
 
 import math
@@ -355,7 +358,7 @@ def full_velocity_asymptotic(y, eta, y_m, gamma_s_prime=-1.0, *, compare=True):
 
     Parameters
     ----------
-    y : array_like (n_y,) -- depths y* in [0, 1] [1] (any order)
+    y : array_like (n_y,) -- heights y* in [0, 1] [1] (any order)
     eta : float or ndarray (S) -- eta of (10b) [1]
     y_m : float or ndarray (S) -- matching point y*_m of (7a) [1]
     gamma_s_prime : float -- u''(1) [1], negative; default -1.  Only u and u(1) scale with it.
@@ -584,7 +587,7 @@ def u12_layers(y, C, eta, y_m, ratio, gamma_s_prime=-1.0):
 
     Parameters
     ----------
-    y : ndarray (n_y,) -- depths [1]
+    y : ndarray (n_y,) -- heights [1]
     C, eta, y_m, ratio : float -- C (a root of (13) at ratio), eta, y_m, the ratio [1]
     gamma_s_prime : float -- u''(1) [1]
 

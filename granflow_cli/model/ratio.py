@@ -1,6 +1,7 @@
 r"""The constant C of the inner velocity from the implicit relation (13), in float64.
 
-The relation, in MODEL.md's form (the paper's (13) exactly: its denominator is ``5 eta``):
+The relation, in the form of docs/model.md section 4.3 (the paper's (13) exactly: its
+denominator is ``5 eta``):
 
 .. math::
     R(C) = W_g C^* [I_0(C) K_1(C^*) + I_1(C^*) K_0(C)]
@@ -17,7 +18,16 @@ Bessel functions ``R = e^{D} S`` with ``D = C - C* = C (1 - e^{-5 y_m/2})`` and
 
 (``i_n = I_n e^{-z}``, ``k_n = K_n e^{z}``) finite for every C > 0.  The root finder works
 on ``S`` and ``D`` only, never on ``R`` itself, so ratios down to -1e300 (C near 800) are
-solved without overflow (MODEL.md, hard case "very negative R").
+solved without overflow (docs/model.md section 5, hard case "very negative R").
+
+Two forms of the kernels: the array ones (a sweep's chunks) and ``*_scalar`` twins for one
+point, where numpy's per-call cost made a single C about 5x slower (the < 0.3 ms target of
+one C + u, ``python -m granflow_cli.bench.model``).  The twins do the same operations in the
+same order with numpy's own exp, log, sin and cos, so a point gives the same bits alone and
+in any batch: tests/model/test_batch_invariance.py
+(``test_solve_c_of_one_point_is_the_array_result``) checks it.  The module is over 400
+lines because the scan, the bracket folding, the safeguarded Newton and the conditioning
+estimate of one relation belong together.
 """
 
 import math
@@ -155,7 +165,7 @@ def log_ratio_of_c(C, eta, y_m):
 
     References
     ----------
-    Eq. (13) of the paper in MODEL.md's form; the log form is MODEL.md's remedy for
+    Eq. (13) of the paper in the form of docs/model.md 4.3; the log form is the remedy for
     ratios down to -1e300.
     """
     C, eta, y_m, bad = _inputs(C, eta, y_m)
@@ -189,7 +199,7 @@ def ratio_of_c(C, eta, y_m):
 
     References
     ----------
-    Eq. (13) of the paper; MODEL.md "Matching" (``Wg = -sin(x)/eta``,
+    Eq. (13) of the paper; docs/model.md section 4.3 (``Wg = -sin(x)/eta``,
     ``Dg = cos x - sin x / x``, denominator 5 eta).  Evaluated as ``e^{D} S`` with scaled
     Bessel functions.
     """
@@ -210,7 +220,7 @@ def ratio_limit_small_c(eta, y_m):
 
     (from ``C* I0(C) K1(C*) -> 1`` and ``K0(C) - K0(C*) -> -5 y_m/2``).  Ratios beyond it
     (e.g. in (R0, 0) at eta = 3, y_m = 0.9, where R0 = -0.0717) have no real C where R(C)
-    is monotone; they need the oscillatory A < 0 inner solution (MODEL.md).
+    is monotone; they need the oscillatory A < 0 inner solution (docs/model.md section 5).
 
     Parameters
     ----------
@@ -223,7 +233,7 @@ def ratio_limit_small_c(eta, y_m):
 
     References
     ----------
-    Eq. (13) of the paper; MODEL.md "Where float64 breaks", "R beyond the small-C limit".
+    Eq. (13) of the paper; docs/model.md section 5, "R beyond the small-C limit".
     """
     eta, y_m = np.broadcast_arrays(np.asarray(eta, float), np.asarray(y_m, float))
     _, Wg, Dg = outer_factors(eta, y_m)
@@ -274,7 +284,7 @@ def _scan_bounds(R, Wg, Dg, a, d1):
     # R(C) changes on the scale of D = C (1 - a): stretch the dense part for small y_m.
     c_main = 100.0 * np.maximum(1.0, 0.9 / d1)
     with np.errstate(all="ignore"):
-        # Root for large |R|: ln|R| ~ D + ln(|Wg| sqrt(a C)/2) (MODEL.md: C ~ ln|R|/(1-a)).
+        # Root for large |R|: ln|R| ~ D + ln(|Wg| sqrt(a C)/2) (docs/model.md 5: C ~ ln|R|/(1-a)).
         c_r = 1.5 * (np.log1p(np.abs(R)) + 2.0 * np.abs(np.log(np.abs(Wg))) + 10.0) / d1
         # Zero of S at large C (the steep crossing, and the roots that run to large C as
         # eta L -> pi): Wg C* (1 + 3/(8C*)) ~ (2/5) Dg, from the large-argument Bessel series.
@@ -645,7 +655,8 @@ def solve_c(eta, y_m, ratio):
           evaluated R (T: magnitudes of its four products), C's error is
           ``|sensitivity| (eps + noise)`` (large near R0 and near folds of R(C)) and the
           ratio's is ``eps C |R'(C)| / (|R| + |R0|) + noise`` (large at the steep crossings
-          of MODEL.md, e.g. eta 12, y_m 0.85 at C = 27.77, where ``|sensitivity|`` is only
+          of docs/model.md section 5, e.g. eta 12, y_m 0.85 at C = 27.77, where
+          ``|sensitivity|`` is only
           ~1e-9: C is well determined but does not carry c1, so pass ``ratio`` on to
           :func:`~granflow_cli.model.velocity.u_profile` there);
         * ``NO_ROOT``: no C > 0 solves (13) (ratio beyond R0 on a monotone R(C); the
@@ -657,7 +668,7 @@ def solve_c(eta, y_m, ratio):
 
     References
     ----------
-    Eq. (13) of the paper in MODEL.md's form; MODEL.md "Where float64 breaks".
+    Eq. (13) of the paper in the form of docs/model.md 4.3; its section 5 (hard cases).
     """
     if is_scalar(eta) and is_scalar(y_m) and is_scalar(ratio):
         single = _solve_c_scalar(float(eta), float(y_m), float(ratio))

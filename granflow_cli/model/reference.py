@@ -21,6 +21,10 @@ References
 ----------
 Paper eqs. (9)-(13); docs/model.md section 4 for the corrected (12a), (12b) and the
 reduced matching conditions.
+
+Over 400 lines: the independent mpmath evaluation of every float64 formula of (12) and
+(13), with the precision guards each needs, kept in one place so that tests compare
+against one reference.
 """
 
 import mpmath as mp

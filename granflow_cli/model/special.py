@@ -3,7 +3,7 @@ exponentially scaled Bessel products.
 
 Nothing here is a physics formula on its own; :mod:`.ratio` and :mod:`.velocity` use these
 to evaluate the relation (13) and the profile (12) without overflow (C > 700) and without
-cancellation (y_m -> 1), the hard cases of MODEL.md.
+cancellation (y_m -> 1), the hard cases of docs/model.md section 5.
 """
 
 import numpy as np
@@ -35,12 +35,12 @@ def dg_factor(x):
     Returns
     -------
     Dg : ndarray -- [1]; the series is used for |x| < :data:`DG_SERIES_BELOW`, because the
-        direct difference cancels catastrophically as y_m -> 1 (MODEL.md, hard case
+        direct difference cancels catastrophically as y_m -> 1 (docs/model.md section 5, hard case
         ``y_m -> 1``).
 
     References
     ----------
-    MODEL.md, "Matching" (the ``u_o'(y_m)/L + u_o''(y_m)`` of (11), divided by gamma_s').
+    docs/model.md section 4.3 (the ``u_o'(y_m)/L + u_o''(y_m)`` of (11), divided by gamma_s').
     """
     x = np.asarray(x, float)
     z = x * x
@@ -73,7 +73,7 @@ def outer_factors(eta, y_m):
 
     References
     ----------
-    MODEL.md, "Matching"; (12b) as corrected there.
+    docs/model.md section 4.3; (12b) as corrected in section 4.2.
     """
     eta = np.asarray(eta, float)
     L = 1.0 - np.asarray(y_m, float)  # exact in float64 for y_m near 1 (Sterbenz)

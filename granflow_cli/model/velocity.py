@@ -1,6 +1,6 @@
-r"""Velocity profile u(y) of (12), as corrected in MODEL.md, in float64.
+r"""Velocity profile u(y) of (12), as corrected in docs/model.md section 4, in float64.
 
-Inner region ``0 <= y <= y_m`` (MODEL.md, from (9)):
+Inner region ``0 <= y <= y_m`` (docs/model.md section 4.2, from (9)):
 
 .. math:: u_i'(y) = w(y) = c_1 I_0(s) + c_2 K_0(s), \qquad s = C e^{-5y/2},
           \qquad u_i(y) = \int_0^y w\,dy'
@@ -16,11 +16,19 @@ interpolation of the cumulative integral to the requested y.
 Every sum is taken element-wise in a fixed order, without BLAS (a matrix product's
 blocking and threads change its last bits with the number of points): a point's profile
 has the same bits alone, in any batch of a sweep, and with any number of threads.
-``scipy.special.it2i0k0`` is not used: it is wrong above arguments of about 12-15 (MODEL.md).
+``scipy.special.it2i0k0`` is not used: it is wrong above arguments of about 12-15
+(docs/model.md section 5).
 
 Scaling: c1 is carried as a sign and ``ln|c1 e^{C*}/gamma_s'|``, c2 as
 ``a2 = c2 e^{-C*}/gamma_s'``, so that ``c1 I0(s) = gamma_s' sign i0e(s) e^{s - C* + ln|.|}``
 neither overflows nor underflows, even at C > 700 (ratios near -1e300).
+
+Two forms: the array kernels and ``*_one`` / ``*_scalar`` twins for one profile (numpy's
+per-call cost dominates a single point; the < 0.3 ms target of one C + u).  The twins do
+the same operations in the same order, so one profile has the same bits alone and in a
+batch (tests/model/test_batch_invariance.py, ``test_u_profile_of_one_point_is_the_array_result``).
+Over 400 lines: the panel layout, the fixed-order quadrature and the coefficients of one
+profile belong together.
 """
 
 import math
@@ -88,7 +96,7 @@ def _coefficients_scaled(C, eta, y_m, ratio):
     and a log-magnitude because at C > 700 it is below the float64 range in every linear
     scaling that also keeps c2 representable (ratio -1e300, and the roots near eta L = pi).
 
-    The matching conditions at y_m (MODEL.md) solved with the Wronskian
+    The matching conditions at y_m (docs/model.md section 4.3) solved with the Wronskian
     ``I0 K1 + I1 K0 = 1/z``:  ``c1 = gamma_s' [C* Wg K1(C*) - (2/5) Dg K0(C*)]``,
     ``c2 = gamma_s' [C* Wg I1(C*) + (2/5) Dg I0(C*)]``.  With ``ratio`` given, c1 is taken
     from the base condition ``c1 I0(C) + c2 K0(C) = ratio gamma_s'`` wherever that
@@ -179,7 +187,7 @@ def velocity_coefficients(C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
     gamma_s_prime : float or ndarray -- u''(1) [1]; default -1 (granflow's scale)
     ratio : float or ndarray, optional -- the ratio C was solved for.  Then
         ``gamma_b = ratio * gamma_s_prime`` and c1 comes from the base condition where
-        that is better conditioned than the formula (MODEL.md: the formula cancels at
+        that is better conditioned than the formula (docs/model.md section 5: the formula cancels at
         eta 9, y_m 0.9, ratio -0.1; at steep crossings the float64 C does not carry c1 to
         full precision).  Without it, ``gamma_b = R(C) gamma_s'``.
 
@@ -191,7 +199,7 @@ def velocity_coefficients(C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
 
     References
     ----------
-    MODEL.md "Matching" (the paper gives no c1, c2; its (12a) drops them).
+    docs/model.md section 4.3 (the paper gives no c1, c2; its (12a) drops them).
     """
     C, eta, y_m, g, ratio, bad = _inputs(C, eta, y_m, gamma_s_prime, ratio)
     with np.errstate(all="ignore"):
@@ -580,7 +588,7 @@ def _u_profile_one(y, C, eta, y_m, g, ratio):
 
 
 def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
-    r"""Velocity u(y) of the matched solution, (12) as corrected in MODEL.md.
+    r"""Velocity u(y) of the matched solution, (12) as corrected in docs/model.md section 4.
 
     .. math::
         u(y) = \begin{cases}
@@ -594,7 +602,7 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
 
     Parameters
     ----------
-    y : array_like, shape (n_y,) -- depth y* in [0, 1], ascending (base 0, surface 1) [1]
+    y : array_like, shape (n_y,) -- height y* in [0, 1], ascending (base 0, surface 1) [1]
     C : float or ndarray, shape S -- constant C, a root of (13) [1]
     eta : float or ndarray, shape S -- outer parameter eta [1]
     y_m : float or ndarray, shape S -- matching point y*_m [1]
@@ -609,7 +617,7 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
 
     References
     ----------
-    (12a), (12b) of the paper as corrected in MODEL.md "Velocity"; inner equation (9),
+    (12a), (12b) of the paper as corrected in docs/model.md section 4; inner equation (9),
     outer (10a), matching (11).
     """
     y = np.asarray(y, float)
