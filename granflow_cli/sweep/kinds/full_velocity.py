@@ -11,7 +11,7 @@ import numpy as np
 from granflow_cli import glossary
 
 from .base import Kind
-from .scene import scene_entries
+from .scene import SceneKind, scene_entries
 
 
 class FullVelocityBvp(Kind):
@@ -85,7 +85,7 @@ class FullVelocityBvp(Kind):
             "(docs/model.md, the full model's velocity)")}
 
 
-class FullVelocity(Kind):
+class FullVelocity(SceneKind):
     key = "full_velocity"
     noun = "full-velocity chunk"
     section = glossary.FULL_VELOCITY
@@ -101,16 +101,6 @@ class FullVelocity(Kind):
                None if config.eta_from else
                'needs an eta: sweep.eta, [material] mu_s, l and alpha, or sweep.eta = "bvp"')
         return [(self.outputs, why)]
-
-    def needs_of(self, config):
-        from ..plan import scene
-
-        return ("full_velocity_bvp",) if scene(config)[1] == "bvp" else ()
-
-    def dims(self, plan):
-        from ..plan import scene
-
-        return scene(plan.config)[0]
 
     def ranges(self, plan):
         from ..plan import point_layout

@@ -3,11 +3,10 @@
 import numpy as np
 
 from granflow_cli import glossary
-from .base import Kind
-from .scene import scene_entries
+from .scene import SceneKind, scene_entries
 
 
-class Points(Kind):
+class Points(SceneKind):
     key = "points"
     noun = "point chunk"
     section = glossary.POINTS
@@ -16,17 +15,9 @@ class Points(Kind):
     derived = {"u_normalized": "u"}
     code = ("granflow_cli.model", "granflow_cli.sweep.tasks")
     small = False
+    extra_dims = ("ratio",)
     solve = "solve_point_chunk"  #: granflow_cli.sweep.tasks.solve_point_chunk
 
-    def needs_of(self, config):
-        from ..plan import scene
-
-        return ("full_velocity_bvp",) if scene(config)[1] == "bvp" else ()
-
-    def dims(self, plan):
-        from ..plan import scene
-
-        return scene(plan.config)[0] + ("ratio",)
 
     def ranges(self, plan):
         from ..plan import point_layout

@@ -10,6 +10,25 @@ import numpy as np
 
 from granflow_cli.model.status import Status
 
+from .base import Kind
+
+
+class SceneKind(Kind):
+    """A kind indexed by the analytic scene (then ``extra_dims``): it needs the eta that
+    the full velocity on the numerical phi computes when ``eta = "bvp"``."""
+
+    extra_dims = ()
+
+    def needs_of(self, config):
+        from ..plan import scene
+
+        return ("full_velocity_bvp",) if scene(config)[1] == "bvp" else ()
+
+    def dims(self, plan):
+        from ..plan import scene
+
+        return scene(plan.config)[0] + self.extra_dims
+
 
 def scene_entries(plan, flat, upstream):
     """``(y_m, eta, status)`` of the scene entries at flat indices ``flat`` (int array).
