@@ -52,7 +52,9 @@ CAPTIONS = {
               "surface grid (coarse, to keep the report's run short; the L2 differences use "
               "the solvers' own meshes).",
     "bench": "Error against time per solve: one panel per problem, a line per method "
-             "through its tolerances or settings (from `granflow bench`).",
+             "through its tolerances or settings (labelled), each point the median time and "
+             "the worst error of its cases, which are the small dots; an open marker: an error "
+             "above the cap, drawn at it (from `granflow bench`).",
 }
 
 #: The full-model sweeps (``claims.FULL_SWEEPS``) -> their figures: ``(figure name,
@@ -326,7 +328,7 @@ def build_report(output="docs/report.md", *, quick=False, configs_dir=None, work
         "",
     ]
     for name in ("closures", "phi", "C", "u"):
-        lines += [f"![{name}]({rel[name]})", "", f"*{CAPTIONS[name]}*", ""]
+        lines += [f"![{name}]({rel[name]})", "", _italic(CAPTIONS[name]), ""]
     full_names = [key for figures in FULL_FIGURES.values() for key, _, _ in figures
                   if key in rel]
     if full_names:
@@ -342,13 +344,19 @@ def build_report(output="docs/report.md", *, quick=False, configs_dir=None, work
         for name in ("regime", "u_full", "u_full_bvp"):
             if name in rel:
                 lines += [f"![{name}]({rel[name]})", "",
-                          f"*{CAPTIONS[name].format(mu_s=f'{MU_S:g}')}*", ""]
+                          _italic(CAPTIONS[name].format(mu_s=f"{MU_S:g}")), ""]
     lines += ["## Speed against error (`granflow bench`)", ""]
     if "bench" in rel:
-        lines += [f"![bench]({rel['bench']})", "", f"*{CAPTIONS['bench']}*", ""]
+        lines += [f"![bench]({rel['bench']})", "", _italic(CAPTIONS["bench"]), ""]
     lines += [bench_md, ""]
     output.write_text("\n".join(lines), encoding="utf-8")
     return output
+
+
+def _italic(text):
+    """``text`` in Markdown italics, its own asterisks (u*, y*_m, l*) escaped: an
+    unescaped ``l*)`` would close the emphasis early."""
+    return "*" + text.replace("*", "\\*") + "*"
 
 
 def _machine():

@@ -313,9 +313,12 @@ def test_bench_figure_takes_a_new_problem_as_one_more_panel():
                        "max relative error of $u$ [-]", setting="tol")
     fig = figure_error_vs_time(_result(model=_model_rows(), bvp=_bvp_rows(), u_full=velocity),
                                panels=[*BENCH_PANELS, panel])
-    # (titles wrapped to the panel's width)
-    assert [" ".join(ax.get_title().split()) for ax in fig.axes] == \
-        [p.title for p in BENCH_PANELS] + [panel.title]
+    # (titles wrapped to the panel's width); the built-in panels of parts this result
+    # does not hold (the real full_velocity part, say) are left out
+    measured = [p.title for p in [*BENCH_PANELS, panel] if p.part in ("model", "bvp",
+                                                                       "u_full")]
+    assert [" ".join(ax.get_title().split()) for ax in fig.axes] == measured
+    assert measured[-1] == panel.title and len(measured) == 3
     assert legend_texts(fig.axes[2].get_legend()) == ["collocation", "shooting"]
     assert_inside_the_figure(fig, "bench with three panels")
     # a problem that was not measured is no panel, and no problem at all is said
