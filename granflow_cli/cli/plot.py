@@ -36,6 +36,11 @@ def plot(file, figure, selections, output):
       granflow plot outputs/large.nc --figure u --sel theta=25 --sel eta=3,7.3
       granflow plot outputs/fig4_5_phi.nc --figure phi --sel theta=20:30
       granflow plot outputs/fig4_5_phi.nc --figure closures
+      granflow plot outputs/map.nc --figure regime --sel theta=21:24
+      granflow plot outputs/map.nc --figure u_full --sel l=1,10
+
+    (map.nc: a sweep with [sweep] theta and l = [...], [material] mu_s, [phi_bvp] and
+    [velocity] model = "full" or "both".)
     """
     from pathlib import Path
 
