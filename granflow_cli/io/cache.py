@@ -22,7 +22,7 @@ import numpy as np
 #: Bump when the layout of entries changes, to ignore old entries.
 CACHE_FORMAT = 2
 #: Names inside an entry: arrays, texts, and the entry's format and key.
-_ARRAY, _TEXT, _HEADER, _KEY = "a_", "t_", "_format", "_key"
+_ARRAY, _TEXT, _HEADER, _KEY, _BLOBS = "a_", "t_", "_format", "_key", "_blobs"
 
 
 def cache_key(kind, settings, arrays):
@@ -62,14 +62,37 @@ class ChunkCache:
     def has(self, kind, key):
         return self.path(kind, key).is_file()
 
-    def save(self, kind, key, arrays, texts=None):
-        """Store ``arrays`` (name -> ndarray) and ``texts`` (name -> str) atomically."""
+    def _blob(self, kind, key, name):
+        return self.directory / f"{kind}-{key}.{name}.npy"
+
+    def save(self, kind, key, arrays, texts=None, blobs=None):
+        """Store ``arrays`` (name -> ndarray), ``texts`` (name -> str) and ``blobs`` (name ->
+        list of bytes, e.g. a profile's encoded storage chunks) atomically.
+
+        A blob is its own ``.npy`` beside the entry (a 1-D uint8 array, its parts written
+        one after the other): no copy to join them, and no zip CRC over megabytes (saving
+        8 MiB of chunks inside the ``.npz`` took ~50 ms a task, most of a large sweep's
+        writing).  The ``.npz`` is renamed into place last, so it exists only when
+        everything of the entry is complete.
+        """
         self.directory.mkdir(parents=True, exist_ok=True)
         final = self.path(kind, key)
-        temp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
+        suffix = f".{os.getpid()}.tmp"
+        for name, parts in (blobs or {}).items():
+            blob = self._blob(kind, key, name)
+            temp = blob.with_name(f".{blob.name}{suffix}")
+            size = sum(len(part) for part in parts)
+            with open(temp, "wb") as handle:
+                np.lib.format.write_array_header_1_0(
+                    handle, {"descr": "|u1", "fortran_order": False, "shape": (size,)})
+                for part in parts:
+                    handle.write(part)
+            os.replace(temp, blob)
+        temp = final.with_name(f".{final.name}{suffix}")
         content = {_ARRAY + name: np.asarray(value) for name, value in arrays.items()}
         content.update({_TEXT + name: np.array(str(value)) for name, value in
                         (texts or {}).items()})
+        content[_BLOBS] = np.array(sorted(blobs or {}), dtype=str)
         content[_HEADER] = np.array([CACHE_FORMAT])
         content[_KEY] = np.array(key)
         with open(temp, "wb") as handle:
@@ -78,7 +101,8 @@ class ChunkCache:
         return final
 
     def load(self, kind, key):
-        """``(arrays, texts)`` of an entry, or None if absent or unreadable (then deleted)."""
+        """``(arrays, texts)`` of an entry (its blobs among the arrays, as uint8 arrays), or
+        None if absent or unreadable (then deleted)."""
         path = self.path(kind, key)
         if not path.is_file():
             return None
@@ -89,17 +113,30 @@ class ChunkCache:
                 arrays = {n[len(_ARRAY):]: entry[n] for n in entry.files if n.startswith(_ARRAY)}
                 texts = {n[len(_TEXT):]: str(entry[n]) for n in entry.files
                          if n.startswith(_TEXT)}
+                blobs = [str(n) for n in entry[_BLOBS]] if _BLOBS in entry.files else []
+            for name in blobs:
+                arrays[name] = np.load(self._blob(kind, key, name), allow_pickle=False)
             return arrays, texts
         except Exception:  # a damaged entry is recomputed, never trusted
-            path.unlink(missing_ok=True)
+            self._remove(path)
             return None
+
+    def _remove(self, path):
+        path.unlink(missing_ok=True)
+        for blob in path.parent.glob(path.stem + ".*.npy"):
+            blob.unlink(missing_ok=True)
 
     def entries(self):
         return sorted(self.directory.glob("*-*.npz")) if self.directory.is_dir() else []
 
+    def entry_size(self, path):
+        """Size of the entry at ``path``, its blobs included [bytes]."""
+        return path.stat().st_size + sum(b.stat().st_size
+                                         for b in path.parent.glob(path.stem + ".*.npy"))
+
     def nbytes(self):
-        """Size of the entries [bytes]."""
-        return sum(p.stat().st_size for p in self.entries())
+        """Size of the entries, their blobs included [bytes]."""
+        return sum(self.entry_size(p) for p in self.entries())
 
     def prune(self, max_bytes):
         """Remove the oldest entries (by modification time) until at most ``max_bytes``
@@ -107,9 +144,9 @@ class ChunkCache:
         entries = sorted(self.entries(), key=lambda p: p.stat().st_mtime_ns, reverse=True)
         total, removed = 0, 0
         for path in entries:
-            total += path.stat().st_size
+            total += self.entry_size(path)
             if total > max_bytes:
-                path.unlink(missing_ok=True)
+                self._remove(path)
                 removed += 1
         return removed
 

@@ -152,10 +152,10 @@ def save_entry(cache, kind, key, result):
 
     A profile the task encoded as storage chunks is cached as those bytes, so a resume
     copies them into the file as they are (never decoded and encoded again)."""
-    arrays, texts = {}, {}
+    arrays, texts, blobs = {}, {}, {}
     encoded = result.get("chunks", {})
     for name, chunks in encoded.items():
-        arrays[_BYTES + name] = np.frombuffer(b"".join(data for _, data in chunks), np.uint8)
+        blobs[_BYTES + name] = [data for _, data in chunks]
         arrays[_OFFSETS + name] = np.array([offset for offset, _ in chunks], dtype=np.int64)
         arrays[_SIZES + name] = np.array([len(data) for _, data in chunks], dtype=np.int64)
     for name, value in result.items():
@@ -165,7 +165,7 @@ def save_entry(cache, kind, key, result):
             texts[name] = "\x1e".join(str(v) for v in value.ravel())
         elif isinstance(value, np.ndarray):
             arrays[name] = value
-    cache.save(kind.key, key, arrays, texts=texts)
+    cache.save(kind.key, key, arrays, texts=texts, blobs=blobs)
 
 
 def write_result(writer, plan, kind, start, stop, result):

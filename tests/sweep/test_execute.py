@@ -382,7 +382,7 @@ def test_a_kept_cache_serves_a_changed_config_and_stays_within_its_limit(tmp_pat
     from granflow_cli.io.cache import ChunkCache, cache_dir_for
 
     cache = ChunkCache(cache_dir_for(tmp_path / "out.nc"))
-    one = max(p.stat().st_size for p in cache.entries())
+    one = max(cache.entry_size(p) for p in cache.entries())
     limited = more + f"cache_limit = {2 * one}\n"
     run_sweep(config_at(tmp_path, limited), overwrite=True)
     assert len(cache.entries()) == 2 and cache.nbytes() <= 2 * one
