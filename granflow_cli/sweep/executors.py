@@ -119,6 +119,29 @@ class DaskExecutor:
                         raise
 
 
+#: What every task imports: loaded in each worker process before the first task (part of
+#: the set-up time, not of the tasks'), so that a short solve does not wait 0.5-1 s for
+#: scipy and the solvers to import in a fresh process.
+WARM_MODULES = ("granflow_cli.sweep.tasks", "granflow_cli.bvp", "granflow_cli.bvp.velocity",
+                "granflow_cli.model.ratio", "granflow_cli.model.velocity",
+                "granflow_cli.model.full_velocity", "granflow_cli.io.writer")
+
+
+def _import_all(modules):
+    import importlib
+
+    for module in modules:
+        importlib.import_module(module)
+
+
+def _warm_up(client):
+    """Import :data:`WARM_MODULES` in every worker now (batch jobs may have none yet)."""
+    try:
+        client.run(_import_all, WARM_MODULES)
+    except Exception:  # a worker that cannot import fails its tasks visibly later
+        pass
+
+
 def _cmdline(process):
     import psutil
 
@@ -283,6 +306,8 @@ def executor_for(compute, n_tasks=None):
                 cluster.close()
                 raise
             executor = DaskExecutor(client, cluster)
+        if compute.scheduler != "threads":
+            _warm_up(executor.client)
     try:
         yield executor
     except BaseException:
