@@ -652,7 +652,7 @@ def claim_ratio_full(full_paper, full_map, ratio_range=PAPER_RATIO_RANGE,
                 f"{_range_text(on_bvp, '.4f')}")
     reason = ("(4b) with a traction-free surface fixes u'(0)/u''(1) for each (theta, l*, "
               "mu_s): the ratio is an output, not a free input. "
-              + (f"|ratio| <= {values['max_abs_ratio']:.3f} < 1 everywhere computed: of the "
+              + (f"abs(ratio) <= {values['max_abs_ratio']:.3f} < 1 everywhere computed: of the "
                  f"paper's ratios {', '.join(f'{r:g}' for r in ratios)}, "
                  + (", ".join(f"{r:g}" for r in reached) if reached else "none")
                  + (" lies" if len(reached) == 1 else " lie") + " in the implied range"
