@@ -123,3 +123,26 @@ def test_a_resume_finds_the_phi_and_solves_only_the_velocity(tmp_path):
     assert (stats.tasks_from_cache, stats.tasks_computed, stats.bvp_solves) == (1, 5, 0)
     _, scratch = run(tmp_path, both(True), "scratch.nc")
     xr.testing.assert_identical(resumed.drop_attrs(), scratch.drop_attrs())
+
+
+def test_chunk_size_and_shards_do_not_change_a_bit(tmp_path):
+    """Issue 11: a point's values are the same bytes whatever chunk it was computed in
+    (chunk_size 7 against the automatic one) and whichever shard computed it."""
+    from granflow_cli.io.merge import merge_parts
+
+    text = ("[sweep]\ny_m = {start = 0.88, stop = 0.95, num = 4}\n"
+            "eta = {start = 2.0, stop = 9.0, num = 5}\n"
+            "ratio = {start = -0.1, stop = -1000.0, num = 30, spacing = \"log\"}\n"
+            "[grid]\nn_y = 51\n[velocity]\nmodel = \"both\"\n"
+            "[compute]\nscheduler = \"synchronous\"\n")
+    _, reference = run(tmp_path, text, "auto.nc")
+    _, small = run(tmp_path, text + "chunk_size = 7\n", "small.nc")
+    sharded = text + "chunk_size = 150\n"  # 4 point chunks, dealt to 3 shards
+    for k in (1, 2, 3):
+        config = parse_config(sharded, source="t.toml", output_path=tmp_path / f"p{k}.nc")
+        run_sweep(config, shard=(k, 3))
+    merge_parts([tmp_path / f"p{k}.nc" for k in (1, 2, 3)], [("netcdf", tmp_path / "m.nc")])
+    merged = data_of(tmp_path / "m.nc", without_wall_time=True)
+    for other in (small, merged):
+        for name in reference.data_vars:
+            assert reference[name].values.tobytes() == other[name].values.tobytes(), name
