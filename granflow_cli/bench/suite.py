@@ -11,6 +11,9 @@ the others still run.  The suite writes, into an output folder:
 * ``bench.md`` -- the tables in Markdown (what ``granflow report`` embeds).
 
 Run: ``granflow bench [--quick] [-o DIR]`` or ``python -m granflow_cli.bench.suite``.
+
+Over 400 lines: running the parts, their figure and their tables are one report of the
+benchmark, used together by ``granflow bench`` and ``granflow report``.
 """
 
 import csv
