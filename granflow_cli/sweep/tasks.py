@@ -238,6 +238,7 @@ def solve_full_velocity_chunk(inputs):
             out[name][solve] = getattr(result, field)
         status[solve] = result.status
     out["velocity_status"] = status
+    out["u_full"] = rescaled(out["u_full"], out["ratio_full"], inputs)
     out["u_full_normalized"] = derive("u_full_normalized", out["u_full"])
     encode_result_chunks(inputs, out)
     out["compute_time"] = time.perf_counter() - started
@@ -269,7 +270,7 @@ def solve_full_velocity_entry(inputs, host):
                                    gamma_s_prime=inputs["gamma_s_prime"])
         status = int(full.status)
         out["ratio_full_bvp"][0] = full.ratio
-        out["u_full_bvp"][0] = full.u
+        out["u_full_bvp"][0] = rescaled(full.u[None, :], np.array([full.ratio]), inputs)[0]
         out["u_full_bvp_normalized"][0] = full.u_normalized
         out["full_first_zero_bvp"][0] = full.first_zero
         out["surface_traction_bvp"][0] = full.surface_traction
@@ -284,6 +285,17 @@ def solve_full_velocity_entry(inputs, host):
         out["error"] = _error_text(error)
     out["compute_time"] = time.perf_counter() - started
     return out
+
+
+def rescaled(u, ratio, inputs):
+    """Profiles ``u`` (n, n_y), solved at ``gamma_s_prime``, at the velocity scale the config
+    fixes: unchanged, or with ``u'(0) = gamma_b`` where ``[velocity] gamma_b`` is given
+    (u'(0) = ratio * gamma_s'; NaN where the ratio is: a reversing flow has no such scale)."""
+    if inputs.get("gamma_b") is None:
+        return u
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = inputs["gamma_b"] / (np.asarray(ratio) * inputs["gamma_s_prime"])
+    return u * factor[:, None]
 
 
 def dense_phi(result):

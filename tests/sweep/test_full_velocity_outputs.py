@@ -146,3 +146,18 @@ def test_chunk_size_and_shards_do_not_change_a_bit(tmp_path):
     for other in (small, merged):
         for name in reference.data_vars:
             assert reference[name].values.tobytes() == other[name].values.tobytes(), name
+
+
+def test_gamma_b_sets_the_full_models_scale():
+    """[velocity] gamma_b fixes u'(0): the full model's u is the gamma_s' = -1 solution
+    times gamma_b / u'(0), u'(0) = ratio_full * gamma_s'; u/u(1) does not change."""
+    import granflow_cli as gf
+
+    base = {"sweep": {"y_m": [0.9, 0.93], "eta": [3.0, 7.3]}, "grid": {"n_y": 41},
+            "velocity": {"model": "full"}}
+    a = gf.run(base)
+    b = gf.run({**base, "velocity": {"model": "full", "gamma_b": 2.0}})
+    factor = 2.0 / (a.ratio_full.values * -1.0)
+    np.testing.assert_allclose(b.u_full.values, a.u_full.values * factor[..., None],
+                               rtol=1e-15)
+    np.testing.assert_array_equal(b.u_full_normalized.values, a.u_full_normalized.values)

@@ -46,10 +46,8 @@ class FullVelocityBvp(Kind):
         return None, None  # inside the phi solve's tasks
 
     def inputs(self, plan, start, stop, upstream):
-        from .phi_bvp import PhiBvp
-
         config = plan.config
-        i_theta, l_star = PhiBvp()._entry(plan, start)
+        i_theta, l_star = _phi(plan)._entry(plan, start)
         return {
             "start": start, "stop": stop,
             "theta": float(plan.first.values[i_theta]),
@@ -58,21 +56,17 @@ class FullVelocityBvp(Kind):
             "y_m": float(plan.first.y_m[i_theta]),
             "mu_s": float(config.material.mu_s), "l_star": l_star,
             "y": plan.y,
-            "gamma_s_prime": _gamma_s_prime(config),
+            "gamma_s_prime": _gamma_s_prime(config), "gamma_b": config.velocity.gamma_b,
             "compares": any(config.wants(n) for n in ("u_l2_error_bvp", "C_at_ratio_full_bvp")),
         }
 
     def initial(self, plan):
-        from .phi_bvp import PhiBvp
-
-        status = PhiBvp().initial_status(plan)
+        status = _phi(plan).initial_status(plan)
         wanted = self.wanted(plan.config)
         return {self.status: status} if self.status in wanted else {}
 
     def theta_of(self, plan, start):
-        from .phi_bvp import PhiBvp
-
-        return PhiBvp().theta_of(plan, start)
+        return _phi(plan).theta_of(plan, start)
 
     def solves(self, plan):
         per = "(theta, l*)" if plan.config.has_l_axis else "theta"
@@ -121,6 +115,7 @@ class FullVelocity(SceneKind):
         config = plan.config
         return {"start": start, "stop": stop, "y_m": y_m, "eta": eta, "status": status,
                 "y": plan.y, "gamma_s_prime": _gamma_s_prime(config),
+                "gamma_b": config.velocity.gamma_b,
                 "compares": any(config.wants(n) for n in ("u_l2_error", "C_at_ratio_full"))}
 
     def solves(self, plan):
@@ -134,6 +129,15 @@ class FullVelocity(SceneKind):
             "in Bessel J of order +-1/7 (docs/model.md)")}
 
 
+def _phi(plan):
+    """The kind this one runs inside (its index, its entries)."""
+    from . import BY_KEY
+
+    return BY_KEY["phi_bvp"]
+
+
 def _gamma_s_prime(config):
+    """u''(1) of the solve: the config's, or -1 when [velocity] fixes gamma_b instead (then
+    the task rescales u so that u'(0) = gamma_b, :func:`~granflow_cli.sweep.tasks.rescaled`)."""
     v = config.velocity
     return -1.0 if v.gamma_s_prime is None else float(v.gamma_s_prime)
