@@ -160,4 +160,6 @@ def test_gamma_b_sets_the_full_models_scale():
     factor = 2.0 / (a.ratio_full.values * -1.0)
     np.testing.assert_allclose(b.u_full.values, a.u_full.values * factor[..., None],
                                rtol=1e-15)
-    np.testing.assert_array_equal(b.u_full_normalized.values, a.u_full_normalized.values)
+    # u/u(1) of the rescaled u: equal up to the rounding of the rescaling (a few ulp)
+    np.testing.assert_allclose(b.u_full_normalized.values, a.u_full_normalized.values,
+                               rtol=1e-15, atol=0)
