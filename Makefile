@@ -8,11 +8,11 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: setup run test test-all bench clean
 
+# PYTHONWARNINGS=ignore on the install: setuptools' notices to packagers (an editable
+# install's caveats) are not for someone running a sweep; errors still show.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	# PYTHONWARNINGS: setuptools' notices to packagers (an editable install's caveats) are
-	# not for someone running a sweep; errors still show
 	PYTHONWARNINGS=ignore $(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
