@@ -57,7 +57,7 @@ CAPTIONS = {
              "above the cap, drawn at it (from `granflow bench`).",
 }
 
-#: The full-model sweeps (``claims.FULL_SWEEPS``) -> their figures: ``(figure name,
+#: The full-model sweeps (``full_claims.FULL_SWEEPS``) -> their figures: ``(figure name,
 #: --sel of the file or None)``.
 FULL_FIGURES = {"full_paper": (("u_full", "u_full", None),),
                 "full_map": (("regime", "regime", {"theta": (20.6, 24.0)}),
@@ -91,12 +91,12 @@ def run_figure_sweeps(configs_dir, work_dir, progress=None):
 
 
 def run_full_velocity_sweeps(work_dir, progress=None, sweeps=None):
-    """Run the full model's sweeps (:data:`~.claims.FULL_SWEEPS`) into ``work_dir`` through
+    """Run the full model's sweeps (:data:`~.full_claims.FULL_SWEEPS`) into ``work_dir`` through
     the sweep machinery; ``{name: path of the NetCDF file}``."""
     from granflow_cli.sweep.config import parse_config
     from granflow_cli.sweep.execute import run_sweep
 
-    from .claims import FULL_SWEEPS
+    from .full_claims import FULL_SWEEPS
 
     files = {}
     for name, text in (sweeps or FULL_SWEEPS).items():
@@ -184,7 +184,8 @@ def build_report(output="docs/report.md", *, quick=False, configs_dir=None, work
     from granflow_cli.plot import FIGURES, save_figure
     from granflow_cli.plot.closures import closure_from_dataset
 
-    from .claims import FULL_VELOCITY, MU_S, MU_S_SOURCE, all_claims
+    from .claims import all_claims
+    from .full_claims import FULL_VELOCITY, MU_S, MU_S_SOURCE
 
     started = time.perf_counter()
     output = Path(output)

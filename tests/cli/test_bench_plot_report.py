@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from granflow_cli.report import claims
+from granflow_cli.report import claims, full_claims
 from granflow_cli.sweep.config import Closure
 from tests.plot.sweep_files import (C_CONFIG, PHI_CONFIG, U_CONFIG, make_full_velocity_files,
                                     make_result_files)
@@ -167,12 +167,12 @@ def _small_full_velocity_report(monkeypatch):
     from tests.plot.sweep_files import FULL_MAP_CONFIG, FULL_PAPER_CONFIG
 
     paper = FULL_PAPER_CONFIG.replace("eta = [3.0, 5.0, 7.3, 9.0, 12.0]", "eta = [3.0, 9.0]")
-    monkeypatch.setattr(claims, "FULL_SWEEPS", {"full_paper": paper,
+    monkeypatch.setattr(full_claims, "FULL_SWEEPS", {"full_paper": paper,
                                                 "full_map": FULL_MAP_CONFIG})
-    monkeypatch.setattr(claims, "BAND_FRACTIONS", (0.5,))
-    monkeypatch.setattr(claims, "L_FAVOURABLE", (1000.0,))
-    monkeypatch.setattr(claims, "L_SCAN", (0.03, 1.0))
-    monkeypatch.setattr(claims, "EDGE_SCAN", (21.5, 22.5))
+    monkeypatch.setattr(full_claims, "BAND_FRACTIONS", (0.5,))
+    monkeypatch.setattr(full_claims, "L_FAVOURABLE", (1000.0,))
+    monkeypatch.setattr(full_claims, "L_SCAN", (0.03, 1.0))
+    monkeypatch.setattr(full_claims, "EDGE_SCAN", (21.5, 22.5))
     monkeypatch.setattr(build, "FULL_FIGURES", {
         "full_paper": (("u_full", "u_full", None),),
         "full_map": (("regime", "regime", {"theta": (20.6, 24.0)}),
