@@ -112,11 +112,15 @@ def run_full_velocity_sweeps(work_dir, progress=None, sweeps=None):
 
 
 def git_revision(root):
-    """Short commit hash, with ``+dirty`` if tracked files are modified; '' without git."""
+    """Short commit hash, with ``+dirty`` if tracked files are modified; '' without git.
+
+    The report's own outputs (docs/report.md, docs/figures/) do not count: regenerating a
+    committed report changes them, and that is not a change of the code it describes."""
     try:
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, text=True,
                              capture_output=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                ".", ":(exclude)docs/report.md", ":(exclude)docs/figures"],
                                cwd=root, text=True, capture_output=True, timeout=10).stdout
     except (OSError, subprocess.SubprocessError):
         return ""
