@@ -22,6 +22,7 @@ sweep goes on.  Schedulers and lost workers: :mod:`granflow_cli.sweep.executors`
 import signal
 import sys
 import time
+from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -233,8 +234,14 @@ def _direct_for(direct, start, stop, names, n_total):
 
 
 def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
-    """Yield the tasks of ``stage`` still to compute, the most expensive first; write the
-    cached ones on the way (lazily, so memory stays bounded)."""
+    """Yield the tasks of ``stage`` still to compute, the most expensive first.
+
+    A range whose entries are all in the cache is not read at once: it waits in a backlog,
+    and one backlog range is copied into the file each time the executor asks for the next
+    task, so the copying of a resume overlaps the workers' computing (read first, a
+    resume at half time left both workers idle while half the sweep was copied).  Only a
+    range's position waits in the backlog, so memory stays bounded.
+    """
     order = []
     for host in stage:
         ranges = plan.ranges[host.key]
@@ -242,47 +249,81 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
             start, stop = ranges[index]
             order.append((-host.cost(plan, start, stop), len(order), host, index))
     order.sort(key=lambda item: item[:2])
-    for minus_cost, _, host, index in order:
-        start, stop = plan.ranges[host.key][index]
-        members, cached, host_result = [], [], None
-        host_key = None
-        for kind in _members(plan, host):
-            inputs = kind.inputs(plan, start, stop, upstream)
-            if kind is not host:
-                inputs["host_key"] = host_key
-            elif direct and not host.small:
-                # the task compresses these chunks itself (part of the key: a cached entry
-                # holds them as bytes, in the file's layout)
-                inputs["direct_chunks"] = _direct_for(
-                    direct, start, stop, host.wanted(plan.config),
-                    int(np.prod(plan.spaces[host.key][1])))
-            key = unit_key(kind, inputs)
-            if kind is host:
-                host_key = key
-            entry = entry_result(kind, cache.load(kind.key, key))
-            if entry is None:
-                members.append((kind.key, inputs, key))
-            else:
-                cached.append((kind, entry))
-                if kind is host:
-                    host_result = entry
-        if not members:
-            for kind, result in cached:
-                write_result(writer, plan, kind, start, stop, result)
-                share(plan, kind, start, stop, result, upstream)
-            stats.tasks_from_cache += 1
-            bar.update(1)
+    backlog = deque()
+    for _, _, host, index in order:
+        members = _unit(plan, host, index, upstream, direct)
+        if all(cache.has(kind.key, key) for kind, _, key in members):
+            backlog.append((host, index))
             continue
-        for kind, result in cached:  # the host's own result is written with the task's
-            if kind is not host:
-                write_result(writer, plan, kind, start, stop, result)
-        if host_result is not None:
-            write_result(writer, plan, host, start, stop, host_result)
-            share(plan, host, start, stop, host_result, upstream)
-        task = Task(host.key, index, start, stop, tuple(members), -minus_cost)
-        yield task, tasks.run_chain, {
-            "members": [(k, getattr(tasks, BY_KEY[k].solve), i) for k, i, _ in members],
-            "host": host_result}
+        task = _task_or_cached(plan, host, index, members, cache, writer, stats, bar,
+                               upstream)
+        if task is None:
+            continue
+        yield task
+        # the executor asked for another task: the window still holds queued ones, so
+        # the workers compute while one cached range is copied
+        if backlog:
+            task = _from_backlog(plan, backlog, cache, writer, stats, bar, upstream, direct)
+            if task is not None:
+                yield task
+    while backlog:
+        task = _from_backlog(plan, backlog, cache, writer, stats, bar, upstream, direct)
+        if task is not None:
+            yield task
+
+
+def _unit(plan, host, index, upstream, direct):
+    """``[(kind, inputs, cache key), ...]`` of a range of ``host`` and its inside kinds."""
+    start, stop = plan.ranges[host.key][index]
+    members, host_key = [], None
+    for kind in _members(plan, host):
+        inputs = kind.inputs(plan, start, stop, upstream)
+        if kind is not host:
+            inputs["host_key"] = host_key
+        elif direct and not host.small:
+            # the task compresses these chunks itself (part of the key: a cached entry
+            # holds them as bytes, in the file's layout)
+            inputs["direct_chunks"] = _direct_for(
+                direct, start, stop, host.wanted(plan.config),
+                int(np.prod(plan.spaces[host.key][1])))
+        key = unit_key(kind, inputs)
+        if kind is host:
+            host_key = key
+        members.append((kind, inputs, key))
+    return members
+
+
+def _from_backlog(plan, backlog, cache, writer, stats, bar, upstream, direct):
+    """Copy the oldest backlog range from the cache; its task if an entry proved unusable."""
+    host, index = backlog.popleft()
+    members = _unit(plan, host, index, upstream, direct)
+    return _task_or_cached(plan, host, index, members, cache, writer, stats, bar, upstream)
+
+
+def _task_or_cached(plan, host, index, members, cache, writer, stats, bar, upstream):
+    """Write what the cache holds of a range; the work item of what it lacks, or None."""
+    start, stop = plan.ranges[host.key][index]
+    todo, cached, host_result = [], [], None
+    for kind, inputs, key in members:
+        entry = entry_result(kind, cache.load(kind.key, key))
+        if entry is None:
+            todo.append((kind.key, inputs, key))
+        else:
+            cached.append((kind, entry))
+            if kind is host:
+                host_result = entry
+    for kind, result in cached:
+        write_result(writer, plan, kind, start, stop, result)
+        share(plan, kind, start, stop, result, upstream)
+    if not todo:
+        stats.tasks_from_cache += 1
+        bar.update(1)
+        return None
+    cost = host.cost(plan, start, stop)
+    task = Task(host.key, index, start, stop, tuple(todo), cost)
+    return task, tasks.run_chain, {
+        "members": [(k, getattr(tasks, BY_KEY[k].solve), i) for k, i, _ in todo],
+        "host": host_result}
 
 
 def _handle(task, result, error, plan, cache, writer, stats, upstream):
