@@ -55,6 +55,12 @@ COORDINATES = (
     Entry("l", "l*", "1", "nonlocal length scale",
           "Dimensionless nonlocal length l* of (1a) and (4a): a sweep axis of the numerical "
           "phi."),
+    Entry("mu_s", "mu_s", "1", "static friction coefficient",
+          "mu_s of (1a) and (10b): an axis when [material] mu_s is a list."),
+    Entry("alpha", "alpha*", "1", "dimensionless pressure scale, given",
+          "alpha* of (2): an axis when [material] alpha or [phi_bvp] alpha is a list."),
+    Entry("tol", "", "1", "tolerance of the numerical phi solve",
+          "solve_phi's tolerance: an axis when [phi_bvp] tol is a list."),
     Entry("ratio", "gamma_b/gamma_s'", "1", "ratio of base shear rate to surface shear-rate slope",
           "R = gamma_b / gamma_s' = u'(0) / u''(1); negative for physical profiles."),
     Entry("y", "y*", "1", "dimensionless height above the base",

@@ -333,7 +333,7 @@ def _handle(task, result, error, plan, cache, writer, stats, upstream):
     # before asking for this one): give their pages back before this one is written.
     release_freed_memory()
     for key, inputs, cache_key in task.members:
-        kind = BY_KEY[key]
+        kind = plan.kind(key)
         if error is not None:
             one = tasks.failed_result(kind, inputs, error, len(plan.y))
             stats.lost_tasks += error.startswith("KilledWorker")

@@ -30,6 +30,8 @@ def build_schema(config, draft, enabled, layouts):
             coords[name] = draft.y
         elif name == "l":
             coords[name] = draft.l_values
+        elif name in draft.extra_coords:
+            coords[name] = draft.extra_coords[name]
         else:
             coords[name] = getattr(config, name).array()
 

@@ -141,6 +141,10 @@ class Plan:
     def has(self, key):
         return key in self.spaces
 
+    def kind(self, key):
+        """The enabled kind ``key`` as this plan runs it (over its variant axes, if any)."""
+        return next(k for k in self.kinds if k.key == key)
+
     def task_kinds(self):
         """The kinds that run tasks of their own (not inside another's), in run order."""
         return tuple(k for k in self.kinds if k.key in self.ranges and k.inside is None)
@@ -277,10 +281,13 @@ class _Draft:
         self.sizes = dim_sizes(config, first, y, ls)
         self.spaces = {}
         self.ranges = {}
+        self.extra_coords = {}  #: the values of the variant axes' dims
 
 
 def make_plan(config, shard=None):
     """The :class:`Plan` of ``config``; ``shard=(K, N)`` keeps the K-th of N disjoint parts."""
+    if config.variants:
+        return _varied_plan(config, shard)
     y = output_grid(config)
     first = first_axis(config)
     draft = _Draft(config, y, first, np.asarray(config.l_values, dtype=np.float64))
@@ -301,6 +308,61 @@ def make_plan(config, shard=None):
     return Plan(config=config, y=y, first=first, l_values=draft.l_values, kinds=enabled,
                 spaces=draft.spaces, ranges=draft.ranges, own=own, layouts=layouts,
                 schema=schema, sweep_hash=_sweep_hash(config, draft, enabled), shard=shard)
+
+
+def _varied_plan(config, shard):
+    """The plan of a sweep with scalar keys as axes (:mod:`.variants`)."""
+    from .variants import base_plans, varied_kinds
+
+    _refuse_unsupported_variants(config)
+    plans = base_plans(config, make_plan)
+    base = plans[tuple(0 for _ in config.variants)]
+    enabled = varied_kinds(config, plans, base.kinds)
+    for kind in enabled:  # a kind inside another's task runs on the host's index
+        host = next((h for h in enabled if h.key == kind.inside), None)
+        extra = [axis for axis in kind.axes if host is not None and axis not in host.axes]
+        if extra:
+            from .config import ConfigError
+
+            table, key, axis = config.variants[extra[0][0]]
+            raise ConfigError(f"{table}.{key}", list(axis.values),
+                              f"an axis of the {kind.noun}s but not of the {host.noun}s they "
+                              "run inside is not supported yet: give one value per run")
+    draft = _Draft(config, base.y, base.first, base.l_values)
+    for _, _, axis in config.variants:
+        draft.sizes[axis.name] = len(axis)
+        draft.extra_coords[axis.name] = axis.array()
+    layouts = {}
+    for k in enabled:
+        dims = k.dims(draft)
+        draft.spaces[k.key] = (dims, tuple(draft.sizes[d] for d in dims))
+    for k in enabled:
+        ranges, storage = k.ranges(draft)
+        if ranges is not None:
+            draft.ranges[k.key] = tuple(ranges)
+        layouts[k.key] = storage
+    own = {key: tuple(range(len(r))) for key, r in draft.ranges.items()}
+    if shard is not None:
+        own = _shard(draft, enabled, shard)
+    schema = build_schema(config, draft, enabled, layouts)
+    return Plan(config=config, y=base.y, first=base.first, l_values=base.l_values,
+                kinds=enabled, spaces=draft.spaces, ranges=draft.ranges, own=own,
+                layouts=layouts, schema=schema,
+                sweep_hash=_sweep_hash(config, draft, enabled), shard=shard)
+
+
+def _refuse_unsupported_variants(config):
+    from .config import ConfigError
+
+    names = [axis.name for _, _, axis in config.variants]
+    if names.count("alpha") > 1:
+        raise ConfigError("phi_bvp.alpha", list(config.phi_bvp.alpha.values),
+                          "and material.alpha are both axes: give one of them as a list")
+    if config.eta_bvp:
+        table, key, axis = config.variants[0]
+        raise ConfigError(f"{table}.{key}", list(axis.values),
+                          'an axis with sweep.eta = "bvp" is not supported yet: give one value, '
+                          "or sweep eta")
 
 
 def _shard(draft, enabled, shard):

@@ -96,6 +96,27 @@ class Config:
         return (self.phi_bvp.l,) if self.phi_bvp is not None else ()
 
     @property
+    def variants(self):
+        """The scalar keys given as axes (PARAMETER_AXES): ``((table, key, Axis), ...)``."""
+        out = []
+        for table, name in PARAMETER_AXES:
+            value = getattr(getattr(self, table), name, None) if getattr(self, table) else None
+            if isinstance(value, Axis):
+                out.append((table, name, value))
+        return tuple(out)
+
+    def at(self, values):
+        """This config with each variant key at one of its values: ``values`` maps
+        ``(table, key)`` to a number (a config of scalars, as the solve kinds read)."""
+        from dataclasses import replace as _replace
+
+        config = self
+        for (table, name), value in values.items():
+            config = _replace(config, **{table: _replace(getattr(config, table),
+                                                         **{name: float(value)})})
+        return config
+
+    @property
     def point_axes(self):
         """The axes of the sweep points (C, u of (12)), outermost first (empty: none)."""
         if self.ratio is None:
@@ -108,6 +129,12 @@ class Config:
 
     def wants(self, name):
         return name in self.output.variables
+
+
+#: Scalar keys that may be given as an axis (a list or a range table): (table, key).  The
+#: outputs whose numbers depend on one get its dimension (``mu_s``, ``alpha``, ``tol``).
+PARAMETER_AXES = (("material", "mu_s"), ("material", "alpha"), ("phi_bvp", "alpha"),
+                  ("phi_bvp", "tol"))
 
 
 # ---------------------------------------------------------------------------------------

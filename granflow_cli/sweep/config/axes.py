@@ -18,12 +18,17 @@ AXIS_RULES = {
               "every value must be < 0: the model needs gamma_b / gamma_s' < 0 (a base shear "
               "rate and a surface slope of opposite signs)"),
     "l": (lambda v: v > 0.0, "every value must be > 0"),
+    # the scalar keys that may be given as an axis (PARAMETER_AXES of .tables)
+    "mu_s": (lambda v: v > 0.0, "every value must be > 0"),
+    "alpha": (lambda v: v > 0.0, "every value must be > 0"),
+    "tol": (lambda v: 0.0 < v < 1.0, "every value must be in (0, 1), e.g. 1e-6"),
 }
 
 
-def axis(name, value):
-    """An :class:`Axis` from a number, a list of numbers or a range table."""
-    key = f"sweep.{name}"
+def axis(name, value, key=None):
+    """An :class:`Axis` from a number, a list of numbers or a range table (``key``: the
+    dotted key named in messages; ``sweep.<name>`` by default)."""
+    key = key or f"sweep.{name}"
     if is_number(value):
         values, given_as = [float(value)], "number"
     elif isinstance(value, list):

@@ -41,6 +41,22 @@ _MEMORY = re.compile(r"^\s*\d+(\.\d+)?\s*([KMGT]i?B|[KMGT])\s*$", re.IGNORECASE)
 _WALLTIME = re.compile(r"^(\d+-)?\d{1,3}(:\d{2}){0,2}$")
 _ADDRESS = re.compile(r"^([a-z0-9+]+://)?[\w.\-\[\]:]+:\d+$", re.IGNORECASE)
 _POSITIVE = number(positive=True)
+
+
+def _or_axis(dim, scalar):
+    """The check of a scalar key that may also be an axis of the sweep (a list or a range
+    table, as in [sweep]), the dimension ``dim`` of the outputs that depend on it: a float,
+    or an :class:`Axis` of two or more values."""
+    def check(name, value):
+        if isinstance(value, (list, dict)):
+            from .axes import axis
+
+            values = axis(dim, value, key=name)
+            for item in values.values:
+                scalar(name, item)
+            return values if len(values) > 1 else values.values[0]
+        return scalar(name, value)
+    return check
 _COUNT = integer(1)
 
 
@@ -60,6 +76,10 @@ class Axis:
         import numpy as np
 
         return np.asarray(self.values, dtype=np.float64)
+
+    def __repr__(self):
+        # as the file's attributes name it: "the mu_s axis [0.3, 0.35]"
+        return f"the {self.name} axis [{', '.join(f'{v:g}' for v in self.values)}]"
 
 
 def _fit(name, index):
@@ -90,9 +110,11 @@ class Closure:
 class Material:
     """[material]: dimensionless mu_s, l* and alpha* of (10b); dimensional data for H."""
 
-    mu_s: float | None = key(None, _POSITIVE, "friction coefficient mu_s of (10b)")
+    mu_s: float | None = key(None, _or_axis("mu_s", _POSITIVE),
+                             "friction coefficient mu_s of (10b); a list or range: an axis")
     l: float | None = key(None, _POSITIVE, "l*, the nonlocal length / H")  # noqa: E741
-    alpha: float | None = key(None, _POSITIVE, "alpha* of (10b)")
+    alpha: float | None = key(None, _or_axis("alpha", _POSITIVE),
+                              "alpha* of (10b); a list or range: an axis")
     alpha_pa: float | None = key(None, _POSITIVE, "dimensional pressure scale alpha [Pa]")
     rho_s: float | None = key(None, _POSITIVE, "grain density [kg m-3]")
     g: float = key(9.81, _POSITIVE, "gravity [m s-2]")
@@ -132,9 +154,10 @@ class PhiBvp:
     #: l*; defaults to material.l, else 0.01; None when l* is the axis sweep.l (then the
     #: solves are at config.l_values)
     l: float | None = key(0.01, _POSITIVE, "l* of the solve (one value; sweep.l for an axis)")  # noqa: E741
-    alpha: float | None = key(None, _POSITIVE, "alpha*, fixed_alpha mode only")
-    tol: float = key(1e-6, number(positive=True, below=(1, "must be in (0, 1), e.g. 1e-6")),
-                     "relative tolerance of solve_phi")
+    alpha: float | None = key(None, _or_axis("alpha", _POSITIVE),
+                              "alpha*, fixed_alpha mode only; a list or range: an axis")
+    tol: float = key(1e-6, _or_axis("tol", number(positive=True, below=(
+        1, "must be in (0, 1), e.g. 1e-6"))), "relative tolerance of solve_phi; or an axis")
     method: str = key("logit", choice(BVP_METHODS), "formulation of the solve (docs/bvp.md)")
 
 

@@ -79,6 +79,11 @@ class Kind:
             return True
         return any(source == name and config.wants(out) for out, source in self.derived.items())
 
+    def depends_on(self, config):
+        """The config keys given as axes (``"material.mu_s"``, ...) that this kind's numbers
+        depend on: its outputs get their dims (:mod:`granflow_cli.sweep.variants`)."""
+        return set()
+
     def needs_of(self, config):
         """The kinds (on another index) whose results this kind's inputs need."""
         return self.needs

@@ -35,6 +35,10 @@ class Closures(Kind):
         return [(("phi_max", "phi_bar", "y_m", "closure_status", "phi"), theta),
                 (("eta",), eta), (("depth",), depth)]
 
+    def depends_on(self, config):
+        # eta by (10b), and the depth H of a given alpha*
+        return {"material.mu_s", "material.alpha"} if config.material is not None else set()
+
     def enabled(self, config):
         # its attributes (the fits, eta's source) describe every theta sweep
         return config.has_theta

@@ -39,6 +39,9 @@ class FullVelocityBvp(Kind):
     def enabled(self, config):
         return bool(self.wanted(config)) or config.eta_bvp and bool(self.available(config))
 
+    def depends_on(self, config):
+        return {"phi_bvp.tol", "phi_bvp.alpha", "material.mu_s"}
+
     def dims(self, plan):
         return plan.spaces["phi_bvp"][0]
 

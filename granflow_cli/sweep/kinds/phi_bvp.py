@@ -39,6 +39,9 @@ class PhiBvp(Kind):
 
         return bool(self.wanted(config)) or BY_KEY["full_velocity_bvp"].enabled(config)
 
+    def depends_on(self, config):
+        return {"phi_bvp.tol", "phi_bvp.alpha"}
+
     def dims(self, plan):
         return ("theta",) + (("l",) if plan.config.has_l_axis else ())
 

@@ -29,6 +29,12 @@ class SceneKind(Kind):
 
         return scene(plan.config)[0] + self.extra_dims
 
+    def depends_on(self, config):
+        from ..plan import scene
+
+        # eta from [material] by (10b): its mu_s and alpha*
+        return {"material.mu_s", "material.alpha"} if scene(config)[1] == "material" else set()
+
 
 def scene_entries(plan, flat, upstream):
     """``(y_m, eta, status)`` of the scene entries at flat indices ``flat`` (int array).

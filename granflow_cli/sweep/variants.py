@@ -1,0 +1,121 @@
+"""Scalar keys given as axes (``[material] mu_s = [...]``, ``[phi_bvp] tol = [...]``, ...).
+
+A sweep whose config gives some of :data:`~granflow_cli.sweep.config.PARAMETER_AXES` as
+lists is planned as one *base* plan per combination of their values (each a config of
+scalars, as the kinds read), and every kind is wrapped in a :class:`Varied` kind whose
+index is the axes its numbers depend on (``Kind.depends_on``), then its base index.  A
+kind that does not depend on an axis is solved once, not once per value: the numerical
+phi does not depend on mu_s, so a mu_s axis adds full-velocity solves on each phi, not phi
+solves.  Flat ranges of a varied kind are the base ranges of each combination, one block
+after the other, so the run loop, the cache, the writer and the merge see ordinary kinds.
+"""
+
+import itertools
+import math
+
+import numpy as np
+
+
+class Varied:
+    """A kind over (its variant axes) + (its base index); everything else is the kind's."""
+
+    def __init__(self, kind, axes, plans, first_combo):
+        self.kind = kind
+        #: ``[(position in the config's variants, dim name, number of values), ...]``
+        self.axes = axes
+        self._plans = plans           # full combination (tuple of indices) -> base plan
+        self._first = first_combo     # the combination of the axes it does not depend on
+        base = plans[first_combo]
+        self._base_dims, self._base_shape = base.spaces.get(kind.key, ((), ()))
+        self.base_size = math.prod(self._base_shape)
+
+    def __getattr__(self, name):
+        return getattr(self.kind, name)
+
+    # -- the sub-index of the axes -> the base plan of that combination -------------------
+    def _combos(self):
+        return list(itertools.product(*(range(n) for _, _, n in self.axes)))
+
+    def _plan_of(self, sub):
+        full = list(self._first)
+        for (position, _, _), i in zip(self.axes, sub):
+            full[position] = i
+        return self._plans[tuple(full)]
+
+    def _locate(self, start, stop=None):
+        sub_flat, base_start = divmod(start, self.base_size)
+        sub = self._combos()[sub_flat]
+        base_stop = None if stop is None else stop - sub_flat * self.base_size
+        return self._plan_of(sub), base_start, base_stop
+
+    # -- the Kind interface ---------------------------------------------------------------
+    def dims(self, plan):
+        return tuple(dim for _, dim, _ in self.axes) + self._base_dims
+
+    def ranges(self, plan):
+        out = []
+        base = self._plans[self._first]
+        _, storage = self.kind.ranges(base)
+        for sub_flat, sub in enumerate(self._combos()):
+            ranges = self._plan_of(sub).ranges.get(self.kind.key)
+            if ranges is None:
+                return None, None
+            offset = sub_flat * self.base_size
+            out.extend((start + offset, stop + offset) for start, stop in ranges)
+        if storage is not None:
+            storage = (1,) * len(self.axes) + tuple(storage)
+        return tuple(out), storage
+
+    def cost(self, plan, start, stop):
+        base, s0, s1 = self._locate(start, stop)
+        return self.kind.cost(base, s0, s1)
+
+    def inputs(self, plan, start, stop, upstream):
+        base, s0, s1 = self._locate(start, stop)
+        return self.kind.inputs(base, s0, s1, upstream)
+
+    def theta_of(self, plan, start):
+        base, s0, _ = self._locate(start)
+        return self.kind.theta_of(base, s0)
+
+    def initial(self, plan):
+        parts = [self.kind.initial(self._plan_of(sub)) for sub in self._combos()]
+        if not parts or parts[0] is None:
+            return None
+        shape = tuple(n for _, _, n in self.axes)
+        return {name: np.stack([p[name] for p in parts]).reshape(shape + parts[0][name].shape)
+                for name in parts[0]}
+
+    def solves(self, plan):
+        n = len(self._combos())
+        return [(label, count * n, note) for label, count, note
+                in self.kind.solves(self._plans[self._first])]
+
+    def attrs(self, config):
+        return self.kind.attrs(config)
+
+
+def varied_kinds(config, plans, kinds):
+    """The kinds of the varied sweep: each over the variant axes it depends on."""
+    variants = config.variants
+    first = tuple(0 for _ in variants)
+    base_config = plans[first].config
+    out = []
+    for kind in kinds:
+        depends = kind.depends_on(base_config)
+        axes = [(position, axis.name, len(axis))
+                for position, (table, key, axis) in enumerate(variants)
+                if f"{table}.{key}" in depends]
+        out.append(Varied(kind, axes, plans, first))
+    return tuple(out)
+
+
+def base_plans(config, make_plan):
+    """``{combination: base plan}`` for every combination of the variant axes' values."""
+    variants = config.variants
+    plans = {}
+    for combo in itertools.product(*(range(len(axis)) for _, _, axis in variants)):
+        values = {(table, key): axis.values[i]
+                  for (table, key, axis), i in zip(variants, combo)}
+        plans[combo] = make_plan(config.at(values))
+    return plans

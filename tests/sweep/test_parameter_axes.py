@@ -1,0 +1,116 @@
+"""Scalar keys as axes (issue 13): [material] mu_s and alpha, [phi_bvp] tol and alpha as
+lists.  Each output gets the dims of the keys its numbers depend on, and no others: a
+tol axis multiplies the phi solves, not the C solves; the values equal direct calls."""
+
+import numpy as np
+import pytest
+
+from granflow_cli.bvp import solve_phi
+from granflow_cli.model import closures
+from granflow_cli.model.ratio import solve_c
+from granflow_cli.sweep.config import ConfigError, parse_config
+from granflow_cli.sweep.execute import run_sweep
+from granflow_cli.sweep.plan import make_plan
+
+from ..results import data_of
+
+
+def run(tmp_path, text):
+    config = parse_config(text, source="t.toml", output_path=tmp_path / "out.nc")
+    stats = run_sweep(config)
+    return stats, data_of(tmp_path / "out.nc", without_wall_time=True)
+
+
+TOL = """
+[sweep]
+theta = [22.0, 25.0]
+eta = 3.0
+ratio = [-0.1, -10.0]
+l = [0.1, 1.0]
+[grid]
+n_y = 21
+[phi_bvp]
+tol = [1e-3, 1e-6]
+[compute]
+scheduler = "synchronous"
+"""
+
+
+def test_a_tol_axis_multiplies_the_phi_solves_only(tmp_path):
+    plan = make_plan(parse_config(TOL))
+    assert plan.n_bvp_solves == 2 * 2 * 2 and len(plan.chunks) == 1
+    stats, ds = run(tmp_path, TOL)
+    assert ds.phi_bvp.dims == ("tol", "theta", "l", "y") and ds.C.dims == ("theta", "eta", "ratio")
+    assert ds.tol.values.tolist() == [1e-3, 1e-6] and stats.bvp_solves == 8
+    for tol in (1e-3, 1e-6):
+        for theta in (22.0, 25.0):
+            pm, pb = closures.phi_max(theta), closures.phi_bar(theta)
+            direct = solve_phi(pm, pb, 1.0, y=ds.y.values, tol=tol)
+            at = ds.sel(tol=tol, theta=theta, l=1.0)
+            np.testing.assert_array_equal(at.phi_bvp.values, direct.phi)
+            assert float(at.alpha_star) == direct.alpha_star
+
+
+MATERIAL = """
+[sweep]
+theta = [22.0, 25.0, 28.0]
+ratio = [-1.0, -10.0]
+[grid]
+n_y = 21
+[material]
+mu_s = [0.3, 0.35]
+l = 0.01
+alpha = {start = 1e-9, stop = 1e-8, num = 3, spacing = "log"}
+[compute]
+scheduler = "synchronous"
+"""
+
+
+def test_mu_s_and_alpha_axes_give_eta_and_c_per_value(tmp_path):
+    _, ds = run(tmp_path, MATERIAL)
+    assert ds.C.dims == ("mu_s", "alpha", "theta", "ratio")
+    assert ds.eta.dims == ("mu_s", "alpha", "theta") and "eta" in ds.C.coords
+    theta = ds.theta.values
+    pm, pb = closures.phi_max(theta), closures.phi_bar(theta)
+    y_m = closures.matching_point(pm, pb)
+    for mu_s in (0.3, 0.35):
+        for alpha in ds.alpha.values:
+            eta, _ = closures.eta_from_material(theta, mu_s, 0.01, alpha, pm, pb)
+            at = ds.sel(mu_s=mu_s, alpha=alpha)
+            np.testing.assert_array_equal(at.eta.values, eta)
+            direct = solve_c(np.repeat(eta, 2), np.repeat(y_m, 2), np.tile([-1.0, -10.0], 3))
+            np.testing.assert_array_equal(at.C.values, direct.C.reshape(3, 2))
+
+
+def test_a_fixed_alpha_axis_gives_the_surface_pressure_per_alpha(tmp_path):
+    text = ("[sweep]\ntheta = [20.0, 25.0]\n[grid]\nn_y = 21\n[phi_bvp]\n"
+            'mode = "fixed_alpha"\nalpha = [1e-8, 1e-7]\nl = 0.01\n'
+            '[compute]\nscheduler = "synchronous"\n')
+    _, ds = run(tmp_path, text)
+    assert ds.p_c_surface.dims == ("alpha", "theta")
+    for alpha in (1e-8, 1e-7):
+        pm, pb = closures.phi_max(25.0), closures.phi_bar(25.0)
+        direct = solve_phi(pm, pb, 0.01, y=ds.y.values, mode="fixed_alpha", alpha_star=alpha)
+        assert float(ds.p_c_surface.sel(alpha=alpha, theta=25.0)) == direct.p_c_surface
+
+
+@pytest.mark.parametrize("text,message", [
+    (MATERIAL.replace("mu_s = [0.3, 0.35]", "mu_s = [0.3, -1]"),
+     "material.mu_s = [0.3, -1]: every value must be > 0; -1.0 is not"),
+    (TOL.replace("tol = [1e-3, 1e-6]", "tol = [1e-3, 2]"),
+     "phi_bvp.tol = [0.001, 2]: every value must be in (0, 1), e.g. 1e-6; 2.0 is not"),
+    (TOL.replace("[phi_bvp]", "[material]\nmu_s = [0.3, 0.38]\n[velocity]\nmodel = \"full\"\n"
+                 "[phi_bvp]"),
+     "material.mu_s = [0.3, 0.38]: an axis of the full-velocity solves but not of the "
+     "numerical phi solves they run inside is not supported yet"),
+])
+def test_unsupported_or_bad_axes_are_refused_with_one_line(text, message):
+    with pytest.raises(ConfigError) as error:
+        make_plan(parse_config(text))
+    assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_set_makes_an_axis_from_the_command_line(tmp_path):
+    config = parse_config(TOL.replace("tol = [1e-3, 1e-6]", "tol = 1e-6"), source="t.toml",
+                          sets=["phi_bvp.tol=[1e-3, 1e-6]"])
+    assert [axis.name for _, _, axis in config.variants] == ["tol"]
