@@ -90,13 +90,13 @@ class Kind:
 
     # -- batching -------------------------------------------------------------------------
     def dims(self, plan):
-        raise NotImplementedError(type(self).__name__)
+        raise TypeError(f"{type(self).__name__} declares no dims: every kind must")
 
     def ranges(self, plan):
         """``(ranges, storage)``: the flat ranges the tasks solve (entries outside them
         take :meth:`initial`; None: no task, all is :meth:`initial`), and the storage
         chunk shape over the index that they tile (None: the writer's default)."""
-        raise NotImplementedError(type(self).__name__)
+        raise TypeError(f"{type(self).__name__} declares no ranges: every kind must")
 
     def cost(self, plan, start, stop):
         """Estimated run time of a range [s], to submit the most expensive first."""
@@ -104,7 +104,7 @@ class Kind:
 
     def inputs(self, plan, start, stop, upstream):
         """The picklable argument of :attr:`solve` for one range."""
-        raise NotImplementedError(type(self).__name__)
+        raise TypeError(f"{type(self).__name__} declares no inputs: every kind must")
 
     def initial(self, plan):
         """``{name: array over the index}`` for entries no task of this run solves (small
