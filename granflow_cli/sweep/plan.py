@@ -292,6 +292,11 @@ def make_plan(config, shard=None):
     first = first_axis(config)
     draft = _Draft(config, y, first, np.asarray(config.l_values, dtype=np.float64))
     enabled = tuple(k for k in registry.KINDS if k.enabled(config))
+    return _planned(config, draft, enabled, shard)
+
+
+def _planned(config, draft, enabled, shard):
+    """The :class:`Plan` of the ``enabled`` kinds: their index spaces, ranges, shard, file."""
     layouts = {}
     for k in enabled:
         dims = k.dims(draft)
@@ -305,9 +310,10 @@ def make_plan(config, shard=None):
     if shard is not None:
         own = _shard(draft, enabled, shard)
     schema = build_schema(config, draft, enabled, layouts)
-    return Plan(config=config, y=y, first=first, l_values=draft.l_values, kinds=enabled,
-                spaces=draft.spaces, ranges=draft.ranges, own=own, layouts=layouts,
-                schema=schema, sweep_hash=_sweep_hash(config, draft, enabled), shard=shard)
+    return Plan(config=config, y=draft.y, first=draft.first, l_values=draft.l_values,
+                kinds=enabled, spaces=draft.spaces, ranges=draft.ranges, own=own,
+                layouts=layouts, schema=schema,
+                sweep_hash=_sweep_hash(config, draft, enabled), shard=shard)
 
 
 def _varied_plan(config, shard):
@@ -332,23 +338,7 @@ def _varied_plan(config, shard):
     for _, _, axis in config.variants:
         draft.sizes[axis.name] = len(axis)
         draft.extra_coords[axis.name] = axis.array()
-    layouts = {}
-    for k in enabled:
-        dims = k.dims(draft)
-        draft.spaces[k.key] = (dims, tuple(draft.sizes[d] for d in dims))
-    for k in enabled:
-        ranges, storage = k.ranges(draft)
-        if ranges is not None:
-            draft.ranges[k.key] = tuple(ranges)
-        layouts[k.key] = storage
-    own = {key: tuple(range(len(r))) for key, r in draft.ranges.items()}
-    if shard is not None:
-        own = _shard(draft, enabled, shard)
-    schema = build_schema(config, draft, enabled, layouts)
-    return Plan(config=config, y=base.y, first=base.first, l_values=base.l_values,
-                kinds=enabled, spaces=draft.spaces, ranges=draft.ranges, own=own,
-                layouts=layouts, schema=schema,
-                sweep_hash=_sweep_hash(config, draft, enabled), shard=shard)
+    return _planned(config, draft, enabled, shard)
 
 
 def _refuse_unsupported_variants(config):
