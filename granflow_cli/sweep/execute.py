@@ -52,7 +52,9 @@ class Task:
     index: int           #: position in the plan's ranges of that kind
     start: int
     stop: int
-    members: tuple       #: ((kind key, inputs, cache key), ...) still to compute
+    #: ((kind key, inputs, cache key, start, stop), ...) still to compute: the host's range,
+    #: then the ranges of the kinds inside (several of one kind over an axis of its own)
+    members: tuple
     cost: float = 0.0
 
 
@@ -252,7 +254,7 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
     backlog = deque()
     for _, _, host, index in order:
         members = _unit(plan, host, index, upstream, direct)
-        if all(cache.has(kind.key, key) for kind, _, key in members):
+        if all(cache.has(kind.key, key) for kind, _, key, _, _ in members):
             backlog.append((host, index))
             continue
         task = _task_or_cached(plan, host, index, members, cache, writer, stats, bar,
@@ -273,24 +275,33 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
 
 
 def _unit(plan, host, index, upstream, direct):
-    """``[(kind, inputs, cache key), ...]`` of a range of ``host`` and its inside kinds."""
+    """``[(kind, inputs, cache key, start, stop), ...]`` of a range of ``host`` and of the
+    ranges of the kinds inside it (:meth:`~.variants.Varied.inside_ranges`)."""
     start, stop = plan.ranges[host.key][index]
     members, host_key = [], None
     for kind in _members(plan, host):
-        inputs = kind.inputs(plan, start, stop, upstream)
-        if kind is not host:
-            inputs["host_key"] = host_key
-        elif direct and not host.small:
-            # the task compresses these chunks itself (part of the key: a cached entry
-            # holds them as bytes, in the file's layout)
-            inputs["direct_chunks"] = _direct_for(
-                direct, start, stop, host.wanted(plan.config),
-                int(np.prod(plan.spaces[host.key][1])))
-        key = unit_key(kind, inputs)
-        if kind is host:
-            host_key = key
-        members.append((kind, inputs, key))
+        spans = [(start, stop)] if kind is host else _inside_ranges(kind, host, start, stop)
+        for begin, end in spans:
+            inputs = kind.inputs(plan, begin, end, upstream)
+            if kind is not host:
+                inputs["host_key"] = host_key
+            elif direct and not host.small:
+                # the task compresses these chunks itself (part of the key: a cached entry
+                # holds them as bytes, in the file's layout)
+                inputs["direct_chunks"] = _direct_for(
+                    direct, begin, end, host.wanted(plan.config),
+                    int(np.prod(plan.spaces[host.key][1])))
+            key = unit_key(kind, inputs)
+            if kind is host:
+                host_key = key
+            members.append((kind, inputs, key, begin, end))
     return members
+
+
+def _inside_ranges(kind, host, start, stop):
+    """The ranges of ``kind`` (inside ``host``'s tasks) that a range of the host covers."""
+    spans = getattr(kind, "inside_ranges", None)
+    return spans(host, start, stop) if spans else [(start, stop)]
 
 
 def _from_backlog(plan, backlog, cache, writer, stats, bar, upstream, direct):
@@ -304,17 +315,17 @@ def _task_or_cached(plan, host, index, members, cache, writer, stats, bar, upstr
     """Write what the cache holds of a range; the work item of what it lacks, or None."""
     start, stop = plan.ranges[host.key][index]
     todo, cached, host_result = [], [], None
-    for kind, inputs, key in members:
+    for kind, inputs, key, begin, end in members:
         entry = entry_result(kind, cache.load(kind.key, key))
         if entry is None:
-            todo.append((kind.key, inputs, key))
+            todo.append((kind.key, inputs, key, begin, end))
         else:
-            cached.append((kind, entry))
+            cached.append((kind, entry, begin, end))
             if kind is host:
                 host_result = entry
-    for kind, result in cached:
-        write_result(writer, plan, kind, start, stop, result)
-        share(plan, kind, start, stop, result, upstream)
+    for kind, result, begin, end in cached:
+        write_result(writer, plan, kind, begin, end, result)
+        share(plan, kind, begin, end, result, upstream)
     if not todo:
         stats.tasks_from_cache += 1
         bar.update(1)
@@ -322,7 +333,7 @@ def _task_or_cached(plan, host, index, members, cache, writer, stats, bar, upstr
     cost = host.cost(plan, start, stop)
     task = Task(host.key, index, start, stop, tuple(todo), cost)
     return task, tasks.run_chain, {
-        "members": [(k, getattr(tasks, BY_KEY[k].solve), i) for k, i, _ in todo],
+        "members": [(k, getattr(tasks, BY_KEY[k].solve), i) for k, i, _, _, _ in todo],
         "host": host_result}
 
 
@@ -332,17 +343,17 @@ def _handle(task, result, error, plan, cache, writer, stats, upstream):
     # The previous task's arrays are free by now (the loop and the executor dropped them
     # before asking for this one): give their pages back before this one is written.
     release_freed_memory()
-    for key, inputs, cache_key in task.members:
+    for position, (key, inputs, cache_key, start, stop) in enumerate(task.members):
         kind = plan.kind(key)
         if error is not None:
             one = tasks.failed_result(kind, inputs, error, len(plan.y))
             stats.lost_tasks += error.startswith("KilledWorker")
         else:
-            one = result[key]
+            one = result[position]
         if "error" in one:
             stats.task_errors += 1
-            stats.errors.append((key, task.start, task.stop - 1,
-                                 kind.theta_of(plan, task.start), one["error"]))
+            stats.errors.append((key, start, stop - 1, kind.theta_of(plan, start),
+                                 one["error"]))
         else:
             save_entry(cache, kind, cache_key, one)
             if kind.small:
@@ -352,8 +363,8 @@ def _handle(task, result, error, plan, cache, writer, stats, upstream):
                 stats.compute_time_points += float(one.get("compute_time", 0.0))
                 if key == "points":
                     stats.c_solves += int(np.count_nonzero(inputs["status"] == Status.VALID))
-        write_result(writer, plan, kind, task.start, task.stop, one)
-        share(plan, kind, task.start, task.stop, one, upstream)
+        write_result(writer, plan, kind, start, stop, one)
+        share(plan, kind, start, stop, one, upstream)
     stats.tasks_computed += 1
     stats.write_time += time.perf_counter() - t0
 

@@ -324,16 +324,6 @@ def _varied_plan(config, shard):
     plans = base_plans(config, make_plan)
     base = plans[tuple(0 for _ in config.variants)]
     enabled = varied_kinds(config, plans, base.kinds)
-    for kind in enabled:  # a kind inside another's task runs on the host's index
-        host = next((h for h in enabled if h.key == kind.inside), None)
-        extra = [axis for axis in kind.axes if host is not None and axis not in host.axes]
-        if extra:
-            from .config import ConfigError
-
-            table, key, axis = config.variants[extra[0][0]]
-            raise ConfigError(f"{table}.{key}", list(axis.values),
-                              f"an axis of the {kind.noun}s but not of the {host.noun}s they "
-                              "run inside is not supported yet: give one value per run")
     draft = _Draft(config, base.y, base.first, base.l_values)
     for _, _, axis in config.variants:
         draft.sizes[axis.name] = len(axis)

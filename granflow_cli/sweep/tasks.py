@@ -111,13 +111,14 @@ def run_chain(work):
     cache): a host's function takes its inputs, an inside kind's ``(inputs, host_result)``.
 
     The functions travel with the task (resolved where it was planned), so a worker runs
-    the code the run loop chose.  Returns ``{kind key: result}``.
+    the code the run loop chose.  Returns the results, in the order of the members (a kind
+    inside may come several times: once per value of an axis its host does not have).
     """
-    results = {}
+    results = []
     host = work.get("host")
-    for key, solve, inputs in work["members"]:
+    for _, solve, inputs in work["members"]:
         result = solve(inputs) if host is None else solve(inputs, host)
-        results[key] = result
+        results.append(result)
         if host is None:
             host = result
     return results

@@ -74,6 +74,22 @@ class Varied:
         base, s0, s1 = self._locate(start, stop)
         return self.kind.inputs(base, s0, s1, upstream)
 
+    def inside_ranges(self, host, start, stop):
+        """The ranges of this kind (run inside ``host``'s tasks, on the same base index)
+        that a range ``[start, stop)`` of the host covers: the host's values of the axes they
+        share, and every value of the axes only this kind has (a mu_s axis: the full
+        velocity on each phi at every mu_s, the phi solved once)."""
+        host_sub_flat, base_start = divmod(start, host.base_size)
+        base_stop = stop - host_sub_flat * host.base_size
+        at = dict(zip((position for position, _, _ in host.axes),
+                      host._combos()[host_sub_flat]))
+        out = []
+        for sub_flat, sub in enumerate(self._combos()):
+            if all(at.get(position, i) == i for (position, _, _), i in zip(self.axes, sub)):
+                offset = sub_flat * self.base_size
+                out.append((base_start + offset, base_stop + offset))
+        return out
+
     def theta_of(self, plan, start):
         base, s0, _ = self._locate(start)
         return self.kind.theta_of(base, s0)

@@ -99,10 +99,9 @@ def test_a_fixed_alpha_axis_gives_the_surface_pressure_per_alpha(tmp_path):
      "material.mu_s = [0.3, -1]: every value must be > 0; -1.0 is not"),
     (TOL.replace("tol = [1e-3, 1e-6]", "tol = [1e-3, 2]"),
      "phi_bvp.tol = [0.001, 2]: every value must be in (0, 1), e.g. 1e-6; 2.0 is not"),
-    (TOL.replace("[phi_bvp]", "[material]\nmu_s = [0.3, 0.38]\n[velocity]\nmodel = \"full\"\n"
-                 "[phi_bvp]"),
-     "material.mu_s = [0.3, 0.38]: an axis of the full-velocity solves but not of the "
-     "numerical phi solves they run inside is not supported yet"),
+    (TOL.replace("eta = 3.0", 'eta = "bvp"').replace(
+        "[phi_bvp]", "[material]\nmu_s = 0.38\n[phi_bvp]"),
+     'phi_bvp.tol = [0.001, 1e-6]: an axis with sweep.eta = "bvp" is not supported yet'),
 ])
 def test_unsupported_or_bad_axes_are_refused_with_one_line(text, message):
     with pytest.raises(ConfigError) as error:
@@ -114,3 +113,22 @@ def test_set_makes_an_axis_from_the_command_line(tmp_path):
     config = parse_config(TOL.replace("tol = [1e-3, 1e-6]", "tol = 1e-6"), source="t.toml",
                           sets=["phi_bvp.tol=[1e-3, 1e-6]"])
     assert [axis.name for _, _, axis in config.variants] == ["tol"]
+
+
+def test_a_mu_s_axis_solves_the_full_velocity_per_mu_s_on_one_phi_solve(tmp_path):
+    """The full velocity runs inside the phi solve's task: a mu_s axis gives it one range per
+    mu_s there, on the same dense phi, and the phi is solved once per (tol, theta, l*)."""
+    from granflow_cli.bvp.velocity import solve_full_velocity
+
+    text = TOL.replace("[phi_bvp]", "[material]\nmu_s = [0.36, 0.38]\n[velocity]\n"
+                       'model = "full"\n[phi_bvp]').replace("ratio = [-0.1, -10.0]\n", "")
+    stats, ds = run(tmp_path, text)
+    assert stats.bvp_solves == 8 and ds.phi_bvp.dims == ("tol", "theta", "l", "y")
+    assert ds.u_full_bvp.dims == ("mu_s", "tol", "theta", "l", "y")  # the config's order
+    pm, pb = closures.phi_max(25.0), closures.phi_bar(25.0)
+    solution = solve_phi(pm, pb, 1.0, y=ds.y.values, tol=1e-6)
+    for mu_s in (0.36, 0.38):
+        full = solve_full_velocity(solution, 25.0, mu_s, y=ds.y.values)
+        at = ds.sel(tol=1e-6, mu_s=mu_s, theta=25.0, l=1.0)
+        np.testing.assert_array_equal(at.u_full_bvp_normalized.values, full.u_normalized)
+        assert int(at.velocity_status_bvp) in (int(full.status), 14, 15)
