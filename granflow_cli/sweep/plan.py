@@ -138,9 +138,6 @@ class Plan:
         return self.schema.nbytes()
 
     # -- tasks ----------------------------------------------------------------------------
-    def has(self, key):
-        return key in self.spaces
-
     def kind(self, key):
         """The enabled kind ``key`` as this plan runs it (over its variant axes, if any)."""
         return next(k for k in self.kinds if k.key == key)

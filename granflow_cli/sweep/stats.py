@@ -44,9 +44,3 @@ def dask_overhead(busy, phase_time, slots):
     if phase_time <= 0 or slots < 1:
         return math.nan
     return 1.0 - (busy / slots) / phase_time
-
-
-def overhead_of(stats):
-    """:func:`dask_overhead` of a run's :class:`SweepStats`."""
-    return dask_overhead(stats.compute_time_points + stats.compute_time_bvp,
-                         stats.compute_phase_time, stats.slots)

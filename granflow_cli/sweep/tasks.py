@@ -141,14 +141,18 @@ def normalized_profiles(u):
 
 
 def failed_result(kind, inputs, message, n_y):
-    """The result of a task that raised: every entry ``task_error``, the rest fill values."""
+    """The result of a task that raised: every entry ``task_error`` with the error as its
+    message (the kind's text outputs), the rest fill values."""
+    from granflow_cli import glossary
+
     from .kinds.base import fill_arrays
 
     n = inputs["stop"] - inputs["start"]
     out = fill_arrays(kind.outputs, n, n_y, kind.trailing)
     out[kind.status][...] = Status.TASK_ERROR
-    if kind.status.replace("status", "message") in out:
-        out[kind.status.replace("status", "message")][...] = message
+    for name in kind.outputs:
+        if glossary.entry(name).dtype == "str":
+            out[name][...] = message
     out["compute_time"] = 0.0
     out["error"] = message
     return out

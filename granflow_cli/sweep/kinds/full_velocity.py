@@ -50,7 +50,7 @@ class FullVelocityBvp(Kind):
 
     def inputs(self, plan, start, stop, upstream):
         config = plan.config
-        i_theta, l_star = _phi(plan)._entry(plan, start)
+        i_theta, l_star = _phi()._entry(plan, start)
         return {
             "start": start, "stop": stop,
             "theta": float(plan.first.values[i_theta]),
@@ -64,12 +64,12 @@ class FullVelocityBvp(Kind):
         }
 
     def initial(self, plan):
-        status = _phi(plan).initial_status(plan)
+        status = _phi().initial_status(plan)
         wanted = self.wanted(plan.config)
         return {self.status: status} if self.status in wanted else {}
 
     def theta_of(self, plan, start):
-        return _phi(plan).theta_of(plan, start)
+        return _phi().theta_of(plan, start)
 
     def solves(self, plan):
         per = "(theta, l*)" if plan.config.has_l_axis else "theta"
@@ -132,7 +132,7 @@ class FullVelocity(SceneKind):
             "in Bessel J of order +-1/7 (docs/model.md)")}
 
 
-def _phi(plan):
+def _phi():
     """The kind this one runs inside (its index, its entries)."""
     from . import BY_KEY
 
