@@ -36,6 +36,7 @@ plan aligned them with its tasks (every task writes whole chunks), else
 
 import os
 import shutil
+import time
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +50,32 @@ FORMATS = ("netcdf", "hdf5")
 #: [compute] chunk_size that no chunk shape divides) still work, at the cost of reading
 #: back the chunks two tasks share when they have left the cache.
 CHUNK_CACHE_BYTES = 8 << 20
+#: How long a reopen of the file being written waits for a lock another process holds.
+LOCK_WAIT_SECONDS = 30.0
+
+
+def reopen(open_file, wait=LOCK_WAIT_SECONDS):
+    """``open_file()``, retried while HDF5 cannot lock the file, for up to ``wait`` seconds.
+
+    The file being written is this process's own, closed by one library just before the
+    other reopens it.  Yet a child process forked in between (a dask nanny restarting a
+    killed worker, any ``subprocess``) shares the closed handle's open file description
+    until it closes its copies, and with it HDF5's ``flock``: the reopen then fails at once
+    (h5py: ``BlockingIOError``; netCDF4: ``OSError`` "-101 HDF error").  The child lets go
+    within milliseconds, so the reopen waits for it.  File locking itself cannot be turned
+    off for netCDF4 once HDF5 is loaded (``HDF5_USE_FILE_LOCKING`` is read at start-up).
+    """
+    deadline = time.monotonic() + wait
+    delay = 0.001
+    while True:
+        try:
+            return open_file()
+        except OSError as error:
+            locked = isinstance(error, BlockingIOError) or error.errno == -101
+            if not locked or time.monotonic() >= deadline:
+                raise
+        time.sleep(delay)
+        delay = min(2 * delay, 0.05)
 
 
 def partial_path(path):
@@ -83,7 +110,8 @@ class _Sink:
             if self.ds is not None:
                 self.ds.close()
                 self.ds = None
-            self.h5 = h5py.File(self.temp_path, "r+", rdcc_nbytes=CHUNK_CACHE_BYTES)
+            self.h5 = reopen(lambda: h5py.File(self.temp_path, "r+",
+                                               rdcc_nbytes=CHUNK_CACHE_BYTES))
         return self.h5
 
     def netcdf(self):
@@ -94,7 +122,7 @@ class _Sink:
             if self.h5 is not None:
                 self.h5.close()
                 self.h5 = None
-            self.ds = netCDF4.Dataset(self.temp_path, "a")
+            self.ds = reopen(lambda: netCDF4.Dataset(self.temp_path, "a"))
             pending, self.pending = self.pending, []
             for name, data, index in pending:
                 self.ds.variables[name][index] = data

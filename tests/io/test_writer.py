@@ -1,7 +1,10 @@
 """The streaming writer: identical NetCDF and HDF5, dimension scales, atomic publication."""
 
+import fcntl
+import os
 import shutil
 import subprocess
+import threading
 
 import h5py
 import numpy as np
@@ -9,7 +12,7 @@ import pytest
 import xarray as xr
 
 from granflow_cli.io.schema import FileSchema, VariableSpec, flag_attrs, storage_chunks
-from granflow_cli.io.writer import ResultWriter, partial_path
+from granflow_cli.io.writer import ResultWriter, partial_path, reopen
 from granflow_cli.model.status import FLAG_MEANINGS, FLAG_VALUES
 
 
@@ -114,3 +117,48 @@ def test_unwritten_floats_read_as_nan(tmp_path):
 ])
 def test_storage_chunks_span_trailing_axes(shape, itemsize, expected):
     assert storage_chunks(shape, itemsize) == expected
+
+
+def _opener(library, path):
+    import netCDF4
+
+    if library == "h5py":
+        return lambda: h5py.File(path, "r+")
+    return lambda: netCDF4.Dataset(path, "a")
+
+
+@pytest.mark.parametrize("library", ["h5py", "netCDF4"])
+def test_a_reopen_waits_for_a_child_that_holds_the_files_lock(tmp_path, library):
+    # What CI met: a nanny restarting a killed worker forked while the file was open, and
+    # the child still shared the closed handle (and its lock) when the writer reopened it.
+    import netCDF4
+
+    path = tmp_path / "f.nc"
+    netCDF4.Dataset(path, "w").close()
+    fd = os.open(path, os.O_RDWR)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    child = subprocess.Popen(["cat"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                             pass_fds=(fd,))
+    os.close(fd)
+    try:
+        open_file = _opener(library, path)
+        with pytest.raises(OSError):
+            open_file()
+        threading.Timer(0.2, child.stdin.close).start()  # the child lets go
+        reopen(open_file).close()
+    finally:
+        child.stdin.close()
+        child.wait()
+
+
+def test_a_reopen_gives_up_on_a_lock_that_stays_and_at_once_on_other_errors(tmp_path):
+    import netCDF4
+
+    path = tmp_path / "f.nc"
+    netCDF4.Dataset(path, "w").close()
+    with open(path, "rb") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        with pytest.raises(BlockingIOError):
+            reopen(_opener("h5py", path), wait=0.1)
+    with pytest.raises(FileNotFoundError):
+        reopen(_opener("h5py", tmp_path / "missing.nc"), wait=1e6)
