@@ -194,11 +194,11 @@ def _health(stats, plan, quiet):
     """The summary (unless ``quiet``), the flag counts of what is not valid, and a warning
     with the likely cause when most of a flag is invalid; returns the counts in one line
     ("" when everything is valid)."""
-    from granflow_cli.io.reader import open_result
+    from granflow_cli.io.reader import read_flags
     from granflow_cli.sweep.health import likely_causes, summary_lines
 
-    with open_result(stats.paths[0]) as ds:
-        lines, causes = summary_lines(ds), likely_causes(ds)
+    flags = read_flags(stats.paths[0])
+    lines, causes = summary_lines(flags), likely_causes(flags)
     if not quiet:
         _summary(stats, plan)
         for line in lines:

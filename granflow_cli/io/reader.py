@@ -4,6 +4,7 @@ Only the file is consulted (its CF attributes, not granflow's tables), so a file
 by another version is described by what it says about itself.
 """
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,64 @@ def _flag_variables(ds):
     """The CF flag variables of a file (any version's names), in file order."""
     return [name for name, var in ds.data_vars.items()
             if "flag_values" in var.attrs and "flag_meanings" in var.attrs]
+
+
+@dataclass(frozen=True)
+class Flags:
+    """What a health check reads of a result: the counts of its CF flag variables
+    (``{name: {meaning: count}}``, in file order), its theta axis (None without one) and
+    its ``config`` attribute."""
+
+    counts: dict
+    theta: np.ndarray | None = None
+    config: str = ""
+
+    @classmethod
+    def of_dataset(cls, ds):
+        theta = np.asarray(ds["theta"].values) if "theta" in ds.coords else None
+        return cls({name: flag_counts(ds[name]) for name in _flag_variables(ds)}, theta,
+                   str(ds.attrs.get("config", "")))
+
+
+@dataclass
+class _Variable:
+    attrs: dict
+    values: np.ndarray = field(repr=False)
+
+
+def read_flags(path):
+    """:class:`Flags` of the result file at ``path``, read with netCDF4 alone: every
+    ``granflow sweep`` ends with this, and importing xarray would cost it 0.3-0.5 s.
+    The flag variables are small (int8), so they are read whole."""
+    import netCDF4
+
+    with netCDF4.Dataset(path, "r") as nc:
+        nc.set_auto_mask(False)
+        counts = {}
+        for name, var in nc.variables.items():
+            attrs = {key: var.getncattr(key) for key in var.ncattrs()}
+            if "flag_values" in attrs and "flag_meanings" in attrs:
+                counts[RENAMED.get(name, name)] = flag_counts(_Variable(attrs, np.asarray(var[...])))
+        theta = np.asarray(nc.variables["theta"][...]) if "theta" in nc.dimensions and \
+            "theta" in nc.variables else None
+        config = str(nc.getncattr("config")) if "config" in nc.ncattrs() else ""
+    return Flags(counts, theta, config)
+
+
+def normalized(ds, name="u"):
+    """The profile ``name`` of a result normalised by its surface value, ``u / u(y = 1)``:
+    the file's ``<name>_normalized`` when it holds one, else computed as the sweep does
+    (NaN where u(1) is 0 or NaN).  A sweep writes ``u_normalized`` only when
+    ``output.variables`` names it: per point it is as many bytes as u itself."""
+    stored = f"{name}_normalized"
+    if stored in ds.variables:
+        return ds[stored]
+    profile = ds[name]
+    surface = profile.sel(y=1.0)  # every output grid ends at y = 1
+    ratio = profile / surface.where(surface != 0)
+    ratio.attrs = {"long_name": f"{profile.attrs.get('long_name', name)} normalized by its "
+                                f"value at y = 1", "units": "1"}
+    return ratio.rename(stored)
 
 
 def open_result(path):
@@ -66,7 +125,7 @@ def summarize(path):
                       "units": var.attrs.get("units", ""),
                       "long_name": var.attrs.get("long_name", "")}
                      for name, var in ds.data_vars.items()]
-        flags = {name: flag_counts(ds[name]) for name in _flag_variables(ds)}
+        flags = Flags.of_dataset(ds).counts
         errors = []
         if "task_error_message" in ds:
             errors = [str(m) for m in np.asarray(ds["task_error_message"].values)]

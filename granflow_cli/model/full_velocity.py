@@ -64,7 +64,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 from scipy.special import gamma, i0e, i1e, jv, k0e
 
 from .ratio import solve_c
@@ -75,8 +74,24 @@ from .velocity import u_profile
 #: Gamma(6/7) and Gamma(8/7) of the normalised solutions.
 GAMMA_67 = float(gamma(6.0 / 7.0))
 GAMMA_87 = float(gamma(8.0 / 7.0))
+
+
+def _bisect(f, a, b):
+    """The root of ``f`` in the bracket ``[a, b]``, to the last bit (bisection: this
+    module is imported by every sweep, and scipy.optimize costs 0.3-0.6 s to import)."""
+    negative_at_a = f(a) < 0
+    while True:
+        m = 0.5 * (a + b)
+        if m in (a, b):
+            return m
+        if (f(m) < 0) == negative_at_a:
+            a = m
+        else:
+            b = m
+
+
 #: First zero of J_{1/7}: the outer w has a zero in (y_m, 1) iff 2x/7 > J17_ZERO.
-J17_ZERO = float(brentq(lambda z: jv(1.0 / 7.0, z), 2.0, 3.2, xtol=1e-15))
+J17_ZERO = _bisect(lambda z: float(jv(1.0 / 7.0, z)), 2.0, 3.2)
 #: eta L above which the outer w changes sign (3.5 * J17_ZERO = 9.17671...).
 X_OUTER_ZERO = 3.5 * J17_ZERO
 #: eta L up to which the power series is used (q = (x/7)^2 < 2.94: the alternating sum

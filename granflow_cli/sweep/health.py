@@ -1,7 +1,8 @@
 """Did a run go wrong?  Flag counts, the likely cause when most entries are invalid, --strict.
 
-Read from the result itself (its CF flag variables), so ``granflow sweep``, the Python
-API and ``granflow info`` say the same thing about the same file.
+Read from the result itself (its CF flag variables, as :class:`~granflow_cli.io.reader.Flags`),
+so ``granflow sweep``, the Python API and ``granflow info`` say the same thing about the
+same file.
 """
 
 import numpy as np
@@ -16,14 +17,6 @@ USABLE = ("valid", "valid_ill_conditioned")
 ELSEWHERE = ("not_computed",)
 
 
-def flag_counts(ds):
-    """``{flag variable: {meaning: count}}`` of the CF flag variables of ``ds``."""
-    from granflow_cli.io.reader import flag_counts as counts_of
-
-    return {name: counts_of(var) for name, var in ds.data_vars.items()
-            if "flag_values" in var.attrs and "flag_meanings" in var.attrs}
-
-
 def invalid_counts(counts):
     """``{flag variable: (n_invalid, n_total, {meaning: count})}`` where anything is invalid."""
     out = {}
@@ -35,20 +28,20 @@ def invalid_counts(counts):
     return out
 
 
-def summary_lines(ds):
+def summary_lines(flags):
     """One line per flag variable with invalid entries: ``status: 12 of 30 not valid
     (no_root 10, no_compressible_solution 2)``."""
     lines = []
-    for name, (bad, total, meanings) in invalid_counts(flag_counts(ds)).items():
+    for name, (bad, total, meanings) in invalid_counts(flags.counts).items():
         parts = ", ".join(f"{m} {n}" for m, n in sorted(meanings.items(), key=lambda i: -i[1]))
         lines.append(f"{name}: {bad} of {plural(total, 'value')} not valid ({parts})")
     return lines
 
 
-def likely_causes(ds):
+def likely_causes(flags):
     """Warnings for flag variables whose entries are mostly invalid, with the likely cause."""
     found = {}  # (share, meaning) -> flag variables: one warning for a cause they share
-    for name, (bad, total, meanings) in invalid_counts(flag_counts(ds)).items():
+    for name, (bad, total, meanings) in invalid_counts(flags.counts).items():
         if not total or 2 * bad <= total:
             continue
         meaning = max(meanings, key=meanings.get)
@@ -59,16 +52,16 @@ def likely_causes(ds):
     warnings = []
     for (share, meaning, mostly), names in found.items():
         what = f"is {meaning}" if not mostly else f"is not valid{mostly}"
-        cause = _cause(ds, meaning)
+        cause = _cause(flags, meaning)
         warnings.append(f"{share} of {' and '.join(names)} {what}"
                         + (f": {cause}" if cause else ""))
     return warnings
 
 
-def _cause(ds, meaning):
-    if meaning == "no_compressible_solution" and "theta" in ds.coords:
-        threshold = no_solution_threshold(*_fits(ds))
-        theta = np.asarray(ds["theta"].values)
+def _cause(flags, meaning):
+    if meaning == "no_compressible_solution" and flags.theta is not None:
+        threshold = no_solution_threshold(*_fits(flags.config))
+        theta = flags.theta
         if np.isfinite(threshold) and np.all(theta < threshold):
             hint = "; degrees expected" if np.nanmax(theta) < 2 * np.pi else ""
             return (f"all theta below {threshold:.2f} deg: no compressible solution "
@@ -91,15 +84,15 @@ def _cause(ds, meaning):
     return ""
 
 
-def _fits(ds):
-    """The closure coefficients recorded in the file's ``config`` attribute (the defaults
+def _fits(config):
+    """The closure coefficients recorded in a file's ``config`` attribute (the defaults
     when it has none)."""
     import tomllib
 
     from granflow_cli.model.closures import PHI_BAR_FIT, PHI_MAX_FIT
 
     try:
-        closure = tomllib.loads(str(ds.attrs.get("config", ""))).get("closure", {})
+        closure = tomllib.loads(config).get("closure", {})
     except tomllib.TOMLDecodeError:
         closure = {}
     return (closure.get("phi_max_slope", PHI_MAX_FIT[0]),
@@ -110,6 +103,8 @@ def _fits(ds):
 
 def check_strict(ds, key="--strict"):
     """Raise a one-line :class:`UserError` if any entry of ``ds`` is not valid."""
-    lines = summary_lines(ds)
+    from granflow_cli.io.reader import Flags
+
+    lines = summary_lines(Flags.of_dataset(ds))
     if lines:
         raise UserError(key, "on", "the run has invalid entries: " + "; ".join(lines))

@@ -45,3 +45,25 @@ def test_a_valid_run_prints_no_counts_and_strict_passes(tmp_path):
     result = _sweep(tmp_path, text, "--strict")
     assert result.exit_code == 0 and "not valid" not in result.output
     assert "warning" not in result.stderr
+
+
+def test_the_sweeps_own_reading_of_the_flags_is_the_datasets(tmp_path):
+    # `granflow sweep` reads the flags with netCDF4 alone; `info` and the API through xarray
+    import numpy as np
+
+    from granflow_cli.io.reader import Flags, open_result, read_flags
+
+    text = RADIANS.replace("0.52]", "0.52, 25.0]") + "[material]\nmu_s = 0.5\nl = 0.01\n" \
+        "[phi_bvp]\n[output]\nformats = [\"hdf5\"]\n"
+    text = text.replace("eta = 3.0", "eta = \"bvp\"")
+    (tmp_path / "c.toml").write_text(text)
+    result = CliRunner().invoke(main, ["sweep", str(tmp_path / "c.toml"), "-o",
+                                       str(tmp_path / "out.h5")], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    flags = read_flags(tmp_path / "out.h5")
+    with open_result(tmp_path / "out.h5") as ds:
+        expected = Flags.of_dataset(ds)
+    assert flags.counts == expected.counts and flags.config == expected.config
+    np.testing.assert_array_equal(flags.theta, expected.theta)
+    assert {"closure_status", "status", "phi_bvp_status"} <= set(flags.counts)
+    assert flags.counts["closure_status"]["no_compressible_solution"] == 3
