@@ -20,7 +20,7 @@ except PackageNotFoundError:  # running from a source tree without installation
 
 
 #: The Python API, imported on first use (``granflow --help`` stays instant).
-_API = ("run", "load", "open_result", "GranflowError")
+_API = ("run", "load", "open_result", "normalized", "GranflowError")
 
 
 def __getattr__(name):

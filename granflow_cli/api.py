@@ -6,7 +6,7 @@ The documented interface for notebooks and scripts (docs/api.md has a worked exa
 
     ds = gf.run("configs/fig7_u.toml")                 # a path, TOML text, or a dict
     ds = gf.run({"sweep": {"y_m": 0.92, "eta": 7.3, "ratio": [-0.1, -1.0]}})
-    ds.u_normalized.sel(ratio=-1.0).plot()
+    gf.normalized(ds).sel(ratio=-1.0).plot()          # u / u(1)
     ds = gf.open_result("outputs/fig7_u.nc")
 
 :func:`run` validates the config exactly as ``granflow sweep`` does (the same one-line
@@ -109,4 +109,13 @@ def open_result(path):
     return _open(path)
 
 
-__all__ = ["GranflowError", "load", "open_result", "run"]
+def normalized(ds, name="u"):
+    """A result's profile ``name`` over its value at the surface, ``u / u(1)``: the
+    stored ``<name>_normalized`` when the sweep wrote it (``output.variables``), else
+    computed from ``name`` (a sweep writes u_normalized only on request)."""
+    from granflow_cli.io.reader import normalized as _normalized
+
+    return _normalized(ds, name)
+
+
+__all__ = ["GranflowError", "load", "normalized", "open_result", "run"]

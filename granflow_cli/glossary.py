@@ -130,7 +130,8 @@ POINTS = (
           "Velocity profile (12) as corrected in docs/model.md, with u(0) = 0 and "
           "u''(1) = gamma_s'."),
     Entry("u_normalized", "u/u(1)", "1", "velocity normalized by the surface velocity",
-          "u(y) / u(1)."),
+          "u(y) / u(1); written when output.variables names it (a reader divides u by "
+          "u at y = 1 for free)."),
     _flag("status", "status of the sweep point",
           "Why a point has or has no value: valid, no_compressible_solution, no_root, "
           "task_error, ..."),

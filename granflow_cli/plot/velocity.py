@@ -11,7 +11,9 @@ import itertools
 
 import numpy as np
 
-from .data import require, require_profiles, status_words, usable_mask
+from granflow_cli.io.reader import normalized
+
+from .data import FigureDataError, require, require_profiles, status_words, usable_mask
 from .labels import distinct, value_label
 from .scale import evenly_spaced as _evenly_spaced
 from .style import TEXT_WIDTH, new_figure, styled
@@ -45,19 +47,22 @@ def figure_u(ds):
 
     Parameters
     ----------
-    ds : xarray.Dataset -- from ``granflow sweep`` with a ratio axis and ``u_normalized``
-        (e.g. configs/fig7_u.toml, configs/default.toml)
+    ds : xarray.Dataset -- from ``granflow sweep`` with a ratio axis and ``u`` (its
+        ``u_normalized``, or u / u(1) where the file has none; e.g. configs/fig7_u.toml)
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    require(ds, "u", dims=("ratio", "y"), variables=("u_normalized",),
+    require(ds, "u", dims=("ratio", "y"), variables=("u",),
             hint="the u figure needs ratio in [sweep] and the velocity variables "
                  "(e.g. configs/fig7_u.toml)")
     require_profiles(ds, "u")
-    first = "y_m" if "y_m" in ds["u_normalized"].dims else "theta"
-    dims = [d for d in (first, "eta") if d in ds["u_normalized"].dims]
+    if "u_normalized" not in ds.variables and not (ds["y"] == 1.0).any():
+        raise FigureDataError("--figure", "u", "draws u / u(1) and the selection has no y = 1; "
+                              "keep it, e.g. --sel y=0.5:1")
+    first = "y_m" if "y_m" in ds["u"].dims else "theta"
+    dims = [d for d in (first, "eta") if d in ds["u"].dims]
     profiles = _Profiles(ds, first, dims)
     if all(ds.sizes[d] == 1 for d in dims):
         return _single(ds, profiles, dims)
@@ -69,7 +74,7 @@ class _Profiles:
 
     def __init__(self, ds, first, dims):
         self.first, self.dims = first, dims
-        self.u = np.asarray(ds["u_normalized"].transpose(*dims, "ratio", "y").values, float)
+        self.u = np.asarray(normalized(ds).transpose(*dims, "ratio", "y").values, float)
         ok = usable_mask(ds, "status")
         self.status = ds["status"].transpose(*dims, "ratio").values if ok is not None else None
         self.y = np.asarray(ds["y"].values, float)

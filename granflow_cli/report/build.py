@@ -19,6 +19,7 @@ import numpy as np
 
 from granflow_cli import __version__
 from granflow_cli.io.errors import UserError
+from granflow_cli.io.reader import normalized
 
 #: Figure config (stem in configs/) -> the figures drawn from its file.
 FIGURE_CONFIGS = {"fig4_5_phi": ("closures", "phi"), "fig6_C": ("C",), "fig7_u": ("u",)}
@@ -162,7 +163,8 @@ def draw_full_velocity_figures(datasets, figures_dir, band=None):
 
 def _fig7_profiles(ds):
     """``{ratio: (y, u_normalized)}`` of the figure-7 file (first y_m and eta)."""
-    u = ds["u_normalized"].isel({d: 0 for d in ds["u_normalized"].dims if d not in ("ratio", "y")})
+    u = normalized(ds)
+    u = u.isel({d: 0 for d in u.dims if d not in ("ratio", "y")})
     y = np.asarray(ds["y"].values, float)
     return {float(r): (y, np.asarray(u.sel(ratio=r).values, float)) for r in ds["ratio"].values}
 

@@ -122,7 +122,7 @@ CASES = [
      "not a folder"),
     ("option-folder-missing", GOOD, ["-o", "nowhere/x.nc"], "--output", "does not exist"),
     ("option-bad-shard", GOOD, ["--shard", "3/2"], "--shard", "K/N"),
-    ("too-large", edit("theta = [22.0, 25.0]", "theta = {start = 20.0, stop = 30.0, num = 100}")
+    ("too-large", edit("theta = [22.0, 25.0]", "theta = {start = 20.0, stop = 30.0, num = 200}")
      .replace("eta = [3.0]", "eta = {start = 2.0, stop = 9.0, num = 100}")
      .replace("ratio = [-1.0]", "ratio = {start = -0.1, stop = -100.0, num = 100}"), [],
      "output", "--yes"),
@@ -554,6 +554,9 @@ NEW_KEYS = [
     ("grid-y-outside", P + '[grid]\ny = [0.0, 0.5, 1.5]\n', [],
      "cfg.toml: grid.y = [0.0, 0.5, 1.5]: every value must be in [0, 1] (0 at the base, 1 at"
      " the free surface)"),
+    ("grid-y-below-surface", P + '[grid]\ny = [0.0, 0.5, 0.9]\n', [],
+     "cfg.toml: grid.y = [0.0, 0.5, 0.9]: must end at 1 (the free surface): profiles are "
+     "normalised by their value there"),
     ("grid-y-and-n_y", P + '[grid]\ny = [0.0, 0.5, 1.0]\nn_y = 3\n', [],
      "cfg.toml: grid.y = [0.0, 0.5, 1.0]: given together with grid.n_y; give either the "
      "nodes y or n_y (and spacing)"),

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from granflow_cli.io.reader import normalized
 from granflow_cli.model import closures
 from granflow_cli.model.phi import phi_asymptotic
 from granflow_cli.model.ratio import solve_c
@@ -118,8 +119,10 @@ def test_values_equal_the_physics_functions(small_run):
         u = np.full(ok.shape + (len(y),), np.nan)
         u[ok] = u_profile(y, direct.C[ok], E[ok], Y[ok], gamma_s_prime=-1.0, ratio=R[ok])
         np.testing.assert_array_equal(ds.u.values[1:], u)
+        # not written by default; the reader's u / u(1) has the bits the sweep would write
+        assert "u_normalized" not in ds
         with np.errstate(all="ignore"):
-            np.testing.assert_array_equal(ds.u_normalized.values[1:], u_normalized(u))
+            np.testing.assert_array_equal(normalized(ds).values[1:], u_normalized(u))
 
 
 def test_flagged_points_are_nan_with_their_flag(small_run):

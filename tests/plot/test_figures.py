@@ -7,6 +7,7 @@ import pytest
 import xarray as xr
 from matplotlib.figure import Figure
 
+from granflow_cli.io.reader import normalized
 from granflow_cli.model.status import Status
 from granflow_cli.plot import FIGURES, FigureDataError, no_solution_threshold, save_figure
 from granflow_cli.sweep.config import Closure
@@ -126,7 +127,7 @@ def test_u_figure_of_the_quick_start_has_a_panel_per_theta_and_eta(u_files):
         fig = FIGURES["u"](ds)
         thetas, etas = ds.theta.values, ds.eta.values
         y_m = ds.y_m.values
-        expected = ds.u_normalized.values
+        expected = normalized(ds).values
     panels = _panels(fig)
     assert len(panels) == len(thetas) * len(etas) == 6
     titles = [ax.get_title() for ax in panels]

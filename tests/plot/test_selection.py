@@ -44,8 +44,8 @@ def test_nearest_values_are_selected_and_said(u_files):
         assert chosen["theta"].values.tolist() == [25.0]
         assert chosen["eta"].values.tolist() == [4.0, 8.0]  # 3.1 -> 4, 7.3 -> 8 once
         assert chosen.sizes["ratio"] == ds.sizes["ratio"]  # untouched
-        np.testing.assert_array_equal(chosen["u_normalized"].values,
-                                      ds["u_normalized"].sel(theta=[25.0], eta=[4.0, 8.0]))
+        np.testing.assert_array_equal(chosen["u"].values,
+                                      ds["u"].sel(theta=[25.0], eta=[4.0, 8.0]))
         assert notes == ["theta = 25 (nearest to 25.4)",
                          "eta = 4 (nearest to 3.1), 8 (nearest to 7.3)"]
         exact, notes = select(ds, parse_selection(["eta=2,8"]))

@@ -52,7 +52,12 @@ def test_all_available_variables_by_default_theta_axis():
     config = parse_config(BASE)
     assert config.output.variables == (
         "phi_max", "phi_bar", "y_m", "closure_status", "phi",
-        "C", "C_sensitivity", "n_roots", "ratio_limit", "u", "u_normalized", "status")
+        "C", "C_sensitivity", "n_roots", "ratio_limit", "u", "status")
+
+
+def test_u_normalized_is_written_on_request_only():
+    config = parse_config(BASE + '[output]\nvariables = ["u_normalized"]\n')
+    assert config.output.variables == ("u_normalized", "status")
 
 
 def test_y_m_axis_has_no_phi_variables():
@@ -61,7 +66,7 @@ def test_y_m_axis_has_no_phi_variables():
     assert not config.has_theta
 
 
-POINT_ONLY = ("C", "C_sensitivity", "n_roots", "ratio_limit", "u", "u_normalized", "status")
+POINT_ONLY = ("C", "C_sensitivity", "n_roots", "ratio_limit", "u", "status")
 
 
 def test_bvp_variables_come_with_phi_bvp_table():

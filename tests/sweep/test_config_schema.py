@@ -170,7 +170,9 @@ def test_status_variables_come_with_their_group():
 
 def test_available_variables_is_the_one_rule():
     config = parse_config(POINTS + '[velocity]\nmodel = "full"\n')
-    assert cfg.available_variables(config) == config.output.variables
+    # all by default, but what is written on request only (u_normalized: u / u(1))
+    assert tuple(v for v in cfg.available_variables(config) if v != "u_normalized") == \
+        config.output.variables
 
 
 def test_old_phi_solve_names_are_refused_with_the_new_one():

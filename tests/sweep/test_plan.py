@@ -98,7 +98,7 @@ def test_eta_from_material_makes_theta_ratio_points():
 def test_output_size_estimate():
     plan = make_plan(parse_config(THETA))
     n_points, n_y = 84, 51
-    profile_bytes = 2 * n_points * n_y * 8 + 4 * n_y * 8  # u, u_normalized, phi
+    profile_bytes = n_points * n_y * 8 + 4 * n_y * 8  # u, phi (u_normalized on request)
     assert plan.output_bytes >= profile_bytes
     assert plan.output_bytes < profile_bytes + 10_000
 

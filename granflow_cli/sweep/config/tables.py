@@ -194,6 +194,9 @@ def _grid_y(name, value):
                           "the free surface)")
     if any(b <= a for a, b in zip(y, y[1:])):
         raise ConfigError(name, value, "must be strictly increasing")
+    if y[-1] != 1.0:
+        raise ConfigError(name, value, "must end at 1 (the free surface): profiles are "
+                          "normalised by their value there")
     if len(y) > MAX_N_Y:
         raise ConfigError(name, value, f"must hold at most {MAX_N_Y} values")
     return tuple(y)

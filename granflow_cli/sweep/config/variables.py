@@ -52,10 +52,14 @@ def available_variables(config):
 
 def resolve_variables(config, requested, points_by_default=True):
     """``output.variables``: those ``requested`` (with the status flag of each group), or
-    all available (without the per-ratio points unless ``points_by_default``)."""
+    all available but those written on request only (u_normalized), and without the
+    per-ratio points unless ``points_by_default``."""
+    from granflow_cli.sweep.kinds import on_request
+
     available = available_variables(config)
     if requested is None:
-        return tuple(v for v in available if points_by_default or v not in POINT_VARIABLES)
+        skip = on_request() | (set() if points_by_default else set(POINT_VARIABLES))
+        return tuple(v for v in available if v not in skip)
     if not isinstance(requested, list) or not requested or not all(
             isinstance(v, str) for v in requested):
         raise ConfigError("output.variables", requested,

@@ -27,4 +27,9 @@ def variable_groups(config):
     return [group for k in KINDS for group in k.groups(config)]
 
 
-__all__ = ["KINDS", "BY_KEY", "Kind", "kind", "variable_groups"]
+def on_request():
+    """The outputs of every kind written only when ``output.variables`` names them."""
+    return {name for k in KINDS for name in k.on_request}
+
+
+__all__ = ["KINDS", "BY_KEY", "Kind", "kind", "on_request", "variable_groups"]

@@ -41,6 +41,9 @@ class Kind:
     shared = ()
     #: outputs the writer derives from others (u / u(1)): not cached
     derived = {}
+    #: outputs written only when ``output.variables`` names them: a reader derives them
+    #: for free (u_normalized is u / u(1)), and per point they double the bytes to write
+    on_request = ()
     code = ()
     #: True: the kind's index is small (per theta, per (theta, l)): its initial values are
     #: written over the whole index at once; False: range by range (the points).

@@ -13,6 +13,7 @@ class Points(SceneKind):
     status = "status"
     trailing = {"u": ("y",), "u_normalized": ("y",)}
     derived = {"u_normalized": "u"}
+    on_request = ("u_normalized",)
     code = ("granflow_cli.model", "granflow_cli.sweep.tasks")
     small = False
     extra_dims = ("ratio",)
