@@ -94,7 +94,7 @@ def runs_in_this_process(compute, plan):
 
 def scheduler_description(compute, plan):
     """What ``granflow sweep`` will run the tasks on, in words."""
-    from granflow_cli.sweep.executors import default_workers
+    from granflow_cli.sweep.executors import default_workers, scheduler_for
 
     from .words import plural
 
@@ -105,6 +105,12 @@ def scheduler_description(compute, plan):
                 f"{compute.scheduler}, is started for 2 tasks or more)")
     workers = compute.workers or default_workers()
     per_core = "" if compute.workers else ", one per core"
+    scheduler, why = scheduler_for(compute, plan)
+    if scheduler == "synchronous" and why:
+        return f"synchronous (in this process, one task after the other; {why})"
+    if scheduler == "processes" and why:
+        return (f"processes ({plural(workers, 'worker process', 'worker processes')}"
+                f"{per_core}; {why})")
     if compute.scheduler == "threads":
         return f"threads ({plural(workers, 'worker thread')} in this process{per_core})"
     if compute.scheduler == "processes":

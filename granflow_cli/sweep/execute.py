@@ -33,7 +33,7 @@ from granflow_cli.io.writer import ResultWriter
 from granflow_cli.model.status import Status
 
 from . import tasks
-from .executors import SynchronousExecutor, check_scheduler, executor_for, runs_in_process
+from .executors import check_scheduler, executor_for, runs_in_process, scheduler_for
 from .interrupts import Interrupts, SweepInterrupted, _Deferring
 from .kinds import BY_KEY
 from .memory import release_freed_memory
@@ -105,7 +105,8 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
     plan = plan or make_plan(config, shard=shard)
     preflight(config, plan, overwrite=overwrite, yes=yes, path_key=path_key,
               create_folder=create_folder, overwrite_hint=overwrite_hint)
-    stats = SweepStats(n_points=plan.n_points, scheduler=config.compute.scheduler)
+    compute = replace(config.compute, scheduler=scheduler_for(config.compute, plan)[0])
+    stats = SweepStats(n_points=plan.n_points, scheduler=compute.scheduler)
     cache = ChunkCache(cache_dir_for(config.output.path))
     stats.cache_dir = str(cache.directory)
     if not resume:
@@ -135,11 +136,9 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
             setup = time.perf_counter()
             upstream = {}
             try:
-                with executor_for(config.compute, stats.n_tasks) as executor:
+                with executor_for(compute, stats.n_tasks) as executor:
                     stats.setup_time = time.perf_counter() - setup
                     stats.slots = executor.slots
-                    if isinstance(executor, SynchronousExecutor):
-                        stats.scheduler = "synchronous"
                     phase = time.perf_counter()
                     for stage in stages(plan):
                         work = _work_items(plan, stage, cache, writer, stats, bar, direct,

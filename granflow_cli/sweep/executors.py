@@ -273,6 +273,40 @@ def runs_in_process(compute, n_tasks=None):
         not compute.scheduler_given and n_tasks is not None and n_tasks <= 1)
 
 
+#: Estimated seconds of GIL-bound solves (:meth:`~granflow_cli.sweep.plan.Plan.gil_seconds`)
+#: above which a sweep without a chosen scheduler runs on processes: their start-up
+#: (1.2-1.5 s on the project's 2-core machine) is then paid back.  40 phi solves
+#: (~0.8 s) ran as fast on either; a 30 x 20 map with the full velocity took 51 s on
+#: threads and 30 s on processes (``python -m granflow_cli.bench.sweep``).  Below it, a
+#: sweep of GIL-bound solves alone runs in this process: two threads ran 40 phi solves in
+#: 2.0-2.2 s, one after the other in 0.85 s.
+PROCESSES_ABOVE_SECONDS = 2.0
+
+
+def scheduler_for(compute, plan):
+    """The scheduler the tasks of ``plan`` run on, and why, in words ("" when ``compute``
+    chose it or it is the default for numpy-bound work, threads: numpy releases the GIL).
+
+    ``synchronous`` where :func:`runs_in_process`.  Without a chosen scheduler, solves that
+    hold the GIL (:meth:`~granflow_cli.sweep.plan.Plan.gil_seconds`) run on processes when
+    they are worth more than :data:`PROCESSES_ABOVE_SECONDS`, and in this process when
+    they are all the sweep has and are worth less.
+    """
+    if runs_in_process(compute, plan.n_tasks()):
+        return "synchronous", ""
+    if compute.scheduler_given or compute.scheduler != "threads":
+        return compute.scheduler, ""
+    gil = plan.gil_seconds()
+    if gil > PROCESSES_ABOVE_SECONDS:
+        return "processes", (f"no scheduler chosen, and ~{gil:.0f} s of numerical solves "
+                             f"hold the GIL, which threads share")
+    if gil and all(plan.holds_gil(k) for k in plan.task_kinds()):
+        return "synchronous", (f"no scheduler chosen, and the numerical solves (~{gil:.1f} s) "
+                               f"hold the GIL: threads would share it, processes take longer "
+                               f"to start")
+    return compute.scheduler, ""
+
+
 @contextmanager
 def executor_for(compute, n_tasks=None):
     """The executor of ``compute.scheduler`` (see :func:`runs_in_process`), closed (cluster

@@ -154,6 +154,21 @@ class Plan:
     def n_tasks(self, own=True):
         return sum(n for _, n in self.task_counts(own))
 
+    def holds_gil(self, kind):
+        """Whether the tasks of ``kind`` hold the GIL: its ``holds_gil``, or that of a kind
+        running inside it."""
+        return kind.holds_gil or any(i.holds_gil and i.inside == kind.key for i in self.kinds)
+
+    def gil_seconds(self):
+        """Estimated seconds of this shard's tasks that hold the GIL (:meth:`holds_gil`),
+        by the kinds' cost models."""
+        total = 0.0
+        for k in self.task_kinds():
+            if self.holds_gil(k):
+                ranges = self.ranges[k.key]
+                total += sum(k.cost(self, *ranges[index]) for index in self.own[k.key])
+        return total
+
 
 # ---------------------------------------------------------------------------------------
 def first_axis(config):

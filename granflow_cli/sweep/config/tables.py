@@ -14,12 +14,11 @@ from .schema import number, string
 
 # -- the one list of each choice in the code base ------------------------------------------
 SCHEDULERS = ("threads", "processes", "synchronous", "distributed", "slurm", "pbs")
-#: Local scheduler used when [compute] scheduler is absent.  Measured with
-#: ``python -m granflow_cli.bench.sweep`` on the project's 2-core machine (loaded), two
-#: workers: 1.2e5 analytic points (n_y = 201) 35.1 s with threads against 45.7 s with
-#: processes; 40 numerical phi solves 3.8 s against 5.5 s; 160 solves 8.9 s against
-#: 10.0 s.  The physics spends its time in numpy/scipy, which release the GIL, and
-#: threads save the process start-up and the transfer of results.
+#: Local scheduler used when [compute] scheduler is absent, for numpy work (the analytic
+#: points: 1.2e5 at n_y = 201 in 4.95 s on threads, 6.5 s on processes, 2 cores): numpy
+#: releases the GIL, and threads save the process start-up and the transfer of results.
+#: Solves that hold the GIL move to processes or to this process
+#: (:func:`granflow_cli.sweep.executors.scheduler_for`).
 DEFAULT_SCHEDULER = "threads"
 #: Schedulers that submit batch jobs (the only ones with the job keys of [compute]).
 BATCH_SCHEDULERS = ("slurm", "pbs")

@@ -45,6 +45,10 @@ class Kind:
     #: for free (u_normalized is u / u(1)), and per point they double the bytes to write
     on_request = ()
     code = ()
+    #: True: its solver spends its time in Python (scipy's solve_bvp, an ODE integrator's
+    #: steps), which holds the GIL, so two threads run it at about the speed of one (a
+    #: 30 x 20 map of phi and full-velocity solves: 51 s on threads, 30 s on processes)
+    holds_gil = False
     #: True: the kind's index is small (per theta, per (theta, l)): its initial values are
     #: written over the whole index at once; False: range by range (the points).
     small = True

@@ -23,6 +23,7 @@ class FullVelocityBvp(Kind):
     # not derived from u_full_bvp: a reversing flow at small l* overflows u (NaN) while
     # the solver keeps u/u(1)
     inside = "phi_bvp"
+    holds_gil = True
     shared = ("eta_bvp",)
     code = ("granflow_cli.bvp", "granflow_cli.model", "granflow_cli.sweep.tasks")
     solve = "solve_full_velocity_entry"  #: granflow_cli.sweep.tasks.solve_full_velocity_entry

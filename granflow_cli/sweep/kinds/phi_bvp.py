@@ -21,6 +21,7 @@ class PhiBvp(Kind):
     noun = "numerical phi solve"
     section = glossary.NUMERICAL_PHI
     status = "phi_bvp_status"
+    holds_gil = True
     trailing = {"phi_bvp": ("y",)}
     code = ("granflow_cli.bvp", "granflow_cli.model.closures", "granflow_cli.model.phi",
             "granflow_cli.model.status", "granflow_cli.sweep.tasks")
@@ -67,11 +68,16 @@ class PhiBvp(Kind):
 
     def cost(self, plan, start, stop):
         """Seconds: ~20 ms at l* = 0.01, tol 1e-6, growing as l* falls and tol tightens;
-        fixed_alpha is a search over ~6 such solves (docs/bvp.md sections 7, 8)."""
+        fixed_alpha is a search over ~6 such solves (docs/bvp.md sections 7, 8).  The
+        full velocity on the phi runs in the same task and costs about as much again
+        (12 theta x 8 l* in 0.01..10, synchronous: 19 ms the phi, 20 ms the velocity)."""
+        from . import BY_KEY
+
         _, l_star = self._entry(plan, start)
         settings = plan.config.phi_bvp
         cost = 0.02 * max(1.0, (0.01 / l_star) ** 0.5) * (1e-6 / settings.tol) ** 0.1
-        return cost * (6.0 if settings.mode == "fixed_alpha" else 1.0)
+        cost *= 6.0 if settings.mode == "fixed_alpha" else 1.0
+        return cost * (2.0 if BY_KEY["full_velocity_bvp"].enabled(plan.config) else 1.0)
 
     def inputs(self, plan, start, stop, upstream):
         config = plan.config
