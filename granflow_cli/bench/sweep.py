@@ -10,7 +10,9 @@ Cases:
 * ``analytic``: C (13) and u (12) at many points, n_y = 201 (``configs/large.toml``, 1.2e5
   points; ``quick``: 1.2e4 points);
 * ``bvp``: the numerical phi at many inclinations and no points (40 thetas; ``quick``: 12);
-* each with the ``threads`` and the ``processes`` local scheduler, two workers;
+* each with the ``threads`` and the ``processes`` local scheduler, two workers, and once
+  ``synchronous`` (one task after the other in the command's own process), the reference
+  of the parallel efficiency;
 * ``memory``: peak RSS against the number of points, from :mod:`granflow_cli.bench.memory`
   (its ``run(quick)``: 1e4, 1e5, 1e6 points; ``quick``: 1e3, 1e4, 3e4), ``memory=False``
   to leave it out.
@@ -22,6 +24,16 @@ workers' time in that phase not spent in the physics (scheduling, transfers, and
 idle while the single writer catches up) -- the issue-4 "dask overhead", target < 5 %;
 ``write_s`` the main process's time caching and writing results, and ``wait_s`` its time
 waiting for the next result, reported separately.
+
+``efficiency_%`` = synchronous phase_s / (slots x phase_s): the speed-up over one task
+after the other, per slot (100 % is a perfect use of both cores).  ``overhead_%`` cannot
+see threads that wait for the GIL, since their waiting counts as time inside the task:
+a map of numerical solves on threads showed 4 % overhead while it took twice as long as
+on processes.  ``efficiency_%`` sees it.
+
+The analytic cases run ``--repeat`` times (default 3), each after its own measure of the
+floor, and report the median of wall_s and of x_floor: the machine's speed varies by
+tens of percent from one minute to the next.
 
 Run: ``python -m granflow_cli.bench.sweep [--quick]``.
 """
@@ -203,30 +215,63 @@ def bessel_floor(n_points, n_y=201, block=2048):
     return (time.perf_counter() - started) / done
 
 
-def run(quick=False, workers=2, sizes=None, memory=True):
+def _config(template, scheduler, workers, **fields):
+    text = template.format(scheduler=scheduler, workers=workers, **fields)
+    if scheduler == "synchronous":  # one process, one thread: workers would be refused
+        text = text.replace(f"workers = {workers}\n", "")
+    return text
+
+
+def _with_efficiency(rows):
+    """Add ``efficiency_%`` to the parallel rows of one case (the first row is its
+    synchronous run)."""
+    reference = rows[0]["phase_s"]
+    for row in rows[1:]:
+        row["efficiency_%"] = round(100.0 * reference / (row["slots"] * row["phase_s"]), 1)
+    return rows
+
+
+def _median_row(rows):
+    """The row of the median x_floor among repeats of one case (its other columns are
+    that run's), with the spread of x_floor."""
+    ranked = sorted(rows, key=lambda r: r["x_floor"])
+    row = dict(ranked[len(ranked) // 2])
+    row["x_floor_range"] = f"{ranked[0]['x_floor']}-{ranked[-1]['x_floor']}"
+    row["runs"] = len(rows)
+    return row
+
+
+def run(quick=False, workers=2, sizes=None, memory=True, repeat=3):
     """All cases; ``quick`` shrinks them ~10x.  Returns a list of dict rows.
 
     ``sizes``: the numbers of points of the memory cases (default: those of
-    :func:`granflow_cli.bench.memory.run`); ``memory=False`` leaves them out.
+    :func:`granflow_cli.bench.memory.run`); ``memory=False`` leaves them out.  ``repeat``:
+    runs of each analytic case (the median is reported).
     """
     rows = []
     n_theta = 4 if quick else 40
-    floor = bessel_floor(n_theta * 3000)
-    for scheduler in ("threads", "processes"):
-        text = ANALYTIC.format(n_theta=n_theta, scheduler=scheduler, workers=workers, chunk="")
-        row = run_case(f"analytic {n_theta * 3000} pts", text, "analytic")
-        # the issue-11 target: end to end (writing included) at <= 3x this floor
-        row["floor_us_per_pt"] = round(1e6 * floor, 2)
-        row["x_floor"] = round(row["wall_s"] / row["points"] / floor, 2)
-        rows.append(row)
+    analytic = []
+    for scheduler in ("synchronous", "threads", "processes"):
+        runs = []
+        for _ in range(1 if quick else repeat):
+            floor = bessel_floor(n_theta * 3000)
+            text = _config(ANALYTIC, scheduler, workers, n_theta=n_theta, chunk="")
+            row = run_case(f"analytic {n_theta * 3000} pts", text, "analytic")
+            # the issue-11 target: end to end (writing included) at <= 3x this floor
+            row["floor_us_per_pt"] = round(1e6 * floor, 2)
+            row["x_floor"] = round(row["wall_s"] / row["points"] / floor, 2)
+            runs.append(row)
+        analytic.append(_median_row(runs))
+    rows += _with_efficiency(analytic)
     n_bvp = 12 if quick else 40
-    for scheduler in ("threads", "processes"):
-        text = BVP.format(n_theta=n_bvp, scheduler=scheduler, workers=workers)
-        rows.append(run_case(f"bvp {n_bvp} theta", text, "bvp"))
+    rows += _with_efficiency([run_case(f"bvp {n_bvp} theta",
+                                       _config(BVP, s, workers, n_theta=n_bvp), "bvp")
+                              for s in ("synchronous", "threads", "processes")])
     n_map = (6, 4) if quick else (30, 20)
-    for scheduler in ("threads", "processes"):
-        text = MAP.format(n_theta=n_map[0], n_l=n_map[1], scheduler=scheduler, workers=workers)
-        rows.append(run_case(f"map {n_map[0]}x{n_map[1]} full", text, "bvp"))
+    rows += _with_efficiency([run_case(f"map {n_map[0]}x{n_map[1]} full",
+                                       _config(MAP, s, workers, n_theta=n_map[0], n_l=n_map[1]),
+                                       "bvp")
+                              for s in ("synchronous", "threads", "processes")])
     if memory:
         from . import memory as memory_bench
 
@@ -244,7 +289,8 @@ def format_rows(rows):
     """A plain-text table of the rows."""
     columns = ["case", "scheduler", "slots", "points", "distinct_solves", "tasks", "wall_s",
                "setup_s", "phase_s", "busy_s", "write_s", "wait_s", "points_per_s",
-               "x_floor", "solves_per_s", "overhead_%", "peak_rss_main_MiB", "peak_rss_tree_MiB",
+               "x_floor", "x_floor_range", "runs", "solves_per_s", "overhead_%", "efficiency_%",
+               "peak_rss_main_MiB", "peak_rss_tree_MiB",
                "file_MiB", "vs_smallest"]
     columns = [c for c in columns if any(c in r for r in rows)]
     widths = {c: max(len(c), *(len(str(r.get(c, ""))) for r in rows)) for c in columns}
@@ -260,11 +306,13 @@ def main(argv=None):
     parser.add_argument("--sizes", type=int, nargs="*", default=None,
                         help="points of the memory cases (multiples of 1000)")
     parser.add_argument("--no-memory", action="store_true", help="leave out the memory cases")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="runs of each analytic case (the median is reported)")
     args = parser.parse_args(argv)
     print(f"granflow sweep benchmark on {os.cpu_count()} cores, load "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(format_rows(run(quick=args.quick, workers=args.workers, sizes=args.sizes,
-                          memory=not args.no_memory)))
+                          memory=not args.no_memory, repeat=args.repeat)))
 
 
 if __name__ == "__main__":
