@@ -55,6 +55,8 @@ def read_flags(path):
         for name, var in nc.variables.items():
             attrs = {key: var.getncattr(key) for key in var.ncattrs()}
             if "flag_values" in attrs and "flag_meanings" in attrs:
+                if var.chunking() != "contiguous":  # read once, in order: no chunk cache
+                    var.set_var_chunk_cache(size=0)
                 counts[RENAMED.get(name, name)] = flag_counts(_Variable(attrs, np.asarray(var[...])))
         theta = np.asarray(nc.variables["theta"][...]) if "theta" in nc.dimensions and \
             "theta" in nc.variables else None
@@ -101,9 +103,12 @@ def flag_counts(variable):
     """``{meaning: count}`` of a CF flag variable, in flag_values order (zero counts kept)."""
     values = np.asarray(variable.attrs["flag_values"]).astype(np.int64)
     meanings = str(variable.attrs["flag_meanings"]).split()
-    data = np.asarray(variable.values).astype(np.int64).ravel()
-    counts = {meaning: int(np.count_nonzero(data == value))
-              for value, meaning in zip(values, meanings)}
+    # in the file's own (int8) type: a copy as int64 was 24 MB at 3e6 points, the peak
+    # of a whole sweep's memory when its summary counted the flags
+    data = np.asarray(variable.values).ravel()
+    codes, numbers = np.unique(data, return_counts=True)
+    found = dict(zip(codes.astype(np.int64).tolist(), numbers.tolist()))
+    counts = {meaning: int(found.get(int(value), 0)) for value, meaning in zip(values, meanings)}
     other = data.size - sum(counts.values())
     if other:
         counts["(not a flag value)"] = other

@@ -19,6 +19,12 @@ ALLOWED_FAILURES = 3
 #: How long to wait for an existing dask scheduler to answer: a running one answers in
 #: milliseconds, a wrong address should fail fast (it took 21.5 s at 20 s).
 CONNECT_TIMEOUT = "5s"
+#: ``distributed.admin.low-level-log-length`` of the clients and clusters made here (dask:
+#: 1000).  Their logs of recent messages keep the messages themselves, and a task's
+#: message holds its inputs: the last 1000 tasks' inputs stayed in memory, and the
+#: resident size of a threads sweep grew with it (1e6 points: 200 MiB peak, 166 MiB at
+#: 20; ``python -m granflow_cli.bench.memory``).
+LOW_LEVEL_LOG_LENGTH = 20
 #: How long closing may take when a signal stops the run [s] (the target: stopped in 2 s).
 STOP_TIMEOUT = 0.5
 
@@ -307,6 +313,38 @@ def scheduler_for(compute, plan):
     return compute.scheduler, ""
 
 
+def _dask_executor(compute):
+    """A :class:`DaskExecutor` on ``compute.scheduler``: a client of an existing scheduler,
+    or of a cluster started here (local or batch jobs)."""
+    from distributed import Client
+
+    if compute.scheduler == "distributed":
+        from .config import ConfigError
+
+        try:
+            client = Client(compute.address, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError) as error:
+            raise ConfigError("compute.address", compute.address,
+                              f"no dask scheduler answered ({type(error).__name__}); "
+                              "check the address and that the scheduler is running") from None
+        executor = DaskExecutor(client)
+    else:
+        if compute.scheduler in ("slurm", "pbs"):
+            _require_submit_command(compute.scheduler)
+        cluster = make_cluster(compute)
+        if compute.scheduler in ("slurm", "pbs"):
+            cluster.scale(jobs=compute.jobs)
+        else:
+            _record_workers(cluster)
+        try:
+            client = Client(cluster)
+        except BaseException:
+            cluster.close()
+            raise
+        executor = DaskExecutor(client, cluster)
+    return executor
+
+
 @contextmanager
 def executor_for(compute, n_tasks=None):
     """The executor of ``compute.scheduler`` (see :func:`runs_in_process`), closed (cluster
@@ -314,32 +352,12 @@ def executor_for(compute, n_tasks=None):
     if runs_in_process(compute, n_tasks):
         executor = SynchronousExecutor()
     else:
-        from distributed import Client
+        import dask
+        import distributed  # noqa: F401 -- its defaults first: set() restores what it found
 
-        if compute.scheduler == "distributed":
-            from .config import ConfigError
-
-            try:
-                client = Client(compute.address, timeout=CONNECT_TIMEOUT)
-            except (OSError, TimeoutError) as error:
-                raise ConfigError("compute.address", compute.address,
-                                  f"no dask scheduler answered ({type(error).__name__}); "
-                                  "check the address and that the scheduler is running") from None
-            executor = DaskExecutor(client)
-        else:
-            if compute.scheduler in ("slurm", "pbs"):
-                _require_submit_command(compute.scheduler)
-            cluster = make_cluster(compute)
-            if compute.scheduler in ("slurm", "pbs"):
-                cluster.scale(jobs=compute.jobs)
-            else:
-                _record_workers(cluster)
-            try:
-                client = Client(cluster)
-            except BaseException:
-                cluster.close()
-                raise
-            executor = DaskExecutor(client, cluster)
+        # set while the cluster, its workers and the client are made: they read it then
+        with dask.config.set({"distributed.admin.low-level-log-length": LOW_LEVEL_LOG_LENGTH}):
+            executor = _dask_executor(compute)
         if compute.scheduler != "threads":
             _warm_up(executor.client)
     try:

@@ -109,3 +109,37 @@ def test_writer_chunk_caches_are_bounded(tmp_path, monkeypatch):
     caches = [o for o in opened if not isinstance(o, Recording)]
     assert len(sinks) == 1 and len(output_targets(config)) == 2  # one file written, one copy
     assert caches and max(caches) <= writer_module.CHUNK_CACHE_BYTES
+
+
+def test_finished_tasks_inputs_are_not_kept_by_dask(tmp_path, monkeypatch):
+    # distributed's logs of recent messages keep the messages, and a task's message holds
+    # its inputs: with dask's default (1000) every input of a sweep of up to 1000 tasks
+    # stayed alive, and a threads sweep's memory grew with its size.
+    import weakref
+
+    from granflow_cli.sweep import execute
+    from granflow_cli.sweep.executors import LOW_LEVEL_LOG_LENGTH
+    from granflow_cli.sweep.kinds.points import Points
+
+    n_tasks = 80
+    text = (f"[sweep]\ntheta = {{start = 22.0, stop = 30.0, num = {n_tasks}}}\neta = 3.0\n"
+            f"ratio = [-1.0, -10.0]\n[grid]\nn_y = 11\n[compute]\nscheduler = \"threads\"\n"
+            f"chunk_size = 2\n[output]\npath = \"{tmp_path / 'o.nc'}\"\n")
+    inputs, alive = [], []
+    real_inputs, real_handle = Points.inputs, execute._handle
+
+    def tracked_inputs(self, *args):
+        out = real_inputs(self, *args)
+        inputs.append(weakref.ref(out["ratio"]))  # an array of the task's own
+        return out
+
+    def handle(*args, **kwargs):
+        real_handle(*args, **kwargs)
+        alive.append(sum(ref() is not None for ref in inputs))
+
+    monkeypatch.setattr(Points, "inputs", tracked_inputs)
+    monkeypatch.setattr(execute, "_handle", handle)
+    stats = run_sweep(parse_config(text))
+    assert stats.tasks_computed == n_tasks == len(inputs)
+    # the window in flight and the bounded logs (20 messages), not every finished task
+    assert LOW_LEVEL_LOG_LENGTH <= 20 and max(alive) <= 36
