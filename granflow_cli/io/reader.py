@@ -57,7 +57,8 @@ def read_flags(path):
             if "flag_values" in attrs and "flag_meanings" in attrs:
                 if var.chunking() != "contiguous":  # read once, in order: no chunk cache
                     var.set_var_chunk_cache(size=0)
-                counts[RENAMED.get(name, name)] = flag_counts(_Variable(attrs, np.asarray(var[...])))
+                values = np.asarray(var[...])
+                counts[RENAMED.get(name, name)] = flag_counts(_Variable(attrs, values))
         theta = np.asarray(nc.variables["theta"][...]) if "theta" in nc.dimensions and \
             "theta" in nc.variables else None
         config = str(nc.getncattr("config")) if "config" in nc.ncattrs() else ""
