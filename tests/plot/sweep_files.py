@@ -50,8 +50,10 @@ path = "u.nc"
 
 
 
-def make_result_files(folder):
-    """Run the three tiny sweeps in ``folder``; ``{"phi": path, "C": path, "u": path}``."""
+def _sweep_in(folder, configs, *options):
+    """Run ``granflow sweep NAME.toml OPTIONS --quiet`` in ``folder`` for each ``(name,
+    text)`` of ``configs``; ``{name: path}`` of the outputs: the text's ``[output] path``,
+    or, for text None (NAME.toml already there, ``options`` giving ``-o NAME.nc``), NAME.nc."""
     from click.testing import CliRunner
 
     from granflow_cli.cli.main import main
@@ -60,15 +62,22 @@ def make_result_files(folder):
     cwd = os.getcwd()
     os.chdir(folder)
     try:
-        for name, text in (("phi", PHI_CONFIG), ("C", C_CONFIG), ("u", U_CONFIG)):
-            (folder / f"{name}.toml").write_text(text)
-            result = CliRunner().invoke(main, ["sweep", f"{name}.toml", "--quiet"],
+        for name, text in configs:
+            if text is not None:
+                (folder / f"{name}.toml").write_text(text)
+            result = CliRunner().invoke(main, ["sweep", f"{name}.toml", *options, "--quiet"],
                                         catch_exceptions=False)
             assert result.exit_code == 0, result.output
-            files[name] = folder / text.split('path = "')[1].split('"')[0]
+            files[name] = folder / (f"{name}.nc" if text is None else
+                                    text.split('path = "')[1].split('"')[0])
     finally:
         os.chdir(cwd)
     return files
+
+
+def make_result_files(folder):
+    """Run the three tiny sweeps in ``folder``; ``{"phi": path, "C": path, "u": path}``."""
+    return _sweep_in(folder, (("phi", PHI_CONFIG), ("C", C_CONFIG), ("u", U_CONFIG)))
 
 
 #: More values than the u figure has panels for (4 x 3) and more ratios than its legend
@@ -108,25 +117,10 @@ def make_u_files(folder):
     ``default`` is configs/default.toml itself (run synchronously, which does not change
     the numbers), so the quick start's figure is the one tested.
     """
-    from click.testing import CliRunner
-
-    from granflow_cli.cli.main import main
-
     shutil.copy(DEFAULT_CONFIG, folder / "default.toml")
-    (folder / "grid.toml").write_text(GRID_CONFIG)
-    (folder / "flagged.toml").write_text(FLAGGED_CONFIG)
-    files = {}
-    cwd = os.getcwd()
-    os.chdir(folder)
-    try:
-        for name in ("default", "grid", "flagged"):
-            result = CliRunner().invoke(main, ["sweep", f"{name}.toml", "-o", f"{name}.nc",
-                                               "--scheduler", "synchronous", "--quiet"],
-                                        catch_exceptions=False)
-            assert result.exit_code == 0, result.output
-            files[name] = folder / f"{name}.nc"
-    finally:
-        os.chdir(cwd)
+    files = _sweep_in(folder, (("default", None),), "-o", "default.nc",
+                      "--scheduler", "synchronous")
+    files.update(_sweep_in(folder, (("grid", GRID_CONFIG), ("flagged", FLAGGED_CONFIG))))
     return files
 
 
@@ -166,23 +160,7 @@ path = "phi_many.nc"
 
 def make_scaling_files(folder):
     """``{"C_many": path, "phi_many": path}``: figures past a few curves."""
-    from click.testing import CliRunner
-
-    from granflow_cli.cli.main import main
-
-    files = {}
-    cwd = os.getcwd()
-    os.chdir(folder)
-    try:
-        for name, text in (("C_many", C_MANY_CONFIG), ("phi_many", PHI_MANY_CONFIG)):
-            (folder / f"{name}.toml").write_text(text)
-            result = CliRunner().invoke(main, ["sweep", f"{name}.toml", "--quiet"],
-                                        catch_exceptions=False)
-            assert result.exit_code == 0, result.output
-            files[name] = folder / text.split('path = "')[1].split('"')[0]
-    finally:
-        os.chdir(cwd)
-    return files
+    return _sweep_in(folder, (("C_many", C_MANY_CONFIG), ("phi_many", PHI_MANY_CONFIG)))
 
 
 #: The full model on phi (7) at the paper's (eta, y_m): 2 x 5 = 10 entries, more than the
