@@ -141,10 +141,12 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
                     stats.slots = executor.slots
                     phase = time.perf_counter()
                     for stage in stages(plan):
-                        work = _work_items(plan, stage, cache, writer, stats, bar, direct,
+                        order = _by_cost(plan, stage)
+                        work = _work_items(plan, order, cache, writer, stats, bar, direct,
                                            upstream)
                         waited = time.perf_counter()
-                        for task, result, error in executor.results(work):
+                        total = sum(cost for cost, _, _ in order)
+                        for task, result, error in executor.results(work, total_cost=total):
                             stats.wait_time += time.perf_counter() - waited
                             _handle(task, result, error, plan, cache, writer, stats, upstream)
                             result = None  # the loop holds no result while it waits
@@ -234,8 +236,21 @@ def _direct_for(direct, start, stop, names, n_total):
     return out
 
 
-def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
-    """Yield the tasks of ``stage`` still to compute, the most expensive first.
+def _by_cost(plan, stage):
+    """``[(estimated cost [s], host kind, index of its range), ...]``: the ranges of this
+    run of the host kinds of ``stage``, the most expensive first (ties in plan order)."""
+    order = []
+    for host in stage:
+        ranges = plan.ranges[host.key]
+        for index in plan.own[host.key]:
+            start, stop = ranges[index]
+            order.append((host.cost(plan, start, stop), len(order), host, index))
+    order.sort(key=lambda item: (-item[0], item[1]))
+    return [(cost, host, index) for cost, _, host, index in order]
+
+
+def _work_items(plan, order, cache, writer, stats, bar, direct, upstream):
+    """Yield the tasks of ``order`` (:func:`_by_cost`) still to compute.
 
     A range whose entries are all in the cache is not read at once: it waits in a backlog,
     and one backlog range is copied into the file each time the executor asks for the next
@@ -243,15 +258,8 @@ def _work_items(plan, stage, cache, writer, stats, bar, direct, upstream):
     resume at half time left both workers idle while half the sweep was copied).  Only a
     range's position waits in the backlog, so memory stays bounded.
     """
-    order = []
-    for host in stage:
-        ranges = plan.ranges[host.key]
-        for index in plan.own[host.key]:
-            start, stop = ranges[index]
-            order.append((-host.cost(plan, start, stop), len(order), host, index))
-    order.sort(key=lambda item: item[:2])
     backlog = deque()
-    for _, _, host, index in order:
+    for _, host, index in order:
         members = _unit(plan, host, index, upstream, direct)
         if all(cache.has(kind.key, key) for kind, _, key, _, _ in members):
             backlog.append((host, index))

@@ -7,9 +7,10 @@ memory of a run does not grow with the sweep.
 import logging
 import os
 import time
+from collections import deque
 from contextlib import contextmanager
 
-from .tasks import _error_text
+from .tasks import _error_text, task_error_text
 
 #: ``distributed.scheduler.allowed-failures`` of the clusters started here: a task is
 #: given up (KilledWorker -> task_error points) after its worker died this many times + 1.
@@ -27,6 +28,18 @@ CONNECT_TIMEOUT = "5s"
 LOW_LEVEL_LOG_LENGTH = 20
 #: How long closing may take when a signal stops the run [s] (the target: stopped in 2 s).
 STOP_TIMEOUT = 0.5
+#: Estimated work [s] up to which short tasks travel to a worker together, as one dask
+#: task.  Each dask task costs milliseconds of the scheduler's, the client's and the
+#: worker's time, which on a 2-core machine is taken from the solves: a 30 x 20 map with
+#: the full velocity (600 tasks) ran at 66 % parallel efficiency one task at a time, 70 %
+#: in batches of up to 0.1 s and 80 % of up to 0.2 s (processes, median of 3; 40 phi
+#: solves: 62 % alone, 79 % batched).  Short enough that an interrupt loses at most
+#: this much finished work per worker.
+BATCH_SECONDS = 0.2
+#: Batches shrink as the work left does (guided self-scheduling): at most this fraction
+#: of the estimated work left per slot, so that the last batches are short and the
+#: workers finish together.
+BATCH_SHARE = 0.25
 
 
 class SynchronousExecutor:
@@ -34,7 +47,7 @@ class SynchronousExecutor:
 
     slots = 1
 
-    def results(self, items):
+    def results(self, items, total_cost=None):
         """Yield ``(tag, result, error_text)`` for ``items`` of ``(tag, function, arg)``."""
         for tag, function, arg in items:
             try:
@@ -60,22 +73,55 @@ class DaskExecutor:
         # enough that results waiting to be written stay a bounded amount of memory.
         self.window = window or max(4, 2 * self.slots)
 
-    def results(self, items):
+    def results(self, items, total_cost=None):
+        """Yield ``(tag, result, error_text)`` for ``items`` of ``(tag, function, arg)``,
+        as they complete.
+
+        Items whose ``tag.cost`` (estimated seconds) is short are sent in batches of up to
+        :data:`BATCH_SECONDS` of work, fewer as the ``total_cost`` left falls
+        (:func:`batch_target`); each still yields its own result or error.  A batch that
+        fails as a whole (its worker died) is sent again item by item, so that only the
+        item that killed it is given up.
+        """
         from distributed import as_completed
 
+        from .tasks import run_batch
+
         items = iter(items)
+        retry = deque()
         pending = {}
         completed = as_completed()
+        left = [total_cost or 0.0]
+
+        def next_batch():
+            if retry:
+                return [retry.popleft()]
+            batch, cost = [], 0.0
+            target = batch_target(left[0], self.slots)
+            while cost < target or not batch:
+                try:
+                    item = next(items)
+                except StopIteration:
+                    break
+                batch.append(item)
+                item_cost = getattr(item[0], "cost", 0.0) or 0.0
+                cost += item_cost if item_cost > 0 else target  # unknown cost: alone
+            left[0] -= cost
+            return batch
 
         def submit_next():
-            try:
-                tag, function, arg = next(items)
-            except StopIteration:
+            batch = next_batch()
+            if not batch:
                 return False
+            tag = batch[0][0]
             key = (f"{getattr(tag, 'kind', 'task')}-{getattr(tag, 'index', 0)}-{os.getpid()}-"
                    f"{time.monotonic_ns()}")
-            future = self.client.submit(function, arg, pure=False, key=key)
-            pending[future.key] = tag
+            if len(batch) == 1:
+                future = self.client.submit(batch[0][1], batch[0][2], pure=False, key=key)
+            else:
+                future = self.client.submit(run_batch, [(f, a) for _, f, a in batch],
+                                            pure=False, key=key)
+            pending[future.key] = batch
             completed.add(future)
             return True
 
@@ -83,19 +129,26 @@ class DaskExecutor:
             if not submit_next():
                 break
         for future in completed:
-            tag = pending.pop(future.key)
+            batch = pending.pop(future.key)
             try:
                 # A task that raised re-raises here; one whose workers all died raises
                 # KilledWorker; a cancelled one CancelledError: each flags its points.
-                result = future.result()
+                outcome = future.result()
             except Exception as error:
-                yield tag, None, " ".join(f"{type(error).__name__}: {error}".split())
+                if len(batch) > 1 and type(error).__name__ == "KilledWorker":
+                    retry.extend(batch)
+                    outcome = None
+                else:
+                    outcome = [(None, task_error_text(error))] * len(batch)
             else:
-                yield tag, result, None
+                outcome = outcome if len(batch) > 1 else [(outcome, None)]
             future.release()
             del future
-            result = None
-            submit_next()
+            while outcome:
+                result, error = outcome.pop(0)
+                yield batch.pop(0)[0], result, error
+                result = None
+            submit_next()  # a batch given up is resent item by item from here on
 
     def close(self, interrupted=False):
         """Close the client and the cluster started here.  ``interrupted`` (a signal is
@@ -131,6 +184,12 @@ class DaskExecutor:
 WARM_MODULES = ("granflow_cli.sweep.tasks", "granflow_cli.bvp", "granflow_cli.bvp.velocity",
                 "granflow_cli.model.ratio", "granflow_cli.model.velocity",
                 "granflow_cli.model.full_velocity", "granflow_cli.io.writer")
+
+
+def batch_target(cost_left, slots):
+    """Estimated seconds of work to send as one batch when ``cost_left`` [s] is left for
+    ``slots`` workers: :data:`BATCH_SECONDS`, or less near the end (0: one item)."""
+    return min(BATCH_SECONDS, BATCH_SHARE * max(cost_left, 0.0) / max(slots, 1))
 
 
 def _import_all(modules):

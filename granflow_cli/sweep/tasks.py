@@ -124,6 +124,19 @@ def run_chain(work):
     return results
 
 
+def run_batch(items):
+    """Several short tasks sent as one (``[(function, arg), ...]``): ``[(result,
+    error_text or None), ...]``, each task's exception caught on its own, as a dask task
+    alone would."""
+    out = []
+    for function, arg in items:
+        try:
+            out.append((function(arg), None))
+        except Exception as error:
+            out.append((None, task_error_text(error)))
+    return out
+
+
 def derive(name, source):
     """An output derived from another by the writer: ``*_normalized`` = profile / its
     value at the surface."""
@@ -314,6 +327,12 @@ def dense_phi(result):
 def _float(value):
     """A diagnostic as a float; None (not available) becomes NaN."""
     return np.nan if value is None else float(value)
+
+
+def task_error_text(error):
+    """One line: the exception type and message of a task that raised on a dask worker
+    (where it was raised is in the worker's log)."""
+    return " ".join(f"{type(error).__name__}: {error}".split())
 
 
 def _error_text(error):

@@ -217,3 +217,39 @@ def test_local_clusters_get_the_allowed_failures_setting():
         assert cluster.scheduler.allowed_failures == executors.ALLOWED_FAILURES
     finally:
         cluster.close()
+
+
+def test_a_batch_whose_worker_dies_is_sent_again_task_by_task(two_workers, monkeypatch):
+    """Short tasks travel in batches; when one kills its worker, its batch-mates are
+    computed alone and only the killer is given up."""
+    from dataclasses import dataclass
+
+    @dataclass
+    class Tag:
+        index: int
+        cost: float = 0.01
+
+    def square_or_die(x):  # sent to the workers by value
+        if x == 5:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return x * x
+
+    submitted = []
+    real_submit = two_workers.client.submit
+
+    def submit(function, arg, **kwargs):
+        submitted.append(len(arg) if function is tasks.run_batch else 1)
+        return real_submit(function, arg, **kwargs)
+
+    monkeypatch.setattr(two_workers.scheduler, "allowed_failures", 0)
+    monkeypatch.setattr(two_workers.client, "submit", submit)
+    # one batch in flight: no task of another batch waits on the worker that dies (dask
+    # would give those up too, as the test above allows)
+    executor = executors.DaskExecutor(two_workers.client, window=1)
+    items = [(Tag(i), square_or_die, i) for i in range(16)]
+    out = {tag.index: (result, error) for tag, result, error in
+           executor.results(iter(items), total_cost=0.16)}
+    assert sorted(out) == list(range(16)) and max(submitted) > 1
+    killed = [i for i, (_, error) in out.items() if error is not None]
+    assert killed == [5] and out[5][1].startswith("KilledWorker")
+    assert all(out[i] == (i * i, None) for i in range(16) if i != 5)

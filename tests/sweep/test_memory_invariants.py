@@ -117,7 +117,7 @@ def test_finished_tasks_inputs_are_not_kept_by_dask(tmp_path, monkeypatch):
     # stayed alive, and a threads sweep's memory grew with its size.
     import weakref
 
-    from granflow_cli.sweep import execute
+    from granflow_cli.sweep import execute, executors
     from granflow_cli.sweep.executors import LOW_LEVEL_LOG_LENGTH
     from granflow_cli.sweep.kinds.points import Points
 
@@ -139,6 +139,8 @@ def test_finished_tasks_inputs_are_not_kept_by_dask(tmp_path, monkeypatch):
 
     monkeypatch.setattr(Points, "inputs", tracked_inputs)
     monkeypatch.setattr(execute, "_handle", handle)
+    # one task per message: batches of short tasks would hide the log's length
+    monkeypatch.setattr(executors, "BATCH_SECONDS", 0.0)
     stats = run_sweep(parse_config(text))
     assert stats.tasks_computed == n_tasks == len(inputs)
     # the window in flight and the bounded logs (20 messages), not every finished task
