@@ -33,7 +33,11 @@ on processes.  ``efficiency_%`` sees it.
 
 The analytic cases run ``--repeat`` times (default 3), each after its own measure of the
 floor, and report the median of wall_s and of x_floor: the machine's speed varies by
-tens of percent from one minute to the next.
+tens of percent from one minute to the next.  The solve cases run ``--repeat`` rounds of
+every scheduler in turn and report each scheduler's run of median phase_s, with
+``efficiency_range`` over the rounds.  A row "multiprocessing, no dask" runs the bvp
+case's solves in a plain process pool: the efficiency the machine itself allows, which
+the sweep's can approach but not pass.
 
 Run: ``python -m granflow_cli.bench.sweep [--quick]``.
 """
@@ -231,6 +235,74 @@ def _with_efficiency(rows):
     return rows
 
 
+def _solve_case(name, template, schedulers, workers, repeat, **fields):
+    """Rows of a solve case: each scheduler ``repeat`` times, in turn (a change of the
+    machine's speed hits every scheduler alike); each row is the run of median phase_s,
+    its ``efficiency_%`` from the median synchronous phase_s, and ``efficiency_range``
+    the spread over the rounds (each against its own round's synchronous run)."""
+    runs = {s: [] for s in schedulers}
+    for _ in range(repeat):
+        for scheduler in schedulers:
+            text = _config(template, scheduler, workers, **fields)
+            runs[scheduler].append(run_case(name, text, "bvp"))
+    rows = []
+    for scheduler in schedulers:
+        ranked = sorted(runs[scheduler], key=lambda r: r["phase_s"])
+        row = dict(ranked[len(ranked) // 2])
+        row["runs"] = len(ranked)
+        rows.append(row)
+    _with_efficiency(rows)
+    reference = runs[schedulers[0]]
+    for row, scheduler in zip(rows[1:], schedulers[1:]):
+        rounds = [100.0 * sync["phase_s"] / (par["slots"] * par["phase_s"])
+                  for sync, par in zip(reference, runs[scheduler])]
+        row["efficiency_range"] = f"{min(rounds):.0f}-{max(rounds):.0f}"
+    return rows
+
+
+def _pool_solves(n_theta, workers):
+    """Seconds of the bvp case's phi solves without dask: one after the other in this
+    process, and in a ``multiprocessing`` pool of ``workers`` fresh processes (each,
+    and this one, warmed by one solve)."""
+    from multiprocessing import get_context
+
+    from granflow_cli.sweep.config import parse_config
+    from granflow_cli.sweep.plan import make_plan, unit_inputs
+
+    plan = make_plan(parse_config(_config(BVP, "synchronous", workers, n_theta=n_theta)))
+    inputs = [unit_inputs(plan, "phi_bvp", i) for i in range(plan.n_bvp_solves)]
+    parts = [inputs[i::workers] for i in range(workers)]
+    with get_context("spawn").Pool(workers) as pool:
+        pool.map(_solve_all, [inputs[:1]] * workers, chunksize=1)
+        _solve_all(inputs[:1])  # warmed as the pool's processes are
+        started = time.perf_counter()
+        _solve_all(inputs)
+        alone = time.perf_counter() - started
+        started = time.perf_counter()
+        pool.map(_solve_all, parts, chunksize=1)
+        return alone, time.perf_counter() - started
+
+
+def _solve_all(inputs):
+    from granflow_cli.sweep.tasks import solve_phi_entry
+
+    for entry in inputs:
+        solve_phi_entry(entry)
+
+
+def _pool_row(n_theta, workers, repeat):
+    """The machine's own ceiling for the bvp case: plain multiprocessing, median of
+    ``repeat``, efficiency as the sweep's."""
+    runs = sorted((_pool_solves(n_theta, workers) for _ in range(repeat)),
+                  key=lambda r: r[1])
+    alone, pooled = runs[len(runs) // 2]
+    rounds = [100.0 * a / (workers * p) for a, p in runs]
+    return {"case": f"bvp {n_theta} theta", "scheduler": "multiprocessing, no dask",
+            "slots": workers, "distinct_solves": n_theta, "phase_s": round(pooled, 3),
+            "runs": repeat, "efficiency_%": round(100.0 * alone / (workers * pooled), 1),
+            "efficiency_range": f"{min(rounds):.0f}-{max(rounds):.0f}"}
+
+
 def _median_row(rows):
     """The row of the median x_floor among repeats of one case (its other columns are
     that run's), with the spread of x_floor."""
@@ -241,38 +313,46 @@ def _median_row(rows):
     return row
 
 
-def run(quick=False, workers=2, sizes=None, memory=True, repeat=3):
-    """All cases; ``quick`` shrinks them ~10x.  Returns a list of dict rows.
+#: The cases of :func:`run`, in the order they run.
+CASES = ("analytic", "bvp", "map", "memory")
+
+
+def run(quick=False, workers=2, sizes=None, memory=True, repeat=3, cases=CASES):
+    """The ``cases`` (default: all); ``quick`` shrinks them ~10x.  Returns a list of dict
+    rows.
 
     ``sizes``: the numbers of points of the memory cases (default: those of
     :func:`granflow_cli.bench.memory.run`); ``memory=False`` leaves them out.  ``repeat``:
-    runs of each analytic case (the median is reported).
+    runs of each analytic and each solve case (the median is reported).
     """
     rows = []
-    n_theta = 4 if quick else 40
-    analytic = []
-    for scheduler in ("synchronous", "threads", "processes"):
-        runs = []
-        for _ in range(1 if quick else repeat):
-            floor = bessel_floor(n_theta * 3000)
-            text = _config(ANALYTIC, scheduler, workers, n_theta=n_theta, chunk="")
-            row = run_case(f"analytic {n_theta * 3000} pts", text, "analytic")
-            # the issue-11 target: end to end (writing included) at <= 3x this floor
-            row["floor_us_per_pt"] = round(1e6 * floor, 2)
-            row["x_floor"] = round(row["wall_s"] / row["points"] / floor, 2)
-            runs.append(row)
-        analytic.append(_median_row(runs))
-    rows += _with_efficiency(analytic)
+    solve_repeat = 1 if quick else repeat
+    schedulers = ("synchronous", "threads", "processes")
+    if "analytic" in cases:
+        n_theta = 4 if quick else 40
+        analytic = []
+        for scheduler in schedulers:
+            runs = []
+            for _ in range(1 if quick else repeat):
+                floor = bessel_floor(n_theta * 3000)
+                text = _config(ANALYTIC, scheduler, workers, n_theta=n_theta, chunk="")
+                row = run_case(f"analytic {n_theta * 3000} pts", text, "analytic")
+                # the issue-11 target: end to end (writing included) at <= 3x this floor
+                row["floor_us_per_pt"] = round(1e6 * floor, 2)
+                row["x_floor"] = round(row["wall_s"] / row["points"] / floor, 2)
+                runs.append(row)
+            analytic.append(_median_row(runs))
+        rows += _with_efficiency(analytic)
     n_bvp = 12 if quick else 40
-    rows += _with_efficiency([run_case(f"bvp {n_bvp} theta",
-                                       _config(BVP, s, workers, n_theta=n_bvp), "bvp")
-                              for s in ("synchronous", "threads", "processes")])
-    n_map = (6, 4) if quick else (30, 20)
-    rows += _with_efficiency([run_case(f"map {n_map[0]}x{n_map[1]} full",
-                                       _config(MAP, s, workers, n_theta=n_map[0], n_l=n_map[1]),
-                                       "bvp")
-                              for s in ("synchronous", "threads", "processes")])
-    if memory:
+    if "bvp" in cases:
+        rows += _solve_case(f"bvp {n_bvp} theta", BVP, schedulers, workers, solve_repeat,
+                            n_theta=n_bvp)
+        rows.append(_pool_row(n_bvp, workers, solve_repeat))
+    if "map" in cases:
+        n_map = (6, 4) if quick else (30, 20)
+        rows += _solve_case(f"map {n_map[0]}x{n_map[1]} full", MAP, schedulers, workers,
+                            solve_repeat, n_theta=n_map[0], n_l=n_map[1])
+    if memory and "memory" in cases:
         from . import memory as memory_bench
 
         for row in memory_bench.run(quick=quick, sizes=sizes):
@@ -290,6 +370,7 @@ def format_rows(rows):
     columns = ["case", "scheduler", "slots", "points", "distinct_solves", "tasks", "wall_s",
                "setup_s", "phase_s", "busy_s", "write_s", "wait_s", "points_per_s",
                "x_floor", "x_floor_range", "runs", "solves_per_s", "overhead_%", "efficiency_%",
+               "efficiency_range",
                "peak_rss_main_MiB", "peak_rss_tree_MiB",
                "file_MiB", "vs_smallest"]
     columns = [c for c in columns if any(c in r for r in rows)]
@@ -306,13 +387,16 @@ def main(argv=None):
     parser.add_argument("--sizes", type=int, nargs="*", default=None,
                         help="points of the memory cases (multiples of 1000)")
     parser.add_argument("--no-memory", action="store_true", help="leave out the memory cases")
+    parser.add_argument("--cases", nargs="*", choices=CASES, default=list(CASES),
+                        help="the cases to run (default: all)")
     parser.add_argument("--repeat", type=int, default=3,
-                        help="runs of each analytic case (the median is reported)")
+                        help="runs of each analytic and solve case (the median is reported)")
     args = parser.parse_args(argv)
     print(f"granflow sweep benchmark on {os.cpu_count()} cores, load "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    cases = [c for c in args.cases if not (args.no_memory and c == "memory")]
     print(format_rows(run(quick=args.quick, workers=args.workers, sizes=args.sizes,
-                          memory=not args.no_memory, repeat=args.repeat)))
+                          repeat=args.repeat, cases=cases)))
 
 
 if __name__ == "__main__":
