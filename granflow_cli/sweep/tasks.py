@@ -43,15 +43,14 @@ def solve_point_chunk(inputs):
     sensitivity = np.full(n, np.nan)
     ratio_limit = np.full(n, np.nan)
     n_roots = np.zeros(n, dtype=np.int8)
-    for block in _blocks(n):
-        solve = np.flatnonzero(status[block] == Status.VALID) + block.start
-        if solve.size:
-            solution = solve_c(eta[solve], y_m[solve], ratio[solve])
-            C[solve] = solution.C
-            sensitivity[solve] = solution.sensitivity
-            ratio_limit[solve] = solution.ratio_limit
-            n_roots[solve] = solution.n_roots
-            status[solve] = solution.status
+    solve = status == Status.VALID
+    if solve.any():
+        solution = solve_c(eta[solve], y_m[solve], ratio[solve])
+        C[solve] = solution.C
+        sensitivity[solve] = solution.sensitivity
+        ratio_limit[solve] = solution.ratio_limit
+        n_roots[solve] = solution.n_roots
+        status[solve] = solution.status
     out = {"C": C, "C_sensitivity": sensitivity, "ratio_limit": ratio_limit,
            "n_roots": n_roots, "status": status}
     if inputs["computes_u"]:
@@ -59,10 +58,8 @@ def solve_point_chunk(inputs):
 
         y = inputs["y"]
         u = np.full((n, len(y)), np.nan)
-        for block in _blocks(n):
-            usable = np.flatnonzero(is_usable(status[block])) + block.start
-            if not usable.size:
-                continue
+        usable = is_usable(status)
+        if usable.any():
             if inputs["gamma_b"] is not None:
                 gamma_s_prime = inputs["gamma_b"] / ratio[usable]  # R = gamma_b / gamma_s'
             else:
@@ -74,7 +71,7 @@ def solve_point_chunk(inputs):
                                       gamma_s_prime=gamma_s_prime, ratio=ratio[usable])
             # A usable C whose profile the quadrature cannot resolve (C above ~2e5, next to
             # eta L = pi) must not stay flagged valid with NaN profiles.
-            unresolved = usable[~np.isfinite(u[usable]).all(axis=1)]
+            unresolved = usable & ~np.isfinite(u).all(axis=1)
             status[unresolved] = Status.U_NOT_RESOLVED
         out["u"] = u
         if inputs.get("computes_u_normalized"):
@@ -82,18 +79,6 @@ def solve_point_chunk(inputs):
     encode_result_chunks(inputs, out)
     out["compute_time"] = time.perf_counter() - started
     return out
-
-
-#: Points solved at a time inside a task.  A task's chunk is sized for the file (about
-#: 4 MiB of u per storage chunk); solving all of it at once made C's and u's temporaries
-#: 18 MiB per task (2500 points, n_y = 201; tracemalloc) in every worker thread.  Each
-#: point's numbers do not depend on the points solved with it, so the bits are the same.
-SOLVE_BLOCK = 512
-
-
-def _blocks(n):
-    """Slices of ``range(n)`` of at most :data:`SOLVE_BLOCK` points."""
-    return [slice(start, min(start + SOLVE_BLOCK, n)) for start in range(0, n, SOLVE_BLOCK)]
 
 
 def encode_result_chunks(inputs, out):

@@ -145,37 +145,3 @@ def test_finished_tasks_inputs_are_not_kept_by_dask(tmp_path, monkeypatch):
     assert stats.tasks_computed == n_tasks == len(inputs)
     # the window in flight and the bounded logs (20 messages), not every finished task
     assert LOW_LEVEL_LOG_LENGTH <= 20 and max(alive) <= 36
-
-
-def test_a_task_solves_its_points_in_blocks_with_the_same_bits(monkeypatch):
-    # C and u are solved SOLVE_BLOCK points at a time (their temporaries were 18 MiB a
-    # task); blocks that cut through points left unsolved (eta too small: eta_undefined)
-    # and points whose flags change inside the solve must give the whole chunk's bits.
-    import numpy as np
-
-    from granflow_cli.sweep import tasks
-
-    text = """
-[sweep]
-theta = [21.0, 26.0]
-eta = [0.5, 3.0, 9.5]
-ratio = {start = -0.01, stop = -1000.0, num = 40, spacing = "log"}
-[grid]
-n_y = 51
-[compute]
-chunk_size = 240
-"""
-    plan = make_plan(parse_config(text))
-    inputs = unit_inputs(plan, "points", 0)
-    inputs.pop("direct_chunks", None)
-    assert inputs["stop"] - inputs["start"] == 240
-    whole = tasks.solve_point_chunk(inputs)
-    statuses = set(whole["status"].tolist())
-    assert len(statuses) >= 2  # solved and unsolved points in the one chunk
-    for block in (7, 64):
-        monkeypatch.setattr(tasks, "SOLVE_BLOCK", block)
-        assert len(tasks._blocks(240)) == -(-240 // block)
-        blocked = tasks.solve_point_chunk(inputs)
-        for name, value in whole.items():
-            if name != "compute_time":
-                assert np.asarray(blocked[name]).tobytes() == np.asarray(value).tobytes(), name
