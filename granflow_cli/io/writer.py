@@ -50,6 +50,8 @@ FORMATS = ("netcdf", "hdf5")
 #: [compute] chunk_size that no chunk shape divides) still work, at the cost of reading
 #: back the chunks two tasks share when they have left the cache.
 CHUNK_CACHE_BYTES = 8 << 20
+#: Bytes of a variable that :meth:`ResultWriter.write_range` holds before writing them.
+RANGE_BUFFER_BYTES = 1 << 20
 #: How long a reopen of the file being written waits for a lock another process holds.
 LOCK_WAIT_SECONDS = 30.0
 
@@ -97,6 +99,7 @@ class _Sink:
         self.ds = netCDF4.Dataset(self.temp_path, "w", format="NETCDF4")
         self.h5 = None       #: the h5py handle of the streaming phase (ds closed then)
         self.pending = []    #: write() calls of the streaming phase, for the next netCDF4 phase
+        self._datasets = {}  #: h5py datasets opened in this streaming phase, by name
 
     def points(self):
         """The file open with h5py for the streamed point data (the netCDF4 handle closed).
@@ -112,7 +115,16 @@ class _Sink:
                 self.ds = None
             self.h5 = reopen(lambda: h5py.File(self.temp_path, "r+",
                                                rdcc_nbytes=CHUNK_CACHE_BYTES))
+            self._datasets = {}
         return self.h5
+
+    def dataset(self, name):
+        """The h5py dataset ``name`` of the streaming phase.  Looked up once: ``h5[name]``
+        cost 0.27 ms a call, 451 calls in a 1.2e5-point sweep's main thread."""
+        dset = self._datasets.get(name)
+        if dset is None:
+            dset = self._datasets[name] = self.points()[name]
+        return dset
 
     def netcdf(self):
         """The file open with netCDF4 (the h5py handle closed), pending writes applied."""
@@ -120,6 +132,7 @@ class _Sink:
             import netCDF4
 
             if self.h5 is not None:
+                self._datasets = {}
                 self.h5.close()
                 self.h5 = None
             self.ds = reopen(lambda: netCDF4.Dataset(self.temp_path, "a"))
@@ -131,6 +144,7 @@ class _Sink:
     def close(self):
         if self.pending:
             self.netcdf()
+        self._datasets = {}
         for handle in (self.h5, self.ds):
             if handle is not None:
                 handle.close()
@@ -173,6 +187,8 @@ class ResultWriter:
         self.point_shape = tuple(schema.dims[d] for d in self.point_dims)
         self.sinks = []
         self._closed = False
+        self._ranges = {}  #: name -> [(start, stop, data), ...] held by write_range
+        self._held = {}    #: name -> bytes held
         targets = list(targets)
         for fmt, _ in targets:
             if fmt not in FORMATS:
@@ -209,6 +225,8 @@ class ResultWriter:
     # -- writing ------------------------------------------------------------------------
     def write(self, name, data, index=Ellipsis):
         """Write ``data`` into ``name[index]`` in every file."""
+        if name in self._ranges:  # held ranges first: this write may overlap them
+            self._flush_ranges(name)
         data = np.asarray(data) if self.schema.variable(name).dtype != "str" else \
             np.asarray(data, dtype=object)
         for sink in self.sinks:
@@ -223,6 +241,8 @@ class ResultWriter:
         ``data`` has shape ``(stop - start,) + trailing`` where ``trailing`` are the
         variable's dims after the point dims (e.g. ``(n_y,)``).
         """
+        if name in self._ranges:
+            self._flush_ranges(name)
         data = np.asarray(data)
         trailing = data.shape[1:]
         for offset, slices in flat_slabs(start, stop, self.point_shape):
@@ -230,11 +250,48 @@ class ResultWriter:
             size = int(np.prod(block))
             piece = data[offset:offset + size].reshape(block + trailing)
             for sink in self.sinks:
-                sink.points()[name][slices] = piece
+                sink.dataset(name)[slices] = piece
 
     def write_range(self, name, start, stop, data):
         """Write the flat range ``[start, stop)`` of a variable's index (its dims but the
-        trailing ``y``): ``data`` has shape ``(stop - start,) + trailing``."""
+        trailing ``y``): ``data`` has shape ``(stop - start,) + trailing``.
+
+        Numeric ranges are held until :data:`RANGE_BUFFER_BYTES` of the variable are, and
+        then written as the fewest contiguous blocks: a task's few thousand points of C or
+        a flag, written one by one through h5py, cost 0.7 ms a call (400 calls in the main
+        thread of a 1.2e5-point sweep).  Any other write of the variable, and
+        :meth:`publish`, write them first.
+        """
+        spec = self.schema.variable(name)
+        if spec.dtype == "str":
+            self._write_range_now(name, start, stop, data)
+            return
+        data = np.array(data, copy=True)
+        self._ranges.setdefault(name, []).append((start, stop, data))
+        self._held[name] = self._held.get(name, 0) + data.nbytes
+        if self._held[name] >= RANGE_BUFFER_BYTES:
+            self._flush_ranges(name)
+
+    def _flush_ranges(self, name=None):
+        """Write the held ranges of ``name`` (None: of every variable), merged where they
+        touch."""
+        for key in ([name] if name is not None else list(self._ranges)):
+            pieces = sorted(self._ranges.pop(key, ()), key=lambda piece: piece[0])
+            self._held.pop(key, None)
+            run = []
+            for piece in pieces:
+                if run and piece[0] != run[-1][1]:
+                    self._write_run(key, run)
+                    run = []
+                run.append(piece)
+            if run:
+                self._write_run(key, run)
+
+    def _write_run(self, name, run):
+        data = run[0][2] if len(run) == 1 else np.concatenate([piece[2] for piece in run])
+        self._write_range_now(name, run[0][0], run[-1][1], data)
+
+    def _write_range_now(self, name, start, stop, data):
         spec = self.schema.variable(name)
         index_dims = tuple(d for d in spec.dims if d != "y")
         shape = tuple(self.schema.dims[d] for d in index_dims)
@@ -248,7 +305,7 @@ class ResultWriter:
                 self.write(name, piece, index=slices + (slice(None),) * len(trailing))
                 continue
             for sink in self.sinks:
-                sink.points()[name][slices] = piece
+                sink.dataset(name)[slices] = piece
 
     def direct_chunk_specs(self, names):
         """How tasks may compress whole storage chunks of ``names`` themselves.
@@ -303,7 +360,9 @@ class ResultWriter:
 
     def write_chunks(self, name, chunks):
         """Write chunks encoded by :func:`encode_chunks` (``[(offset, bytes), ...]``)."""
-        dset = self.sinks[0].points()[name]
+        if name in self._ranges:
+            self._flush_ranges(name)
+        dset = self.sinks[0].dataset(name)
         for offset, data in chunks:
             dset.id.write_direct_chunk(offset, data, filter_mask=0)
 
@@ -349,6 +408,7 @@ class ResultWriter:
         folder cannot hold hard links it is a copy.  Every name is complete before the first
         rename, so a failure leaves every final path as it was.
         """
+        self._flush_ranges()
         sink = self.sinks[0]
         sink.close()
         self._closed = True
@@ -370,6 +430,7 @@ class ResultWriter:
 
     def abort(self):
         """Close and delete the temporary files; the final paths are not touched."""
+        self._ranges, self._held = {}, {}
         for sink in self.sinks:
             if not self._closed:
                 sink.pending = []

@@ -162,3 +162,51 @@ def test_a_reopen_gives_up_on_a_lock_that_stays_and_at_once_on_other_errors(tmp_
             reopen(_opener("h5py", path), wait=0.1)
     with pytest.raises(FileNotFoundError):
         reopen(_opener("h5py", tmp_path / "missing.nc"), wait=1e6)
+
+
+def test_held_ranges_are_written_whole_in_order_and_before_any_later_write(tmp_path,
+                                                                           monkeypatch):
+    # write_range holds numeric ranges and writes them as the fewest contiguous blocks:
+    # out of order, with a gap, a later write() over part of them, and publish
+    from granflow_cli.io import writer as writer_module
+
+    calls = []
+    real = writer_module.ResultWriter._write_range_now
+
+    def counted(self, name, start, stop, data):
+        calls.append((name, start, stop))
+        return real(self, name, start, stop, data)
+
+    monkeypatch.setattr(writer_module.ResultWriter, "_write_range_now", counted)
+    writer = ResultWriter([("netcdf", tmp_path / "r.nc")], small_schema(),
+                          point_dims=("theta", "eta", "ratio"))
+    values = np.arange(24.0)
+    for start, stop in ((12, 18), (0, 5), (5, 12), (20, 24)):  # 18..20 never written
+        writer.write_range("C", start, stop, values[start:stop])
+        writer.write_range("status", start, stop, np.full(stop - start, 2, np.int8))
+    assert calls == []  # all held
+    writer.write("status", np.int8(5), index=(0, 0, slice(0, 2)))  # over held entries
+    assert calls == [("status", 0, 18), ("status", 20, 24)]
+    writer.publish()
+    assert calls[2:] == [("C", 0, 18), ("C", 20, 24)]
+    with xr.open_dataset(tmp_path / "r.nc") as ds:
+        c = ds.C.values.ravel()
+        status = ds.status.values.ravel()
+    expected = values.copy()
+    expected[18:20] = np.nan
+    np.testing.assert_array_equal(c, expected)
+    assert status[:2].tolist() == [5, 5] and (status[2:18] == 2).all()
+    assert (status[20:] == 2).all()
+
+
+def test_a_range_is_written_once_its_variable_holds_enough(tmp_path, monkeypatch):
+    from granflow_cli.io import writer as writer_module
+
+    monkeypatch.setattr(writer_module, "RANGE_BUFFER_BYTES", 8 * 10)
+    writer = ResultWriter([("netcdf", tmp_path / "r.nc")], small_schema(),
+                          point_dims=("theta", "eta", "ratio"))
+    writer.write_range("C", 0, 6, np.arange(6.0))
+    assert writer._held["C"] == 48
+    writer.write_range("C", 6, 12, np.arange(6.0, 12.0))  # 96 bytes: written
+    assert "C" not in writer._ranges
+    writer.abort()
