@@ -50,8 +50,13 @@ FORMATS = ("netcdf", "hdf5")
 #: [compute] chunk_size that no chunk shape divides) still work, at the cost of reading
 #: back the chunks two tasks share when they have left the cache.
 CHUNK_CACHE_BYTES = 8 << 20
+#: Chunk cache of each dataset in the streaming phase (h5py).  Its datasets stay open, and
+#: each cache holds its dirty chunks until they are evicted: at 8 MiB a dataset the peak
+#: RSS of 1e6 points grew from ~165 to 190 MiB.  The tasks' ranges cover whole storage
+#: chunks (``sweep.plan.point_layout``), so a small cache rewrites nothing.
+STREAM_CHUNK_CACHE_BYTES = 1 << 20
 #: Bytes of a variable that :meth:`ResultWriter.write_range` holds before writing them.
-RANGE_BUFFER_BYTES = 1 << 20
+RANGE_BUFFER_BYTES = 1 << 18
 #: How long a reopen of the file being written waits for a lock another process holds.
 LOCK_WAIT_SECONDS = 30.0
 
@@ -114,13 +119,13 @@ class _Sink:
                 self.ds.close()
                 self.ds = None
             self.h5 = reopen(lambda: h5py.File(self.temp_path, "r+",
-                                               rdcc_nbytes=CHUNK_CACHE_BYTES))
+                                               rdcc_nbytes=STREAM_CHUNK_CACHE_BYTES))
             self._datasets = {}
         return self.h5
 
     def dataset(self, name):
-        """The h5py dataset ``name`` of the streaming phase.  Looked up once: ``h5[name]``
-        cost 0.27 ms a call, 451 calls in a 1.2e5-point sweep's main thread."""
+        """The h5py dataset ``name`` of the streaming phase, looked up once (``h5[name]``
+        cost 0.27 ms a call: 451 calls in the main thread of a 1.2e5-point sweep)."""
         dset = self._datasets.get(name)
         if dset is None:
             dset = self._datasets[name] = self.points()[name]

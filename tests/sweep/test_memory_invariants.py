@@ -143,5 +143,7 @@ def test_finished_tasks_inputs_are_not_kept_by_dask(tmp_path, monkeypatch):
     monkeypatch.setattr(executors, "BATCH_SECONDS", 0.0)
     stats = run_sweep(parse_config(text))
     assert stats.tasks_computed == n_tasks == len(inputs)
-    # the window in flight and the bounded logs (20 messages), not every finished task
-    assert LOW_LEVEL_LOG_LENGTH <= 20 and max(alive) <= 36
+    # The window in flight (4) and the two logs of recent messages that carry a task's
+    # inputs in this process (client -> scheduler, scheduler -> worker; 20 each), not
+    # every finished task: measured 12-13 alive at 5 messages a log, 39-43 at 20, 70 at 40.
+    assert LOW_LEVEL_LOG_LENGTH <= 20 and max(alive) <= 4 + 2 * LOW_LEVEL_LOG_LENGTH
