@@ -52,8 +52,9 @@ FORMATS = ("netcdf", "hdf5")
 CHUNK_CACHE_BYTES = 8 << 20
 #: Chunk cache of each dataset in the streaming phase (h5py).  Its datasets stay open, and
 #: each cache holds its dirty chunks until they are evicted: at 8 MiB a dataset the peak
-#: RSS of 1e6 points grew from ~165 to 190 MiB.  The tasks' ranges cover whole storage
-#: chunks (``sweep.plan.point_layout``), so a small cache rewrites nothing.
+#: RSS of 1e6 points grew from ~165 to 190 MiB.  Where the plan aligned the tasks with the
+#: storage chunks (``sweep.plan.point_layout``), every write covers whole chunks and a
+#: small cache rewrites nothing; unaligned layouts read back shared chunks sooner.
 STREAM_CHUNK_CACHE_BYTES = 1 << 20
 #: Bytes of a variable that :meth:`ResultWriter.write_range` holds before writing them.
 RANGE_BUFFER_BYTES = 1 << 18
