@@ -31,10 +31,11 @@ STOP_TIMEOUT = 0.5
 #: Estimated work [s] up to which short tasks travel to a worker together, as one dask
 #: task.  Each dask task costs milliseconds of the scheduler's, the client's and the
 #: worker's time, which on a 2-core machine is taken from the solves: a 30 x 20 map with
-#: the full velocity (600 tasks) ran at 66 % parallel efficiency one task at a time, 70 %
-#: in batches of up to 0.1 s and 80 % of up to 0.2 s (processes, median of 3; 40 phi
-#: solves: 62 % alone, 79 % batched).  Short enough that an interrupt loses at most
-#: this much finished work per worker.
+#: the full velocity (600 tasks) ran at 66 % parallel efficiency one task at a time and
+#: 70-80 % in batches of up to 0.2 s (processes, two runs of 3 rounds; 0.4 s was no
+#: better beyond the noise); 40 phi solves at 62 % alone and 67-79 % batched
+#: (docs/report.md has the latest).  Short enough that an interrupt loses at most this
+#: much finished work per worker.
 BATCH_SECONDS = 0.2
 #: Batches shrink as the work left does (guided self-scheduling): at most this fraction
 #: of the estimated work left per slot, so that the last batches are short and the
