@@ -183,6 +183,9 @@ class DaskExecutor:
 #: the set-up time, not of the tasks'), so that a short solve does not wait 0.5-1 s for
 #: scipy and the solvers to import in a fresh process.
 WARM_MODULES = ("granflow_cli.sweep.tasks", "granflow_cli.bvp", "granflow_cli.bvp.velocity",
+                # the phi solvers, imported by mode on first use (scipy.interpolate with
+                # them: 30-50 ms of a worker's first 15 ms solve)
+                "granflow_cli.bvp.regular", "granflow_cli.bvp.fixed", "granflow_cli.bvp.paper",
                 "granflow_cli.model.ratio", "granflow_cli.model.velocity",
                 "granflow_cli.model.full_velocity", "granflow_cli.io.writer")
 
