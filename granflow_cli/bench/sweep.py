@@ -226,13 +226,32 @@ def _config(template, scheduler, workers, **fields):
     return text
 
 
+def _efficiency(reference_s, slots, phase_s):
+    """``efficiency_%``: the one-after-the-other time over ``slots`` x the parallel one."""
+    return 100.0 * reference_s / (slots * phase_s)
+
+
+def _spread(values):
+    """``"low-high"`` of percentages over the rounds of a case."""
+    return f"{min(values):.0f}-{max(values):.0f}"
+
+
 def _with_efficiency(rows):
     """Add ``efficiency_%`` to the parallel rows of one case (the first row is its
     synchronous run)."""
     reference = rows[0]["phase_s"]
     for row in rows[1:]:
-        row["efficiency_%"] = round(100.0 * reference / (row["slots"] * row["phase_s"]), 1)
+        row["efficiency_%"] = round(_efficiency(reference, row["slots"], row["phase_s"]), 1)
     return rows
+
+
+def _median_run(rows, key):
+    """A copy of the row of median ``key`` among repeats of one case (its other columns
+    are that run's), with the number of ``runs``."""
+    ranked = sorted(rows, key=lambda r: r[key])
+    row = dict(ranked[len(ranked) // 2])
+    row["runs"] = len(rows)
+    return row
 
 
 def _solve_case(name, template, schedulers, workers, repeat, **fields):
@@ -245,18 +264,12 @@ def _solve_case(name, template, schedulers, workers, repeat, **fields):
         for scheduler in schedulers:
             text = _config(template, scheduler, workers, **fields)
             runs[scheduler].append(run_case(name, text, "bvp"))
-    rows = []
-    for scheduler in schedulers:
-        ranked = sorted(runs[scheduler], key=lambda r: r["phase_s"])
-        row = dict(ranked[len(ranked) // 2])
-        row["runs"] = len(ranked)
-        rows.append(row)
-    _with_efficiency(rows)
+    rows = _with_efficiency([_median_run(runs[s], "phase_s") for s in schedulers])
     reference = runs[schedulers[0]]
     for row, scheduler in zip(rows[1:], schedulers[1:]):
-        rounds = [100.0 * sync["phase_s"] / (par["slots"] * par["phase_s"])
-                  for sync, par in zip(reference, runs[scheduler])]
-        row["efficiency_range"] = f"{min(rounds):.0f}-{max(rounds):.0f}"
+        row["efficiency_range"] = _spread([
+            _efficiency(sync["phase_s"], par["slots"], par["phase_s"])
+            for sync, par in zip(reference, runs[scheduler])])
     return rows
 
 
@@ -296,20 +309,18 @@ def _pool_row(n_theta, workers, repeat):
     runs = sorted((_pool_solves(n_theta, workers) for _ in range(repeat)),
                   key=lambda r: r[1])
     alone, pooled = runs[len(runs) // 2]
-    rounds = [100.0 * a / (workers * p) for a, p in runs]
     return {"case": f"bvp {n_theta} theta", "scheduler": "multiprocessing, no dask",
             "slots": workers, "distinct_solves": n_theta, "phase_s": round(pooled, 3),
-            "runs": repeat, "efficiency_%": round(100.0 * alone / (workers * pooled), 1),
-            "efficiency_range": f"{min(rounds):.0f}-{max(rounds):.0f}"}
+            "runs": repeat, "efficiency_%": round(_efficiency(alone, workers, pooled), 1),
+            "efficiency_range": _spread([_efficiency(a, workers, p) for a, p in runs])}
 
 
 def _median_row(rows):
-    """The row of the median x_floor among repeats of one case (its other columns are
-    that run's), with the spread of x_floor."""
-    ranked = sorted(rows, key=lambda r: r["x_floor"])
-    row = dict(ranked[len(ranked) // 2])
-    row["x_floor_range"] = f"{ranked[0]['x_floor']}-{ranked[-1]['x_floor']}"
-    row["runs"] = len(rows)
+    """The row of the median x_floor among repeats of one case, with the spread of
+    x_floor."""
+    row = _median_run(rows, "x_floor")
+    values = sorted(r["x_floor"] for r in rows)
+    row["x_floor_range"] = f"{values[0]}-{values[-1]}"
     return row
 
 

@@ -92,13 +92,14 @@ class DaskExecutor:
         retry = deque()
         pending = {}
         completed = as_completed()
-        left = [total_cost or 0.0]
+        left = total_cost or 0.0  # estimated seconds not yet sent
 
         def next_batch():
+            nonlocal left
             if retry:
                 return [retry.popleft()]
             batch, cost = [], 0.0
-            target = batch_target(left[0], self.slots)
+            target = batch_target(left, self.slots)
             while cost < target or not batch:
                 try:
                     item = next(items)
@@ -107,7 +108,7 @@ class DaskExecutor:
                 batch.append(item)
                 item_cost = getattr(item[0], "cost", 0.0) or 0.0
                 cost += item_cost if item_cost > 0 else target  # unknown cost: alone
-            left[0] -= cost
+            left -= cost
             return batch
 
         def submit_next():
