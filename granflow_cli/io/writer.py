@@ -105,7 +105,8 @@ class _Sink:
         self.ds = netCDF4.Dataset(self.temp_path, "w", format="NETCDF4")
         self.h5 = None       #: the h5py handle of the streaming phase (ds closed then)
         self.pending = []    #: write() calls of the streaming phase, for the next netCDF4 phase
-        self._datasets = {}  #: h5py datasets opened in this streaming phase, by name
+        #: h5py datasets opened in this streaming phase, by name (emptied when h5 closes)
+        self._datasets = {}
 
     def points(self):
         """The file open with h5py for the streamed point data (the netCDF4 handle closed).
@@ -121,7 +122,6 @@ class _Sink:
                 self.ds = None
             self.h5 = reopen(lambda: h5py.File(self.temp_path, "r+",
                                                rdcc_nbytes=STREAM_CHUNK_CACHE_BYTES))
-            self._datasets = {}
         return self.h5
 
     def dataset(self, name):
