@@ -39,8 +39,24 @@ class Flags:
 
 @dataclass
 class _Variable:
+    """A flag variable of a file open with netCDF4: its attributes and the variable (read
+    slab by slab)."""
+
     attrs: dict
-    values: np.ndarray = field(repr=False)
+    data: object = field(repr=False)  #: sliced along its first dimension
+
+    @property
+    def shape(self):
+        return tuple(self.data.shape)
+
+    def __getitem__(self, index):
+        return self.data[index]
+
+
+#: Elements of a flag variable read at a time to count them.  Read whole, the status of
+#: 3e6 points (int8, 3 MB in 6000 chunks) cost 45 MB of HDF5's per-chunk selections, the
+#: peak of that sweep's memory (memray).
+FLAG_BLOCK_ELEMENTS = 1 << 20
 
 
 def read_flags(path):
@@ -57,8 +73,7 @@ def read_flags(path):
             if "flag_values" in attrs and "flag_meanings" in attrs:
                 if var.chunking() != "contiguous":  # read once, in order: no chunk cache
                     var.set_var_chunk_cache(size=0)
-                values = np.asarray(var[...])
-                counts[RENAMED.get(name, name)] = flag_counts(_Variable(attrs, values))
+                counts[RENAMED.get(name, name)] = flag_counts(_Variable(attrs, var))
         theta = np.asarray(nc.variables["theta"][...]) if "theta" in nc.dimensions and \
             "theta" in nc.variables else None
         config = str(nc.getncattr("config")) if "config" in nc.ncattrs() else ""
@@ -104,16 +119,32 @@ def flag_counts(variable):
     """``{meaning: count}`` of a CF flag variable, in flag_values order (zero counts kept)."""
     values = np.asarray(variable.attrs["flag_values"]).astype(np.int64)
     meanings = str(variable.attrs["flag_meanings"]).split()
-    # in the file's own (int8) type: a copy as int64 was 24 MB at 3e6 points, the peak
-    # of a whole sweep's memory when its summary counted the flags
-    data = np.asarray(variable.values).ravel()
-    codes, numbers = np.unique(data, return_counts=True)
-    found = dict(zip(codes.astype(np.int64).tolist(), numbers.tolist()))
+    found, size = {}, 0
+    for block in _blocks(variable):
+        # in the file's own (int8) type: a copy as int64 was 24 MB at 3e6 points
+        codes, numbers = np.unique(block, return_counts=True)
+        for code, number in zip(codes.astype(np.int64).tolist(), numbers.tolist()):
+            found[code] = found.get(code, 0) + number
+        size += block.size
     counts = {meaning: int(found.get(int(value), 0)) for value, meaning in zip(values, meanings)}
-    other = data.size - sum(counts.values())
+    other = size - sum(counts.values())
     if other:
         counts["(not a flag value)"] = other
     return counts
+
+
+def _blocks(variable):
+    """The values of ``variable`` (anything sliced along its first dimension: an
+    xarray.DataArray, a :class:`_Variable`) as flat arrays of at most about
+    :data:`FLAG_BLOCK_ELEMENTS`, read one after the other."""
+    shape = tuple(variable.shape)
+    if not shape:
+        yield np.asarray(variable[...]).ravel()
+        return
+    row = max(1, int(np.prod(shape[1:])))
+    step = max(1, FLAG_BLOCK_ELEMENTS // row)
+    for start in range(0, shape[0], step):
+        yield np.asarray(variable[start:min(start + step, shape[0])]).ravel()
 
 
 def summarize(path):

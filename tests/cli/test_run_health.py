@@ -67,3 +67,31 @@ def test_the_sweeps_own_reading_of_the_flags_is_the_datasets(tmp_path):
     np.testing.assert_array_equal(flags.theta, expected.theta)
     assert {"closure_status", "status", "phi_bvp_status"} <= set(flags.counts)
     assert flags.counts["closure_status"]["no_compressible_solution"] == 3
+
+
+def test_flags_counted_slab_by_slab_are_the_whole_variables_counts(tmp_path, monkeypatch):
+    # Read whole, the status of 3e6 points cost 45 MB of HDF5 selections: the counts are
+    # taken a slab at a time, and must not depend on the slab.
+    import numpy as np
+
+    from granflow_cli.io import reader
+
+    text = ("[sweep]\ntheta = { start = 15.0, stop = 30.0, num = 7 }\neta = [3.0, 7.3]\n"
+            "ratio = { start = -0.1, stop = -100.0, num = 5, spacing = \"log\" }\n")
+    assert _sweep(tmp_path, text).exit_code == 0
+    path = tmp_path / "out.nc"
+    with reader.open_result(path) as ds:
+        whole = {name: dict(zip(*np.unique(ds[name].values, return_counts=True)))
+                 for name in ("status", "closure_status")}
+        codes = {name: np.asarray(ds[name].attrs["flag_values"]).tolist() for name in whole}
+    for block in (1, 3, 7, 10, 1 << 20):
+        monkeypatch.setattr(reader, "FLAG_BLOCK_ELEMENTS", block)
+        flags = reader.read_flags(path)
+        with reader.open_result(path) as ds:
+            assert reader.Flags.of_dataset(ds).counts == flags.counts
+        for name, found in whole.items():
+            meanings = flags.counts[name]
+            assert sum(meanings.values()) == sum(found.values())
+            by_code = dict(zip(codes[name], meanings.values()))
+            assert {c: n for c, n in by_code.items() if n} == \
+                {int(c): int(n) for c, n in found.items()}
