@@ -50,12 +50,20 @@ FORMATS = ("netcdf", "hdf5")
 #: [compute] chunk_size that no chunk shape divides) still work, at the cost of reading
 #: back the chunks two tasks share when they have left the cache.
 CHUNK_CACHE_BYTES = 8 << 20
-#: Chunk cache of each dataset in the streaming phase (h5py).  Its datasets stay open, and
-#: each cache holds its dirty chunks until they are evicted: at 8 MiB a dataset the peak
-#: RSS of 1e6 points grew from ~165 to 190 MiB.  Where the plan aligned the tasks with the
-#: storage chunks (``sweep.plan.point_layout``), every write covers whole chunks and a
-#: small cache rewrites nothing; unaligned layouts read back shared chunks sooner.
-STREAM_CHUNK_CACHE_BYTES = 1 << 20
+#: Chunk cache of each dataset in the streaming phase (h5py): none.  Its datasets stay
+#: open, and a cache holds its dirty chunks until they are evicted, so the caches of the
+#: per-point scalars (chunks of a few kB) filled up as the sweep grew: the heap's peak at
+#: 3e6 points held 15 MiB of them at 1 MiB a dataset (memray), and peak RSS of 1e6 points
+#: grew from ~165 to 190 MiB at 8 MiB.  Where the plan aligned the tasks with the storage
+#: chunks (``sweep.plan.point_layout``), every write covers whole chunks, which HDF5 then
+#: compresses and writes through; unaligned layouts read back the chunks two tasks share.
+STREAM_CHUNK_CACHE_BYTES = 0
+#: HDF5 metadata cache of the streaming phase, fixed.  Its default grows with the hit rate
+#: up to 32 MiB, and it kept the chunk index (B-tree nodes) of every dataset as the sweep
+#: wrote more chunks: 7 variables of 600 and 6000 chunks (3e6 points) grew the heap by
+#: 2.5 and 14.6 MB; with this cap by 2.3 MB at 6000 and at 12000 chunks, and no slower
+#: (the tasks append chunks in order: only the index's last nodes are needed).
+STREAM_METADATA_CACHE_BYTES = 1 << 17
 #: Bytes of a variable that :meth:`ResultWriter.write_range` holds before writing them.
 RANGE_BUFFER_BYTES = 1 << 18
 #: How long a reopen of the file being written waits for a lock another process holds.
@@ -84,6 +92,14 @@ def reopen(open_file, wait=LOCK_WAIT_SECONDS):
                 raise
         time.sleep(delay)
         delay = min(2 * delay, 0.05)
+
+
+def cap_metadata_cache(h5, nbytes):
+    """Fix the HDF5 metadata cache of the open h5py file ``h5`` at ``nbytes``."""
+    config = h5.id.get_mdc_config()
+    config.set_initial_size = True
+    config.initial_size = config.min_size = config.max_size = nbytes
+    h5.id.set_mdc_config(config)
 
 
 def partial_path(path):
@@ -122,6 +138,7 @@ class _Sink:
                 self.ds = None
             self.h5 = reopen(lambda: h5py.File(self.temp_path, "r+",
                                                rdcc_nbytes=STREAM_CHUNK_CACHE_BYTES))
+            cap_metadata_cache(self.h5, STREAM_METADATA_CACHE_BYTES)
         return self.h5
 
     def dataset(self, name):
