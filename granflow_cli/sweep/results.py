@@ -16,9 +16,17 @@ from . import tasks
 from .kinds.base import fill_arrays
 
 
+#: Bytes above which a small kind's float variable (NaN where unwritten, as the file's own
+#: fill) is not held but goes to the writer range by range: the asymptotic phi of 3000
+#: inclinations at n_y = 201 is 4.6 MiB, held for the whole run (memray, 3e6 points).
+HELD_BYTES_MAX = 1 << 20
+
+
 class SmallKindsBuffer:
     """The writer, with the variables of small kinds (per theta, per (theta, l*)) held in
-    memory until :meth:`flush` writes each whole; everything else goes through.
+    memory until :meth:`flush` writes each whole; everything else goes through, and so do
+    a small kind's float variables of more than :data:`HELD_BYTES_MAX` (an index that
+    grows with the sweep).
 
     A small kind's text outputs (the solvers' messages) are not variables of the file:
     cdo skips string variables ("Unsupported data type") and CF checkers flag them.  They
@@ -44,8 +52,11 @@ class SmallKindsBuffer:
             for name in kind.wanted(plan.config):
                 row = glossary.entry(name)
                 trailing = tuple(plan.schema.dims[d] for d in kind.trailing.get(name, ()))
-                self.arrays[name] = np.full(shape + trailing, row.fill,
-                                            dtype=numpy_dtype(row.dtype))
+                dtype = numpy_dtype(row.dtype)
+                if (_nan_filled(name)
+                        and int(np.prod(shape + trailing)) * dtype.itemsize > HELD_BYTES_MAX):
+                    continue
+                self.arrays[name] = np.full(shape + trailing, row.fill, dtype=dtype)
                 self.index_dims[name] = dims
                 if row.dtype == "str":
                     self.texts[name] = kind.status

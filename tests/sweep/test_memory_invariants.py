@@ -147,3 +147,36 @@ def test_finished_tasks_inputs_are_not_kept_by_dask(tmp_path, monkeypatch):
     # inputs in this process (client -> scheduler, scheduler -> worker; 20 each), not
     # every finished task: measured 12-13 alive at 5 messages a log, 39-43 at 20, 70 at 40.
     assert LOW_LEVEL_LOG_LENGTH <= 20 and max(alive) <= 4 + 2 * LOW_LEVEL_LOG_LENGTH
+
+
+@pytest.mark.parametrize("shard", [None, (1, 2)])
+def test_large_float_variables_of_small_kinds_are_not_held_and_read_the_same(
+        tmp_path, monkeypatch, shard):
+    # The asymptotic phi (theta, y) grows with the inclinations: held until the end it was
+    # 4.6 MiB of a 3e6-point sweep's peak.  Not held, it goes to the writer range by range;
+    # a shard's file still reads NaN where another shard computes.
+    import numpy as np
+
+    from granflow_cli.sweep import results
+
+    from ..results import data_of
+
+    text = sweep_text(6, n_eta=2, n_ratio=3, n_y=21) + "[phi_bvp]\nl = 1.0\n"
+    held = []
+    real_init = results.SmallKindsBuffer.__init__
+
+    def init(self, *args):
+        real_init(self, *args)
+        held.append(set(self.arrays))
+
+    monkeypatch.setattr(results.SmallKindsBuffer, "__init__", init)
+    run_sweep(parse_config(text, output_path=tmp_path / "held.nc"), shard=shard)
+    monkeypatch.setattr(results, "HELD_BYTES_MAX", 0)
+    run_sweep(parse_config(text, output_path=tmp_path / "through.nc"), shard=shard)
+    assert {"phi", "phi_bvp"} <= held[0] - held[1]
+    held_ds, through = (data_of(tmp_path / n, without_wall_time=True)
+                        for n in ("held.nc", "through.nc"))
+    assert set(held_ds.data_vars) == set(through.data_vars)
+    for name in through.data_vars:
+        assert np.asarray(held_ds[name].values).tobytes() == \
+            np.asarray(through[name].values).tobytes(), name
