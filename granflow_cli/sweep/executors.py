@@ -26,6 +26,13 @@ CONNECT_TIMEOUT = "5s"
 #: resident size of a threads sweep grew with it (1e6 points: 200 MiB peak, 166 MiB at
 #: 20; ``python -m granflow_cli.bench.memory``).
 LOW_LEVEL_LOG_LENGTH = 20
+#: dask settings of the clusters granflow starts (not of a scheduler it is given).  The
+#: worker's statistical profiler (the dashboard's profile page) samples every worker
+#: thread's stack every 10 ms from the worker's event loop, and its line cache of the
+#: source files it meets grew the resident size of a long threads sweep: the heap's peak
+#: at 3e6 points held 2 MiB of it (memray).  A sweep reads no profile.
+CLUSTER_CONFIG = {"distributed.admin.low-level-log-length": LOW_LEVEL_LOG_LENGTH,
+                  "distributed.worker.profile.enabled": False}
 #: How long closing may take when a signal stops the run [s] (the target: stopped in 2 s).
 STOP_TIMEOUT = 0.5
 #: Estimated work [s] up to which short tasks travel to a worker together, as one dask
@@ -420,7 +427,7 @@ def executor_for(compute, n_tasks=None):
         import distributed  # noqa: F401 -- its defaults first: set() restores what it found
 
         # set while the cluster, its workers and the client are made: they read it then
-        with dask.config.set({"distributed.admin.low-level-log-length": LOW_LEVEL_LOG_LENGTH}):
+        with dask.config.set(CLUSTER_CONFIG):
             executor = _dask_executor(compute)
         if compute.scheduler != "threads":
             _warm_up(executor.client)
