@@ -26,13 +26,21 @@ CONNECT_TIMEOUT = "5s"
 #: resident size of a threads sweep grew with it (1e6 points: 200 MiB peak, 166 MiB at
 #: 20; ``python -m granflow_cli.bench.memory``).
 LOW_LEVEL_LOG_LENGTH = 20
-#: dask settings of the clusters granflow starts (not of a scheduler it is given).  The
-#: worker's statistical profiler (the dashboard's profile page) samples every worker
-#: thread's stack every 10 ms from the worker's event loop, and its line cache of the
-#: source files it meets grew the resident size of a long threads sweep: the heap's peak
-#: at 3e6 points held 2 MiB of it (memray).  A sweep reads no profile.
+#: dask settings of the clusters granflow starts (not of a scheduler it is given).  Each
+#: server's periodic callbacks cost the 2-core machine CPU the solves then lack: an idle
+#: LocalCluster of 2 worker processes used 12.7 % of a core with dask's defaults, 10.3 %
+#: without the profiler, 8.3 % also with the monitors at 1 h, and 2.1 % with the event
+#: loop's tick at 1 s too (10 s of each, one run).  So: no worker profiler (it samples
+#: every thread's stack every 10 ms for the dashboard's profile page, and its line cache
+#: held 2 MiB of the heap's peak of a 3e6-point threads sweep, memray); the tick (a
+#: health measure of the event loop, 20 ms) at 1 s; the system monitor (the dashboard's
+#: CPU and memory plots) at 10 s; the memory monitor, which pauses or restarts a worker
+#: over its memory limit, at 1 s instead of 0.1 s.
 CLUSTER_CONFIG = {"distributed.admin.low-level-log-length": LOW_LEVEL_LOG_LENGTH,
-                  "distributed.worker.profile.enabled": False}
+                  "distributed.worker.profile.enabled": False,
+                  "distributed.admin.tick.interval": "1s",
+                  "distributed.admin.system-monitor.interval": "10s",
+                  "distributed.worker.memory.monitor-interval": "1s"}
 #: How long closing may take when a signal stops the run [s] (the target: stopped in 2 s).
 STOP_TIMEOUT = 0.5
 #: Estimated work [s] up to which short tasks travel to a worker together, as one dask
