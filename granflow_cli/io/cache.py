@@ -12,6 +12,7 @@ renamed into place, so an entry is either complete or absent.
 """
 
 import hashlib
+import io
 import json
 import os
 import shutil
@@ -95,8 +96,13 @@ class ChunkCache:
         content[_BLOBS] = np.array(sorted(blobs or {}), dtype=str)
         content[_HEADER] = np.array([CACHE_FORMAT])
         content[_KEY] = np.array(key)
+        # zipfile seeks back over each member's header: in a real file every seek is a
+        # flush and a system call (an entry of 21 small arrays, with the rename: 1.06-1.26
+        # ms written to the file, 0.82-1.00 ms built in memory and written at once)
+        buffer = io.BytesIO()
+        np.savez(buffer, **content)
         with open(temp, "wb") as handle:
-            np.savez(handle, **content)
+            handle.write(buffer.getbuffer())
         os.replace(temp, final)
         return final
 
