@@ -349,7 +349,10 @@ def _handle(task, result, error, plan, cache, writer, stats, upstream):
     t0 = time.perf_counter()
     # The previous task's arrays are free by now (the loop and the executor dropped them
     # before asking for this one): give their pages back before this one is written.
-    release_freed_memory()
+    # Not among the small kinds' tasks (kilobytes each), where each call was 0.3 ms of
+    # the main thread (a 30 x 20 map: 0.18 s of 600 calls, cProfile).
+    if not plan.kind(task.kind).small:
+        release_freed_memory()
     for position, (key, inputs, cache_key, start, stop) in enumerate(task.members):
         kind = plan.kind(key)
         if error is not None:
