@@ -6,7 +6,9 @@ Cases (each prints one table; every number comes from runs made here, in one pro
   1e5 points; ``quick``: 1e4) run whole with its cache kept, then half of its cached
   tasks removed (an interruption at half time: the first half finished) and the same
   sweep run again.  ``resume / full`` is the ratio of the two wall times (target <= 0.6),
-  and ``identical`` says whether the two files hold the same bytes in every variable.
+  the median of 3 such pairs (``ratio_range`` over them; ``quick``: 1 pair), and
+  ``identical`` says whether the two files of every pair hold the same bytes in every
+  variable.
 * ``codecs``: the profile variable ``u`` of such a sweep (4096-point chunks, as the
   tasks hand them over) compressed with each filter pipeline that NetCDF-4 and HDF5
   readers have without plugins (none, zlib levels 1, 4, 9, each with and without
@@ -47,8 +49,22 @@ def _same_bytes(a, b):
                    for n in x.data_vars)
 
 
-def resume_case(quick=False):
-    """One row: full and resumed wall times of the same sweep, and whether they agree."""
+def resume_case(quick=False, repeat=3):
+    """One row: full and resumed wall times of the same sweep, and whether they agree.
+
+    ``repeat`` pairs (a whole run, then its resume) in turn, each in a folder of its own;
+    the row is the pair of median ``resume / full``, with the range over the pairs: the
+    machine's speed varies by tens of percent from one minute to the next."""
+    pairs = [_resume_pair(quick) for _ in range(max(1, repeat))]
+    ratios = sorted(p["resume/full"] for p in pairs)
+    row = dict(sorted(pairs, key=lambda p: p["resume/full"])[(len(pairs) - 1) // 2])
+    row["identical"] = all(p["identical"] for p in pairs)
+    row["ratio_range"] = f"{ratios[0]:.2f}-{ratios[-1]:.2f}"
+    row["runs"] = len(pairs)
+    return row
+
+
+def _resume_pair(quick):
     from granflow_cli.io.cache import ChunkCache, cache_dir_for
     from granflow_cli.sweep.execute import run_sweep
 
@@ -117,7 +133,7 @@ def run(quick=False, cases=("resume", "codecs")):
     if "codecs" in cases:
         rows += codec_rows(quick)
     if "resume" in cases:
-        rows.append(resume_case(quick))
+        rows.append(resume_case(quick, repeat=1 if quick else 3))
     return rows
 
 

@@ -16,9 +16,9 @@ is measured three ways:
   any), sampled every 50 ms with psutil.
 
 ``vs_smallest`` is each case's ``peak_rss_main_MiB`` over the smallest case's; the target
-is the largest within 1.5x of the smallest.  The output is larger than the streaming
-window by orders of magnitude (1e6 points: ~3 GiB uncompressed), so a run that held its
-results would show it here.
+is the largest within 1.2x of the smallest (1e4 to 3e6 points: ``--sizes 10000
+3000000``).  The output is larger than the streaming window by orders of magnitude (1e6
+points: ~3 GiB uncompressed), so a run that held its results would show it here.
 
 Run: ``python -m granflow_cli.bench.memory [--quick] [--sizes 10000 100000 1000000]``
 (the 1e6 case takes several minutes on 2 cores).
@@ -132,9 +132,10 @@ def main(argv=None):
     rows = run(quick=args.quick, sizes=args.sizes)
     print(format_rows(rows))
     largest = max(rows, key=lambda r: r["points"])
-    verdict = "within" if largest["vs_smallest"] <= 1.5 else "NOT within"
+    # issue 5 asked for 1.5x from 1e4 to 1e6 points, issue 11 for 1.2x from 1e4 to 3e6
+    verdict = "within" if largest["vs_smallest"] <= 1.2 else "NOT within"
     print(f"largest/smallest peak RSS (main process): {largest['vs_smallest']} "
-          f"({verdict} the 1.5x target)")
+          f"({verdict} the 1.2x target)")
 
 
 if __name__ == "__main__":
