@@ -37,7 +37,8 @@ tens of percent from one minute to the next.  The solve cases run ``--repeat`` r
 every scheduler in turn and report each scheduler's run of median phase_s, with
 ``efficiency_range`` over the rounds.  A row "multiprocessing, no dask" runs the bvp
 case's solves in a plain process pool: the efficiency the machine itself allows, which
-the sweep's can approach but not pass.
+the sweep's can approach but not pass; a row "thread pool, no dask" runs them in a plain
+thread pool, the ceiling of a threads scheduler (the solves hold the GIL).
 
 Run: ``python -m granflow_cli.bench.sweep [--quick]``.
 """
@@ -273,10 +274,12 @@ def _solve_case(name, template, schedulers, workers, repeat, **fields):
     return rows
 
 
-def _pool_solves(n_theta, workers):
+def _pool_solves(n_theta, workers, pool_kind="processes"):
     """Seconds of the bvp case's phi solves without dask: one after the other in this
-    process, and in a ``multiprocessing`` pool of ``workers`` fresh processes (each,
-    and this one, warmed by one solve)."""
+    process, and in a pool of ``workers``: ``"processes"``, fresh ``multiprocessing``
+    processes (each, and this one, warmed by one solve), or ``"threads"``, a
+    ``concurrent.futures`` thread pool in this process."""
+    from concurrent.futures import ThreadPoolExecutor
     from multiprocessing import get_context
 
     from granflow_cli.sweep.config import parse_config
@@ -285,14 +288,16 @@ def _pool_solves(n_theta, workers):
     plan = make_plan(parse_config(_config(BVP, "synchronous", workers, n_theta=n_theta)))
     inputs = [unit_inputs(plan, "phi_bvp", i) for i in range(plan.n_bvp_solves)]
     parts = [inputs[i::workers] for i in range(workers)]
-    with get_context("spawn").Pool(workers) as pool:
-        pool.map(_solve_all, [inputs[:1]] * workers, chunksize=1)
-        _solve_all(inputs[:1])  # warmed as the pool's processes are
+    pool = get_context("spawn").Pool(workers) if pool_kind == "processes" \
+        else ThreadPoolExecutor(workers)
+    with pool:
+        list(pool.map(_solve_all, [inputs[:1]] * workers))
+        _solve_all(inputs[:1])  # warmed as the pool's workers are
         started = time.perf_counter()
         _solve_all(inputs)
         alone = time.perf_counter() - started
         started = time.perf_counter()
-        pool.map(_solve_all, parts, chunksize=1)
+        list(pool.map(_solve_all, parts))
         return alone, time.perf_counter() - started
 
 
@@ -303,13 +308,18 @@ def _solve_all(inputs):
         solve_phi_entry(entry)
 
 
-def _pool_row(n_theta, workers, repeat):
-    """The machine's own ceiling for the bvp case: plain multiprocessing, median of
-    ``repeat``, efficiency as the sweep's."""
-    runs = sorted((_pool_solves(n_theta, workers) for _ in range(repeat)),
+#: The rows of :func:`_pool_row`: the pool, and its name in the table.
+POOLS = {"processes": "multiprocessing, no dask", "threads": "thread pool, no dask"}
+
+
+def _pool_row(n_theta, workers, repeat, pool_kind="processes"):
+    """The machine's own ceiling for the bvp case: the solves in a plain pool of
+    ``pool_kind`` (:data:`POOLS`), median of ``repeat``, efficiency as the sweep's.  The
+    thread pool's is the ceiling of any threads scheduler: the solves hold the GIL."""
+    runs = sorted((_pool_solves(n_theta, workers, pool_kind) for _ in range(repeat)),
                   key=lambda r: r[1])
     alone, pooled = runs[len(runs) // 2]
-    return {"case": f"bvp {n_theta} theta", "scheduler": "multiprocessing, no dask",
+    return {"case": f"bvp {n_theta} theta", "scheduler": POOLS[pool_kind],
             "slots": workers, "distinct_solves": n_theta, "phase_s": round(pooled, 3),
             "runs": repeat, "efficiency_%": round(_efficiency(alone, workers, pooled), 1),
             "efficiency_range": _spread([_efficiency(a, workers, p) for a, p in runs])}
@@ -358,7 +368,7 @@ def run(quick=False, workers=2, sizes=None, memory=True, repeat=3, cases=CASES):
     if "bvp" in cases:
         rows += _solve_case(f"bvp {n_bvp} theta", BVP, schedulers, workers, solve_repeat,
                             n_theta=n_bvp)
-        rows.append(_pool_row(n_bvp, workers, solve_repeat))
+        rows += [_pool_row(n_bvp, workers, solve_repeat, kind) for kind in POOLS]
     if "map" in cases:
         n_map = (6, 4) if quick else (30, 20)
         rows += _solve_case(f"map {n_map[0]}x{n_map[1]} full", MAP, schedulers, workers,

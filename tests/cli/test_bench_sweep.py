@@ -7,7 +7,8 @@ from granflow_cli.bench import sweep as bench
 def test_the_solve_case_reports_each_scheduler_and_the_machines_own_ceiling():
     rows = bench.run(quick=True, cases=("bvp",))
     schedulers = [row["scheduler"] for row in rows]
-    assert schedulers == ["synchronous", "threads", "processes", "multiprocessing, no dask"]
+    assert schedulers == ["synchronous", "threads", "processes", "multiprocessing, no dask",
+                          "thread pool, no dask"]
     assert all(row["distinct_solves"] == 12 for row in rows)
     for row in rows[1:]:
         assert 0 < row["efficiency_%"] and row["slots"] == 2
@@ -19,3 +20,4 @@ def test_the_solve_case_reports_each_scheduler_and_the_machines_own_ceiling():
         assert abs(row["efficiency_%"] - 100 * sync / (2 * row["phase_s"])) < 0.1
     table = bench.format_rows(rows)
     assert "efficiency_range" in table and "multiprocessing, no dask" in table
+    assert "thread pool, no dask" in table
