@@ -52,17 +52,18 @@ FORMATS = ("netcdf", "hdf5")
 CHUNK_CACHE_BYTES = 8 << 20
 #: Chunk cache of each dataset in the streaming phase (h5py): none.  Its datasets stay
 #: open, and a cache holds its dirty chunks until they are evicted, so the caches of the
-#: per-point scalars (chunks of a few kB) filled up as the sweep grew: the heap's peak at
-#: 3e6 points held 15 MiB of them at 1 MiB a dataset (memray), and peak RSS of 1e6 points
-#: grew from ~165 to 190 MiB at 8 MiB.  Where the plan aligned the tasks with the storage
+#: per-point scalars (chunks of a few kB) filled up as the sweep grew: at 1 MiB a dataset
+#: the heap's peak at 3e6 points held 15.2 MiB allocated inside the writes, 8.3 MiB with
+#: no cache (memray), and at 8 MiB peak RSS of 1e6 points grew from ~165 to 190 MiB.  Where the plan aligned the tasks with the storage
 #: chunks (``sweep.plan.point_layout``), every write covers whole chunks, which HDF5 then
 #: compresses and writes through; unaligned layouts read back the chunks two tasks share.
 STREAM_CHUNK_CACHE_BYTES = 0
-#: HDF5 metadata cache of the streaming phase, fixed.  Its default grows with the hit rate
-#: up to 32 MiB, and it kept the chunk index (B-tree nodes) of every dataset as the sweep
-#: wrote more chunks: 7 variables of 600 and 6000 chunks (3e6 points) grew the heap by
-#: 2.5 and 14.6 MB; with this cap by 2.3 MB at 6000 and at 12000 chunks, and no slower
-#: (the tasks append chunks in order: only the index's last nodes are needed).
+#: HDF5 metadata cache of the streaming phase, fixed.  Its default (2 MiB, resized up to
+#: 32 MiB) kept the chunk index (B-tree nodes, the 8.3 MiB above) of every dataset as the
+#: sweep appended chunks: 7 variables of 600 and of 6000 chunks (3e6 points) grew the heap
+#: by 2.5 and 14.6 MB; with this cap by 2.3 MB at 6000 and at 12000 chunks, and no slower
+#: (12000 chunks: 6.3-6.5 s, against 6.7-6.8 s with 32 MiB; the tasks append chunks in
+#: order, so only the index's last nodes are needed).
 STREAM_METADATA_CACHE_BYTES = 1 << 17
 #: Bytes of a variable that :meth:`ResultWriter.write_range` holds before writing them.
 RANGE_BUFFER_BYTES = 1 << 18

@@ -210,3 +210,34 @@ def test_a_range_is_written_once_its_variable_holds_enough(tmp_path, monkeypatch
     writer.write_range("C", 6, 12, np.arange(6.0, 12.0))  # 96 bytes: written
     assert "C" not in writer._ranges
     writer.abort()
+
+
+@pytest.mark.parametrize("capped", [True, False])
+def test_the_streaming_phase_does_not_keep_every_chunk_index(tmp_path, monkeypatch, capped):
+    # HDF5's metadata cache (2 MiB, resized up to 32 MiB) kept the chunk index of each
+    # dataset as chunks were appended: the heap of a 3e6-point sweep grew with it.  The
+    # streaming phase fixes it at STREAM_METADATA_CACHE_BYTES; left to grow (monkeypatched
+    # off), it holds more than that after the same writes.
+    from granflow_cli.io import writer as writer_module
+
+    if not capped:
+        monkeypatch.setattr(writer_module, "STREAM_METADATA_CACHE_BYTES", 32 << 20)
+    sink = writer_module._Sink(tmp_path / "o.nc")
+    n_chunks, per_chunk, n_vars = 3000, 50, 7
+    sink.ds.createDimension("p", n_chunks * per_chunk)
+    for i in range(n_vars):
+        sink.ds.createVariable(f"v{i}", "f8", ("p",), zlib=True, complevel=1, shuffle=True,
+                               chunksizes=(per_chunk,))
+    block = np.linspace(0.0, 1.0, 20 * per_chunk)
+    for start in range(0, n_chunks * per_chunk, block.size):
+        for i in range(n_vars):
+            sink.dataset(f"v{i}")[start:start + block.size] = block
+    held = sink.points().id.get_mdc_size()[2]
+    sink.close()
+    cap = writer_module.STREAM_METADATA_CACHE_BYTES
+    if capped:
+        assert held <= cap == 1 << 17
+    else:
+        assert held > 1 << 17
+    with xr.open_dataset(partial_path(tmp_path / "o.nc")) as ds:  # the writes all landed
+        assert np.array_equal(ds["v3"].values[-block.size:], block)
