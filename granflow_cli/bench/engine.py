@@ -55,12 +55,13 @@ def resume_case(quick=False, repeat=3):
     ``repeat`` pairs (a whole run, then its resume) in turn, each in a folder of its own;
     the row is the pair of median ``resume / full``, with the range over the pairs: the
     machine's speed varies by tens of percent from one minute to the next."""
+    from .sweep import _median_run
+
     pairs = [_resume_pair(quick) for _ in range(max(1, repeat))]
     ratios = sorted(p["resume/full"] for p in pairs)
-    row = dict(sorted(pairs, key=lambda p: p["resume/full"])[(len(pairs) - 1) // 2])
+    row = _median_run(pairs, "resume/full")
     row["identical"] = all(p["identical"] for p in pairs)
     row["ratio_range"] = f"{ratios[0]:.2f}-{ratios[-1]:.2f}"
-    row["runs"] = len(pairs)
     return row
 
 
