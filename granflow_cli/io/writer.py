@@ -54,9 +54,10 @@ CHUNK_CACHE_BYTES = 8 << 20
 #: open, and a cache holds its dirty chunks until they are evicted, so the caches of the
 #: per-point scalars (chunks of a few kB) filled up as the sweep grew: at 1 MiB a dataset
 #: the heap's peak at 3e6 points held 15.2 MiB allocated inside the writes, 8.3 MiB with
-#: no cache (memray), and at 8 MiB peak RSS of 1e6 points grew from ~165 to 190 MiB.  Where the plan aligned the tasks with the storage
-#: chunks (``sweep.plan.point_layout``), every write covers whole chunks, which HDF5 then
-#: compresses and writes through; unaligned layouts read back the chunks two tasks share.
+#: no cache (memray), and at 8 MiB peak RSS of 1e6 points grew from ~165 to 190 MiB.
+#: Where the plan aligned the tasks with the storage chunks (``sweep.plan.point_layout``),
+#: every write covers whole chunks, which HDF5 then compresses and writes through;
+#: unaligned layouts read back the chunks two tasks share.
 STREAM_CHUNK_CACHE_BYTES = 0
 #: HDF5 metadata cache of the streaming phase, fixed.  Its default (2 MiB, resized up to
 #: 32 MiB) kept the chunk index (B-tree nodes, the 8.3 MiB above) of every dataset as the
