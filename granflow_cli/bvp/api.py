@@ -7,12 +7,16 @@ import numpy as np
 from granflow_cli.model.closures import phi_regime
 from granflow_cli.model.status import MESSAGES, Status
 
+from . import collocation
 from .equations import phi_from_xi, surface_expansion
 from .solution import DensePhi, PhiSolution
 from .validate import check_solution, half_value_depth, l2_relative_error
 
 MODES = ("regular", "fixed_alpha")
 METHODS = ("logit", "paper")
+#: "fast": Newton collocation on a mesh placed in advance (docs/bvp.md section 10);
+#: "scipy": solve_bvp with its adaptive mesh, the second method.
+SOLVERS = ("fast", "scipy")
 
 
 def _as_positive_float(name, value):
@@ -25,7 +29,7 @@ def _as_positive_float(name, value):
     return value
 
 
-def _validate(phi_max, phi_bar, l_star, y, mode, alpha_star, tol, method):
+def _validate(phi_max, phi_bar, l_star, y, mode, alpha_star, tol, method, solver):
     """Coerce, then check every input (scipy style); ValueError names expected vs actual."""
     phi_max = _as_positive_float("phi_max", phi_max)
     phi_bar = _as_positive_float("phi_bar", phi_bar)
@@ -39,6 +43,8 @@ def _validate(phi_max, phi_bar, l_star, y, mode, alpha_star, tol, method):
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
     if mode == "regular" and alpha_star is not None:
         raise ValueError("alpha_star is the unknown in mode='regular' (got alpha_star="
                          f"{alpha_star!r}); use mode='fixed_alpha' to prescribe it")
@@ -60,6 +66,29 @@ def _validate(phi_max, phi_bar, l_star, y, mode, alpha_star, tol, method):
     return phi_max, phi_bar, l_star, y, alpha_star, tol
 
 
+def solver_fields(res, solver):
+    """The PhiSolution fields a solver's result gives: its name and, for the fast solver,
+    its a-posteriori error bounds (docs/bvp.md section 10)."""
+    return dict(solver=solver, phi_error_bound=getattr(res, "phi_error_bound", np.nan),
+                alpha_star_error_bound=getattr(res, "alpha_star_error_bound", np.nan))
+
+
+def unsolved(res, solver):
+    """(status, message) of a solver result that is not a solution."""
+    if solver == "scipy":
+        return Status.BVP_NOT_CONVERGED, (f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: solve_bvp "
+                                          f"status {res.status}: {res.message}")
+    if res.status == collocation.NOT_RESOLVED:
+        return Status.NOT_RESOLVED, f"{MESSAGES[Status.NOT_RESOLVED]}: {res.message}"
+    return Status.BVP_NOT_CONVERGED, f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: {res.message}"
+
+
+def residual_limit(res, solver):
+    """The residuals that validation holds to tol: solve_bvp's (its own stopping test);
+    None for the fast solver, whose error bound it already held to tol."""
+    return res.rms_residuals if solver == "scipy" else None
+
+
 def _empty(y, status, message, start, **kw):
     """A result without a profile (phi NaN), for points where no solve is attempted."""
     nan = np.full(y.shape, np.nan)
@@ -72,7 +101,7 @@ def _empty(y, status, message, start, **kw):
 
 
 def solve_phi(phi_max, phi_bar, l_star, *, y, mode="regular", alpha_star=None, tol=1e-6,
-              method="logit"):
+              method="logit", solver="fast"):
     r"""Numerical volume fraction phi(y) of (4a) + (1b) + (2) with solve_bvp.
 
     .. math:: \frac{dp_c}{dy} = -\phi,\quad p_c = \Pi - \ell^{*2}\Pi'(\phi)\phi'',\quad
@@ -90,17 +119,24 @@ def solve_phi(phi_max, phi_bar, l_star, *, y, mode="regular", alpha_star=None, t
         "fixed_alpha": alpha* given, the paper's three conditions; a solution exists only
         for alpha* >= alpha*_c(l*) and then carries p_c(1) > 0.
     alpha_star : float -- alpha* [1]; required in "fixed_alpha", must be None in "regular"
-    tol : float -- solve_bvp tolerance (collocation residual and boundary conditions)
+    tol : float -- tolerance: for solver "fast", of the a-posteriori error bounds of phi
+        (absolute) and alpha* (relative); for "scipy", of solve_bvp's collocation residual
+        and boundary conditions
     method : "logit" (default) or "paper"
         "paper": the paper's own procedure (third order in phi, phi'(0) = 0, phi(1) = 0,
         phi(0) shot on until the mean matches within 1e-3, initial guess phi = phi_bar,
         1000 nodes); a baseline only: it does not converge (docs/bvp.md section 7) and reports so.
+    solver : "fast" (default) or "scipy"
+        "fast": Newton collocation on a mesh placed in advance, compiled, with an error
+        bound and one refinement (docs/bvp.md section 10); "scipy": solve_bvp with its
+        adaptive mesh (the second method).  Either for mode "regular" and "fixed_alpha".
 
     Returns
     -------
     PhiSolution -- ``status`` is a :class:`Status` code: VALID, NO_COMPRESSIBLE_SOLUTION
     (``phi_bar >= phi_max``: no solve attempted), BVP_NOT_CONVERGED, BVP_INVALID (converged
-    but failed a check), BVP_BELOW_THRESHOLD (fixed_alpha with alpha* < alpha*_c).
+    but failed a check), BVP_BELOW_THRESHOLD (fixed_alpha with alpha* < alpha*_c),
+    NOT_RESOLVED (fast solver: the error bound exceeds tol after its refinement).
 
     Raises
     ------
@@ -112,7 +148,7 @@ def solve_phi(phi_max, phi_bar, l_star, *, y, mode="regular", alpha_star=None, t
     """
     start = time.perf_counter()
     phi_max, phi_bar, l_star, y, alpha_star, tol = _validate(
-        phi_max, phi_bar, l_star, y, mode, alpha_star, tol, method)
+        phi_max, phi_bar, l_star, y, mode, alpha_star, tol, method, solver)
     common = dict(mode=mode, method=method, tol=tol)
     regime = Status(int(phi_regime(phi_max, phi_bar)))
     if regime == Status.NO_COMPRESSIBLE_SOLUTION:
@@ -123,16 +159,16 @@ def solve_phi(phi_max, phi_bar, l_star, *, y, mode="regular", alpha_star=None, t
         from .paper import solve_paper
         return solve_paper(phi_max, phi_bar, l_star, y, alpha_star, tol, start)
     if mode == "regular":
-        return _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start)
+        return _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver)
     from .fixed import solve_fixed_alpha
-    return solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start)
+    return solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start, solver)
 
 
-def _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start):
+def _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver="fast"):
     from .guess import GuessError
     from .regular import solve_regular
     try:
-        res, s0, recorded = solve_regular(phi_max, phi_bar, l_star, tol)
+        res, s0, recorded = solve_regular(phi_max, phi_bar, l_star, tol, solver=solver)
     except GuessError as error:
         # Very dilute layers (theta above ~59 deg with the fits): reported, never raised.
         return _empty(y, Status.BVP_NOT_CONVERGED,
@@ -149,12 +185,11 @@ def _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start):
     max_res = float(np.max(res.rms_residuals)) if res.rms_residuals is not None else np.nan
     common = dict(alpha_star=alpha, n_nodes=int(res.x.size), max_residual=max_res,
                   warnings=tuple(recorded), niter=int(res.niter), mode="regular",
-                  method="logit", tol=tol, s_truncation=s0, phi_last_iterate=phi_last)
+                  method="logit", tol=tol, s_truncation=s0, phi_last_iterate=phi_last,
+                  **solver_fields(res, solver))
     if res.status != 0:
-        return _empty(y, Status.BVP_NOT_CONVERGED,
-                      f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: solve_bvp status {res.status}: "
-                      f"{res.message}", start, **common)
-    mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol, res.rms_residuals)
+        return _empty(y, *unsolved(res, solver), start, **common)
+    mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol, residual_limit(res, solver))
     if reasons:
         return _empty(y, Status.BVP_INVALID,
                       f"{MESSAGES[Status.BVP_INVALID]}: " + "; ".join(reasons), start,

@@ -49,6 +49,7 @@ from scipy.special import erfcx
 
 from granflow_cli.model.status import MESSAGES, Status
 
+from . import collocation, kernels
 from .equations import ln_pi_closure, phi_from_xi, rhs, rhs_jacobian
 from .regular import S0_LAYER_FRACTION, S0_MAX, _max_nodes, initial_mesh
 from .solution import DensePhi, PhiSolution
@@ -87,7 +88,8 @@ def _k_local(p, phi, e, alpha, phi_max, l_star):
     return (p * e**6 / alpha - phi**2 * e) / den
 
 
-def solve_given_pressure(phi_max, phi_bar, l_star, p_surface, guess, q_guess, layer, tol):
+def solve_given_pressure(phi_max, phi_bar, l_star, p_surface, guess, q_guess, layer, tol,
+                         solver="fast"):
     """One member of the family: ``p_c(1) = P`` given, ``q = ln alpha*`` solved for.
 
     Parameters
@@ -103,6 +105,13 @@ def solve_given_pressure(phi_max, phi_bar, l_star, p_surface, guess, q_guess, la
     """
     ln_p = np.log(p_surface)
     s0 = surface_truncation(p_surface, np.exp(q_guess), phi_max, l_star, layer)
+    if solver == "fast":
+        t = collocation.initial_nodes(s0, layer, l_star, collocation.node_count(tol))
+        with np.errstate(all="ignore"):
+            res = collocation.solve(t, guess(t), q_guess, bc_kind=kernels.BC_PRESSURE, s0=s0,
+                                    phi_max=phi_max, phi_bar=phi_bar, l_star=l_star,
+                                    tol=tol, ln_p=ln_p)
+        return res, s0, []
     t = initial_mesh(s0, l_star)
     ln_phi_bar = np.log(phi_bar)
 
@@ -179,8 +188,9 @@ def _secant_slope(pair):
 class _FamilySearch:
     """The secant iteration on ln P for one fixed_alpha solve, with its bookkeeping."""
 
-    def __init__(self, phi_max, phi_bar, l_star, reg, q_target):
+    def __init__(self, phi_max, phi_bar, l_star, reg, q_target, solver):
         self.args = (phi_max, phi_bar, l_star)
+        self.solver = solver
         self.reg = reg
         self.q_target = q_target
         self.q_c = np.log(reg.alpha_star)
@@ -195,11 +205,12 @@ class _FamilySearch:
             guess, q_guess = ((self.reg.dense.sol, self.q_c) if ref is None
                               else (ref.res.sol, ref.q))
             res, s0, recorded = solve_given_pressure(*self.args, np.exp(ln_p), guess, q_guess,
-                                                     self.reg.surface_layer, tol)
+                                                     self.reg.surface_layer, tol, self.solver)
             self.n_solves += 1
             self.niter += int(res.niter)
             if res.status != 0:
-                self.failures.append(f"P = {np.exp(ln_p):.4g}: solve_bvp status {res.status}")
+                self.failures.append(f"P = {np.exp(ln_p):.4g}: {self.solver} status "
+                                     f"{res.status} ({res.message})")
                 # step back towards the nearest converged member (or to smaller P at first)
                 if ref is not None and abs(ln_p - ref.ln_p) <= 1e-12 * max(1.0, abs(ln_p)):
                     break       # failed at the member's own P: no smaller step exists
@@ -231,11 +242,12 @@ def _condition_number(found, members):
     return float((found.ln_p - other.ln_p) / (found.q - other.q))
 
 
-def solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start):
+def solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start, solver="fast"):
     """fixed_alpha mode (inputs validated).  See the module docstring."""
     from .api import _empty, _solve_regular_mode
-    reg = _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start)
-    base = dict(mode="fixed_alpha", method="logit", tol=tol, alpha_star=alpha_star)
+    reg = _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver)
+    base = dict(mode="fixed_alpha", method="logit", tol=tol, alpha_star=alpha_star,
+                solver=solver)
     if reg.status != Status.VALID:
         return _empty(y, reg.status, "fixed_alpha: the threshold alpha*_c(l*) could not be "
                       f"computed (regular solve: {reg.message})", start, **base)
@@ -252,13 +264,14 @@ def solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start):
                               "within 10 tol: the regular solution, p_c(1) = 0")
         return PhiSolution(**fields)
     return _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha_star, reg, tol, start,
-                                  base)
+                                  base, solver)
 
 
-def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, base):
-    from .api import _empty
+def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, base,
+                           solver):
+    from .api import _empty, residual_limit, solver_fields
     q_target = np.log(alpha)
-    search = _FamilySearch(phi_max, phi_bar, l_star, reg, q_target)
+    search = _FamilySearch(phi_max, phi_bar, l_star, reg, q_target, solver)
     # Search at SEARCH_TOL at most: below it the family solves cost 5-10x more, and the
     # last coarse member and its secant slope start the fine iteration close to the root.
     coarse_tol = max(tol, SEARCH_TOL)
@@ -286,7 +299,9 @@ def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, 
     common = dict(base, n_nodes=int(res.x.size), max_residual=float(np.max(res.rms_residuals)),
                   warnings=tuple(found.recorded), niter=search.niter, s_truncation=s0,
                   phi_last_iterate=phi_last, p_c_surface_condition=condition)
-    mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol, res.rms_residuals)
+    common.update(solver_fields(res, solver))
+    mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol,
+                                         residual_limit(res, solver))
     if reasons:
         return _empty(y, Status.BVP_INVALID, f"{MESSAGES[Status.BVP_INVALID]}: "
                       + "; ".join(reasons), start, mass_error=mass_error, **common)

@@ -24,6 +24,7 @@ import warnings
 import numpy as np
 from scipy.integrate import solve_bvp
 
+from . import collocation, kernels
 from .equations import ln_pi_closure, phi_from_xi, rhs, rhs_jacobian, surface_expansion
 from .guess import blended_guess, guess_alpha, layer_thickness_estimate
 
@@ -63,8 +64,12 @@ def _max_nodes(tol):
     return 20000 if tol >= 1e-8 else 100000
 
 
-def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1.0):
-    """Solve the regular problem with solve_bvp (inputs already validated).
+def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1.0,
+                  solver="fast"):
+    """Solve the regular problem (inputs already validated).
+
+    ``solver``: "fast" (collocation on a mesh placed in advance,
+    :mod:`granflow_cli.bvp.collocation`) or "scipy" (solve_bvp with its adaptive mesh).
 
     ``alpha_guess`` and ``layer_scale`` (width of the guessed surface layer relative to
     the estimate) override the first guess; they exist to test that perturbed first
@@ -72,11 +77,21 @@ def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1
 
     Returns
     -------
-    res : scipy BVP result (``.p[0] = ln alpha*``), s0 : float, recorded : list of warnings
+    res : scipy BVP result or :class:`~granflow_cli.bvp.collocation.CollocationResult`
+    (``.p[0] = ln alpha*``), s0 : float, recorded : list of warnings
     """
     alpha0 = guess_alpha(phi_max, phi_bar, l_star) if alpha_guess is None else alpha_guess
     q0 = np.log(alpha0)
-    s0 = min(S0_MAX, S0_LAYER_FRACTION * layer_thickness_estimate(alpha0, l_star, phi_max))
+    delta = layer_thickness_estimate(alpha0, l_star, phi_max)
+    s0 = min(S0_MAX, S0_LAYER_FRACTION * delta)
+    if solver == "fast":
+        t = collocation.initial_nodes(s0, delta, l_star, collocation.node_count(tol))
+        guess = blended_guess(t, alpha0, phi_max, l_star, layer_scale=layer_scale,
+                              profile=kernels.explicit_xi)
+        with np.errstate(all="ignore"):
+            res = collocation.solve(t, guess, q0, bc_kind=kernels.BC_REGULAR, s0=s0,
+                                    phi_max=phi_max, phi_bar=phi_bar, l_star=l_star, tol=tol)
+        return res, s0, []
     t = initial_mesh(s0, l_star)
     y0 = blended_guess(t, alpha0, phi_max, l_star, layer_scale=layer_scale)
     ln_phi_bar = np.log(phi_bar)

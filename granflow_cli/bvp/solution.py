@@ -121,6 +121,10 @@ class PhiSolution:
     phi_last_iterate : ndarray (n_y,) -- the solver's final iterate on y whatever the status
         (lets the benchmark measure the error of a method that never converges)
     dense : DensePhi or None -- continuous solution (None without a usable solve)
+    solver : str -- "fast" or "scipy"
+    phi_error_bound : float -- fast solver: a-posteriori bound of max |phi error| [1]
+        (docs/bvp.md section 10); NaN for solve_bvp
+    alpha_star_error_bound : float -- fast solver: bound of the relative error of alpha* [1]
     """
 
     phi: np.ndarray
@@ -145,6 +149,9 @@ class PhiSolution:
     s_truncation: float = np.nan
     phi_last_iterate: np.ndarray = field(default=None, repr=False)
     dense: DensePhi = field(default=None, repr=False)
+    solver: str = "fast"
+    phi_error_bound: float = np.nan
+    alpha_star_error_bound: float = np.nan
 
     @property
     def success(self):

@@ -93,7 +93,10 @@ def half_value_depth(dense):
 
 
 def check_solution(dense, phi_max, phi_bar, tol, rms_residuals):
-    """Validate a converged solve; return (mass_error, list of failure reasons)."""
+    """Validate a converged solve; return (mass_error, list of failure reasons).
+
+    ``rms_residuals``: the residuals to hold to tol (solve_bvp's), or None where the
+    solver has held its own error bound to tol (the fast solver)."""
     reasons = []
     t, _ = gauss_points_t(dense.t_nodes)
     t = np.concatenate((dense.t_nodes, t))
@@ -113,7 +116,8 @@ def check_solution(dense, phi_max, phi_bar, tol, rms_residuals):
     if not abs(mass_error) <= MASS_TOL_FACTOR * tol + 1e-13:
         reasons.append(f"mass int phi dy = {mass:.10g}, expected phi_bar = {phi_bar:.10g} "
                        f"(error {mass_error:.3g}, allowed {MASS_TOL_FACTOR * tol:.1g})")
-    max_res = float(np.max(rms_residuals)) if rms_residuals is not None else np.nan
-    if not max_res <= tol:
-        reasons.append(f"max rms residual {max_res:.3g} > tol {tol:.1g}")
+    if rms_residuals is not None:
+        max_res = float(np.max(rms_residuals))
+        if not max_res <= tol:
+            reasons.append(f"max rms residual {max_res:.3g} > tol {tol:.1g}")
     return mass_error, reasons

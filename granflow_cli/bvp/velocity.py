@@ -63,15 +63,22 @@ from granflow_cli.model.closures import eta_from_material, matching_point
 from granflow_cli.model.full_velocity import AnalyticComparison, compare_with_analytic
 from granflow_cli.model.status import MESSAGES, Status
 
+from . import kernels
 from .equations import phi_from_xi
 
-METHODS = ("fast", "reference")
+#: "collocation": the compiled Hermite-Simpson march on the phi mesh (the default with the
+#: fast phi solver); "fast": DOP853 stepped in Python; "reference": piecewise Chebyshev.
+METHODS = ("collocation", "fast", "reference")
 SURFACES = ("finite_curvature", "traction_free")
 
 #: Chebyshev-Lobatto points per panel of the reference method.
 N_CHEB = 24
 #: Reference panels are split until k h <= this (k from the larger branch coefficient).
 REFERENCE_KH = 1.0
+#: Collocation method: largest sqrt(s^2 k^2) h of a sub-step in t, and fewest sub-steps
+#: per phi interval (docs/bvp.md section 10: the ratio falls at 4th order in the step).
+COLLOCATION_KH = 0.05
+COLLOCATION_SUBSTEPS = 6
 #: Most steps of the fast method before it gives up (NOT_CONVERGED).
 MAX_STEPS = 200_000
 
@@ -493,6 +500,87 @@ class DenseVelocity:
 
 
 # --------------------------------------------------------------------------------------
+# Collocation method: Hermite-Simpson on sub-steps of the phi mesh (compiled)
+# --------------------------------------------------------------------------------------
+
+def _substeps(coef, kh_max, min_substeps):
+    """Sub-steps per phi interval: at least ``min_substeps``, and enough that the local
+    oscillation ``sqrt(s^2 k^2)`` times the step in t stays below ``kh_max`` on either
+    branch (the larger coefficient decides)."""
+    knots = coef.knots
+    q = np.maximum(coef.q(knots, 1), coef.q(knots, -1))
+    root = np.sqrt(np.maximum(q[:-1], q[1:]))
+    n = np.ceil(root * np.diff(knots) / kh_max)
+    return np.maximum(min_substeps, n).astype(np.int64)
+
+
+def _collocation(coef, s0, kh_max=COLLOCATION_KH, min_substeps=COLLOCATION_SUBSTEPS):
+    """(states, zero, failure, stats, k2(1), t points): the compiled march of
+    :func:`granflow_cli.bvp.kernels.velocity_march` on the phi mesh."""
+    t0 = math.log(s0)
+    k2 = float(coef.q(np.array([t0]), 1)[0]) / s0**2
+    substeps = _substeps(coef, kh_max, min_substeps)
+    size = int(substeps.sum()) + 3
+    t_out = np.empty(size)
+    y_out = np.empty((size, 3))
+    log_out = np.empty(size)
+    branch_out = np.empty(size, dtype=np.int64)
+    c = np.ascontiguousarray(coef.dense.sol.c)
+    knots = np.ascontiguousarray(coef.knots)
+    n_out, t_zero, status = kernels.velocity_march(
+        c, knots, substeps, coef.ln_kappa, coef.ln_kappa_minus, coef.pressure_term,
+        coef._ln_alpha, coef.dense.phi_max, s0, k2, t_out, y_out, log_out, branch_out)
+    stats = dict(nfev=0, n_steps=int(n_out - 1), n_rejected=0)
+    zero = None
+    if math.isfinite(t_zero):
+        k = int(np.flatnonzero(branch_out[:n_out] == -2)[0])
+        zero = (t_zero, tuple(y_out[k] * math.exp(log_out[k])))
+    failure = None if status == kernels.OK else "a collocation step is not finite"
+    states = _MarchStates(t_out[:n_out], y_out[:n_out], log_out[:n_out],
+                          branch_out[:n_out] == 1)
+    return states, zero, failure, stats, k2
+
+
+class _MarchStates:
+    """``states(s, log_scale) -> (w, dw/ds, U) e^{-log_scale}`` of the collocation method:
+    the C1 cubics of W (slope V) and U (slope s W) through the march's points in t."""
+
+    def __init__(self, t, y, logs, positive):
+        self.t = t
+        self.y = y
+        self.logs = logs
+        self.positive = positive
+        end = y[-1, 0]
+        # the natural scale of a reversing flow: ln|w| at the base (0 otherwise)
+        self.log_scale = (float(math.log(abs(end)) + logs[-1])
+                          if not positive[-1] and end != 0.0 else float(logs[-1]))
+
+    def __call__(self, s, log_scale=0.0):
+        t = np.log(s)
+        i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.t.size - 2)
+        t_a, t_b = self.t[i], self.t[i + 1]
+        h = t_b - t_a
+        u = (t - t_a) / h
+        with np.errstate(over="ignore"):
+            fa = np.exp(self.logs[i] - log_scale)
+            fb = np.exp(self.logs[i + 1] - log_scale)
+        ya = self.y[i] * fa[:, None]
+        yb = self.y[i + 1] * fb[:, None]
+        h00 = (1.0 + 2.0 * u) * (1.0 - u) ** 2
+        h10 = u * (1.0 - u) ** 2
+        h01 = u * u * (3.0 - 2.0 * u)
+        h11 = u * u * (u - 1.0)
+        w = h00 * ya[:, 0] + h * h10 * ya[:, 1] + h01 * yb[:, 0] + h * h11 * yb[:, 1]
+        U = (h00 * ya[:, 2] + h * h10 * np.exp(t_a) * ya[:, 0] + h01 * yb[:, 2]
+             + h * h11 * np.exp(t_b) * yb[:, 0])
+        d00 = 6.0 * u * (u - 1.0)
+        d10 = (1.0 - u) * (1.0 - 3.0 * u)
+        d11 = u * (3.0 * u - 2.0)
+        w_t = (d00 * (ya[:, 0] - yb[:, 0]) / h + d10 * ya[:, 1] + d11 * yb[:, 1])
+        return np.stack((w, w_t / s, U), axis=1)
+
+
+# --------------------------------------------------------------------------------------
 # Reference method: Chebyshev collocation of the integral form, on the phi mesh panels
 # --------------------------------------------------------------------------------------
 
@@ -757,7 +845,7 @@ def _empty(y, status, message, start, **kw):
 
 
 def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
-                        gamma_s_prime=-1.0, rtol=1e-12, method="fast"):
+                        gamma_s_prime=-1.0, rtol=1e-12, method="collocation"):
     r"""Velocity u(y) of the full model (4b) on a numerical phi.
 
     .. math:: w'' + k^2(y)\,w = 0 \ (w > 0), \qquad
@@ -780,7 +868,9 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
         (ratio undefined: status NOT_COMPUTED).  Identical when p_c(1) = 0.
     gamma_s_prime : float -- u''(1) [1], negative; default -1 (the velocity scale)
     rtol : float -- DOP853 relative tolerance of the fast method (default 1e-12)
-    method : "fast" (default) or "reference"
+    method : "collocation" (default), "fast" or "reference" -- the compiled
+        Hermite-Simpson march on the phi mesh (docs/bvp.md section 10), DOP853 in Python,
+        or the piecewise-Chebyshev reference
 
     Returns
     -------
@@ -818,7 +908,11 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
                       f"{traction:.6g})", start, **base)
     s0 = dense.s0
     phi_s_nodes = np.exp(dense.t_nodes)
-    if method == "fast":
+    if method == "collocation":
+        states, zero, failure, stats, k2 = _collocation(coef, s0)
+        mesh_s = np.concatenate((np.exp(states.t), phi_s_nodes))
+        log_scale = states.log_scale
+    elif method == "fast":
         segments, zero, failure, stats, k2 = _fast(coef, s0, rtol)
         if failure is None:
             step_s = np.exp(np.concatenate([seg.step_points() for seg in segments

@@ -36,6 +36,7 @@ from . import tasks
 from .executors import check_scheduler, executor_for, runs_in_process, scheduler_for
 from .interrupts import Interrupts, SweepInterrupted, _Deferring
 from .kinds import BY_KEY
+from .kinds.phi_bvp import uses_scipy
 from .memory import release_freed_memory
 from .results import (SmallKindsBuffer, entry_result, save_entry, share, write_errors,
                       write_initial, write_result)
@@ -105,6 +106,7 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
     plan = plan or make_plan(config, shard=shard)
     preflight(config, plan, overwrite=overwrite, yes=yes, path_key=path_key,
               create_folder=create_folder, overwrite_hint=overwrite_hint)
+    prepare_kernels(plan)
     compute = replace(config.compute, scheduler=scheduler_for(config.compute, plan)[0])
     stats = SweepStats(n_points=plan.n_points, scheduler=compute.scheduler)
     cache = ChunkCache(cache_dir_for(config.output.path))
@@ -379,3 +381,19 @@ def _handle(task, result, error, plan, cache, writer, stats, upstream):
     stats.write_time += time.perf_counter() - t0
 
 
+
+
+def prepare_kernels(plan):
+    """Compile (or load) the fast solver's kernels here, before any task, where the plan
+    has fast numerical solves: once after an install that takes ~20 s, and says so."""
+    config = plan.config
+    if config.phi_bvp is None or uses_scipy(config) or not plan.n_bvp_solves:
+        return
+    # imported here for start-up time: numba loads in ~0.4 s, which a sweep without
+    # numerical phi solves need not pay
+    from granflow_cli.bvp import warm
+
+    if not warm.cached():
+        print("granflow: compiling the numerical kernels (once after an install, about "
+              "20 s)", file=sys.stderr, flush=True)
+    warm.compile_kernels()

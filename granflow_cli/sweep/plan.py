@@ -157,7 +157,9 @@ class Plan:
     def holds_gil(self, kind):
         """Whether the tasks of ``kind`` hold the GIL: its ``holds_gil``, or that of a kind
         running inside it."""
-        return kind.holds_gil or any(i.holds_gil and i.inside == kind.key for i in self.kinds)
+        config = self.config
+        return kind.holds_gil_in(config) or any(i.holds_gil_in(config) and i.inside == kind.key
+                                                for i in self.kinds)
 
     def gil_seconds(self):
         """Estimated seconds of this shard's tasks that hold the GIL (:meth:`holds_gil`),

@@ -8,6 +8,7 @@ says.
 
 import functools
 import hashlib
+import importlib.metadata
 import importlib.util
 import os
 from datetime import datetime, timezone
@@ -35,6 +36,12 @@ def _source_files(module):
     return [Path(spec.origin)]
 
 
+#: The package whose kernels numba compiles, and the compiler's packages, which the cache
+#: key of its results includes.
+COMPILED_PACKAGE = "granflow_cli.bvp"
+COMPILERS = ("numba", "llvmlite")
+
+
 @functools.lru_cache(maxsize=None)
 def source_hash(modules):
     """Hex digest of the source of ``modules`` (a tuple of dotted names; packages whole)."""
@@ -43,6 +50,10 @@ def source_hash(modules):
         for path in _source_files(module):
             digest.update(f"|{path.name}|".encode())
             digest.update(path.read_bytes())
+    if any(m.startswith(COMPILED_PACKAGE) for m in modules):
+        # the machine code of the compiled kernels depends on the compiler too
+        for package in COMPILERS:
+            digest.update(f"|{package} {importlib.metadata.version(package)}|".encode())
     return digest.hexdigest()[:16]
 
 

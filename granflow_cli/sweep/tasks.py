@@ -200,7 +200,7 @@ def solve_phi_entry(inputs):
         solution = solve_phi(inputs["phi_max"], inputs["phi_bar"], inputs["l_star"],
                              y=inputs["y"], mode=inputs["mode"],
                              alpha_star=inputs["alpha_star"], tol=inputs["tol"],
-                             method=inputs["method"])
+                             method=inputs["method"], solver=inputs["solver"])
     except Exception as error:  # one bad inclination must not sink the sweep
         out["phi_bvp_status"][0] = Status.TASK_ERROR
         out["phi_bvp_message"][0] = out["error"] = _error_text(error)
@@ -285,7 +285,8 @@ def solve_full_velocity_entry(inputs, host):
         theta, mu_s = inputs["theta"], inputs["mu_s"]
         out["eta_bvp"][0] = eta_bvp(theta, mu_s, solution, inputs["phi_bar"])[0]
         full = solve_full_velocity(solution, theta, mu_s, y=inputs["y"],
-                                   gamma_s_prime=inputs["gamma_s_prime"])
+                                   gamma_s_prime=inputs["gamma_s_prime"],
+                                   method=inputs["velocity_method"])
         status = int(full.status)
         out["ratio_full_bvp"][0] = full.ratio
         out["u_full_bvp"][0] = rescaled(full.u[None, :], np.array([full.ratio]), inputs)[0]

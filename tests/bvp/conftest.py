@@ -37,14 +37,15 @@ def fits(theta):
 
 @pytest.fixture(scope="session")
 def solve_cache():
-    """Session cache of regular solves keyed by (theta, l*, tol): each is solved once."""
+    """Session cache of regular solves keyed by (theta, l*, tol, solver): each is solved
+    once."""
     from granflow_cli.bvp import solve_phi
     cache = {}
 
-    def get(theta, l_star, tol=1e-6):
-        key = (theta, l_star, tol)
+    def get(theta, l_star, tol=1e-6, solver="fast"):
+        key = (theta, l_star, tol, solver)
         if key not in cache:
-            cache[key] = solve_phi(*fits(theta), l_star, y=Y_GRID, tol=tol)
+            cache[key] = solve_phi(*fits(theta), l_star, y=Y_GRID, tol=tol, solver=solver)
         return cache[key]
 
     return get

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from granflow_cli.bvp import solve_phi
-from granflow_cli.bvp.velocity import (SURFACES, compare_bvp, eta_bvp,
-                                       solve_full_velocity)
+from granflow_cli.bvp import velocity
+from granflow_cli.bvp.velocity import SURFACES, compare_bvp, eta_bvp
 from granflow_cli.model.closures import eta_from_material, matching_point
 from granflow_cli.model.full_velocity import u12_layers
 from granflow_cli.model.status import Status
@@ -23,20 +23,31 @@ from .conftest import Y_GRID, fits
 MU_S = 0.38          # tan(20.8 deg): monotone flows exist just above 21 deg
 
 
+def solve_full_velocity(*args, method="fast", **kwargs):
+    """The DOP853 method unless another is named: these tests, and their measured
+    tolerances, are of it and of the Chebyshev reference (the compiled march has its own,
+    tests/bvp/test_fast_velocity.py)."""
+    return velocity.solve_full_velocity(*args, method=method, **kwargs)
+
+
 @pytest.fixture(scope="module")
 def phi_cache():
+    """solve_bvp's phi: these tests are of the DOP853 and Chebyshev methods, whose measured
+    tolerances below were set on it (the compiled march on the fast phi has its own
+    tests, tests/bvp/test_fast_velocity.py)."""
     cache = {}
 
     def get(theta, l_star, factor=None):
         key = (theta, l_star, factor)
         if key not in cache:
             pm, pb = fits(theta)
-            reg = solve_phi(pm, pb, l_star, y=Y_GRID, tol=1e-6)
+            reg = solve_phi(pm, pb, l_star, y=Y_GRID, tol=1e-6, solver="scipy")
             if factor is None:
                 cache[key] = reg
             else:
                 cache[key] = solve_phi(pm, pb, l_star, y=Y_GRID, tol=1e-6,
-                                       mode="fixed_alpha", alpha_star=factor * reg.alpha_star)
+                                       mode="fixed_alpha", alpha_star=factor * reg.alpha_star,
+                                       solver="scipy")
         return cache[key]
 
     return get

@@ -14,6 +14,7 @@ from granflow_cli.model import Status, phi_asymptotic
 from .conftest import Y_GRID, dense_check_points, fits, pressure_from_phi
 
 THETAS = (20.0, 25.0, 30.0)
+SOLVERS = ("fast", "scipy")
 L_STARS = (1e-3, 1e-2, 0.1, 1.0, 100.0)
 
 # MODEL.md "BVP notes": independent solves on the project's machines (not from this code).
@@ -21,10 +22,11 @@ ALPHA_C_L001 = {20.0: 1.307e-12, 25.0: 1.023e-9, 30.0: 2.093e-8}
 L2_RANGE = {20.0: (0.057, 0.065), 25.0: (0.10, 0.13), 30.0: (0.13, 0.17)}
 
 
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("theta", THETAS)
 @pytest.mark.parametrize("l_star", L_STARS)
-def test_cold_start_converges_and_validates(solve_cache, theta, l_star):
-    sol = solve_cache(theta, l_star)
+def test_cold_start_converges_and_validates(solve_cache, theta, l_star, solver):
+    sol = solve_cache(theta, l_star, solver=solver)
     assert sol.status == Status.VALID, sol.message
     phi_m, phi_b = fits(theta)
     assert np.all(np.isfinite(sol.phi))
@@ -33,7 +35,11 @@ def test_cold_start_converges_and_validates(solve_cache, theta, l_star):
     assert np.all(np.diff(sol.phi) <= 0)                    # monotone decrease
     assert abs(sol.mass_error) < 1e-8                       # mean = phi_bar
     assert abs(sol.p_c_surface) < 1e-20                     # p_c(1) = 0 (regular)
-    assert sol.max_residual <= 1e-6
+    if solver == "scipy":
+        assert sol.max_residual <= 1e-6                     # solve_bvp's own criterion
+    else:
+        # the fast solver's criterion: its a-posteriori bounds (docs/bvp.md section 10)
+        assert sol.phi_error_bound <= 1e-6 and sol.alpha_star_error_bound <= 1e-6
     lo, hi = L2_RANGE[theta]
     # the reference ranges are quoted to 2 significant digits: compare after rounding
     assert lo <= round(sol.l2_error, 3 if theta == 20.0 else 2) <= hi

@@ -33,7 +33,7 @@ from .axes import axis
 from .overrides import apply_sets, merge_options
 from .rules import RULES, SCENE_RULES
 from .schema import ConfigError, ConfigFileError, OptionError, build, check_keys, dump_toml, suggest
-from .tables import (BATCH_SCHEDULERS, BVP_METHODS, BVP_MODES, DEFAULT_SCHEDULER, FORMATS,
+from .tables import (BATCH_SCHEDULERS, BVP_METHODS, BVP_MODES, BVP_SOLVERS, DEFAULT_SCHEDULER, FORMATS,
                      GRID_SPACINGS, MAX_N_Y, SCHEDULERS, SPACINGS, SWEEP_KEYS, TABLES,
                      TOP_LEVEL_KEYS, VELOCITY_MODELS, Axis, Closure, Compute, Grid, Material,
                      Output, PhiBvp, Velocity)
@@ -290,7 +290,7 @@ def _eta(sweep, material):
 
 
 __all__ = [
-    "ALWAYS_WITH_GROUP", "Axis", "BATCH_SCHEDULERS", "BVP_METHODS", "BVP_MODES",
+    "ALWAYS_WITH_GROUP", "Axis", "BATCH_SCHEDULERS", "BVP_METHODS", "BVP_MODES", "BVP_SOLVERS",
     "BVP_VARIABLES", "CLOSURE_VARIABLES", "Closure", "Compute", "Config", "ConfigError",
     "ConfigFileError", "DEFAULT_SCHEDULER", "OptionError", "ETA_VARIABLES", "FORMATS",
     "FULL_VELOCITY_BVP_VARIABLES", "FULL_VELOCITY_VARIABLES", "GRID_SPACINGS", "Grid",

@@ -25,6 +25,7 @@ BATCH_SCHEDULERS = ("slurm", "pbs")
 FORMATS = ("netcdf", "hdf5")
 BVP_MODES = ("regular", "fixed_alpha")
 BVP_METHODS = ("logit", "paper")
+BVP_SOLVERS = ("fast", "scipy")
 #: ``spacing`` of a range table {start, stop, num, spacing}.
 SPACINGS = ("linear", "log")
 #: ``[grid] spacing``; a grid given as ``[grid] y`` has the spacing "explicit".
@@ -158,6 +159,8 @@ class PhiBvp:
     tol: float = key(1e-6, _or_axis("tol", number(positive=True, below=(
         1, "must be in (0, 1), e.g. 1e-6"))), "relative tolerance of solve_phi; or an axis")
     method: str = key("logit", choice(BVP_METHODS), "formulation of the solve (docs/bvp.md)")
+    solver: str = key("fast", choice(BVP_SOLVERS), "fast: compiled collocation with an error "
+                      "bound (docs/bvp.md section 10); scipy: solve_bvp")
 
 
 @dataclass(frozen=True)

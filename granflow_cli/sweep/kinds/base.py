@@ -49,6 +49,10 @@ class Kind:
     #: steps), which holds the GIL, so two threads run it at about the speed of one (a
     #: 30 x 20 map of phi and full-velocity solves: 51 s on threads, 30 s on processes)
     holds_gil = False
+
+    def holds_gil_in(self, config):
+        """Whether this kind's solves hold the GIL under ``config`` (default: ``holds_gil``)."""
+        return self.holds_gil
     #: True: the kind's index is small (per theta, per (theta, l)): its initial values are
     #: written over the whole index at once; False: range by range (the points).
     small = True

@@ -11,7 +11,14 @@ import numpy as np
 from granflow_cli import glossary
 
 from .base import Kind
+from .phi_bvp import uses_scipy
 from .scene import SceneKind, scene_entries
+
+
+def velocity_method(config):
+    """The full velocity's method on the numerical phi: the compiled collocation march
+    with the fast phi solver, DOP853 with solve_bvp's (docs/bvp.md section 10)."""
+    return "fast" if uses_scipy(config) else "collocation"
 
 
 class FullVelocityBvp(Kind):
@@ -25,6 +32,10 @@ class FullVelocityBvp(Kind):
     inside = "phi_bvp"
     holds_gil = True
     shared = ("eta_bvp",)
+
+    def holds_gil_in(self, config):
+        """DOP853 in Python with solve_bvp's phi; the compiled march with the fast one."""
+        return uses_scipy(config)
     code = ("granflow_cli.bvp", "granflow_cli.model", "granflow_cli.sweep.tasks")
     solve = "solve_full_velocity_entry"  #: granflow_cli.sweep.tasks.solve_full_velocity_entry
 
@@ -62,6 +73,7 @@ class FullVelocityBvp(Kind):
             "y": plan.y,
             "gamma_s_prime": _gamma_s_prime(config), "gamma_b": config.velocity.gamma_b,
             "compares": any(config.wants(n) for n in ("u_l2_error_bvp", "C_at_ratio_full_bvp")),
+            "velocity_method": velocity_method(config),
         }
 
     def initial(self, plan):
@@ -80,7 +92,7 @@ class FullVelocityBvp(Kind):
     def attrs(self, config):
         return {"full_velocity_bvp_solver": (
             "granflow_cli.bvp.velocity.solve_full_velocity: (4b) on the numerical phi "
-            "(docs/model.md, the full model's velocity)")}
+            f"(docs/model.md, the full model's velocity), method = {velocity_method(config)}")}
 
 
 class FullVelocity(SceneKind):

@@ -16,6 +16,13 @@ from granflow_cli.model.status import MESSAGES, Status
 from .base import Kind
 
 
+def uses_scipy(config):
+    """Whether the phi solves of ``config`` run solve_bvp (solver "scipy", or the paper's
+    method, which is solve_bvp's by construction)."""
+    settings = config.phi_bvp
+    return settings is not None and (settings.solver == "scipy" or settings.method == "paper")
+
+
 class PhiBvp(Kind):
     key = "phi_bvp"
     noun = "numerical phi solve"
@@ -26,6 +33,11 @@ class PhiBvp(Kind):
     code = ("granflow_cli.bvp", "granflow_cli.model.closures", "granflow_cli.model.phi",
             "granflow_cli.model.status", "granflow_cli.sweep.tasks")
     solve = "solve_phi_entry"  #: granflow_cli.sweep.tasks.solve_phi_entry
+
+    def holds_gil_in(self, config):
+        """solve_bvp (and the paper's method) run in Python; the fast solver's kernels
+        release the GIL."""
+        return uses_scipy(config)
 
     def groups(self, config):
         bvp = "needs a [phi_bvp] table" if config.phi_bvp is None else \
@@ -67,17 +79,23 @@ class PhiBvp(Kind):
         return float(plan.first.values[self._entry(plan, start)[0]])
 
     def cost(self, plan, start, stop):
-        """Seconds: ~20 ms at l* = 0.01, tol 1e-6, growing as l* falls and tol tightens;
-        fixed_alpha is a search over ~6 such solves (docs/bvp.md sections 7, 8).  The
-        full velocity on the phi runs in the same task and costs about as much again
-        (12 theta x 8 l* in 0.01..10, synchronous: 19 ms the phi, 20 ms the velocity)."""
+        """Seconds.  solve_bvp: ~20 ms at l* = 0.01, tol 1e-6, growing as l* falls and tol
+        tightens, and the full velocity (DOP853) about as much again (12 theta x 8 l* in
+        0.01..10, synchronous: 19 ms the phi, 20 ms the velocity).  The fast solver:
+        ~2 ms, its node count growing like tol^(-1/4), and ~1 ms for the velocity, more at
+        small l* (its steps follow the oscillations).  fixed_alpha is a search over ~6
+        solves (docs/bvp.md sections 7, 8, 10)."""
         from . import BY_KEY
 
         _, l_star = self._entry(plan, start)
         settings = plan.config.phi_bvp
-        cost = 0.02 * max(1.0, (0.01 / l_star) ** 0.5) * (1e-6 / settings.tol) ** 0.1
-        cost *= 6.0 if settings.mode == "fixed_alpha" else 1.0
-        return cost * (2.0 if BY_KEY["full_velocity_bvp"].enabled(plan.config) else 1.0)
+        small_l = max(1.0, (0.01 / l_star) ** 0.5)
+        full = BY_KEY["full_velocity_bvp"].enabled(plan.config)
+        if uses_scipy(plan.config):
+            cost = 0.02 * small_l * (1e-6 / settings.tol) ** 0.1 * (2.0 if full else 1.0)
+        else:
+            cost = 0.002 * (1e-6 / settings.tol) ** 0.25 + (0.001 * small_l if full else 0.0)
+        return cost * (6.0 if settings.mode == "fixed_alpha" else 1.0)
 
     def inputs(self, plan, start, stop, upstream):
         config = plan.config
@@ -90,7 +108,8 @@ class PhiBvp(Kind):
             "phi_max": float(plan.first.phi_max[i_theta]),
             "phi_bar": float(plan.first.phi_bar[i_theta]),
             "l_star": l_star, "mode": settings.mode, "alpha_star": settings.alpha,
-            "tol": settings.tol, "method": settings.method, "y": plan.y,
+            "tol": settings.tol, "method": settings.method, "solver": settings.solver,
+            "y": plan.y,
             "depth": ({"alpha": material.alpha_pa, "rho_s": material.rho_s, "g": material.g}
                       if material is not None and material.gives_depth else None),
         }
@@ -137,4 +156,4 @@ class PhiBvp(Kind):
         return {"phi_bvp_solver": (
             f"granflow_cli.bvp.solve_phi mode = {b.mode}, l* = {l_text}, "
             + (f"alpha* = {b.alpha!r}, " if b.alpha is not None else "")
-            + f"tol = {b.tol!r}, method = {b.method}")}
+            + f"tol = {b.tol!r}, method = {b.method}, solver = {b.solver}")}

@@ -1,0 +1,233 @@
+r"""The fast phi solve: Newton on Hermite-Simpson collocation, on a mesh placed in advance.
+
+Same equations, variables, surface conditions and first guess as the scipy solve
+(:mod:`granflow_cli.bvp.regular`, :mod:`granflow_cli.bvp.fixed`); what differs is the
+solver (docs/bvp.md section 10):
+
+* the mesh is not adapted during Newton: its nodes equidistribute a density built from
+  the layer estimate (:func:`initial_nodes`), with a node count set by tol;
+* ``q = ln alpha*`` is a fourth state, so each Newton step is one band LU
+  (:mod:`granflow_cli.bvp.kernels`, compiled, the GIL released);
+* after convergence the error is checked a posteriori with solve_bvp's own residual
+  estimate; where it exceeds tol the failing intervals are split once (1 or 2 new
+  nodes each, as solve_bvp does) and the solve repeated from the first solution; if the
+  check fails again the solve is not resolved, with the residual in the message.
+
+:func:`solve` returns a :class:`CollocationResult` with the attributes of a solve_bvp
+result that the rest of the package reads (``x, y, p, sol, status, message, niter,
+rms_residuals``), so validation, the dense solution and the fixed_alpha search are shared
+by both solvers.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+from . import kernels
+
+#: Nodes of the first mesh at tol 1e-6, and how the count scales with tol: the error falls
+#: like h^4 (docs/bvp.md section 10), so n ~ tol^(-1/4).  Odd, so that every other node
+#: makes the coarse mesh of the error bound.
+N_AT_1E6 = 241
+N_EXPONENT = 0.25
+N_MIN = 61
+N_MAX = 20001
+#: The error bound is the coarse-fine difference over this (see :func:`error_bound`).
+BOUND_DIVISOR = 8.0
+#: Mesh density terms (docs/bvp.md section 10): the uniform-in-t weight (the others have
+#: unit mass), the Gaussian's width in t around the layer estimate, and the l* below which
+#: a base layer of width l* gets its own term.
+W_UNIFORM_T = 5.0
+W_GAUSS = 1.0
+GAUSS_WIDTH = 2.5
+W_UNIFORM_Y = 1.0
+W_BASE = 1.0
+BASE_LAYER_BELOW = 0.05
+#: Kernel status -> message.
+KERNEL_MESSAGES = {kernels.OK: "converged", kernels.NOT_CONVERGED: "Newton did not converge "
+                   f"in {kernels.NEWTON_MAX_ITER} iterations",
+                   kernels.SINGULAR: "singular Newton matrix",
+                   kernels.NOT_FINITE: "a Newton iterate is not finite"}
+#: Status codes of a :class:`CollocationResult` (solve_bvp's 0, a failed Newton, and an
+#: error bound above tol).
+CONVERGED = 0
+FAILED = 1
+NOT_RESOLVED = 4
+
+
+def node_count(tol):
+    """Nodes of the first mesh for tolerance tol (odd)."""
+    n = int(min(N_MAX, max(N_MIN, round(N_AT_1E6 * (1e-6 / tol) ** N_EXPONENT))))
+    return n + 1 - n % 2
+
+
+def initial_nodes(s0, delta, l_star, n):
+    """The first mesh in t = ln(1 - y) on [ln s0, 0] (ascending), n nodes."""
+    return kernels.equidistributed_mesh(math.log(s0), int(n), math.log(delta), float(l_star),
+                                        W_UNIFORM_T, W_GAUSS, GAUSS_WIDTH, W_UNIFORM_Y,
+                                        W_BASE, BASE_LAYER_BELOW)
+
+
+@dataclass
+class CollocationResult:
+    """What the package reads of a solve: solve_bvp's names (``p = [ln alpha*]``)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    p: np.ndarray
+    sol: PPoly
+    status: int
+    message: str
+    niter: int
+    rms_residuals: np.ndarray
+    refined: bool = False
+    phi_error_bound: float = np.nan
+    alpha_star_error_bound: float = np.nan
+
+
+def hermite_ppoly(t, states, slopes):
+    """The C1 cubic through ``states`` (k, n) with ``slopes`` (k, n) at the nodes t: the
+    interpolant solve_bvp returns (``create_spline``), as a PPoly with axis 1."""
+    h = np.diff(t)
+    slope = np.diff(states, axis=1) / h
+    c = np.empty((states.shape[0], 4, t.size - 1))
+    c[:, 0] = (slopes[:, :-1] + slopes[:, 1:] - 2.0 * slope) / h**2
+    c[:, 1] = (3.0 * slope - 2.0 * slopes[:, :-1] - slopes[:, 1:]) / h
+    c[:, 2] = slopes[:, :-1]
+    c[:, 3] = states[:, :-1]
+    return PPoly(c, t, extrapolate=True, axis=1)
+
+
+def _newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
+    status, niter, _ = kernels.phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar)
+    return int(status), int(niter)
+
+
+def _midpoints_added(t):
+    """The mesh with every interval halved (2n - 1 nodes)."""
+    out = np.empty(2 * t.size - 1)
+    out[::2] = t
+    out[1::2] = 0.5 * (t[:-1] + t[1:])
+    return out
+
+
+def _phi(xi, phi_max):
+    return phi_max / (1.0 + np.exp(-xi))
+
+
+def error_bound(coarse, fine, phi_max):
+    """A posteriori error of the ``fine`` solve from the ``coarse`` one on every other node.
+
+    Both are (t, Y, fn).  Hermite-Simpson is 4th order in h, so the coarse error is about
+    16 times the fine one and their difference about 15 times; the bound is the
+    difference over 8, twice the asymptotic estimate (measured: coarse - fine over the
+    fine error 13-17 for alpha*, 8-15 for phi, docs/bvp.md section 10).  phi is compared
+    at every fine node and midpoint, through both interpolants, so the bound covers phi
+    between the nodes too.
+
+    Returns
+    -------
+    (phi bound [1, absolute], ln alpha* bound [1, = relative error of alpha*])
+    """
+    tc, Yc, fnc = coarse
+    tf, Yf, fnf = fine
+    coarse_xi = hermite_ppoly(tc, Yc[:, :1].T, fnc[:, :1].T)
+    fine_xi = hermite_ppoly(tf, Yf[:, :1].T, fnf[:, :1].T)
+    points = np.concatenate((tf, 0.5 * (tf[1:] + tf[:-1])))
+    d_phi = np.max(np.abs(_phi(fine_xi(points)[0], phi_max)
+                          - _phi(coarse_xi(points)[0], phi_max)))
+    d_q = abs(Yf[0, 3] - Yc[0, 3])
+    return d_phi / BOUND_DIVISOR, d_q / BOUND_DIVISOR
+
+
+def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
+          ln_p=-np.inf):
+    """One collocation solve on the mesh t from the states ``guess`` (3, n) and ``q_guess``,
+    with its error bound.
+
+    The bound (:func:`error_bound`) compares the solve with one on every other node, from
+    the solution itself (2 Newton iterations).  Where it exceeds tol, the mesh is halved
+    everywhere once and solved again, the first solution becoming the coarse one of the
+    new bound; where that fails too, the result is not resolved.
+
+    Parameters
+    ----------
+    t : ndarray (n,) -- ascending mesh in t = ln(1 - y), t[0] = ln s0, t[-1] = 0; n odd
+    guess : ndarray (3, n) -- xi, z, w at the nodes
+    q_guess : float -- ln alpha*
+    bc_kind : kernels.BC_REGULAR or kernels.BC_PRESSURE
+    ln_p : float -- ln p_c(1) (BC_PRESSURE; -inf for the regular problem)
+
+    Returns
+    -------
+    CollocationResult -- status 0 when Newton converged and both bounds are at most tol.
+    """
+    args = (bc_kind, float(s0), float(phi_max), float(l_star), float(ln_p),
+            math.log(phi_bar))
+    Y = np.empty((t.size, 4))
+    Y[:, :3] = guess.T
+    Y[:, 3] = q_guess
+    status, niter = _newton(t, Y, *args)
+    if status != kernels.OK:
+        return _failed(t, Y, KERNEL_MESSAGES[status], niter)
+    fn = _node_slopes(t, Y, phi_max, l_star, ln_p)
+    fine = (t, Y, fn)
+    tc = t[::2].copy()
+    Yc = Y[::2].copy()
+    status_c, niter_c = _newton(tc, Yc, *args)
+    niter += niter_c
+    refined = False
+    bounds = (np.inf, np.inf)
+    if status_c == kernels.OK:
+        bounds = error_bound((tc, Yc, _node_slopes(tc, Yc, phi_max, l_star, ln_p)), fine,
+                             phi_max)
+    if not max(bounds) <= tol:
+        # one refinement, from the first solution: it becomes the coarse solve
+        sol = hermite_ppoly(t, Y.T, fn.T)
+        t2 = _midpoints_added(t)
+        Y2 = np.ascontiguousarray(sol(t2).T)
+        Y2[:, 3] = Y[0, 3]
+        status, niter_2 = _newton(t2, Y2, *args)
+        niter += niter_2
+        if status != kernels.OK:
+            return _failed(t2, Y2, KERNEL_MESSAGES[status] + " after one refinement", niter)
+        fn2 = _node_slopes(t2, Y2, phi_max, l_star, ln_p)
+        bounds = error_bound(fine, (t2, Y2, fn2), phi_max)
+        t, Y, fn, refined = t2, Y2, fn2, True
+    rms = _rms_residuals(t, Y, phi_max, l_star, ln_p)
+    if max(bounds) <= tol:
+        result_status = CONVERGED
+        message = ("converged: error bounds phi {:.2g}, alpha* {:.2g} (relative) within tol "
+                   "{:g}, {} nodes{}".format(bounds[0], bounds[1], tol, t.size,
+                                             ", after one refinement" if refined else ""))
+    else:
+        result_status = NOT_RESOLVED
+        message = ("error bounds phi {:.2g}, alpha* {:.2g} (relative) exceed tol {:g} after "
+                   "one refinement ({} nodes)".format(bounds[0], bounds[1], tol, t.size))
+    sol = hermite_ppoly(t, Y[:, :3].T, fn[:, :3].T)
+    return CollocationResult(x=t, y=Y[:, :3].T.copy(), p=np.array([Y[0, 3]]), sol=sol,
+                             status=result_status, message=message, niter=niter,
+                             rms_residuals=rms, refined=refined, phi_error_bound=bounds[0],
+                             alpha_star_error_bound=bounds[1])
+
+
+def _node_slopes(t, Y, phi_max, l_star, ln_p):
+    fn = np.empty_like(Y)
+    kernels.phi_slopes(t, Y, phi_max, l_star, ln_p, fn)
+    return fn
+
+
+def _rms_residuals(t, Y, phi_max, l_star, ln_p):
+    rms = np.empty(t.size - 1)
+    fn = np.empty_like(Y)
+    kernels.phi_residuals(t, Y, phi_max, l_star, ln_p, rms, fn)
+    return rms
+
+
+def _failed(t, Y, message, niter):
+    nan = np.full(t.size - 1, np.nan)
+    sol = hermite_ppoly(t, Y[:, :3].T, np.zeros((3, t.size)))
+    return CollocationResult(x=t, y=Y[:, :3].T.copy(), p=np.array([Y[0, 3]]), sol=sol,
+                             status=FAILED, message=message, niter=niter, rms_residuals=nan)

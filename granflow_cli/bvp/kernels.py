@@ -1,0 +1,783 @@
+r"""Compiled kernels of the fast phi solve and of the full velocity on its mesh.
+
+The public functions of :mod:`granflow_cli.bvp.collocation` prepare plain arrays and call
+these ``@njit(nogil=True, cache=True)`` kernels (the STUMPY habit: no Python object inside
+a kernel, outputs allocated up front).  They release the GIL, so two threads solve two
+problems at once.  docs/bvp.md section 10 describes the scheme; in short:
+
+* **phi**: Hermite-Simpson collocation (the 4th-order scheme of ``solve_bvp``) of the
+  system of :mod:`granflow_cli.bvp.equations` in ``t = ln(1 - y)``, with ``q = ln alpha*``
+  carried as a fourth state (``q' = 0``), so that the Newton matrix is banded with 5 sub-
+  and 5 super-diagonals and one band LU (partial pivoting, LAPACK's ``dgbtf2`` order)
+  solves each step.  Newton is damped by solve_bvp's affine-invariant backtracking.
+* **the collocation residual** is solve_bvp's own estimate (the rms of the relative
+  residual of the C1 cubic over each interval, from its midpoint and two Lobatto points),
+  so that ``tol`` means what it means for the scipy solver.
+* **velocity**: the linear system ``(W, V, U)_t = A(t) (W, V, U)``, ``V = s dW/ds``,
+  ``U = int_0^s W ds``, marched by the same Hermite-Simpson scheme (a 3 x 3 solve a step)
+  on sub-steps of the phi mesh, rescaled as it grows so that nothing overflows.
+
+Every kernel is deterministic and works on one problem: a result does not depend on what
+else is solved in the same process, batch or thread.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Largest exponent passed to exp (float64 overflows at ~709.8); the same guard as
+#: :data:`granflow_cli.bvp.equations._EXP_CAP`, for wild Newton iterates.
+EXP_CAP = 700.0
+#: Band widths of the phi Newton matrix (4 states a node, 2 boundary rows at each end).
+KL = 5
+KU = 5
+#: Boundary-condition kinds of :func:`phi_newton`.
+BC_REGULAR = 0
+BC_PRESSURE = 1
+#: Relative step of the finite-difference Jacobian of the two surface conditions.
+BC_FD_STEP = 1e-7
+#: Lobatto offset of solve_bvp's residual estimate: mid +- h/2 sqrt(3/7).
+LOBATTO = 0.5 * math.sqrt(3.0 / 7.0)
+#: Newton: solve_bvp's backtracking constants (sigma, tau, trials).
+ARMIJO_SIGMA = 0.2
+BACKTRACK_TAU = 0.5
+BACKTRACK_TRIALS = 4
+#: Newton stops once a step is below this in every unknown (the states are O(1-30):
+#: a relative 1e-11 or better), or the quadratic rate predicts the next one is.
+NEWTON_STEP_TOL = 1e-10
+#: A step that no longer halves once below this is at the rounding floor of the residual
+#: (at l* = 100 the floor is near 1e-9 in w: its terms carry 1/l*^2 e^{2t+w}).
+NEWTON_STALL = 1e-7
+#: Iterations before a solve is declared not converged (measured: 5-9).
+NEWTON_MAX_ITER = 40
+#: Rescale the velocity state when |W| or |V| exceeds this (overflow guard on w < 0).
+RESCALE_ABOVE = 1e100
+
+#: Kernel status codes (the Python side turns them into messages).
+OK = 0
+NOT_CONVERGED = 1
+SINGULAR = 2
+NOT_FINITE = 3
+
+
+# --------------------------------------------------------------------------------------
+# Scalar pieces of the phi system (equations.py, one point at a time)
+# --------------------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def log_sigmoid(x):
+    """ln(1/(1 + e^-x)) for either sign of x."""
+    if x >= 0.0:
+        return -math.log1p(math.exp(-x))
+    return x - math.log1p(math.exp(x))
+
+
+@njit(cache=True, nogil=True)
+def erfcx(x):
+    """The scaled complementary error function exp(x^2) erfc(x).
+
+    exp(x^2) erfc(x) directly up to x = 26 (relative error about x^2 eps from the
+    rounding of x^2, 7e-14 at most), the asymptotic series beyond (its sixth term is
+    below 2e-13 there)."""
+    if x < 26.0:
+        return math.exp(x * x) * math.erfc(x)
+    inv2 = 1.0 / (2.0 * x * x)
+    series = 1.0 - inv2 * (1.0 - 3.0 * inv2 * (1.0 - 5.0 * inv2 * (1.0 - 7.0 * inv2)))
+    return series / (x * math.sqrt(math.pi))
+
+
+@njit(cache=True, nogil=True)
+def phi_rhs(t, y, f, jac, phi_max, l_star, ln_p, want_jac):
+    """f = dY/dt of the phi system at one t, Y = (xi, z, w, q); jac = df/dY if asked.
+
+    ``ln_p = -inf`` is the regular problem; a finite ``ln_p`` adds the surface pressure
+    term ``e^{2t} P/Pi`` (fixed_alpha family members).  Transcribes
+    :func:`granflow_cli.bvp.equations.rhs` and :func:`~.rhs_jacobian` term by term.
+    """
+    xi = y[0]
+    z = y[1]
+    w = y[2]
+    q = y[3]
+    m = phi_max
+    ln_phi = math.log(m) + log_sigmoid(xi)
+    ln_e = math.log(m) + log_sigmoid(-xi)
+    phi = math.exp(ln_phi)
+    e = math.exp(ln_e)
+    e2t = math.exp(2.0 * t)
+    e2tw = math.exp(min(2.0 * t + w, EXP_CAP))
+    forcing = e2t - e2tw
+    surface = 0.0
+    if ln_p > -np.inf:
+        ln_pi = q + 2.0 * ln_phi - 5.0 * ln_e
+        surface = math.exp(min(2.0 * t + ln_p - ln_pi, EXP_CAP))
+        forcing -= surface
+    den = l_star * l_star * (2.0 * m + 3.0 * phi)
+    big_e = math.exp(min(t - ln_phi + 5.0 * ln_e - q - w, EXP_CAP))
+    f[0] = z
+    f[1] = z - (e - phi) / m * z * z + forcing * m / den
+    f[2] = big_e - (2.0 * e + 5.0 * phi) / m * z
+    f[3] = 0.0
+    if want_jac:
+        pe = phi * e / m
+        for i in range(4):
+            for j in range(4):
+                jac[i, j] = 0.0
+        jac[0, 1] = 1.0
+        jac[1, 0] = (2.0 * pe / m * z * z
+                     - 3.0 * forcing * m * pe / (den * (2.0 * m + 3.0 * phi))
+                     + surface * (2.0 * e + 5.0 * phi) / den)
+        jac[1, 1] = 1.0 - 2.0 * (e - phi) / m * z
+        jac[1, 2] = -e2tw * m / den
+        jac[1, 3] = surface * m / den
+        jac[2, 0] = -big_e * (e + 5.0 * phi) / m - 3.0 * pe * z / m
+        jac[2, 1] = -(2.0 * e + 5.0 * phi) / m
+        jac[2, 2] = -big_e
+        jac[2, 3] = -big_e
+
+
+@njit(cache=True, nogil=True)
+def _ln_pi(xi, q, phi_max):
+    """ln Pi(phi) of (2): q + 2 ln phi - 5 ln(phi_max - phi)."""
+    return (q + 2.0 * (math.log(phi_max) + log_sigmoid(xi))
+            - 5.0 * (math.log(phi_max) + log_sigmoid(-xi)))
+
+
+@njit(cache=True, nogil=True)
+def surface_conditions(ya, out, bc_kind, s0, phi_max, l_star, ln_p):
+    """The two surface rows at the truncation s0 (state ``ya``), into ``out``.
+
+    BC_REGULAR: the regular expansion ``phi = c1 s + c3 s^3``, ``p_c = c1 s^2/2 + c3 s^4/4``
+    (:func:`granflow_cli.bvp.equations.surface_expansion`) on ``z`` and ``w``.
+    BC_PRESSURE: the local solution of ``phi phi'' = -K`` through ``phi(1) = 0`` and the
+    mass above s0 (:func:`granflow_cli.bvp.fixed.solve_given_pressure`).
+    """
+    xi0 = ya[0]
+    z0 = ya[1]
+    w0 = ya[2]
+    q = ya[3]
+    m = phi_max
+    ln_phi0 = math.log(m) + log_sigmoid(xi0)
+    ln_e0 = math.log(m) + log_sigmoid(-xi0)
+    phi0 = math.exp(ln_phi0)
+    e0 = math.exp(ln_e0)
+    ln_pi0 = q + 2.0 * ln_phi0 - 5.0 * ln_e0
+    l2 = l_star * l_star
+    if bc_kind == BC_REGULAR:
+        inv_a = math.exp(-q)
+        c1 = (phi0 / s0 + m**5 * inv_a * s0 * s0 / (24.0 * l2)) / (1.0 + s0 * s0 / (12.0 * l2))
+        c3 = (c1 / (2.0 * l2) - m**5 * inv_a / (4.0 * l2)) / 6.0
+        z_exp = (c1 * s0 + 3.0 * c3 * s0**3) / phi0 * m / e0
+        p0 = c1 * s0 * s0 / 2.0 + c3 * s0**4 / 4.0
+        out[0] = z0 - z_exp
+        out[1] = w0 - (math.log(max(p0, 1e-300)) - ln_pi0)
+    else:
+        mass0 = phi0 * s0 / 2.0
+        p = math.exp(ln_p) + mass0
+        k = (p * e0**6 / math.exp(q) - phi0 * phi0 * e0) / (l2 * (2.0 * m + 3.0 * phi0))
+        k = max(k, 1e-300)
+        slope = phi0 / s0 * z0 * e0 / m
+        out[0] = (math.log(s0) - ln_phi0 - 0.5 * math.log(math.pi / (2.0 * k))
+                  - math.log(erfcx(slope / math.sqrt(2.0 * k))))
+        out[1] = w0 - (math.log(mass0) - ln_pi0)
+
+
+# --------------------------------------------------------------------------------------
+# Band LU with partial pivoting (LAPACK dgbtf2 / dgbtrs, no transpose)
+# --------------------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def band_lu(ab, kl, ku, ipiv):
+    """LU of a band matrix in place; ``ab[kl + ku + i - j, j] = A[i, j]`` (LAPACK layout,
+    ``2 kl + ku + 1`` rows, the first ``kl`` for the fill-in).  Returns 0, or j + 1 when
+    the pivot of column j is zero."""
+    n = ab.shape[1]
+    kv = ku + kl
+    ju = 0
+    info = 0
+    for j in range(n):
+        km = min(kl, n - 1 - j)
+        jp = 0
+        best = abs(ab[kv, j])
+        for r in range(1, km + 1):
+            v = abs(ab[kv + r, j])
+            if v > best:
+                best = v
+                jp = r
+        ipiv[j] = j + jp
+        if ab[kv + jp, j] == 0.0:
+            if info == 0:
+                info = j + 1
+            continue
+        ju = max(ju, min(j + ku + jp, n - 1))
+        if jp != 0:
+            for c in range(j, ju + 1):
+                a = ab[kv + jp + j - c, c]
+                ab[kv + jp + j - c, c] = ab[kv + j - c, c]
+                ab[kv + j - c, c] = a
+        if km > 0:
+            inv = 1.0 / ab[kv, j]
+            for r in range(1, km + 1):
+                ab[kv + r, j] *= inv
+            for c in range(j + 1, ju + 1):
+                pivot_row = ab[kv + j - c, c]
+                if pivot_row != 0.0:
+                    for r in range(1, km + 1):
+                        ab[kv + j + r - c, c] -= ab[kv + r, j] * pivot_row
+    return info
+
+
+@njit(cache=True, nogil=True)
+def band_solve(ab, kl, ku, ipiv, b):
+    """Solve A x = b in place with the factors of :func:`band_lu`."""
+    n = ab.shape[1]
+    kv = ku + kl
+    for j in range(n - 1):
+        lm = min(kl, n - 1 - j)
+        piv = ipiv[j]
+        if piv != j:
+            tmp = b[piv]
+            b[piv] = b[j]
+            b[j] = tmp
+        bj = b[j]
+        if bj != 0.0:
+            for r in range(1, lm + 1):
+                b[j + r] -= ab[kv + r, j] * bj
+    for j in range(n - 1, -1, -1):
+        if b[j] != 0.0:
+            b[j] /= ab[kv, j]
+            bj = b[j]
+            for i in range(max(0, j - kv), j):
+                b[i] -= ab[kv + i - j, j] * bj
+
+
+# --------------------------------------------------------------------------------------
+# The phi collocation system and its Newton solve
+# --------------------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar,
+              ab, want_jac):
+    """Collocation residual F (4n) and, if asked, its band Jacobian ``ab``.
+
+    Row order: 2 surface rows, 4 rows per interval (Hermite-Simpson), 2 base rows; unknowns
+    node by node (xi, z, w, q).  ``fn``/``fm``: f at the nodes and midpoints (outputs),
+    ``ym``: the Hermite-Simpson midpoint states.
+    """
+    n = t.size
+    kv = KL + KU
+    jn = np.empty((n, 4, 4))
+    jm = np.empty((4, 4))
+    tmp = np.empty(4)
+    for i in range(n):
+        phi_rhs(t[i], Y[i], fn[i], jn[i], phi_max, l_star, ln_p, want_jac)
+    if want_jac:
+        ab[:, :] = 0.0
+    # surface rows (0, 1): analytic in z0 and w0 would do, but one finite-difference
+    # formula serves both kinds of condition
+    surface_conditions(Y[0], tmp, bc_kind, s0, phi_max, l_star, ln_p)
+    F[0] = tmp[0]
+    F[1] = tmp[1]
+    if want_jac:
+        ya = Y[0].copy()
+        g = np.empty(4)
+        for c in range(4):
+            dx = BC_FD_STEP * max(1.0, abs(ya[c]))
+            ya[c] = Y[0, c] + dx
+            surface_conditions(ya, g, bc_kind, s0, phi_max, l_star, ln_p)
+            ya[c] = Y[0, c]
+            for r in range(2):
+                ab[kv + r - c, c] = (g[r] - tmp[r]) / dx
+    for i in range(n - 1):
+        h = t[i + 1] - t[i]
+        for k in range(4):
+            ym[i, k] = 0.5 * (Y[i, k] + Y[i + 1, k]) - 0.125 * h * (fn[i + 1, k] - fn[i, k])
+        phi_rhs(t[i] + 0.5 * h, ym[i], fm[i], jm, phi_max, l_star, ln_p, want_jac)
+        row = 2 + 4 * i
+        for k in range(4):
+            F[row + k] = Y[i + 1, k] - Y[i, k] - h / 6.0 * (fn[i, k] + 4.0 * fm[i, k]
+                                                           + fn[i + 1, k])
+        if want_jac:
+            c0 = 4 * i
+            for r in range(4):
+                for c in range(4):
+                    # dR/dy_i = -I - h/6 (J_i + 2 J_m) - h^2/12 J_m J_i, and
+                    # dR/dy_{i+1} = I - h/6 (J_{i+1} + 2 J_m) + h^2/12 J_m J_{i+1}
+                    prod0 = 0.0
+                    prod1 = 0.0
+                    for k in range(4):
+                        prod0 += jm[r, k] * jn[i, k, c]
+                        prod1 += jm[r, k] * jn[i + 1, k, c]
+                    d0 = -h / 6.0 * (jn[i, r, c] + 2.0 * jm[r, c]) - h * h / 12.0 * prod0
+                    d1 = -h / 6.0 * (jn[i + 1, r, c] + 2.0 * jm[r, c]) + h * h / 12.0 * prod1
+                    if r == c:
+                        d0 -= 1.0
+                        d1 += 1.0
+                    ab[kv + row + r - (c0 + c), c0 + c] = d0
+                    ab[kv + row + r - (c0 + 4 + c), c0 + 4 + c] = d1
+    # base rows: phi'(0) = 0 and p_c(0) = phi_bar
+    yb = Y[n - 1]
+    F[4 * n - 2] = yb[1]
+    F[4 * n - 1] = yb[2] - ln_phi_bar + _ln_pi(yb[0], yb[3], phi_max)
+    if want_jac:
+        c0 = 4 * (n - 1)
+        r0 = 4 * n - 2
+        ab[kv + r0 - (c0 + 1), c0 + 1] = 1.0
+        ln_m = math.log(phi_max)
+        phi_b = math.exp(ln_m + log_sigmoid(yb[0]))
+        e_b = math.exp(ln_m + log_sigmoid(-yb[0]))
+        ab[kv + r0 + 1 - c0, c0] = (2.0 * e_b + 5.0 * phi_b) / phi_max
+        ab[kv + r0 + 1 - (c0 + 2), c0 + 2] = 1.0
+        ab[kv + r0 + 1 - (c0 + 3), c0 + 3] = 1.0
+
+
+@njit(cache=True, nogil=True)
+def _all_finite(a):
+    for v in a.ravel():
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
+    """Newton on the collocation equations from the guess ``Y`` (n, 4), in place.
+
+    Returns (status, iterations, max |last step|).  Damping: the affine-invariant test of
+    solve_bvp (the step of the trial point, by the same LU, must have shrunk by
+    ``1 - 2 alpha sigma`` in norm squared), with up to 4 halvings.
+    """
+    n = t.size
+    size = 4 * n
+    F = np.empty(size)
+    step = np.empty(size)
+    trial_step = np.empty(size)
+    fn = np.empty((n, 4))
+    fm = np.empty((n - 1, 4))
+    ym = np.empty((n - 1, 4))
+    ab = np.zeros((2 * KL + KU + 1, size))
+    ab_dummy = np.zeros((1, 1))
+    ipiv = np.empty(size, dtype=np.int64)
+    trial = np.empty_like(Y)
+    previous = np.inf
+    last = np.inf
+    for iteration in range(1, NEWTON_MAX_ITER + 1):
+        _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar, ab,
+                  True)
+        if not (_all_finite(F) and _all_finite(ab)):
+            return NOT_FINITE, iteration, last
+        if band_lu(ab, KL, KU, ipiv) != 0:
+            return SINGULAR, iteration, last
+        for k in range(size):
+            step[k] = -F[k]
+        band_solve(ab, KL, KU, ipiv, step)
+        cost = 0.0
+        full = 0.0
+        for k in range(size):
+            cost += step[k] * step[k]
+            full = max(full, abs(step[k]))
+        if full <= NEWTON_STEP_TOL:
+            # at the tolerance already: take the step undamped (a trial at this size
+            # measures only the rounding of the residual)
+            for i in range(n):
+                for k in range(4):
+                    Y[i, k] += step[4 * i + k]
+            return OK, iteration, full
+        alpha = 1.0
+        for attempt in range(BACKTRACK_TRIALS + 1):
+            for i in range(n):
+                for k in range(4):
+                    trial[i, k] = Y[i, k] + alpha * step[4 * i + k]
+            _residual(t, trial, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p,
+                      ln_phi_bar, ab_dummy, False)
+            if _all_finite(F):
+                for k in range(size):
+                    trial_step[k] = -F[k]
+                band_solve(ab, KL, KU, ipiv, trial_step)
+                trial_cost = 0.0
+                for k in range(size):
+                    trial_cost += trial_step[k] * trial_step[k]
+                if trial_cost < (1.0 - 2.0 * alpha * ARMIJO_SIGMA) * cost:
+                    break
+            if attempt < BACKTRACK_TRIALS:
+                alpha *= BACKTRACK_TAU
+        if not _all_finite(F):
+            return NOT_FINITE, iteration, last
+        Y[:, :] = trial
+        last = 0.0
+        for k in range(size):
+            last = max(last, abs(alpha * step[k]))
+        if alpha == 1.0 and (
+                last <= NEWTON_STEP_TOL
+                # the quadratic rate predicts a next step below NEWTON_STEP_TOL
+                or (last < 1e-6 and last * last <= NEWTON_STEP_TOL * previous)
+                # no more progress: the step is at the rounding floor of the residual
+                or (last < NEWTON_STALL and last > 0.5 * previous)):
+            return OK, iteration, last
+        previous = last
+    return NOT_CONVERGED, NEWTON_MAX_ITER, last
+
+
+@njit(cache=True, nogil=True)
+def phi_slopes(t, Y, phi_max, l_star, ln_p, fn):
+    """f at the nodes (the slopes of the C1 cubic through a solution), into ``fn``."""
+    jac = np.zeros((4, 4))
+    for i in range(t.size):
+        phi_rhs(t[i], Y[i], fn[i], jac, phi_max, l_star, ln_p, False)
+
+
+@njit(cache=True, nogil=True)
+def phi_residuals(t, Y, phi_max, l_star, ln_p, rms, fn):
+    """solve_bvp's rms residual estimate per interval of the converged ``Y``, and f at the
+    nodes (``fn``, the slopes of the C1 cubic).
+
+    For the three physical states: the relative residual ``(y' - f)/(1 + |f|)`` of the
+    cubic Hermite interpolant at the midpoint and at mid +- h/2 sqrt(3/7), combined with
+    Lobatto weights: ``sqrt(0.5 (32/45 r_m^2 + 49/90 (r_1^2 + r_2^2)))``.
+    """
+    n = t.size
+    jac = np.zeros((4, 4))
+    f = np.empty(4)
+    yy = np.empty(4)
+    for i in range(n):
+        phi_rhs(t[i], Y[i], fn[i], jac, phi_max, l_star, ln_p, False)
+    for i in range(n - 1):
+        h = t[i + 1] - t[i]
+        total = 0.0
+        for point in range(3):
+            u = 0.5 if point == 0 else (0.5 + LOBATTO if point == 1 else 0.5 - LOBATTO)
+            weight = 32.0 / 45.0 if point == 0 else 49.0 / 90.0
+            h00 = (1.0 + 2.0 * u) * (1.0 - u) ** 2
+            h10 = u * (1.0 - u) ** 2
+            h01 = u * u * (3.0 - 2.0 * u)
+            h11 = u * u * (u - 1.0)
+            d00 = 6.0 * u * (u - 1.0)
+            d10 = (1.0 - u) * (1.0 - 3.0 * u)
+            d11 = u * (3.0 * u - 2.0)
+            for k in range(4):
+                yy[k] = (h00 * Y[i, k] + h * h10 * fn[i, k] + h01 * Y[i + 1, k]
+                         + h * h11 * fn[i + 1, k])
+            phi_rhs(t[i] + u * h, yy, f, jac, phi_max, l_star, ln_p, False)
+            r2 = 0.0
+            for k in range(3):
+                dy = (d00 * (Y[i, k] - Y[i + 1, k]) / h + d10 * fn[i, k] + d11 * fn[i + 1, k])
+                r = (dy - f[k]) / (1.0 + abs(f[k]))
+                r2 += r * r
+            total += weight * r2
+        rms[i] = math.sqrt(0.5 * total)
+
+
+@njit(cache=True, nogil=True)
+def _mesh_cdf(t, t0, ln_delta, l_star, w_uniform, w_gauss, gauss_width, w_y, w_base,
+              base, g_lo, g_hi, b_lo):
+    """The cumulative density of :func:`equidistributed_mesh` at t, and its derivative."""
+    s0 = math.exp(t0)
+    span = -t0
+    root2w = gauss_width * math.sqrt(2.0)
+    st = math.exp(t)
+    arg = (t - ln_delta) / root2w
+    c = w_uniform * (t - t0) / span
+    d = w_uniform / span
+    c += w_gauss * (math.erf(arg) - g_lo) / (g_hi - g_lo)
+    d += w_gauss * 2.0 / math.sqrt(math.pi) * math.exp(-arg * arg) / root2w / (g_hi - g_lo)
+    c += w_y * (st - s0) / (1.0 - s0)
+    d += w_y * st / (1.0 - s0)
+    if base:
+        # density 1/(y + l*) in y = 1 - e^t: nodes geometric in y above the base layer
+        y = 1.0 - st
+        c += w_base * (b_lo - math.log(1.0 + y / l_star)) / b_lo
+        d += w_base * st / ((y + l_star) * b_lo)
+    return c, d
+
+
+@njit(cache=True, nogil=True)
+def equidistributed_mesh(t0, n, ln_delta, l_star, w_uniform, w_gauss, gauss_width, w_y,
+                         w_base, base_layer_below):
+    """n nodes on [t0, 0] equidistributing the density of docs/bvp.md section 10.
+
+    The density is a sum of terms whose cumulative distributions are closed forms:
+    uniform in t (mass ``w_uniform``), a Gaussian in t of width ``gauss_width`` at the
+    layer estimate ``ln_delta`` (mass ``w_gauss``), uniform in y (mass ``w_y``), and, when
+    ``l_star < base_layer_below``, ``1/(y + l*)`` in y (mass ``w_base``): the base layer
+    of width l* and geometric spacing above it.  Each node solves cdf(t) = i/(n-1) by
+    Newton from the previous node, safeguarded by bisection.
+    """
+    s0 = math.exp(t0)
+    root2w = gauss_width * math.sqrt(2.0)
+    g_lo = math.erf((t0 - ln_delta) / root2w)
+    g_hi = math.erf((0.0 - ln_delta) / root2w)
+    base = l_star < base_layer_below
+    b_lo = math.log(1.0 + (1.0 - s0) / l_star) if base else 1.0
+    total = w_uniform + w_gauss + w_y + (w_base if base else 0.0)
+    out = np.empty(n)
+    out[0] = t0
+    out[n - 1] = 0.0
+    x = t0
+    for i in range(1, n - 1):
+        target = total * i / (n - 1)
+        lo = out[i - 1]
+        hi = 0.0
+        for _ in range(100):
+            c, d = _mesh_cdf(x, t0, ln_delta, l_star, w_uniform, w_gauss, gauss_width, w_y,
+                             w_base, base, g_lo, g_hi, b_lo)
+            if c < target:
+                lo = x
+            else:
+                hi = x
+            x_new = x - (c - target) / d
+            if not lo < x_new < hi:
+                x_new = 0.5 * (lo + hi)
+            if abs(x_new - x) <= 1e-13 * (1.0 + abs(x)):
+                x = x_new
+                break
+            x = x_new
+        out[i] = x
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _ln_bracket(xi, phi_max):
+    """ln f of the explicit l* = 0 solution and d ln f / d xi
+    (:func:`granflow_cli.bvp.guess._ln_bracket`)."""
+    ln_x = log_sigmoid(xi)
+    x = math.exp(ln_x)
+    ln_e = math.log(phi_max) + log_sigmoid(-xi)
+    poly = 8.0 + x * (-10.0 + x * (10.0 + x * (-5.0 + x)))
+    dpoly = -10.0 + x * (20.0 + x * (-15.0 + 4.0 * x))
+    value = math.log(phi_max / 4.0) + ln_x + math.log(poly) - 5.0 * ln_e
+    slope = (1.0 - x) + dpoly / poly * x * (1.0 - x) + 5.0 * x
+    return value, slope
+
+
+@njit(cache=True, nogil=True)
+def explicit_xi(s, alpha_star, phi_max):
+    """xi of the explicit l* = 0 solution at distances s (ascending) from the surface:
+    Newton on ``ln f(xi) = ln(s/alpha*)`` (f increasing in xi) from the previous point,
+    safeguarded by bisection in [-60, 60]; to 1e-12 in xi."""
+    out = np.empty(s.size)
+    x = 0.0
+    for i in range(s.size):
+        target = math.log(s[i]) - math.log(alpha_star)
+        lo = -60.0
+        hi = 60.0
+        for _ in range(200):
+            value, slope = _ln_bracket(x, phi_max)
+            if value > target:
+                hi = x
+            else:
+                lo = x
+            x_new = x - (value - target) / slope
+            if not lo < x_new < hi:
+                x_new = 0.5 * (lo + hi)
+            if abs(x_new - x) <= 1e-12:
+                x = x_new
+                break
+            x = x_new
+        out[i] = x
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# The full velocity on the phi mesh
+# --------------------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def _solve3(a, b):
+    """Solve the 3 x 3 system a x = b in place in b (partial pivoting)."""
+    for col in range(3):
+        p = col
+        for r in range(col + 1, 3):
+            if abs(a[r, col]) > abs(a[p, col]):
+                p = r
+        if p != col:
+            for c in range(3):
+                tmp = a[col, c]
+                a[col, c] = a[p, c]
+                a[p, c] = tmp
+            tmp = b[col]
+            b[col] = b[p]
+            b[p] = tmp
+        for r in range(col + 1, 3):
+            factor = a[r, col] / a[col, col]
+            for c in range(col, 3):
+                a[r, c] -= factor * a[col, c]
+            b[r] -= factor * b[col]
+    for r in range(2, -1, -1):
+        acc = b[r]
+        for c in range(r + 1, 3):
+            acc -= a[r, c] * b[c]
+        b[r] = acc / a[r, r]
+
+
+@njit(cache=True, nogil=True)
+def _ppoly_value(c, knots, k, state, t):
+    """Value of state ``state`` of a PPoly with coefficients c (4, m, n_states) on
+    interval k at t."""
+    h = t - knots[k]
+    return ((c[0, k, state] * h + c[1, k, state]) * h + c[2, k, state]) * h + c[3, k, state]
+
+
+@njit(cache=True, nogil=True)
+def _sk2(c, knots, k, t, branch, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, phi_max):
+    """``s^2 k^2`` (branch +1) or ``s^2 k_-^2`` (branch -1) at t in phi interval k, from
+    the phi solve's third state ln(M/Pi) (docs/model.md section 7)."""
+    lw = _ppoly_value(c, knots, k, 2, t) + 2.0 * t
+    if branch > 0:
+        return math.exp(min(ln_kappa + lw, EXP_CAP))
+    out = math.exp(min(ln_kappa_minus + lw, EXP_CAP))
+    if pressure_term > 0.0:
+        xi = _ppoly_value(c, knots, k, 0, t)
+        ln_pi = (ln_alpha + 2.0 * (math.log(phi_max) + log_sigmoid(xi))
+                 - 5.0 * (math.log(phi_max) + log_sigmoid(-xi)))
+        out += pressure_term * math.exp(min(2.0 * t - ln_pi, EXP_CAP))
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _hs_step(y0, y1, ta, h, qa, qm, qb, a_mat, rhs):
+    """One Hermite-Simpson step of (W, V, U)_t = A (W, V, U), A = [[0, 1, 0], [-q, 1, 0],
+    [e^t, 0, 0]], from y0 at ta to y1 at ta + h (q = s^2 k^2 at the ends and midpoint;
+    for the w < 0 branch q is negated by the caller)."""
+    sa = math.exp(ta)
+    sm = math.exp(ta + 0.5 * h)
+    sb = math.exp(ta + h)
+    # A at the three points
+    aa = np.zeros((3, 3))
+    am = np.zeros((3, 3))
+    abm = np.zeros((3, 3))
+    for mat, q, s in ((aa, qa, sa), (am, qm, sm), (abm, qb, sb)):
+        mat[0, 1] = 1.0
+        mat[1, 0] = -q
+        mat[1, 1] = 1.0
+        mat[2, 0] = s
+    # (I - h/6 A_b - h/3 A_m + h^2/12 A_m A_b) y1 = (I + h/6 A_a + h/3 A_m + h^2/12 A_m A_a) y0
+    for r in range(3):
+        acc = 0.0
+        for c in range(3):
+            prod_a = 0.0
+            prod_b = 0.0
+            for k in range(3):
+                prod_a += am[r, k] * aa[k, c]
+                prod_b += am[r, k] * abm[k, c]
+            ident = 1.0 if r == c else 0.0
+            a_mat[r, c] = ident - h / 6.0 * abm[r, c] - h / 3.0 * am[r, c] + h * h / 12.0 * prod_b
+            acc += (ident + h / 6.0 * aa[r, c] + h / 3.0 * am[r, c]
+                    + h * h / 12.0 * prod_a) * y0[c]
+        rhs[r] = acc
+    _solve3(a_mat, rhs)
+    for r in range(3):
+        y1[r] = rhs[r]
+
+
+@njit(cache=True, nogil=True)
+def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
+                   ln_alpha, phi_max, s0, k2_surface, t_out, y_out, log_out, branch_out):
+    """March (W, V, U) from the truncation s0 to the base on sub-steps of the phi mesh.
+
+    ``substeps[k]`` sub-intervals of phi interval k.  Start from the series
+    ``w = s - k^2(1) s^3/6``.  At the first sign change of W the zero is located on the
+    step's cubic Hermite interpolant (bisection) and the march restarts there on the
+    w < 0 branch (w, w', U continuous).  The state is divided by its size whenever |W|
+    or |V| passes RESCALE_ABOVE, the logarithm of the factor kept in ``log_out``.
+
+    Outputs (allocated by the caller, one row per point): ``t_out``, ``y_out`` (W, V, U
+    at the scale ``exp(log_out)``), ``branch_out`` (+1, -1).  Returns (points used,
+    t of the first zero or NaN, status).
+    """
+    y = np.empty(3)
+    y1 = np.empty(3)
+    a_mat = np.empty((3, 3))
+    rhs = np.empty(3)
+    t = math.log(s0)
+    y[0] = s0 - k2_surface * s0**3 / 6.0
+    y[1] = s0 - k2_surface * s0**3 / 2.0
+    y[2] = s0 * s0 / 2.0 - k2_surface * s0**4 / 24.0
+    branch = 1
+    log_scale = 0.0
+    n_out = 0
+    t_out[0] = t
+    y_out[0, :] = y
+    log_out[0] = 0.0
+    branch_out[0] = 1
+    n_out = 1
+    t_zero = np.nan
+    m = knots.size - 1
+    for k in range(m):
+        ta_k = knots[k]
+        tb_k = knots[k + 1]
+        n_sub = substeps[k]
+        hk = (tb_k - ta_k) / n_sub
+        for j in range(n_sub):
+            ta = ta_k + j * hk
+            tb = tb_k if j == n_sub - 1 else ta + hk
+            if tb <= t:
+                continue
+            if ta < t:
+                ta = t          # the partial step after a zero
+            h = tb - ta
+            sign = 1.0 if branch > 0 else -1.0
+            qa = sign * _sk2(c, knots, k, ta, branch, ln_kappa, ln_kappa_minus,
+                             pressure_term, ln_alpha, phi_max)
+            qm = sign * _sk2(c, knots, k, ta + 0.5 * h, branch, ln_kappa, ln_kappa_minus,
+                             pressure_term, ln_alpha, phi_max)
+            qb = sign * _sk2(c, knots, k, tb, branch, ln_kappa, ln_kappa_minus,
+                             pressure_term, ln_alpha, phi_max)
+            _hs_step(y, y1, ta, h, qa, qm, qb, a_mat, rhs)
+            if not (math.isfinite(y1[0]) and math.isfinite(y1[1]) and math.isfinite(y1[2])):
+                return n_out, t_zero, NOT_FINITE
+            if branch > 0 and y1[0] <= 0.0 < y[0]:
+                # the zero of the cubic Hermite interpolant of W (W_t = V) in [ta, tb]
+                lo = 0.0
+                hi = 1.0
+                for _ in range(60):
+                    u = 0.5 * (lo + hi)
+                    val = ((1.0 + 2.0 * u) * (1.0 - u) ** 2 * y[0] + h * u * (1.0 - u) ** 2 * y[1]
+                           + u * u * (3.0 - 2.0 * u) * y1[0] + h * u * u * (u - 1.0) * y1[1])
+                    if val > 0.0:
+                        lo = u
+                    else:
+                        hi = u
+                tz = ta + 0.5 * (lo + hi) * h
+                # redo the step to the zero exactly, then continue on the w < 0 branch
+                hz = tz - ta
+                if hz > 0.0:
+                    qz = _sk2(c, knots, k, tz, 1, ln_kappa, ln_kappa_minus, pressure_term,
+                              ln_alpha, phi_max)
+                    qmz = _sk2(c, knots, k, ta + 0.5 * hz, 1, ln_kappa, ln_kappa_minus,
+                               pressure_term, ln_alpha, phi_max)
+                    _hs_step(y, y1, ta, hz, qa, qmz, qz, a_mat, rhs)
+                y1[0] = 0.0
+                t_zero = tz
+                t = tz
+                y[:] = y1
+                branch = -1
+                t_out[n_out] = t
+                y_out[n_out, :] = y
+                log_out[n_out] = log_scale
+                branch_out[n_out] = -2      # the zero: the last point of branch +1 too
+                n_out += 1
+                # the rest of this sub-step on the w < 0 branch
+                h = tb - t
+                if h <= 0.0:
+                    continue
+                qa = -_sk2(c, knots, k, t, -1, ln_kappa, ln_kappa_minus, pressure_term,
+                           ln_alpha, phi_max)
+                qm = -_sk2(c, knots, k, t + 0.5 * h, -1, ln_kappa, ln_kappa_minus,
+                           pressure_term, ln_alpha, phi_max)
+                qb = -_sk2(c, knots, k, tb, -1, ln_kappa, ln_kappa_minus, pressure_term,
+                           ln_alpha, phi_max)
+                _hs_step(y, y1, t, h, qa, qm, qb, a_mat, rhs)
+            y[:] = y1
+            t = tb
+            size = max(abs(y[0]), abs(y[1]))
+            if size > RESCALE_ABOVE:
+                y[0] /= size
+                y[1] /= size
+                y[2] /= size
+                log_scale += math.log(size)
+            t_out[n_out] = t
+            y_out[n_out, :] = y
+            log_out[n_out] = log_scale
+            branch_out[n_out] = branch
+            n_out += 1
+    return n_out, t_zero, OK
