@@ -437,9 +437,10 @@ def executor_for(compute, n_tasks=None):
         # set while the cluster, its workers and the client are made: they read it then
         with dask.config.set(CLUSTER_CONFIG):
             executor = _dask_executor(compute)
-        if compute.scheduler != "threads":
-            _warm_up(executor.client)
     try:
+        # inside the try: a signal during the warm-up closes the cluster quietly too
+        if compute.scheduler not in ("threads", "synchronous") and hasattr(executor, "client"):
+            _warm_up(executor.client)
         yield executor
     except BaseException:
         executor.close(interrupted=True)

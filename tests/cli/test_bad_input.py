@@ -582,7 +582,7 @@ NEW_KEYS = [
      "phi_bvp.tol=1e-9"),
     ("set-unknown-key", P, ["--set", "phi_bvp.tols=1e-9"],
      '--set phi_bvp.tols = 1e-9: unknown key in [phi_bvp]; did you mean "tol"? allowed: '
-     "mode, l, alpha, tol, method"),
+     "mode, l, alpha, tol, method, solver"),
     ("set-unknown-table", P, ["--set", "phi_bvps.tol=1e-9"],
      '--set phi_bvps.tol = 1e-9: unknown key in the top level; did you mean "phi_bvp"? '
      "allowed: title, sweep, grid, closure, material, velocity, phi_bvp, compute, output"),

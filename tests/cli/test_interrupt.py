@@ -172,6 +172,7 @@ mode = "fixed_alpha"
 l = 0.001
 alpha = 1e-8
 tol = 1e-9
+solver = "scipy"
 [compute]
 scheduler = "SCHEDULER"
 workers = 2

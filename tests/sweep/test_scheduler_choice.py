@@ -15,8 +15,9 @@ mu_s = 0.38
 [velocity]
 model = "full"
 [phi_bvp]
+solver = "scipy"
 """
-PHI = "[sweep]\ntheta = [22.0, 25.0, 28.0]\n[phi_bvp]\n"
+PHI = "[sweep]\ntheta = [22.0, 25.0, 28.0]\n[phi_bvp]\nsolver = \"scipy\"\n"
 POINTS = "[sweep]\ntheta = [22.0, 25.0]\neta = [3.0, 7.3]\nratio = [-1.0, -10.0]\n" \
     "[compute]\nchunk_size = 2\n"
 
@@ -50,3 +51,12 @@ def test_numpy_work_stays_on_threads_and_a_few_solves_with_it_too():
 def test_a_chosen_scheduler_is_kept():
     for scheduler in ("threads", "processes"):
         assert _choice(MAP + f'[compute]\nscheduler = "{scheduler}"\n') == (scheduler, "")
+
+
+def test_fast_numerical_solves_release_the_gil_and_stay_on_threads():
+    # the compiled kernels release the GIL: no GIL-bound work, so the default (threads)
+    # holds, whatever the cost
+    config = parse_config(MAP.replace('solver = "scipy"\n', ""))
+    plan = make_plan(config)
+    assert plan.gil_seconds() == 0.0
+    assert scheduler_for(config.compute, plan) == ("threads", "")
