@@ -77,9 +77,9 @@ def log_sigmoid(x):
 def erfcx(x):
     """The scaled complementary error function exp(x^2) erfc(x).
 
-    exp(x^2) erfc(x) directly up to x = 26 (relative error about x^2 eps from the
-    rounding of x^2, 7e-14 at most), the asymptotic series beyond (its sixth term is
-    below 2e-13 there)."""
+    exp(x^2) erfc(x) directly up to x = 26 (relative error growing like x^2 eps, from the
+    rounding of x^2: 2.1e-13 measured just below 26), the asymptotic series beyond (its
+    sixth term is below 2e-13 there)."""
     if x < 26.0:
         return math.exp(x * x) * math.erfc(x)
     inv2 = 1.0 / (2.0 * x * x)
