@@ -46,6 +46,11 @@ BACKTRACK_TRIALS = 4
 #: Newton stops once a step is below this in every unknown (the states are O(1-30):
 #: a relative 1e-11 or better), or the quadratic rate predicts the next one is.
 NEWTON_STEP_TOL = 1e-10
+#: Below this step size Newton goes on with chord steps (the last LU kept) while each
+#: step is at most CHORD_CONTRACTION times the one before (solve_bvp reuses its
+#: Jacobian in the same way).
+CHORD_BELOW = 1e-3
+CHORD_CONTRACTION = 0.2
 #: A step that no longer halves once below this is at the rounding floor of the residual
 #: (at l* = 100 the floor is near 1e-9 in w: its terms carry 1/l*^2 e^{2t+w}).
 NEWTON_STALL = 1e-7
@@ -345,25 +350,28 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
 
     Returns (status, iterations, max |last step|).  Damping: the affine-invariant test of
     solve_bvp (the step of the trial point, by the same LU, must have shrunk by
-    ``1 - 2 alpha sigma`` in norm squared), with up to 4 halvings.
+    ``1 - 2 alpha sigma`` in norm squared), with up to 4 halvings.  The trial point's
+    residual is assembled with its Jacobian, so an accepted trial starts the next
+    iteration without another assembly.
     """
     n = t.size
     size = 4 * n
     F = np.empty(size)
+    F_trial = np.empty(size)
     step = np.empty(size)
     trial_step = np.empty(size)
     fn = np.empty((n, 4))
     fm = np.empty((n - 1, 4))
     ym = np.empty((n - 1, 4))
     ab = np.zeros((2 * KL + KU + 1, size))
+    ab_trial = np.zeros((2 * KL + KU + 1, size))
     ab_dummy = np.zeros((1, 1))
     ipiv = np.empty(size, dtype=np.int64)
     trial = np.empty_like(Y)
     previous = np.inf
     last = np.inf
+    _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar, ab, True)
     for iteration in range(1, NEWTON_MAX_ITER + 1):
-        _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar, ab,
-                  True)
         if not (_all_finite(F) and _all_finite(ab)):
             return NOT_FINITE, iteration, last
         if band_lu(ab, KL, KU, ipiv) != 0:
@@ -384,15 +392,17 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
                     Y[i, k] += step[4 * i + k]
             return OK, iteration, full
         alpha = 1.0
+        finite = False
         for attempt in range(BACKTRACK_TRIALS + 1):
             for i in range(n):
                 for k in range(4):
                     trial[i, k] = Y[i, k] + alpha * step[4 * i + k]
-            _residual(t, trial, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p,
-                      ln_phi_bar, ab_dummy, False)
-            if _all_finite(F):
+            _residual(t, trial, F_trial, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p,
+                      ln_phi_bar, ab_trial, True)
+            finite = _all_finite(F_trial)
+            if finite:
                 for k in range(size):
-                    trial_step[k] = -F[k]
+                    trial_step[k] = -F_trial[k]
                 band_solve(ab, KL, KU, ipiv, trial_step)
                 trial_cost = 0.0
                 for k in range(size):
@@ -401,9 +411,11 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
                     break
             if attempt < BACKTRACK_TRIALS:
                 alpha *= BACKTRACK_TAU
-        if not _all_finite(F):
+        if not finite:
             return NOT_FINITE, iteration, last
         Y[:, :] = trial
+        F, F_trial = F_trial, F
+        ab, ab_trial = ab_trial, ab         # ab_trial now holds the factors just used
         last = 0.0
         for k in range(size):
             last = max(last, abs(alpha * step[k]))
@@ -415,6 +427,32 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
                 or (last < NEWTON_STALL and last > 0.5 * previous)):
             return OK, iteration, last
         previous = last
+        if alpha == 1.0 and last < CHORD_BELOW:
+            # chord steps with the factors just used while they still contract: a
+            # residual and a solve each, no assembly of the Jacobian and no LU
+            while iteration < NEWTON_MAX_ITER:
+                iteration += 1
+                _residual(t, Y, F_trial, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p,
+                          ln_phi_bar, ab_dummy, False)
+                if not _all_finite(F_trial):
+                    return NOT_FINITE, iteration, last
+                for k in range(size):
+                    trial_step[k] = -F_trial[k]
+                band_solve(ab_trial, KL, KU, ipiv, trial_step)
+                chord = 0.0
+                for k in range(size):
+                    chord = max(chord, abs(trial_step[k]))
+                if chord > CHORD_CONTRACTION * last:
+                    break           # contracting too slowly: a Newton step from here
+                for i in range(n):
+                    for k in range(4):
+                        Y[i, k] += trial_step[4 * i + k]
+                previous = last
+                last = chord
+                if last <= NEWTON_STEP_TOL:
+                    return OK, iteration, last
+            _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar,
+                      ab, True)
     return NOT_CONVERGED, NEWTON_MAX_ITER, last
 
 
