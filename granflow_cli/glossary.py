@@ -100,7 +100,8 @@ NUMERICAL_PHI = (
     Entry("phi_l2_error", "", "1", "relative L2 difference between numerical and asymptotic phi",
           "||phi_bvp - phi|| / ||phi|| in the integral norm on [0, 1]."),
     Entry("phi_bvp_n_nodes", "", "1", "mesh nodes of the numerical phi solve",
-          "Number of nodes of the final solve_bvp mesh; 0 where no solve was attempted.",
+          "Number of nodes of the final mesh (solve_bvp's or the fast solver's); 0 where no "
+          "solve was attempted.",
           "i4", 0),
     Entry("phi_bvp_wall_time", "", "s", "wall time of the numerical phi solve",
           "Seconds spent in solve_phi for this inclination; 0 where no solve was attempted.",
@@ -108,7 +109,16 @@ NUMERICAL_PHI = (
     Entry("phi_bvp_mass_error", "", "1", "mass error of the numerical phi solve",
           "int_0^1 phi_bvp dy - phi_bar."),
     Entry("phi_bvp_max_residual", "", "1", "largest relative residual of the numerical phi solve",
-          "Maximum relative residual of the collocation equations reported by solve_bvp."),
+          "Maximum rms relative residual of the C1 cubic over a mesh interval (solve_bvp's "
+          "estimate; the fast solver computes the same estimate, but holds its error bounds "
+          "to tol, not this)."),
+    Entry("phi_bvp_error_bound", "", "1", "error bound of the numerical phi",
+          "A-posteriori bound of max over y of |phi_bvp - exact|, absolute: the difference "
+          "from a solve on every other node, over 8 (docs/bvp.md section 10); fast solver "
+          "only, NaN for solve_bvp."),
+    Entry("alpha_star_error_bound", "", "1", "relative error bound of alpha*",
+          "A-posteriori bound of |alpha*/exact - 1|, made as phi_bvp_error_bound's; fast "
+          "solver only, NaN for solve_bvp."),
     _flag("phi_bvp_status", "status of the numerical phi solve",
           "valid, bvp_not_converged, bvp_invalid, bvp_below_threshold, ... (flag values)."),
     Entry("phi_bvp_message", "", "", "message of the numerical phi solve",

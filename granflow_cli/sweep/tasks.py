@@ -175,6 +175,8 @@ def failed_result(kind, inputs, message, n_y):
 #: (NaN otherwise): result name -> solution field.
 _FROM_SOLUTION = {"phi_l2_error": "l2_error", "phi_bvp_mass_error": "mass_error",
                   "phi_bvp_max_residual": "max_residual", "p_c_surface": "p_c_surface",
+                  "phi_bvp_error_bound": "phi_error_bound",
+                  "alpha_star_error_bound": "alpha_star_error_bound",
                   "p_c_surface_condition": "p_c_surface_condition",
                   "surface_layer": "surface_layer"}
 
