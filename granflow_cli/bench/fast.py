@@ -23,6 +23,7 @@ import numpy as np
 
 from granflow_cli.bvp import solve_phi
 from granflow_cli.bvp.velocity import solve_full_velocity
+from granflow_cli.bvp.warm import compile_kernels
 from granflow_cli.model.closures import phi_bar, phi_max
 from granflow_cli.model.status import Status
 
@@ -126,13 +127,15 @@ def per_entry_rows(thetas, l_stars, repeats):
 
 
 def run(quick=False):
+    """The three tables as one list of rows, each with its ``table``."""
     thetas, l_stars = (QUICK_THETAS, QUICK_L_STARS) if quick else (THETAS, L_STARS)
     repeats = 3 if quick else 5
-    from granflow_cli.bvp.warm import compile_kernels
     compile_kernels()
-    return {"phi": phi_rows(thetas, l_stars, repeats),
-            "velocity": velocity_rows(thetas, l_stars, repeats),
-            "per_entry": per_entry_rows(thetas, l_stars, repeats)}
+    rows = []
+    for table, make in (("phi", phi_rows), ("velocity", velocity_rows),
+                        ("per_entry", per_entry_rows)):
+        rows.extend(dict(table=table, **row) for row in make(thetas, l_stars, repeats))
+    return rows
 
 
 def format_rows(rows):
@@ -152,9 +155,11 @@ def format_rows(rows):
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    result = run(quick="--quick" in argv)
-    for name, rows in result.items():
-        print(f"\n## {name}\n{format_rows(rows)}")
+    rows = run(quick="--quick" in argv)
+    for table in dict.fromkeys(row["table"] for row in rows):
+        part = [{k: v for k, v in row.items() if k != "table"} for row in rows
+                if row["table"] == table]
+        print(f"\n## {table}\n{format_rows(part)}")
 
 
 if __name__ == "__main__":

@@ -35,6 +35,9 @@ PARTS = {
     "full_velocity": "the full model's velocity (4b): on a numerical phi, fast DOP853 at three "
                      "tolerances against the Chebyshev reference; on phi (7), its cost "
                      "against C and u of (12)",
+    "fast": "the fast solver against its second methods: phi at tol 1e-3/1e-6/1e-9 against "
+            "solve_bvp at 1e-9, the compiled velocity march against the Chebyshev reference, "
+            "phi + velocity per (theta, l*) against solve_bvp + DOP853",
     "sweep": "whole sweeps: points per second against the I0/K0 floor, threads and processes, "
              "dask overhead, a (theta, l*) map with the full velocity, memory",
     "engine": "the sweep engine: a resume at half time against a whole run, and the "
