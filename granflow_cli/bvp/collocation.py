@@ -28,8 +28,7 @@ from scipy.interpolate import PPoly
 from . import kernels
 
 #: Nodes of the first mesh at tol 1e-6, and how the count scales with tol: the error falls
-#: like h^4 (docs/bvp.md section 10), so n ~ tol^(-1/4).  Odd, so that every other node
-#: makes the coarse mesh of the error bound.
+#: like h^4 (docs/bvp.md section 10), so n ~ tol^(-1/4); rounded to 4k + 1 nodes.
 N_AT_1E6 = 241
 N_EXPONENT = 0.25
 N_MIN = 61
@@ -58,9 +57,10 @@ NOT_RESOLVED = 4
 
 
 def node_count(tol):
-    """Nodes of the first mesh for tolerance tol (odd)."""
+    """Nodes of the first mesh for tolerance tol: 4k + 1, so that every other node and
+    every fourth node are meshes too."""
     n = int(min(N_MAX, max(N_MIN, round(N_AT_1E6 * (1e-6 / tol) ** N_EXPONENT))))
-    return n + 1 - n % 2
+    return 4 * max(2, round((n - 1) / 4)) + 1
 
 
 def initial_nodes(s0, delta, l_star, n):
@@ -113,10 +113,6 @@ def _midpoints_added(t):
     return out
 
 
-def _phi(xi, phi_max):
-    return phi_max / (1.0 + np.exp(-xi))
-
-
 def error_bound(coarse, fine, phi_max):
     """A posteriori error of the ``fine`` solve from the ``coarse`` one on every other node.
 
@@ -133,11 +129,7 @@ def error_bound(coarse, fine, phi_max):
     """
     tc, Yc, fnc = coarse
     tf, Yf, fnf = fine
-    coarse_xi = hermite_ppoly(tc, Yc[:, :1].T, fnc[:, :1].T)
-    fine_xi = hermite_ppoly(tf, Yf[:, :1].T, fnf[:, :1].T)
-    points = np.concatenate((tf, 0.5 * (tf[1:] + tf[:-1])))
-    d_phi = np.max(np.abs(_phi(fine_xi(points)[0], phi_max)
-                          - _phi(coarse_xi(points)[0], phi_max)))
+    d_phi = kernels.coarse_fine_phi_difference(tc, Yc, fnc, tf, Yf, fnf, phi_max)
     d_q = abs(Yf[0, 3] - Yc[0, 3])
     return d_phi / BOUND_DIVISOR, d_q / BOUND_DIVISOR
 
@@ -169,26 +161,32 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
     Y = np.empty((t.size, 4))
     Y[:, :3] = guess.T
     Y[:, 3] = q_guess
-    status, niter = _newton(t, Y, *args)
-    if status != kernels.OK:
-        return _failed(t, Y, KERNEL_MESSAGES[status], niter)
-    fn = _node_slopes(t, Y, phi_max, l_star, ln_p)
-    fine = (t, Y, fn)
-    tc = t[::2].copy()
-    Yc = Y[::2].copy()
-    status_c, niter_c = _newton(tc, Yc, *args)
-    niter += niter_c
+    coarse, fine, niter = _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p)
+    if fine is None:
+        # the coarse levels failed: Newton on the whole mesh from the guess, then its
+        # every other node from the solution
+        Y[:, :3] = guess.T
+        Y[:, 3] = q_guess
+        status, more = _newton(t, Y, *args)
+        niter += more
+        if status != kernels.OK:
+            return _failed(t, Y, KERNEL_MESSAGES[status], niter)
+        fine = (t, Y, _node_slopes(t, Y, phi_max, l_star, ln_p))
+        tc = t[::2].copy()
+        Yc = Y[::2].copy()
+        status_c, more = _newton(tc, Yc, *args)
+        niter += more
+        coarse = ((tc, Yc, _node_slopes(tc, Yc, phi_max, l_star, ln_p))
+                  if status_c == kernels.OK else None)
+    t, Y, fn = fine
     refined = False
     bounds = (np.inf, np.inf)
-    if status_c == kernels.OK:
-        bounds = error_bound((tc, Yc, _node_slopes(tc, Yc, phi_max, l_star, ln_p)), fine,
-                             phi_max)
+    if coarse is not None:
+        bounds = error_bound(coarse, fine, phi_max)
     if not max(bounds) <= tol:
         # one refinement, from the first solution: it becomes the coarse solve
-        sol = hermite_ppoly(t, Y.T, fn.T)
         t2 = _midpoints_added(t)
-        Y2 = np.ascontiguousarray(sol(t2).T)
-        Y2[:, 3] = Y[0, 3]
+        Y2 = kernels.hermite_states(t, Y, fn, t2)
         status, niter_2 = _newton(t2, Y2, *args)
         niter += niter_2
         if status != kernels.OK:
@@ -211,6 +209,31 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
                              status=result_status, message=message, niter=niter,
                              rms_residuals=rms, refined=refined, phi_error_bound=bounds[0],
                              alpha_star_error_bound=bounds[1])
+
+
+def _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p):
+    """Newton from the guess ``Y`` on every fourth node of t, then on every other node from
+    that solution's cubics, then on all of t: the iterations far from the solution cost a
+    quarter.  Returns (coarse, fine, iterations), coarse and fine as (t, Y, fn) on every
+    other node and on t (fine None where a level failed)."""
+    niter = 0
+    level_t = t[::4].copy()
+    level_Y = Y[::4].copy()
+    coarse = None
+    for step in (4, 2, 1):
+        if step != 4:
+            fn = _node_slopes(level_t, level_Y, phi_max, l_star, ln_p)
+            if step == 1:
+                coarse = (level_t, level_Y, fn)
+            new_t = t[::step].copy()
+            level_Y = kernels.hermite_states(level_t, level_Y, fn, new_t)
+            level_t = new_t
+        status, more = _newton(level_t, level_Y, *args)
+        niter += more
+        if status != kernels.OK:
+            return None, None, niter
+    return coarse, (level_t, level_Y, _node_slopes(level_t, level_Y, phi_max, l_star,
+                                                   ln_p)), niter
 
 
 def _node_slopes(t, Y, phi_max, l_star, ln_p):

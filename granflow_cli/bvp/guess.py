@@ -109,11 +109,10 @@ def guess_alpha(phi_max, phi_bar, l_star):
     return float(_explicit_deficit(np.exp(ln_eb), phi_max)[0])
 
 
-def blended_guess(t, alpha_star, phi_max, l_star, layer_scale=1.0, profile=explicit_xi):
+def blended_guess(t, alpha_star, phi_max, l_star, layer_scale=1.0):
     """Guess of the states [xi, z, w = ln(p_c/Pi)] on the mesh t = ln(1 - y) (regular mode).
 
-    ``profile(s, alpha*, phi_max)``: the explicit l* = 0 xi (:func:`explicit_xi`, or the
-    compiled twin the fast solver uses).
+    The fast solver uses the compiled twin, :func:`granflow_cli.bvp.kernels.blended_guess`.
 
     Returns
     -------
@@ -121,7 +120,7 @@ def blended_guess(t, alpha_star, phi_max, l_star, layer_scale=1.0, profile=expli
     """
     s = np.exp(t)
     delta = layer_scale * layer_thickness_estimate(alpha_star, l_star, phi_max)
-    xi0 = profile(s, alpha_star, phi_max)
+    xi0 = explicit_xi(s, alpha_star, phi_max)
     # blend: phi = phi_l0 (1 - exp(-s/delta)); in logit form with ln(1 - exp(-s/delta)).
     ln_phi0 = np.log(phi_max) + log_sigmoid(xi0)
     ln_blend = np.log(-np.expm1(-s / delta))

@@ -105,10 +105,21 @@ def phi_rhs(t, y, f, jac, phi_max, l_star, ln_p, want_jac):
     w = y[2]
     q = y[3]
     m = phi_max
-    ln_phi = math.log(m) + log_sigmoid(xi)
-    ln_e = math.log(m) + log_sigmoid(-xi)
-    phi = math.exp(ln_phi)
-    e = math.exp(ln_e)
+    # phi = m sigmoid(xi) and e = m sigmoid(-xi) from one exponential, without the
+    # cancellation of m - phi on the plateau
+    ex = math.exp(-abs(xi))
+    lp = math.log1p(ex)
+    ln_m = math.log(m)
+    if xi >= 0.0:
+        ln_phi = ln_m - lp
+        ln_e = ln_m - xi - lp
+        phi = m / (1.0 + ex)
+        e = m * ex / (1.0 + ex)
+    else:
+        ln_phi = ln_m + xi - lp
+        ln_e = ln_m - lp
+        phi = m * ex / (1.0 + ex)
+        e = m / (1.0 + ex)
     e2t = math.exp(2.0 * t)
     e2tw = math.exp(min(2.0 * t + w, EXP_CAP))
     forcing = e2t - e2tw
@@ -675,36 +686,34 @@ def _sk2(c, knots, k, t, branch, ln_kappa, ln_kappa_minus, pressure_term, ln_alp
 def _hs_step(y0, y1, ta, h, qa, qm, qb, a_mat, rhs):
     """One Hermite-Simpson step of (W, V, U)_t = A (W, V, U), A = [[0, 1, 0], [-q, 1, 0],
     [e^t, 0, 0]], from y0 at ta to y1 at ta + h (q = s^2 k^2 at the ends and midpoint;
-    for the w < 0 branch q is negated by the caller)."""
+    for the w < 0 branch q is negated by the caller).
+
+    The scheme's linear system ``(I - h/6 A_b - h/3 A_m + h^2/12 A_m A_b) y1 =
+    (I + h/6 A_a + h/3 A_m + h^2/12 A_m A_a) y0`` written out for this A: U does not feed
+    back, so (W, V) is a 2 x 2 solve and U follows.  ``a_mat``, ``rhs``: unused scratch
+    kept for the signature."""
     sa = math.exp(ta)
     sm = math.exp(ta + 0.5 * h)
     sb = math.exp(ta + h)
-    # A at the three points
-    aa = np.zeros((3, 3))
-    am = np.zeros((3, 3))
-    abm = np.zeros((3, 3))
-    for mat, q, s in ((aa, qa, sa), (am, qm, sm), (abm, qb, sb)):
-        mat[0, 1] = 1.0
-        mat[1, 0] = -q
-        mat[1, 1] = 1.0
-        mat[2, 0] = s
-    # (I - h/6 A_b - h/3 A_m + h^2/12 A_m A_b) y1 = (I + h/6 A_a + h/3 A_m + h^2/12 A_m A_a) y0
-    for r in range(3):
-        acc = 0.0
-        for c in range(3):
-            prod_a = 0.0
-            prod_b = 0.0
-            for k in range(3):
-                prod_a += am[r, k] * aa[k, c]
-                prod_b += am[r, k] * abm[k, c]
-            ident = 1.0 if r == c else 0.0
-            a_mat[r, c] = ident - h / 6.0 * abm[r, c] - h / 3.0 * am[r, c] + h * h / 12.0 * prod_b
-            acc += (ident + h / 6.0 * aa[r, c] + h / 3.0 * am[r, c]
-                    + h * h / 12.0 * prod_a) * y0[c]
-        rhs[r] = acc
-    _solve3(a_mat, rhs)
-    for r in range(3):
-        y1[r] = rhs[r]
+    h2 = h * h / 12.0
+    # right-hand side
+    r0 = (1.0 - h2 * qa) * y0[0] + (0.5 * h + h2) * y0[1]
+    r1 = ((-h * qa / 6.0 - h * qm / 3.0 - h2 * qa) * y0[0]
+          + (1.0 + 0.5 * h + h2 * (1.0 - qm)) * y0[1])
+    r2 = (h * sa / 6.0 + h * sm / 3.0) * y0[0] + h2 * sm * y0[1] + y0[2]
+    # left-hand side
+    l00 = 1.0 - h2 * qb
+    l01 = -0.5 * h + h2
+    l10 = h * qb / 6.0 + h * qm / 3.0 - h2 * qb
+    l11 = 1.0 - 0.5 * h + h2 * (1.0 - qm)
+    l20 = -(h * sb / 6.0 + h * sm / 3.0)
+    l21 = h2 * sm
+    det = l00 * l11 - l01 * l10
+    w1 = (r0 * l11 - l01 * r1) / det
+    v1 = (l00 * r1 - l10 * r0) / det
+    y1[0] = w1
+    y1[1] = v1
+    y1[2] = r2 - l20 * w1 - l21 * v1
 
 
 @njit(cache=True, nogil=True)
@@ -739,6 +748,9 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
     branch_out[0] = 1
     n_out = 1
     t_zero = np.nan
+    t_last = np.nan
+    q_last = 0.0
+    branch_last = 0
     m = knots.size - 1
     for k in range(m):
         ta_k = knots[k]
@@ -754,12 +766,18 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
                 ta = t          # the partial step after a zero
             h = tb - ta
             sign = 1.0 if branch > 0 else -1.0
-            qa = sign * _sk2(c, knots, k, ta, branch, ln_kappa, ln_kappa_minus,
-                             pressure_term, ln_alpha, phi_max)
+            if ta == t_last and branch == branch_last:
+                qa = q_last     # the previous step's end (the same point and branch)
+            else:
+                qa = sign * _sk2(c, knots, k, ta, branch, ln_kappa, ln_kappa_minus,
+                                 pressure_term, ln_alpha, phi_max)
             qm = sign * _sk2(c, knots, k, ta + 0.5 * h, branch, ln_kappa, ln_kappa_minus,
                              pressure_term, ln_alpha, phi_max)
             qb = sign * _sk2(c, knots, k, tb, branch, ln_kappa, ln_kappa_minus,
                              pressure_term, ln_alpha, phi_max)
+            t_last = tb
+            q_last = qb
+            branch_last = branch
             _hs_step(y, y1, ta, h, qa, qm, qb, a_mat, rhs)
             if not (math.isfinite(y1[0]) and math.isfinite(y1[1]) and math.isfinite(y1[2])):
                 return n_out, t_zero, NOT_FINITE
@@ -819,3 +837,197 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
             branch_out[n_out] = branch
             n_out += 1
     return n_out, t_zero, OK
+
+
+# --------------------------------------------------------------------------------------
+# Quadrature and checks of a continuous phi (validate.py)
+# --------------------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def _phi_of_xi(xi, phi_max):
+    return math.exp(math.log(phi_max) + log_sigmoid(xi))
+
+
+@njit(cache=True, nogil=True)
+def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
+    """One pass of Gauss-Legendre over every interval of a continuous phi in t.
+
+    ``c`` (4, m, k), ``knots`` (m + 1,): the PPoly of the states, xi first.  Returns
+    (mass above the truncation, L2 numerator against (7) or NaN when ``length`` <= 0,
+    min phi, max phi, largest fall of phi with t along nodes and Gauss points, whether
+    every value is finite).  The L2 pass splits the interval holding the kink
+    ``t = ln(length)`` of (7) (docs/bvp.md section 5); phi_asym = phi_max for
+    s >= length, ``slope`` s above.
+    """
+    m = knots.size - 1
+    mass = 0.0
+    l2 = 0.0
+    lo = np.inf
+    hi = -np.inf
+    fall = -np.inf
+    finite = True
+    kink = math.log(length) if length > 0.0 else np.nan
+    previous = _phi_of_xi(_ppoly_value(c, knots, 0, 0, knots[0]), phi_max)
+    for k in range(m):
+        a = knots[k]
+        b = knots[k + 1]
+        # mass and the checks: GL points of the whole interval, then its right node
+        half = 0.5 * (b - a)
+        for g in range(gl_x.size):
+            t = a + half * (1.0 + gl_x[g])
+            phi = _phi_of_xi(_ppoly_value(c, knots, k, 0, t), phi_max)
+            mass += half * gl_w[g] * phi * math.exp(t)
+            if not math.isfinite(phi):
+                finite = False
+            lo = min(lo, phi)
+            hi = max(hi, phi)
+            fall = max(fall, previous - phi)
+            previous = phi
+        phi = _phi_of_xi(_ppoly_value(c, knots, k, 0, b), phi_max)
+        lo = min(lo, phi)
+        hi = max(hi, phi)
+        fall = max(fall, previous - phi)
+        previous = phi
+        if not math.isfinite(phi):
+            finite = False
+        if length > 0.0:
+            pieces = 2 if a < kink < b else 1
+            for piece in range(pieces):
+                pa = a if piece == 0 else kink
+                pb = b if (pieces == 1 or piece == 1) else kink
+                ph = 0.5 * (pb - pa)
+                for g in range(gl_x.size):
+                    t = pa + ph * (1.0 + gl_x[g])
+                    s = math.exp(t)
+                    phi = _phi_of_xi(_ppoly_value(c, knots, k, 0, t), phi_max)
+                    asym = phi_max if s >= length else slope * s
+                    l2 += ph * gl_w[g] * (phi - asym) ** 2 * s
+    if not length > 0.0:
+        l2 = np.nan
+    return mass, l2, lo, hi, fall, finite
+
+
+@njit(cache=True, nogil=True)
+def half_value_t(c, knots):
+    """t where xi = 0 (phi = phi_max/2) on an increasing xi, by bisection on the interval
+    that brackets it; NaN when no interval does."""
+    m = knots.size - 1
+    for k in range(m):
+        xa = _ppoly_value(c, knots, k, 0, knots[k])
+        xb = _ppoly_value(c, knots, k, 0, knots[k + 1])
+        if xa < 0.0 <= xb:
+            lo = knots[k]
+            hi = knots[k + 1]
+            for _ in range(80):
+                mid = 0.5 * (lo + hi)
+                if _ppoly_value(c, knots, k, 0, mid) < 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+                if hi - lo <= 1e-13 * max(1.0, abs(mid)):
+                    break
+            return 0.5 * (lo + hi)
+    return np.nan
+
+
+@njit(cache=True, nogil=True)
+def _hermite(ya, yb, fa, fb, h, u):
+    """The cubic Hermite through (ya, fa) and (yb, fb) on a step h, at fraction u."""
+    return ((1.0 + 2.0 * u) * (1.0 - u) ** 2 * ya + h * u * (1.0 - u) ** 2 * fa
+            + u * u * (3.0 - 2.0 * u) * yb + h * u * u * (u - 1.0) * fb)
+
+
+@njit(cache=True, nogil=True)
+def coarse_fine_phi_difference(tc, Yc, fnc, tf, Yf, fnf, phi_max):
+    """max |phi_fine - phi_coarse| over the fine nodes and midpoints, each phi through the
+    C1 cubic of its own xi; the coarse mesh is every other fine node."""
+    worst = 0.0
+    for j in range(tf.size - 1):
+        k = j // 2                      # the coarse interval holding fine interval j
+        hc = tc[k + 1] - tc[k]
+        hf = tf[j + 1] - tf[j]
+        for u in (0.0, 0.5):
+            t = tf[j] + u * hf
+            fine = _hermite(Yf[j, 0], Yf[j + 1, 0], fnf[j, 0], fnf[j + 1, 0], hf, u)
+            coarse = _hermite(Yc[k, 0], Yc[k + 1, 0], fnc[k, 0], fnc[k + 1, 0], hc,
+                              (t - tc[k]) / hc)
+            worst = max(worst, abs(_phi_of_xi(fine, phi_max) - _phi_of_xi(coarse, phi_max)))
+    return worst
+
+
+@njit(cache=True, nogil=True)
+def blended_guess(t, alpha_star, phi_max, delta):
+    """The first guess [xi, z, w] (3, n) on the mesh t: the compiled twin of
+    :func:`granflow_cli.bvp.guess.blended_guess` (the explicit l* = 0 profile times
+    ``1 - exp(-s/delta)``, z by np.gradient's differences, the mass above by the trapezoid
+    rule from the truncation)."""
+    n = t.size
+    s = np.exp(t)
+    xi0 = explicit_xi(s, alpha_star, phi_max)
+    out = np.empty((3, n))
+    ln_phi = np.empty(n)
+    phi = np.empty(n)
+    for i in range(n):
+        ln_phi[i] = (math.log(phi_max) + log_sigmoid(xi0[i])
+                     + math.log(-math.expm1(-s[i] / delta)))
+        phi[i] = math.exp(ln_phi[i])
+        out[0, i] = ln_phi[i] - math.log(phi_max - phi[i])
+    # np.gradient: second-order central differences inside, first-order at the ends
+    out[1, 0] = (out[0, 1] - out[0, 0]) / (t[1] - t[0])
+    out[1, n - 1] = (out[0, n - 1] - out[0, n - 2]) / (t[n - 1] - t[n - 2])
+    for i in range(1, n - 1):
+        hl = t[i] - t[i - 1]
+        hr = t[i + 1] - t[i]
+        out[1, i] = (hl * hl * out[0, i + 1] - hr * hr * out[0, i - 1]
+                     + (hr * hr - hl * hl) * out[0, i]) / (hl * hr * (hl + hr))
+    p = phi[0] * s[0] / 2.0
+    ln_alpha = math.log(alpha_star)
+    for i in range(n):
+        if i > 0:
+            p += 0.5 * (phi[i] * s[i] + phi[i - 1] * s[i - 1]) * (t[i] - t[i - 1])
+        ln_e = math.log(phi_max - phi[i])
+        out[2, i] = math.log(p) - (ln_alpha + 2.0 * ln_phi[i] - 5.0 * ln_e)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def march_states(t, y, logs, tq, log_scale, out):
+    """(w, dw/ds, U) e^{-log_scale} at ``tq`` from the points of :func:`velocity_march`:
+    the C1 cubics of W (slope V) and U (slope s W) in t, each point's state at its own
+    scale ``exp(logs)``; dw/ds is the derivative of W's cubic over s.  Into ``out``."""
+    n = t.size
+    for q in range(tq.size):
+        x = tq[q]
+        i = np.searchsorted(t, x, side="right") - 1
+        i = min(max(i, 0), n - 2)
+        ta = t[i]
+        tb = t[i + 1]
+        h = tb - ta
+        u = (x - ta) / h
+        fa = math.exp(logs[i] - log_scale)
+        fb = math.exp(logs[i + 1] - log_scale)
+        wa, va, ua = y[i, 0] * fa, y[i, 1] * fa, y[i, 2] * fa
+        wb, vb, ub = y[i + 1, 0] * fb, y[i + 1, 1] * fb, y[i + 1, 2] * fb
+        out[q, 0] = _hermite(wa, wb, va, vb, h, u)
+        out[q, 2] = _hermite(ua, ub, math.exp(ta) * wa, math.exp(tb) * wb, h, u)
+        d00 = 6.0 * u * (u - 1.0)
+        d10 = (1.0 - u) * (1.0 - 3.0 * u)
+        d11 = u * (3.0 * u - 2.0)
+        out[q, 1] = (d00 * (wa - wb) / h + d10 * va + d11 * vb) / math.exp(x)
+
+
+@njit(cache=True, nogil=True)
+def hermite_states(t, Y, fn, tq):
+    """Every state of a solution (t, Y, fn) at ``tq`` (ascending, inside [t0, t_end])
+    through its C1 cubics: the start of a finer mesh's Newton."""
+    out = np.empty((tq.size, Y.shape[1]))
+    k = 0
+    for q in range(tq.size):
+        x = tq[q]
+        while k < t.size - 2 and x > t[k + 1]:
+            k += 1
+        h = t[k + 1] - t[k]
+        u = (x - t[k]) / h
+        for j in range(Y.shape[1]):
+            out[q, j] = _hermite(Y[k, j], Y[k + 1, j], fn[k, j], fn[k + 1, j], h, u)
+    return out

@@ -86,8 +86,7 @@ def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1
     s0 = min(S0_MAX, S0_LAYER_FRACTION * delta)
     if solver == "fast":
         t = collocation.initial_nodes(s0, delta, l_star, collocation.node_count(tol))
-        guess = blended_guess(t, alpha0, phi_max, l_star, layer_scale=layer_scale,
-                              profile=kernels.explicit_xi)
+        guess = kernels.blended_guess(t, alpha0, phi_max, layer_scale * delta)
         with np.errstate(all="ignore"):
             res = collocation.solve(t, guess, q0, bc_kind=kernels.BC_REGULAR, s0=s0,
                                     phi_max=phi_max, phi_bar=phi_bar, l_star=l_star, tol=tol)

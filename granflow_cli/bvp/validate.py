@@ -7,9 +7,10 @@ turns the status into ``BVP_INVALID`` with the reason in the message.
 """
 
 import numpy as np
-from scipy.optimize import brentq
 
 from granflow_cli.model.closures import matching_point
+
+from . import kernels
 
 #: Gauss-Legendre rule per mesh interval (the states are C1 piecewise cubics in t; the
 #: integrands are smooth on each interval, so 6 points give ~1e-13 relative).
@@ -40,14 +41,23 @@ def gauss_points_t(t_nodes, breaks=()):
     return t, w
 
 
+def _quadrature(dense, length=0.0, slope=0.0):
+    c = np.ascontiguousarray(dense.sol.c, dtype=float)
+    knots = np.ascontiguousarray(dense.sol.x, dtype=float)
+    return kernels.phi_quadrature(c, knots, dense.phi_max, _GL_X, _GL_W, float(length),
+                                  float(slope))
+
+
+def _tail_mass(dense):
+    """The mass above the truncation s0, from the surface expansion."""
+    s0 = dense.s0
+    return dense.c1 * s0**2 / 2.0 + dense.c3 * s0**4 / 4.0
+
+
 def mass_integral(dense):
     r"""``int_0^1 phi dy`` of the continuous solution: Gauss-Legendre in t (``dy = -e^t dt``)
     on every mesh interval, plus the part above the truncation s0 from the surface expansion."""
-    t, w = gauss_points_t(dense.t_nodes)
-    phi = dense.states_t(t)[0]
-    s0 = dense.s0
-    tail = dense.c1 * s0**2 / 2.0 + dense.c3 * s0**4 / 4.0
-    return float(np.sum(w * phi * np.exp(t)) + tail)
+    return float(_quadrature(dense)[0] + _tail_mass(dense))
 
 
 def l2_relative_error(dense, phi_max, phi_bar):
@@ -67,11 +77,7 @@ def l2_relative_error(dense, phi_max, phi_bar):
         return np.nan
     length = 1.0 - y_m
     slope = phi_max**2 / (2.0 * (phi_max - phi_bar))  # (7c): phi = slope (1 - y)
-    t, w = gauss_points_t(dense.t_nodes, breaks=(np.log(length),))
-    s = np.exp(t)
-    phi = dense.states_t(t)[0]
-    phi_asym = np.where(s >= length, phi_max, slope * s)  # (7b) below y_m, (7c) above
-    num = np.sum(w * (phi - phi_asym) ** 2 * s)
+    num = _quadrature(dense, length, slope)[1]
     num += (dense.c1 - slope) ** 2 * dense.s0**3 / 3.0  # linear tail above the truncation
     den = phi_max**2 * (y_m + length / 3.0)
     return float(np.sqrt(num / den))
@@ -79,16 +85,8 @@ def l2_relative_error(dense, phi_max, phi_bar):
 
 def half_value_depth(dense):
     """Surface-layer thickness: 1 - y at which phi = phi_max / 2 (xi = 0), or NaN."""
-    t_nodes = dense.t_nodes
-    xi = dense.sol(t_nodes)[0]
-    if not (xi[0] < 0.0 < xi[-1]):
-        return np.nan
-    k = int(np.searchsorted(xi, 0.0))  # xi is increasing in t on a valid solution
-    k = min(max(k, 1), len(t_nodes) - 1)
-    try:
-        t_half = brentq(lambda tt: dense.sol(tt)[0], t_nodes[k - 1], t_nodes[k], xtol=1e-12)
-    except ValueError:
-        return np.nan
+    t_half = kernels.half_value_t(np.ascontiguousarray(dense.sol.c, dtype=float),
+                                  np.ascontiguousarray(dense.sol.x, dtype=float))
     return float(np.exp(t_half))
 
 
@@ -96,22 +94,19 @@ def check_solution(dense, phi_max, phi_bar, tol, rms_residuals):
     """Validate a converged solve; return (mass_error, list of failure reasons).
 
     ``rms_residuals``: the residuals to hold to tol (solve_bvp's), or None where the
-    solver has held its own error bound to tol (the fast solver)."""
+    solver has held its own error bound to tol (the fast solver).  phi is checked at the
+    mesh nodes and 6 Gauss points per interval."""
     reasons = []
-    t, _ = gauss_points_t(dense.t_nodes)
-    t = np.concatenate((dense.t_nodes, t))
-    t.sort()
-    phi, dphi_dy, _ = dense.states_t(t)
-    if not np.all(np.isfinite(phi)):
+    mass, _, lo, hi, fall, finite = _quadrature(dense)
+    if not finite:
         reasons.append("phi is not finite")
-    elif not (np.all(phi > 0.0) and np.all(phi < phi_max)):
-        reasons.append(f"phi leaves (0, phi_max={phi_max:.6g}): range "
-                       f"[{phi.min():.6g}, {phi.max():.6g}]")
+    elif not (lo > 0.0 and hi < phi_max):
+        reasons.append(f"phi leaves (0, phi_max={phi_max:.6g}): range [{lo:.6g}, {hi:.6g}]")
     # phi increases in t (decreases in y); allow tol-level wiggles of the interpolant.
-    if -np.min(np.diff(phi)) > MONOTONE_TOL_FACTOR * tol + 1e-14:
-        reasons.append(f"phi not monotone in y: increases by {-np.min(np.diff(phi)):.3g} "
-                       f"towards the surface (allowed {MONOTONE_TOL_FACTOR * tol:.1g})")
-    mass = mass_integral(dense)
+    if fall > MONOTONE_TOL_FACTOR * tol + 1e-14:
+        reasons.append(f"phi not monotone in y: increases by {fall:.3g} towards the surface "
+                       f"(allowed {MONOTONE_TOL_FACTOR * tol:.1g})")
+    mass += _tail_mass(dense)
     mass_error = mass - phi_bar
     if not abs(mass_error) <= MASS_TOL_FACTOR * tol + 1e-13:
         reasons.append(f"mass int phi dy = {mass:.10g}, expected phi_bar = {phi_bar:.10g} "

@@ -556,28 +556,10 @@ class _MarchStates:
                           if not positive[-1] and end != 0.0 else float(logs[-1]))
 
     def __call__(self, s, log_scale=0.0):
-        t = np.log(s)
-        i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.t.size - 2)
-        t_a, t_b = self.t[i], self.t[i + 1]
-        h = t_b - t_a
-        u = (t - t_a) / h
-        with np.errstate(over="ignore"):
-            fa = np.exp(self.logs[i] - log_scale)
-            fb = np.exp(self.logs[i + 1] - log_scale)
-        ya = self.y[i] * fa[:, None]
-        yb = self.y[i + 1] * fb[:, None]
-        h00 = (1.0 + 2.0 * u) * (1.0 - u) ** 2
-        h10 = u * (1.0 - u) ** 2
-        h01 = u * u * (3.0 - 2.0 * u)
-        h11 = u * u * (u - 1.0)
-        w = h00 * ya[:, 0] + h * h10 * ya[:, 1] + h01 * yb[:, 0] + h * h11 * yb[:, 1]
-        U = (h00 * ya[:, 2] + h * h10 * np.exp(t_a) * ya[:, 0] + h01 * yb[:, 2]
-             + h * h11 * np.exp(t_b) * yb[:, 0])
-        d00 = 6.0 * u * (u - 1.0)
-        d10 = (1.0 - u) * (1.0 - 3.0 * u)
-        d11 = u * (3.0 * u - 2.0)
-        w_t = (d00 * (ya[:, 0] - yb[:, 0]) / h + d10 * ya[:, 1] + d11 * yb[:, 1])
-        return np.stack((w, w_t / s, U), axis=1)
+        out = np.empty((s.size, 3))
+        with np.errstate(over="ignore", invalid="ignore"):
+            kernels.march_states(self.t, self.y, self.logs, np.log(s), float(log_scale), out)
+        return out
 
 
 # --------------------------------------------------------------------------------------

@@ -167,3 +167,13 @@ def test_mesh_equidistributes_its_density_and_keeps_the_ends():
     assert np.all(np.diff(t) > 0.0)
     # the base layer of width l* gets its nodes: several within 3 l* of the base
     assert np.sum(-np.expm1(t) < 3e-3) >= 5
+
+
+def test_compiled_blended_guess_matches_the_numpy_one():
+    from granflow_cli.bvp.guess import blended_guess, layer_thickness_estimate
+
+    t = collocation.initial_nodes(1e-9, 3e-4, 0.01, 241)
+    alpha, phi_max = 1e-9, 0.6
+    delta = layer_thickness_estimate(alpha, 0.01, phi_max)
+    np.testing.assert_allclose(kernels.blended_guess(t, alpha, phi_max, delta),
+                               blended_guess(t, alpha, phi_max, 0.01), rtol=1e-9, atol=1e-9)
