@@ -18,7 +18,9 @@ problems at once.  docs/bvp.md section 10 describes the scheme; in short:
   on sub-steps of the phi mesh, rescaled as it grows so that nothing overflows.
 
 Every kernel is deterministic and works on one problem: a result does not depend on what
-else is solved in the same process, batch or thread.
+else is solved in the same process, batch or thread.  They use numpy's error model: a
+division by zero gives inf or NaN (which the Newton and march loops check for and report
+as a status) rather than raising.
 """
 
 import math
@@ -70,7 +72,7 @@ NOT_FINITE = 3
 # Scalar pieces of the phi system (equations.py, one point at a time)
 # --------------------------------------------------------------------------------------
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def log_sigmoid(x):
     """ln(1/(1 + e^-x)) for either sign of x."""
     if x >= 0.0:
@@ -78,7 +80,7 @@ def log_sigmoid(x):
     return x - math.log1p(math.exp(x))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def erfcx(x):
     """The scaled complementary error function exp(x^2) erfc(x).
 
@@ -92,7 +94,7 @@ def erfcx(x):
     return series / (x * math.sqrt(math.pi))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def phi_rhs(t, y, f, jac, phi_max, l_star, ln_p, want_jac):
     """f = dY/dt of the phi system at one t, Y = (xi, z, w, q); jac = df/dY if asked.
 
@@ -152,14 +154,14 @@ def phi_rhs(t, y, f, jac, phi_max, l_star, ln_p, want_jac):
         jac[2, 3] = -big_e
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _ln_pi(xi, q, phi_max):
     """ln Pi(phi) of (2): q + 2 ln phi - 5 ln(phi_max - phi)."""
     return (q + 2.0 * (math.log(phi_max) + log_sigmoid(xi))
             - 5.0 * (math.log(phi_max) + log_sigmoid(-xi)))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def surface_conditions(ya, out, bc_kind, s0, phi_max, l_star, ln_p):
     """The two surface rows at the truncation s0 (state ``ya``), into ``out``.
 
@@ -202,7 +204,7 @@ def surface_conditions(ya, out, bc_kind, s0, phi_max, l_star, ln_p):
 # Band LU with partial pivoting (LAPACK dgbtf2 / dgbtrs, no transpose)
 # --------------------------------------------------------------------------------------
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def band_lu(ab, kl, ku, ipiv):
     """LU of a band matrix in place; ``ab[kl + ku + i - j, j] = A[i, j]`` (LAPACK layout,
     ``2 kl + ku + 1`` rows, the first ``kl`` for the fill-in).  Returns 0, or j + 1 when
@@ -243,7 +245,7 @@ def band_lu(ab, kl, ku, ipiv):
     return info
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def band_solve(ab, kl, ku, ipiv, b):
     """Solve A x = b in place with the factors of :func:`band_lu`."""
     n = ab.shape[1]
@@ -271,7 +273,7 @@ def band_solve(ab, kl, ku, ipiv, b):
 # The phi collocation system and its Newton solve
 # --------------------------------------------------------------------------------------
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar,
               ab, want_jac):
     """Collocation residual F (4n) and, if asked, its band Jacobian ``ab``.
@@ -347,7 +349,7 @@ def _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_ba
         ab[kv + r0 + 1 - (c0 + 3), c0 + 3] = 1.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _all_finite(a):
     for v in a.ravel():
         if not math.isfinite(v):
@@ -355,7 +357,7 @@ def _all_finite(a):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
     """Newton on the collocation equations from the guess ``Y`` (n, 4), in place.
 
@@ -467,7 +469,7 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
     return NOT_CONVERGED, NEWTON_MAX_ITER, last
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def phi_slopes(t, Y, phi_max, l_star, ln_p, fn):
     """f at the nodes (the slopes of the C1 cubic through a solution), into ``fn``."""
     jac = np.zeros((4, 4))
@@ -475,7 +477,7 @@ def phi_slopes(t, Y, phi_max, l_star, ln_p, fn):
         phi_rhs(t[i], Y[i], fn[i], jac, phi_max, l_star, ln_p, False)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def phi_residuals(t, Y, phi_max, l_star, ln_p, rms, fn):
     """solve_bvp's rms residual estimate per interval of the converged ``Y``, and f at the
     nodes (``fn``, the slopes of the C1 cubic).
@@ -516,7 +518,7 @@ def phi_residuals(t, Y, phi_max, l_star, ln_p, rms, fn):
         rms[i] = math.sqrt(0.5 * total)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _mesh_cdf(t, t0, ln_delta, l_star, w_uniform, w_gauss, gauss_width, w_y, w_base,
               base, g_lo, g_hi, b_lo):
     """The cumulative density of :func:`equidistributed_mesh` at t, and its derivative."""
@@ -539,7 +541,7 @@ def _mesh_cdf(t, t0, ln_delta, l_star, w_uniform, w_gauss, gauss_width, w_y, w_b
     return c, d
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def equidistributed_mesh(t0, n, ln_delta, l_star, w_uniform, w_gauss, gauss_width, w_y,
                          w_base, base_layer_below):
     """n nodes on [t0, 0] equidistributing the density of docs/bvp.md section 10.
@@ -584,7 +586,7 @@ def equidistributed_mesh(t0, n, ln_delta, l_star, w_uniform, w_gauss, gauss_widt
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _ln_bracket(xi, phi_max):
     """ln f of the explicit l* = 0 solution and d ln f / d xi
     (:func:`granflow_cli.bvp.guess._ln_bracket`)."""
@@ -598,7 +600,7 @@ def _ln_bracket(xi, phi_max):
     return value, slope
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def explicit_xi(s, alpha_star, phi_max):
     """xi of the explicit l* = 0 solution at distances s (ascending) from the surface:
     Newton on ``ln f(xi) = ln(s/alpha*)`` (f increasing in xi) from the previous point,
@@ -630,7 +632,7 @@ def explicit_xi(s, alpha_star, phi_max):
 # The full velocity on the phi mesh
 # --------------------------------------------------------------------------------------
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _solve3(a, b):
     """Solve the 3 x 3 system a x = b in place in b (partial pivoting)."""
     for col in range(3):
@@ -658,7 +660,7 @@ def _solve3(a, b):
         b[r] = acc / a[r, r]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _ppoly_value(c, knots, k, state, t):
     """Value of state ``state`` of a PPoly with coefficients c (4, m, n_states) on
     interval k at t."""
@@ -666,7 +668,7 @@ def _ppoly_value(c, knots, k, state, t):
     return ((c[0, k, state] * h + c[1, k, state]) * h + c[2, k, state]) * h + c[3, k, state]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _sk2(c, knots, k, t, branch, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, phi_max):
     """``s^2 k^2`` (branch +1) or ``s^2 k_-^2`` (branch -1) at t in phi interval k, from
     the phi solve's third state ln(M/Pi) (docs/model.md section 7)."""
@@ -682,7 +684,7 @@ def _sk2(c, knots, k, t, branch, ln_kappa, ln_kappa_minus, pressure_term, ln_alp
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _hs_step(y0, y1, ta, h, qa, qm, qb, a_mat, rhs):
     """One Hermite-Simpson step of (W, V, U)_t = A (W, V, U), A = [[0, 1, 0], [-q, 1, 0],
     [e^t, 0, 0]], from y0 at ta to y1 at ta + h (q = s^2 k^2 at the ends and midpoint;
@@ -716,7 +718,7 @@ def _hs_step(y0, y1, ta, h, qa, qm, qb, a_mat, rhs):
     y1[2] = r2 - l20 * w1 - l21 * v1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
                    ln_alpha, phi_max, s0, k2_surface, t_out, y_out, log_out, branch_out):
     """March (W, V, U) from the truncation s0 to the base on sub-steps of the phi mesh.
@@ -843,12 +845,12 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
 # Quadrature and checks of a continuous phi (validate.py)
 # --------------------------------------------------------------------------------------
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _phi_of_xi(xi, phi_max):
     return math.exp(math.log(phi_max) + log_sigmoid(xi))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
     """One pass of Gauss-Legendre over every interval of a continuous phi in t.
 
@@ -907,7 +909,7 @@ def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
     return mass, l2, lo, hi, fall, finite
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def half_value_t(c, knots):
     """t where xi = 0 (phi = phi_max/2) on an increasing xi, by bisection on the interval
     that brackets it; NaN when no interval does."""
@@ -930,14 +932,14 @@ def half_value_t(c, knots):
     return np.nan
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _hermite(ya, yb, fa, fb, h, u):
     """The cubic Hermite through (ya, fa) and (yb, fb) on a step h, at fraction u."""
     return ((1.0 + 2.0 * u) * (1.0 - u) ** 2 * ya + h * u * (1.0 - u) ** 2 * fa
             + u * u * (3.0 - 2.0 * u) * yb + h * u * u * (u - 1.0) * fb)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def coarse_fine_phi_difference(tc, Yc, fnc, tf, Yf, fnf, phi_max):
     """max |phi_fine - phi_coarse| over the fine nodes and midpoints, each phi through the
     C1 cubic of its own xi; the coarse mesh is every other fine node."""
@@ -955,7 +957,7 @@ def coarse_fine_phi_difference(tc, Yc, fnc, tf, Yf, fnf, phi_max):
     return worst
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def blended_guess(t, alpha_star, phi_max, delta):
     """The first guess [xi, z, w] (3, n) on the mesh t: the compiled twin of
     :func:`granflow_cli.bvp.guess.blended_guess` (the explicit l* = 0 profile times
@@ -990,7 +992,7 @@ def blended_guess(t, alpha_star, phi_max, delta):
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def march_states(t, y, logs, tq, log_scale, out):
     """(w, dw/ds, U) e^{-log_scale} at ``tq`` from the points of :func:`velocity_march`:
     the C1 cubics of W (slope V) and U (slope s W) in t, each point's state at its own
@@ -1016,7 +1018,7 @@ def march_states(t, y, logs, tq, log_scale, out):
         out[q, 1] = (d00 * (wa - wb) / h + d10 * va + d11 * vb) / math.exp(x)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def hermite_states(t, Y, fn, tq):
     """Every state of a solution (t, Y, fn) at ``tq`` (ascending, inside [t0, t_end])
     through its C1 cubics: the start of a finer mesh's Newton."""

@@ -124,14 +124,22 @@ def test_small_l_star_approaches_explicit_solution():
     assert alpha_gaps[2] < 0.02 and errors[2] < 1e-5
 
 
-def test_ode_residual_evaluated_independently(solve_cache):
+#: Median limit of the (1b) check per solver at tol 1e-9.  solve_bvp: measured 6.9e-9
+#: (3519 nodes).  fast: measured 1.26e-7 on 1353 nodes, where phi itself is within 2e-11
+#: of solve_bvp: the check differentiates the C1 cubic twice, and its phi'' is first order
+#: between nodes, so it sees the coarser mesh; the limit leaves 2.4x over the measurement.
+ODE_MEDIAN_LIMIT = {"scipy": 1e-7, "fast": 3e-7}
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_ode_residual_evaluated_independently(solve_cache, solver):
     # Re-derive p_c = Pi(phi) - l*^2 Pi'(phi) phi'' from phi alone (phi'' by a 4th-order
     # finite difference of the returned continuous phi) and compare with the weight of the
     # grains above, int_y^1 phi dy (4a) with p_c(1) = 0, computed by adaptive quadrature.
     # Uses the tol 1e-9 solve: phi'' of the C1 cubic interpolant is first-order accurate
     # between nodes, so at tol 1e-6 this check measures ~3e-4 in the layer (phi itself is
     # then within 1e-9 of the reference).
-    sol = solve_cache(25.0, 0.01, 1e-9)
+    sol = solve_cache(25.0, 0.01, 1e-9, solver=solver)
     phi_m, l_star, alpha = fits(25.0)[0], 0.01, sol.alpha_star
     delta = sol.surface_layer
     s = np.concatenate((np.logspace(np.log10(delta) - 1.5, np.log10(0.05), 25),
@@ -143,10 +151,10 @@ def test_ode_residual_evaluated_independently(solve_cache):
                          points=[delta] if delta < si else None, epsabs=1e-14,
                          epsrel=1e-11, limit=200)
         rel.append(abs(p_from_phi / weight - 1.0))
-    # Measured: median 1e-8, max 3e-6 at one point near s = delta/30, where phi is nearly
-    # linear (phi'' -> 0) and the finite difference amplifies the interpolant's 1e-12
-    # error.  A wrong term in (1b) gives O(1).
-    assert np.median(rel) < 1e-7
+    # Measured max: 2.7e-6 (scipy), 4.1e-6 (fast) at one point near s = delta/30, where
+    # phi is nearly linear (phi'' -> 0) and the finite difference amplifies the
+    # interpolant's 1e-12 error.  A wrong term in (1b) gives O(1).
+    assert np.median(rel) < ODE_MEDIAN_LIMIT[solver]
     assert max(rel) < 1e-5
 
 
