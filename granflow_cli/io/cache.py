@@ -21,9 +21,11 @@ from pathlib import Path
 import numpy as np
 
 #: Bump when the layout of entries changes, to ignore old entries.
-CACHE_FORMAT = 2
-#: Names inside an entry: arrays, texts, and the entry's format and key.
+CACHE_FORMAT = 3
+#: Names inside an entry: arrays, texts, and the entry's format and key; the numeric
+#: arrays packed one flat array per dtype, with their index.
 _ARRAY, _TEXT, _HEADER, _KEY, _BLOBS = "a_", "t_", "_format", "_key", "_blobs"
+_PACKED, _INDEX = "p_", "_index"
 
 
 def cache_key(kind, settings, arrays):
@@ -36,6 +38,40 @@ def cache_key(kind, settings, arrays):
         digest.update(f"|{name}|{array.dtype.str}|{array.shape}|".encode())
         digest.update(array.tobytes())
     return digest.hexdigest()[:32]
+
+
+def _packed(arrays):
+    """The members of an entry for ``arrays``: numeric arrays concatenated into one flat
+    array per dtype with a JSON index of (name, dtype, offset, shape), the others as
+    members of their own.  An ``.npz`` member costs ~40 us to write: an entry of a
+    numerical phi solve has 20 arrays, most of them one number (1.06 ms a save as 20
+    members, 0.68 ms packed; both measured on the same loaded 2-core machine)."""
+    groups, index, content = {}, [], {}
+    for name, value in arrays.items():
+        array = np.asarray(value)
+        if array.dtype.kind not in "biuf":
+            content[_ARRAY + name] = array
+            continue
+        parts = groups.setdefault(array.dtype.str, [])
+        offset = sum(part.size for part in parts)
+        parts.append(array.ravel())
+        index.append([name, array.dtype.str, offset, list(array.shape)])
+    for dtype, parts in groups.items():
+        content[_PACKED + dtype] = np.concatenate(parts)
+    content[_INDEX] = np.array(json.dumps(index))
+    return content
+
+
+def _unpacked(entry):
+    """The numeric arrays of an entry read with ``np.load`` (the inverse of :func:`_packed`)."""
+    out = {}
+    packed = {}
+    for name, dtype, offset, shape in json.loads(str(entry[_INDEX])):
+        if dtype not in packed:
+            packed[dtype] = entry[_PACKED + dtype]
+        size = int(np.prod(shape, dtype=np.int64))
+        out[name] = packed[dtype][offset:offset + size].reshape(shape).copy()
+    return out
 
 
 def cache_dir_for(output_path):
@@ -90,7 +126,7 @@ class ChunkCache:
                     handle.write(part)
             os.replace(temp, blob)
         temp = final.with_name(f".{final.name}{suffix}")
-        content = {_ARRAY + name: np.asarray(value) for name, value in arrays.items()}
+        content = _packed(arrays)
         content.update({_TEXT + name: np.array(str(value)) for name, value in
                         (texts or {}).items()})
         content[_BLOBS] = np.array(sorted(blobs or {}), dtype=str)
@@ -117,6 +153,7 @@ class ChunkCache:
                 if int(entry[_HEADER][0]) != CACHE_FORMAT or str(entry[_KEY]) != key:
                     raise ValueError("another format or key")
                 arrays = {n[len(_ARRAY):]: entry[n] for n in entry.files if n.startswith(_ARRAY)}
+                arrays.update(_unpacked(entry))
                 texts = {n[len(_TEXT):]: str(entry[n]) for n in entry.files
                          if n.startswith(_TEXT)}
                 blobs = [str(n) for n in entry[_BLOBS]] if _BLOBS in entry.files else []
