@@ -79,6 +79,11 @@ REFERENCE_KH = 1.0
 #: per phi interval (docs/bvp.md section 10: the ratio falls at 4th order in the step).
 COLLOCATION_KH = 0.05
 COLLOCATION_SUBSTEPS = 6
+#: The collocation method's ``dense.mesh`` keeps every MESH_EVERY-th point of its march
+#: (10 sub-steps: sqrt(s^2 k^2) dt <= 0.5, where a 12-point Gauss rule is exact to
+#: rounding for the profile), so that an L2 norm on it does not evaluate (12) 12 times
+#: per sub-step.
+MESH_EVERY = 10
 #: Most steps of the fast method before it gives up (NOT_CONVERGED).
 MAX_STEPS = 200_000
 
@@ -892,7 +897,9 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
     phi_s_nodes = np.exp(dense.t_nodes)
     if method == "collocation":
         states, zero, failure, stats, k2 = _collocation(coef, s0)
-        mesh_s = np.concatenate((np.exp(states.t), phi_s_nodes))
+        # every MESH_EVERY-th march point (sqrt(s^2 k^2) dt <= 0.5 between them) and the
+        # phi nodes: what an L2 norm on the profile needs of the sub-steps
+        mesh_s = np.concatenate((np.exp(states.t[::MESH_EVERY]), phi_s_nodes))
         log_scale = states.log_scale
     elif method == "fast":
         segments, zero, failure, stats, k2 = _fast(coef, s0, rtol)
