@@ -10,6 +10,10 @@ Cases:
 * ``analytic``: C (13) and u (12) at many points, n_y = 201 (``configs/large.toml``, 1.2e5
   points; ``quick``: 1.2e4 points);
 * ``bvp``: the numerical phi at many inclinations and no points (40 thetas; ``quick``: 12);
+* ``map``: a 30 x 20 (theta, l*) map with the full velocity on the fast solver;
+  ``map_scipy``: the same on solve_bvp and DOP853 (synchronous and processes);
+  ``map_large``: 60 x 60, over 10 s of solving on one worker (the parallel efficiency of
+  short solves);
 * each with the ``threads`` and the ``processes`` local scheduler, two workers, and once
   ``synchronous`` (one task after the other in the command's own process), the reference
   of the parallel efficiency;
@@ -195,6 +199,7 @@ mu_s = 0.38
 [velocity]
 model = "full"
 [phi_bvp]
+solver = "{solver}"
 [compute]
 scheduler = "{scheduler}"
 workers = {workers}
@@ -335,7 +340,7 @@ def _median_row(rows):
 
 
 #: The cases of :func:`run`, in the order they run.
-CASES = ("analytic", "bvp", "map", "memory")
+CASES = ("analytic", "bvp", "map", "map_scipy", "map_large", "memory")
 
 
 def run(quick=False, workers=2, sizes=None, memory=True, repeat=3, cases=CASES):
@@ -369,10 +374,22 @@ def run(quick=False, workers=2, sizes=None, memory=True, repeat=3, cases=CASES):
         rows += _solve_case(f"bvp {n_bvp} theta", BVP, schedulers, workers, solve_repeat,
                             n_theta=n_bvp)
         rows += [_pool_row(n_bvp, workers, solve_repeat, kind) for kind in POOLS]
+    n_map = (6, 4) if quick else (30, 20)
     if "map" in cases:
-        n_map = (6, 4) if quick else (30, 20)
         rows += _solve_case(f"map {n_map[0]}x{n_map[1]} full", MAP, schedulers, workers,
-                            solve_repeat, n_theta=n_map[0], n_l=n_map[1])
+                            solve_repeat, n_theta=n_map[0], n_l=n_map[1], solver="fast")
+    if "map_scipy" in cases:
+        # the same map with solve_bvp and DOP853: the speed-up of the fast solver, measured
+        # in the same run (synchronous and processes: threads share its GIL-bound solves)
+        rows += _solve_case(f"map {n_map[0]}x{n_map[1]} full, scipy", MAP,
+                            ("synchronous", "processes"), workers, 1, n_theta=n_map[0],
+                            n_l=n_map[1], solver="scipy")
+    if "map_large" in cases:
+        # enough solves for >= 10 s on one worker, so that start-up does not decide the
+        # parallel efficiency of the fast solves
+        n_large = (20, 10) if quick else (60, 60)
+        rows += _solve_case(f"map {n_large[0]}x{n_large[1]} full", MAP, schedulers, workers,
+                            solve_repeat, n_theta=n_large[0], n_l=n_large[1], solver="fast")
     if memory and "memory" in cases:
         from . import memory as memory_bench
 
