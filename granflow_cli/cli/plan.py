@@ -117,5 +117,12 @@ def scheduler_description(compute, plan):
         return f"processes ({plural(workers, 'worker process', 'worker processes')}{per_core})"
     if compute.scheduler == "distributed":
         return f"distributed (the dask scheduler at {compute.address})"
-    return (f"{compute.scheduler} ({plural(compute.jobs, 'batch job')}, "
-            f"{plural(compute.workers or 1, 'worker process', 'worker processes')} per job)")
+    from granflow_cli.sweep.batch import job_options, slots_of
+
+    options = job_options(compute, default_workers())
+    threads = options["cores"] // options["processes"]
+    return (f"{compute.scheduler} ({plural(compute.jobs, 'batch job')} of "
+            f"{plural(options['cores'], 'core')}, "
+            f"{plural(options['processes'], 'worker process', 'worker processes')} of "
+            f"{plural(threads, 'thread')} per job: "
+            f"{plural(slots_of(options, compute.jobs), 'slot')})")

@@ -15,6 +15,9 @@ from .words import own_task_counts, plural, seconds, signal_name
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: Exit status of ``--strict`` when the result holds values flagged not valid.
 EXIT_INVALID = 3
+#: Exit status when every worker is gone and none is coming (the finished tasks are
+#: cached: rerun to resume).
+EXIT_WORKERS_LOST = 1
 
 
 @click.command("sweep")
@@ -64,6 +67,7 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
       granflow sweep configs/fig6_C.toml --strict --quiet     # exit 3 on any invalid value
     """
     from granflow_cli.io.cache import cache_dir_for
+    from granflow_cli.sweep.batch import WorkersLost
     from granflow_cli.sweep.execute import run_sweep
     from granflow_cli.sweep.interrupts import Interrupts, SweepInterrupted
     from granflow_cli.sweep.plan import make_plan
@@ -71,6 +75,7 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
     # distributed's event loop can log a stray callback traceback while a cluster shuts
     # down after Ctrl-C; the interruption itself is reported in one line below.
     logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
+    _worker_lines_to_stderr()
     # One owner of SIGINT and SIGTERM for the whole command: `stop` (an Interrupts)
     # turns either into KeyboardInterrupt outside the run; run_sweep, given the same
     # signals, handles them during the run (never inside a write) and raises
@@ -96,6 +101,11 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
             if strict and invalid:
                 click.echo(f"granflow: --strict: {invalid}", err=True)
                 ctx.exit(EXIT_INVALID)
+    except WorkersLost as lost:
+        done, total, cache = lost.progress or (0, 0, "")
+        click.echo(f"granflow: {lost}; {done} of {total} tasks are finished and kept in "
+                   f"{cache}; rerun the same command to resume", err=True)
+        ctx.exit(EXIT_WORKERS_LOST)
     except SweepInterrupted as interrupted:
         signum = interrupted.signum
         message = (f"stopped by {signal_name(signum)} after {interrupted.done} of "
@@ -119,6 +129,19 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
     click.echo(f"granflow: {message}", err=True)
     _exit_now_if_solves_run(128 + int(signum))
     ctx.exit(128 + int(signum))  # 130 after Ctrl-C, 143 after SIGTERM
+
+
+def _worker_lines_to_stderr():
+    """The executor's lines on lost workers and batch jobs (logger ``granflow_cli``), on
+    stderr as they happen, even with --quiet: a batch job's log should say them."""
+    logger = logging.getLogger("granflow_cli")
+    if not any(getattr(h, "granflow", False) for h in logger.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("granflow: %(message)s"))
+        handler.granflow = True
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+        logger.propagate = False
 
 
 def _exit_now_if_solves_run(status):
@@ -215,10 +238,17 @@ def _summary(stats, plan):
     # a sweep over theta (or y_m) alone has per-theta results and no (eta, ratio) points
     what = (plural(stats.n_points, 'point') if stats.n_points or plan.computes_points else
             f"per-{plan.first.name} results for {plural(len(plan.first.values), 'value')}")
+    slots = "" if stats.scheduler == "synchronous" else f", {plural(stats.slots, 'slot')}"
     click.echo(f"wrote {paths}{shard}: {what} in {seconds(stats.wall_time)}, "
-               f"scheduler {stats.scheduler}")
+               f"scheduler {stats.scheduler}{slots}")
     cached = f", {stats.tasks_from_cache} from the cache" if stats.tasks_from_cache else ""
     click.echo(f"{own_task_counts(plan)}: {stats.tasks_computed} computed{cached}")
+    if stats.lost_workers or stats.lost_jobs:
+        jobs = (f", {plural(stats.lost_jobs, 'batch job')} ended and "
+                f"{stats.replaced_jobs} replaced") if stats.lost_jobs else ""
+        click.echo(f"warning: {plural(stats.lost_workers, 'worker')} lost{jobs}; "
+                   f"{plural(stats.rerun_tasks, 'task')} re-run elsewhere, "
+                   f"{stats.lost_tasks} given up", err=True)
     if stats.task_errors:
         click.echo(f"warning: {plural(stats.task_errors, 'task')} raised; their points are "
                    f"flagged task_error (see `granflow info`); the cache is kept in "

@@ -33,6 +33,7 @@ from granflow_cli.io.writer import ResultWriter
 from granflow_cli.model.status import Status
 
 from . import tasks
+from .batch import WorkersLost
 from .executors import check_scheduler, executor_for, runs_in_process, scheduler_for
 from .interrupts import Interrupts, SweepInterrupted, _Deferring
 from .kinds import BY_KEY
@@ -136,7 +137,8 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
             setup = time.perf_counter()
             upstream = {}
             try:
-                with executor_for(compute, stats.n_tasks) as executor:
+                with executor_for(compute, stats.n_tasks,
+                                  log_directory=logs_dir_for(config.output.path)) as executor:
                     stats.setup_time = time.perf_counter() - setup
                     stats.slots = executor.slots
                     phase = time.perf_counter()
@@ -154,6 +156,7 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
                             interrupts.check()
                             waited = time.perf_counter()
                     stats.compute_phase_time = time.perf_counter() - phase
+                    _worker_counts(executor, stats)
             finally:
                 bar.close()
             writer.flush()
@@ -166,6 +169,12 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
                 # The files are in place: the run is complete, a signal from here on is
                 # too late to interrupt it.
                 interrupts.pending = None
+        except WorkersLost as lost:
+            if raw_writer is not None:
+                raw_writer.abort()
+            lost.progress = (stats.tasks_computed + stats.tasks_from_cache, stats.n_tasks,
+                             cache.directory)
+            raise
         except KeyboardInterrupt:
             if raw_writer is not None:
                 raw_writer.abort()
@@ -184,6 +193,22 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
     else:
         cache.clear()
     return stats
+
+
+def logs_dir_for(output_path):
+    """Where batch jobs write their logs by default: ``<output>.logs``, beside the output
+    (as its cache, ``<output>.cache``), not the working directory."""
+    return str(output_path) + ".logs"
+
+
+def _worker_counts(executor, stats):
+    """What the executor saw of its workers: lost ones, tasks re-run, jobs replaced."""
+    stats.lost_workers = getattr(executor, "lost_workers", 0)
+    stats.rerun_tasks = getattr(executor, "rerun_tasks", 0)
+    jobs = getattr(executor, "jobs", None)
+    stats.lost_jobs = len(jobs.lost) if jobs is not None else 0
+    stats.replaced_jobs = jobs.replaced if jobs is not None else 0
+    stats.worker_events = list(getattr(executor, "events", ()))
 
 
 def stages(plan):

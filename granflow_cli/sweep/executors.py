@@ -10,7 +10,10 @@ import time
 from collections import deque
 from contextlib import contextmanager
 
+from .batch import (BatchJobs, WorkersLost, check_submission, cluster_class, job_options)
 from .tasks import _error_text, task_error_text
+
+LOG = logging.getLogger("granflow_cli")
 
 #: ``distributed.scheduler.allowed-failures`` of the clusters started here: a task is
 #: given up (KilledWorker -> task_error points) after its worker died this many times + 1.
@@ -56,6 +59,17 @@ BATCH_SECONDS = 0.2
 #: of the estimated work left per slot, so that the last batches are short and the
 #: workers finish together.
 BATCH_SHARE = 0.25
+#: How often [s] a waiting executor asks the scheduler for its workers (one round trip;
+#: the batch system is asked every :data:`~.batch.CHECK_SECONDS`).
+WATCH_SECONDS = 1.0
+#: With no batch jobs to ask about (an existing dask scheduler, a local cluster): the
+#: sweep stops when its scheduler has had no worker this long [s] while tasks wait.  A
+#: local worker that dies is restarted by its nanny in about a second; a user's own
+#: cluster that lost every worker is not coming back by itself.
+NO_WORKER_SECONDS = 60.0
+#: While no batch job has started, a line says what the batch system reports, this
+#: often [s] (a busy queue can hold a job for hours: that is no hang, but worth saying).
+WAITING_NOTE_SECONDS = 60.0
 
 
 class SynchronousExecutor:
@@ -76,18 +90,118 @@ class SynchronousExecutor:
 
 
 class DaskExecutor:
-    """A :class:`distributed.Client` streaming results with ``as_completed``."""
+    """A :class:`distributed.Client` streaming results with ``as_completed``.
 
-    def __init__(self, client, cluster=None, window=None):
+    ``slots``: the worker threads the cluster was asked for (a batch cluster's jobs times
+    their threads, counted before any job has started), else those connected at the
+    start.  While it waits for results it follows the workers (:meth:`_watch`): the
+    threads connected now size the batches and the window, a worker that leaves
+    unexpectedly is counted (``lost_workers``) with the tasks it held
+    (``rerun_tasks``: those that then finished elsewhere), and ``jobs``
+    (:class:`~.batch.BatchJobs`) are checked against the batch system.
+    """
+
+    def __init__(self, client, cluster=None, window=None, jobs=None):
         self.client = client
         self.cluster = cluster
+        self.jobs = jobs
+        if jobs is not None:
+            self.slots = jobs.slots
+        else:
+            try:
+                self.slots = max(1, sum(client.nthreads().values()))
+            except Exception:  # a scheduler without workers yet
+                self.slots = 1
+        self.live_slots = None if jobs is not None else self.slots
+        self.fixed_window = window
+        self.lost_workers = 0
+        self.rerun_tasks = 0
+        #: one line per lost worker or job, and per replacement, in order
+        self.events = []
+        self._lost_keys = set()
+        self._event_queue = deque()
+        self._watched = 0.0
+        self._no_worker_since = None
+        self._worker_names = []
+        self._keys = set()  #: the keys of this sweep's tasks in flight
         try:
-            self.slots = max(1, sum(client.nthreads().values()))
-        except Exception:  # a batch cluster may have no worker yet
-            self.slots = 1
-        # Enough in flight to keep every thread busy while the main process writes; few
-        # enough that results waiting to be written stay a bounded amount of memory.
-        self.window = window or max(4, 2 * self.slots)
+            client.subscribe_topic("all", self._event_queue.append)
+        except Exception:  # an old scheduler without events: losses go uncounted
+            pass
+
+    @property
+    def window(self):
+        """Tasks in flight: enough to keep every thread busy while the main process
+        writes, few enough that results waiting to be written stay a bounded amount of
+        memory (from the threads asked for, or connected if more)."""
+        if self.fixed_window:
+            return self.fixed_window
+        return max(4, 2 * max(self.slots, self.live_slots or 0))
+
+    def _slots_now(self):
+        return self.live_slots or self.slots
+
+    def _watch(self, waiting):
+        """Follow the workers (every :data:`WATCH_SECONDS`): count the lost ones, refresh
+        the threads connected, check the batch jobs; raise
+        :class:`~.batch.WorkersLost` when none is left and none is coming."""
+        changed = False
+        while self._event_queue:
+            _, message = self._event_queue.popleft()
+            if not isinstance(message, dict):
+                continue
+            action = message.get("action")
+            if action == "remove-worker" and not message.get("expected"):
+                self.lost_workers += 1
+                held = set(message.get("processing-tasks", ())) & self._keys
+                self._lost_keys |= held
+                self.events.append(f"worker {message.get('worker', '?')} lost, with "
+                                   f"{len(held)} task{'' if len(held) == 1 else 's'} of "
+                                   f"this sweep")
+                changed = True
+            elif action in ("add-worker", "remove-worker"):
+                changed = True
+        now = time.monotonic()
+        if not (changed or now - self._watched >= WATCH_SECONDS):
+            return
+        self._watched = now
+        try:
+            workers = self.client.scheduler_info(n_workers=-1)["workers"]
+        except Exception:
+            return
+        self._worker_names = [str(w.get("name", "")) for w in workers.values()]
+        threads = sum(int(w.get("nthreads", 0)) for w in workers.values())
+        self.live_slots = threads or None
+        if self.jobs is not None:
+            for line in self.jobs.check(self._worker_names, now):
+                self.events.append(line)
+                LOG.warning(line)
+            if waiting and not threads and self._no_worker_since is not None and \
+                    now - self._no_worker_since > WAITING_NOTE_SECONDS:
+                note = self.jobs.waiting()
+                if note:
+                    LOG.warning(f"waiting for batch jobs to start: {note}")
+                self._no_worker_since = now
+        if threads:
+            self._no_worker_since = None
+        elif self._no_worker_since is None:
+            self._no_worker_since = now
+        elif self.jobs is None and waiting and now - self._no_worker_since > NO_WORKER_SECONDS:
+            raise WorkersLost(f"no dask worker for {NO_WORKER_SECONDS:.0f} s (every worker "
+                              f"is gone from the scheduler {self.client.scheduler.address})")
+
+    def _completed(self, completed):
+        """The futures of ``completed`` as they finish, following the workers while it
+        waits (as_completed's own iteration would wait for ever with no worker left)."""
+        while True:
+            self._watch(waiting=False)
+            while not completed.has_ready():
+                if completed.is_empty():
+                    return
+                self._watch(waiting=True)
+                with completed.thread_condition:
+                    completed.thread_condition.wait(timeout=0.1)
+            yield next(completed)
 
     def results(self, items, total_cost=None):
         """Yield ``(tag, result, error_text)`` for ``items`` of ``(tag, function, arg)``,
@@ -106,6 +220,7 @@ class DaskExecutor:
         items = iter(items)
         retry = deque()
         pending = {}
+        self._keys = pending.keys()
         completed = as_completed()
         left = total_cost or 0.0  # estimated seconds not yet sent
 
@@ -114,7 +229,7 @@ class DaskExecutor:
             if retry:
                 return [retry.popleft()]
             batch, cost = [], 0.0
-            target = batch_target(left, self.slots)
+            target = batch_target(left, self._slots_now())
             while cost < target or not batch:
                 try:
                     item = next(items)
@@ -142,33 +257,41 @@ class DaskExecutor:
             completed.add(future)
             return True
 
-        for _ in range(self.window):
-            if not submit_next():
-                break
-        for future in completed:
+        def fill():
+            while len(pending) < self.window and submit_next():
+                pass
+
+        fill()
+        for future in self._completed(completed):
             batch = pending.pop(future.key)
+            # held by a worker that was lost: the scheduler sent it to another one
+            rerun = future.key in self._lost_keys
+            self._lost_keys.discard(future.key)
             try:
                 # A task that raised re-raises here; one whose workers all died raises
                 # KilledWorker; a cancelled one CancelledError: each flags its points.
                 outcome = future.result()
             except Exception as error:
                 if len(batch) > 1 and type(error).__name__ == "KilledWorker":
-                    retry.extend(batch)
-                    outcome = None
-                else:
-                    outcome = [(None, task_error_text(error))] * len(batch)
+                    retry.extend(batch)  # each runs again, alone
+                    rerun, outcome = True, None
+                else:  # given up: counted as lost tasks (KilledWorker), not re-run
+                    rerun, outcome = False, [(None, task_error_text(error))] * len(batch)
             else:
                 outcome = outcome if len(batch) > 1 else [(outcome, None)]
+            if rerun:
+                self.rerun_tasks += len(batch)
             future.release()
             del future
             while outcome:
                 result, error = outcome.pop(0)
                 yield batch.pop(0)[0], result, error
                 result = None
-            submit_next()  # a batch given up is resent item by item from here on
+            fill()  # a batch given up is resent item by item from here on
+        self._watch(waiting=False)  # the losses of the last moments are counted too
 
     def close(self, interrupted=False):
-        """Close the client and the cluster started here.  ``interrupted`` (a signal is
+        """Close the client, the batch jobs and the cluster started here.  ``interrupted`` (a signal is
         stopping the run): without waiting for running tasks (a thread in the middle of a
         solve cannot be stopped, and waiting for it took 38-40 s), and a close that times
         out is not an error -- the process is about to exit."""
@@ -179,6 +302,12 @@ class DaskExecutor:
             # terminal (they share its stderr)
             kill_local_workers()
         try:
+            try:
+                self.client.unsubscribe_topic("all")
+            except Exception:
+                pass
+            if self.jobs is not None:
+                self.jobs.close()
             if interrupted:
                 self.client.cancel(list(self.client.futures.values()), force=True)
             self.client.close(timeout=timeout)
@@ -289,13 +418,13 @@ def default_workers():
         return max(1, os.cpu_count() or 1)
 
 
-def make_cluster(compute):
-    """The dask cluster object for ``compute`` (not yet scaled, nothing submitted).
+def make_cluster(compute, log_directory=None):
+    """The dask cluster object for ``compute`` (no worker job submitted yet).
 
     ``threads``/``processes``: a LocalCluster on 127.0.0.1 without dashboard.
-    ``slurm``/``pbs``: a dask-jobqueue cluster configured from [compute]: ``cores`` and
-    ``memory`` per job, ``walltime``, ``queue``, ``account``, and ``workers`` worker
-    processes per job; the caller scales it to ``jobs`` jobs.
+    ``slurm``/``pbs``: a dask-jobqueue cluster (the dask scheduler, in this process)
+    configured from [compute] (:func:`~.batch.job_options`); its jobs are submitted by
+    :class:`~.batch.BatchJobs`.
     """
     workers = compute.workers or default_workers()
     if compute.scheduler in ("threads", "processes"):
@@ -310,41 +439,22 @@ def make_cluster(compute):
                                 host="127.0.0.1", dashboard_address=":0",
                                 silence_logs=logging.ERROR)
     if compute.scheduler in ("slurm", "pbs"):
-        if compute.scheduler == "slurm":
-            from dask_jobqueue import SLURMCluster as Cluster
-        else:
-            from dask_jobqueue import PBSCluster as Cluster
-        cores = compute.cores or workers
-        kwargs = {"cores": cores, "memory": compute.memory or f"{2 * cores}GB",
-                  "processes": compute.workers or 1}
-        for key in ("walltime", "queue", "account"):
-            if getattr(compute, key) is not None:
-                kwargs[key] = getattr(compute, key)
-        return Cluster(**kwargs)
+        import dask
+
+        options = job_options(compute, default_workers(), log_directory)
+        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+            # the dashboard on a free port: two sweeps on one login node do not collide
+            return cluster_class(compute.scheduler)(
+                scheduler_options={"dashboard_address": ":0"}, **options)
     raise ValueError(f"no cluster for scheduler {compute.scheduler!r}")
-
-
-def _require_submit_command(scheduler):
-    """Refuse a batch scheduler whose submit command is missing, before any job is made.
-
-    dask-jobqueue would otherwise retry the submission forever, logging tracebacks.
-    """
-    import shutil
-
-    from .config import ConfigError
-
-    submit = {"slurm": "sbatch", "pbs": "qsub"}[scheduler]
-    if shutil.which(submit) is None:
-        raise ConfigError("compute.scheduler", scheduler,
-                          f"needs {submit} on PATH: run on the cluster's login node, or "
-                          "choose threads or processes")
 
 
 def check_scheduler(compute):
     """What can be checked of the scheduler before a run: a batch scheduler's submit
-    command (the distributed address is checked when the client connects)."""
+    command, network interface and (SLURM) job script (:func:`~.batch.check_submission`;
+    the distributed address is checked when the client connects)."""
     if compute.scheduler in ("slurm", "pbs"):
-        _require_submit_command(compute.scheduler)
+        check_submission(compute, default_workers())
 
 
 def runs_in_process(compute, n_tasks=None):
@@ -392,9 +502,9 @@ def scheduler_for(compute, plan):
     return compute.scheduler, ""
 
 
-def _dask_executor(compute):
+def _dask_executor(compute, log_directory=None):
     """A :class:`DaskExecutor` on ``compute.scheduler``: a client of an existing scheduler,
-    or of a cluster started here (local or batch jobs)."""
+    or of a cluster started here (local, or batch jobs submitted here one by one)."""
     from distributed import Client
 
     if compute.scheduler == "distributed":
@@ -406,28 +516,34 @@ def _dask_executor(compute):
             raise ConfigError("compute.address", compute.address,
                               f"no dask scheduler answered ({type(error).__name__}); "
                               "check the address and that the scheduler is running") from None
-        executor = DaskExecutor(client)
-    else:
-        if compute.scheduler in ("slurm", "pbs"):
-            _require_submit_command(compute.scheduler)
-        cluster = make_cluster(compute)
-        if compute.scheduler in ("slurm", "pbs"):
-            cluster.scale(jobs=compute.jobs)
+        return DaskExecutor(client)
+    batch = compute.scheduler in ("slurm", "pbs")
+    if batch:
+        check_submission(compute, default_workers())
+    cluster = make_cluster(compute, log_directory)
+    jobs = None
+    try:
+        if batch:
+            jobs = BatchJobs(cluster, compute.scheduler,
+                             job_options(compute, default_workers(), log_directory),
+                             compute.jobs)
+            jobs.submit_all(compute)  # a refusal: one line, before anything is computed
         else:
             _record_workers(cluster)
-        try:
-            client = Client(cluster)
-        except BaseException:
-            cluster.close()
-            raise
-        executor = DaskExecutor(client, cluster)
-    return executor
+        client = Client(cluster)
+    except BaseException:
+        if jobs is not None:
+            jobs.close()
+        cluster.close()
+        raise
+    return DaskExecutor(client, cluster, jobs=jobs)
 
 
 @contextmanager
-def executor_for(compute, n_tasks=None):
+def executor_for(compute, n_tasks=None, log_directory=None):
     """The executor of ``compute.scheduler`` (see :func:`runs_in_process`), closed (cluster
-    included) on exit."""
+    and batch jobs included) on exit.  ``log_directory``: where batch jobs write their
+    logs, unless [compute] log_directory says."""
     if runs_in_process(compute, n_tasks):
         executor = SynchronousExecutor()
     else:
@@ -436,7 +552,7 @@ def executor_for(compute, n_tasks=None):
 
         # set while the cluster, its workers and the client are made: they read it then
         with dask.config.set(CLUSTER_CONFIG):
-            executor = _dask_executor(compute)
+            executor = _dask_executor(compute, compute.log_directory or log_directory)
         if compute.scheduler != "threads":
             _warm_up(executor.client)
     try:

@@ -86,4 +86,8 @@ def run_attrs(stats):
         "run_tasks_from_cache": stats.tasks_from_cache,
         "run_task_errors": stats.task_errors,
         "run_lost_tasks": stats.lost_tasks,
+        "run_lost_workers": stats.lost_workers,
+        "run_rerun_tasks": stats.rerun_tasks,
+        "run_lost_jobs": stats.lost_jobs,
+        "run_replaced_jobs": stats.replaced_jobs,
     }

@@ -21,9 +21,14 @@ class SweepStats:
     wait_time: float = 0.0            #: main process: waiting for the next result [s]
     write_time: float = 0.0           #: main process: cache + output writes [s]
     lost_tasks: int = 0               #: tasks given up because their workers died
+    lost_workers: int = 0             #: workers that left the scheduler unexpectedly
+    rerun_tasks: int = 0              #: tasks held by a lost worker, then finished elsewhere
+    lost_jobs: int = 0                #: batch jobs that ended while the sweep ran
+    replaced_jobs: int = 0            #: batch jobs submitted in their place
+    worker_events: list = field(default_factory=list)  #: one line per loss or replacement
     wall_time: float = 0.0
     setup_time: float = 0.0           #: cluster start-up [s]
-    slots: int = 1                    #: threads across all workers
+    slots: int = 1                    #: threads asked for (a batch cluster) or connected
     scheduler: str = ""
     paths: tuple = ()
     cache_dir: str = ""

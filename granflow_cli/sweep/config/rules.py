@@ -13,7 +13,8 @@ from .schema import ConfigError
 from .tables import BATCH_SCHEDULERS
 from .variables import POINT_VARIABLES
 
-_JOB_KEYS = ("cores", "memory", "walltime", "queue", "account", "jobs")
+_JOB_KEYS = ("cores", "memory", "walltime", "queue", "account", "jobs", "log_directory",
+             "job_extra_directives", "job_script_prologue", "interface")
 
 
 def depth_needs_alpha_pa_and_rho_s(config, raw):

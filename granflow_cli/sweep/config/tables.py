@@ -40,6 +40,29 @@ _MEMORY = re.compile(r"^\s*\d+(\.\d+)?\s*([KMGT]i?B|[KMGT])\s*$", re.IGNORECASE)
 _WALLTIME = re.compile(r"^(\d+-)?\d{1,3}(:\d{2}){0,2}$")
 _ADDRESS = re.compile(r"^([a-z0-9+]+://)?[\w.\-\[\]:]+:\d+$", re.IGNORECASE)
 _POSITIVE = number(positive=True)
+#: A network interface's name as Linux spells it (at most 15 characters: IFNAMSIZ - 1).
+_INTERFACE = re.compile(r"^[A-Za-z0-9_.:@-]{1,15}$")
+#: What starts a directive line of each batch system (dask-jobqueue writes it).
+_DIRECTIVE_PREFIXES = ("#SBATCH", "#PBS")
+
+
+def _lines(example, *, directives=False):
+    """A list of one-line, non-empty strings (a single string is a list of one):
+    ``[compute] job_extra_directives`` (the options alone: dask-jobqueue writes the
+    ``#SBATCH`` / ``#PBS`` before each) and ``job_script_prologue`` (shell lines)."""
+    def check(name, value):
+        values = [value] if isinstance(value, str) else value
+        if not isinstance(values, list) or not all(isinstance(v, str) for v in values):
+            raise ConfigError(name, value, f"must be a list of strings, e.g. {example}")
+        for line in values:
+            if not line.strip() or "\n" in line or "\r" in line:
+                raise ConfigError(name, value, f"every entry must be one non-empty line, e.g. "
+                                  f"{example}")
+            if directives and line.lstrip().upper().startswith(_DIRECTIVE_PREFIXES):
+                raise ConfigError(name, value, f"give each option without its #SBATCH or #PBS "
+                                  f"(dask-jobqueue writes it), e.g. {example}")
+        return tuple(line.strip() for line in values)
+    return check
 
 
 def _or_axis(dim, scalar):
@@ -178,6 +201,18 @@ class Compute:
     queue: str | None = key(None, string, "batch queue")
     account: str | None = key(None, string, "batch account")
     jobs: int = key(1, _COUNT, "batch jobs")
+    # dask-jobqueue's own names for the options below
+    log_directory: str | None = key(None, string, "folder of the worker jobs' logs (default: "
+                                    "<output>.logs, beside the output)")
+    job_extra_directives: tuple = key((), _lines('["--qos=short"]', directives=True),
+                                      "more directives of each worker job, e.g. "
+                                      '["--qos=short"] (without #SBATCH)')
+    job_script_prologue: tuple = key((), _lines('["module load python/3.11"]'),
+                                     "shell lines run before each worker starts, e.g. "
+                                     '["module load python/3.11", "source venv/bin/activate"]')
+    interface: str | None = key(None, matching(_INTERFACE, 'must be a network interface\'s '
+                                               'name, like "ib0" or "eth0"', nonempty=True),
+                                "network interface of the dask scheduler and workers")
     #: False when the scheduler is the default: a run with a single task then runs in
     #: this process (starting a cluster would cost more than the task).
     scheduler_given: bool = derived(False)
