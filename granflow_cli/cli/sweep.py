@@ -46,10 +46,14 @@ EXIT_WORKERS_LOST = 1
 @click.option("--strict", is_flag=True,
               help="Exit with status 3 if any value of the result is flagged not valid (the "
                    "file is still written): for batch jobs that must fail loudly.")
+@click.option("--skip-complete", is_flag=True,
+              help="If the output exists and holds this very sweep (the same sweep_hash and "
+                   "shard), leave it and exit 0: a rerun job array skips its finished "
+                   "shards.  An output of another sweep is still refused.")
 @quiet_option
 @click.pass_context
 def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overwrite, resume,
-          keep_cache, shard, yes, strict, quiet):
+          keep_cache, shard, yes, strict, skip_complete, quiet):
     """Compute the sweep described by the TOML file CONFIG and write NetCDF/HDF5 files.
 
     Every config error and refused output path is reported before anything is computed.
@@ -90,6 +94,11 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
             outputs = parsed.output.paths()
             before = _file_ids(outputs)
             plan = make_plan(parsed, shard=shard_parts)
+            if skip_complete and not overwrite and _complete(outputs, plan):
+                click.echo(f"{' and '.join(map(str, outputs))} already holds this sweep"
+                           f"{' (shard %d/%d)' % plan.shard if plan.shard else ''}; "
+                           "left alone (--skip-complete)")
+                return
             stats = run_sweep(parsed, plan=plan, shard=shard_parts, overwrite=overwrite,
                               resume=resume, keep_cache=keep_cache, yes=yes,
                               progress=not quiet,
@@ -198,6 +207,24 @@ def _prepared(config, options, shard):
     # other missing folder is refused: it is more likely a typo than a wish.
     create_folder = parsed.output.path.parent == Path("outputs")
     return parsed, shard_parts, path_key, create_folder
+
+
+def _complete(outputs, plan):
+    """Whether every output file exists and holds the sweep of ``plan`` (its sweep_hash
+    and shard): published by an atomic rename, such a file is complete.  A file of
+    another sweep raises the usual refusal, saying why."""
+    from granflow_cli.io.errors import OutputError
+    from granflow_cli.io.reader import global_attrs
+
+    if not all(os.path.isfile(p) for p in outputs):
+        return False
+    attrs = global_attrs(outputs[0])
+    shard = f"{plan.shard[0]}/{plan.shard[1]}" if plan.shard else None
+    if attrs.get("sweep_hash") == plan.sweep_hash and attrs.get("shard") == shard:
+        return True
+    raise OutputError("--skip-complete", str(outputs[0]),
+                      "exists and holds another sweep (its sweep_hash or shard differs: the "
+                      "config or granflow changed); pass --overwrite to recompute it")
 
 
 def _file_id(path):

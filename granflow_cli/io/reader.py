@@ -96,6 +96,14 @@ def normalized(ds, name="u"):
     return ratio.rename(stored)
 
 
+def global_attrs(path):
+    """The global attributes of a result file, without reading its variables."""
+    import netCDF4
+
+    with netCDF4.Dataset(path) as ds:
+        return {name: ds.getncattr(name) for name in ds.ncattrs()}
+
+
 def open_result(path):
     """The result file at ``path`` as an :class:`xarray.Dataset` (lazy), by its own format,
     with today's names (``bvp_status`` of older files reads as ``phi_bvp_status``)."""

@@ -226,18 +226,23 @@ class BatchJobs:
             return ""
         return str(Path(folder) / f"{JOB_NAME}-{job.id}.err")
 
-    def check(self, worker_names, now=None):
+    def seen(self, worker_names):
+        """Mark the jobs whose dask workers (by name) have connected."""
+        names = list(worker_names)
+        for job in self.jobs:
+            if not job.connected and any(w == job.name or w.startswith(job.name + "-")
+                                         for w in names):
+                job.connected = True
+
+    def check(self, now=None):
         """Compare the jobs with the batch system (every :data:`CHECK_SECONDS`): replace
         those that ended, while replacements are left; raise :class:`JobsLost` when none
-        is queued or running any more.  ``worker_names``: the dask workers connected now.
-        Returns the lines that say what happened (one per lost or replaced job)."""
+        is queued or running any more.  Returns the lines that say what happened (one
+        per lost job, with its replacement)."""
         now = time.monotonic() if now is None else now
         if now - self._checked < CHECK_SECONDS:
             return []
         self._checked = now
-        for job in self.jobs:
-            if any(w == job.name or w.startswith(job.name + "-") for w in worker_names):
-                job.connected = True
         live = [job for job in self.jobs if not job.ended]
         states = self._states([job.id for job in live])
         if states is None:  # the batch system did not answer: ask again next time

@@ -122,7 +122,7 @@ class DaskExecutor:
         self._event_queue = deque()
         self._watched = 0.0
         self._no_worker_since = None
-        self._worker_names = []
+        self._names = {}  #: worker address -> name, of every worker seen
         self._keys = set()  #: the keys of this sweep's tasks in flight
         try:
             client.subscribe_topic("all", self._event_queue.append)
@@ -153,6 +153,8 @@ class DaskExecutor:
             action = message.get("action")
             if action == "remove-worker" and not message.get("expected"):
                 self.lost_workers += 1
+                if self.jobs is not None:  # it had connected, however briefly
+                    self.jobs.seen([self._names.get(message.get("worker"), "")])
                 held = set(message.get("processing-tasks", ())) & self._keys
                 self._lost_keys |= held
                 self.events.append(f"worker {message.get('worker', '?')} lost, with "
@@ -169,11 +171,12 @@ class DaskExecutor:
             workers = self.client.scheduler_info(n_workers=-1)["workers"]
         except Exception:
             return
-        self._worker_names = [str(w.get("name", "")) for w in workers.values()]
+        self._names.update({address: str(w.get("name", "")) for address, w in workers.items()})
         threads = sum(int(w.get("nthreads", 0)) for w in workers.values())
         self.live_slots = threads or None
         if self.jobs is not None:
-            for line in self.jobs.check(self._worker_names, now):
+            self.jobs.seen(self._names[a] for a in workers)
+            for line in self.jobs.check(now):
                 self.events.append(line)
                 LOG.warning(line)
             if waiting and not threads and self._no_worker_since is not None and \

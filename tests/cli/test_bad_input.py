@@ -407,6 +407,33 @@ FROZEN = [
      'compute.memory = "lots": must be a size like "4GB" or "16GiB"'),
     ("walltime-format", P + '[compute]\nscheduler = "slurm"\nwalltime = "2 hours"\n', [],
      'compute.walltime = "2 hours": must be a duration like "01:30:00"'),
+    ("log-directory-empty", P + '[compute]\nscheduler = "slurm"\nlog_directory = ""\n', [],
+     'compute.log_directory = "": must be a non-empty string'),
+    ("log-directory-locally", P + '[compute]\nlog_directory = "logs"\n', [],
+     'compute.log_directory = "logs": only with scheduler = "slurm" or "pbs" (a batch-job '
+     'option)'),
+    ("directives-not-list", P + '[compute]\nscheduler = "slurm"\njob_extra_directives = 5\n',
+     [], 'compute.job_extra_directives = 5: must be a list of strings, e.g. ["--qos=short"]'),
+    ("directives-prefixed",
+     P + '[compute]\nscheduler = "slurm"\njob_extra_directives = ["#SBATCH --qos=short"]\n',
+     [], 'compute.job_extra_directives = ["#SBATCH --qos=short"]: give each option without '
+     'its #SBATCH or #PBS (dask-jobqueue writes it), e.g. ["--qos=short"]'),
+    ("directives-empty-line",
+     P + '[compute]\nscheduler = "pbs"\njob_extra_directives = ["-l mem=4gb", " "]\n', [],
+     'compute.job_extra_directives = ["-l mem=4gb", " "]: every entry must be one non-empty '
+     'line, e.g. ["--qos=short"]'),
+    ("prologue-two-lines",
+     P + '[compute]\nscheduler = "slurm"\njob_script_prologue = ["module load a\\nls"]\n',
+     [], 'compute.job_script_prologue = ["module load a\\nls"]: every entry must be one '
+     'non-empty line, e.g. ["module load python/3.11"]'),
+    ("prologue-numbers", P + '[compute]\nscheduler = "slurm"\njob_script_prologue = [1]\n',
+     [], 'compute.job_script_prologue = [1]: must be a list of strings, e.g. ["module load '
+     'python/3.11"]'),
+    ("interface-bad", P + '[compute]\nscheduler = "slurm"\ninterface = "eth 0"\n', [],
+     'compute.interface = "eth 0": must be a network interface\'s name, like "ib0" or '
+     '"eth0"'),
+    ("interface-locally", P + '[compute]\nscheduler = "processes"\ninterface = "lo"\n', [],
+     'compute.interface = "lo": only with scheduler = "slurm" or "pbs" (a batch-job option)'),
     ("variables-not-list", P + '[output]\nvariables = "C"\n', [],
      'output.variables = "C": must be a non-empty list of names from: phi_max, phi_bar, y_m,'
      " closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, u_normalized, status"),

@@ -1,7 +1,6 @@
 """Refusals found by trying the CLI as a user: each is one line, exit 2, nothing touched."""
 
 import os
-import shutil
 
 import pytest
 
@@ -61,8 +60,9 @@ def test_merge_refuses_a_part_that_is_not_netcdf(cli, small_config, tmp_path):
     assert not (tmp_path / "m.nc").exists()
 
 
-@pytest.mark.skipif(shutil.which("sbatch") is not None, reason="sbatch is installed here")
-def test_slurm_without_sbatch_is_refused_at_once(cli, small_config, tmp_path):
+def test_slurm_without_sbatch_is_refused_at_once(cli, small_config, tmp_path, monkeypatch):
     # dask-jobqueue would otherwise retry the submission forever, logging tracebacks.
+    # PATH without sbatch, also where SLURM is installed (CI)
+    monkeypatch.setenv("PATH", str(tmp_path))
     _one_line_error(cli("sweep", small_config, "-o", tmp_path / "s.nc", "--scheduler", "slurm"),
                     "compute.scheduler", "sbatch")
