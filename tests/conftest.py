@@ -34,3 +34,17 @@ def cli(tmp_path, monkeypatch):
         return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
 
     return run
+
+
+def pytest_terminal_summary(terminalreporter):
+    """How many tests ran against the real SLURM cluster (tests/slurm/), so that a CI log
+    shows they ran rather than skipped."""
+    counts = {}
+    for outcome in ("passed", "failed", "error", "skipped"):
+        for report in terminalreporter.stats.get(outcome, []):
+            if "slurm" in getattr(report, "keywords", {}) and \
+                    (report.when == "call" or outcome in ("skipped", "error")):
+                counts[outcome] = counts.get(outcome, 0) + 1
+    if counts:
+        terminalreporter.write_line("real-SLURM tests: " + ", ".join(
+            f"{counts.get(o, 0)} {o}" for o in ("passed", "failed", "error", "skipped")))

@@ -206,6 +206,18 @@ class DaskExecutor:
                     completed.thread_condition.wait(timeout=0.1)
             yield next(completed)
 
+    def _result(self, future):
+        """``future.result()``, following the workers while it waits: a result held by
+        a worker that is then lost is computed again, and with no worker left the gather
+        would wait for ever."""
+        while True:
+            try:
+                return future.result(timeout=WATCH_SECONDS)
+            except TimeoutError:
+                if future.status == "error":  # the task's own TimeoutError
+                    raise
+                self._watch(waiting=True)
+
     def results(self, items, total_cost=None):
         """Yield ``(tag, result, error_text)`` for ``items`` of ``(tag, function, arg)``,
         as they complete.
@@ -273,7 +285,7 @@ class DaskExecutor:
             try:
                 # A task that raised re-raises here; one whose workers all died raises
                 # KilledWorker; a cancelled one CancelledError: each flags its points.
-                outcome = future.result()
+                outcome = self._result(future)
             except Exception as error:
                 if len(batch) > 1 and type(error).__name__ == "KilledWorker":
                     retry.extend(batch)  # each runs again, alone
