@@ -153,6 +153,8 @@ def test_a_worker_killed_mid_run_is_replaced_and_the_data_are_unchanged(tmp_path
     with xr.open_dataset(work / "out.nc") as ds:
         assert ds.attrs["run_tasks_computed"] == N_KILL_CHUNKS
         assert ds.attrs["run_task_errors"] == 0 and ds.attrs["run_lost_tasks"] == 0
+        # the loss is counted: the worker, and the tasks it held that ran again elsewhere
+        assert ds.attrs["run_lost_workers"] == 1 and ds.attrs["run_rerun_tasks"] >= 1
         assert not (ds.status.values == Status.TASK_ERROR).any()
     assert len(list((work / "out.nc.cache").glob("points-*.npz"))) == N_KILL_CHUNKS
     xr.testing.assert_identical(data_of(ref / "out.nc", without_wall_time=True), data_of(work / "out.nc", without_wall_time=True))
@@ -253,3 +255,16 @@ def test_a_batch_whose_worker_dies_is_sent_again_task_by_task(two_workers, monke
     killed = [i for i, (_, error) in out.items() if error is not None]
     assert killed == [5] and out[5][1].startswith("KilledWorker")
     assert all(out[i] == (i * i, None) for i in range(16) if i != 5)
+
+
+def test_a_scheduler_left_without_workers_stops_the_sweep(monkeypatch):
+    """No worker and none coming (an existing scheduler whose workers all left): the run
+    stops after NO_WORKER_SECONDS with WorkersLost, instead of waiting for ever."""
+    monkeypatch.setattr(executors, "NO_WORKER_SECONDS", 1.0)
+    monkeypatch.setattr(executors, "WATCH_SECONDS", 0.2)
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as empty, Client(empty) as client:
+        executor = executors.DaskExecutor(client)
+        started = time.monotonic()
+        with pytest.raises(executors.WorkersLost, match="no dask worker for 1 s"):
+            list(executor.results(iter([("tag", abs, -1)])))
+        assert time.monotonic() - started < 30  # a hang guard: it raised, not waited

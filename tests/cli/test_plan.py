@@ -61,7 +61,9 @@ def test_plan_says_the_scheduler_and_tasks_the_sweep_uses(cli, tmp_path, text, c
     ran = cli("sweep", "s.toml")
     assert ran.exit_code == 0, ran.output
     first, second = ran.stdout.splitlines()
-    assert first.endswith(f", scheduler {scheduler}")
+    # and the slots it ran on, but for one task after the other in this process
+    slots = "" if scheduler == "synchronous" else ", 2 slots"
+    assert first.endswith(f", scheduler {scheduler}{slots}")
     assert second == f"{tasks}: {n_tasks} computed"
     with xr.open_dataset(tmp_path / "out.nc") as ds:
         assert ds.attrs["run_scheduler"] == scheduler
