@@ -34,10 +34,14 @@ COMMANDS = {"slurm": {"submit": "sbatch", "cancel": "scancel",
 ENDED = {"BOOT_FAIL", "CANCELLED", "COMPLETED", "COMPLETING", "DEADLINE", "FAILED",
          "NODE_FAIL", "OUT_OF_MEMORY", "PREEMPTED", "REVOKED", "SPECIAL_EXIT", "STOPPED",
          "TIMEOUT", "E", "F", "C"}
+#: What the status command says of a job it no longer knows (it has ended).
+FORGOTTEN = ("Invalid job id", "Unknown Job Id", "Job has finished")
 #: How often [s] the batch system is asked about the jobs while the sweep waits for a
 #: result: a lost job is replaced (or the sweep stopped) this long after the batch
 #: system reports it ended.  One squeue call took 10-20 ms.
 CHECK_SECONDS = 5.0
+#: How long ``sbatch --test-only`` may take before the check is left to the submission.
+TEST_ONLY_SECONDS = 30
 #: Lost jobs replaced per job asked for: a sweep outlives a walltime or a cancelled job
 #: this many times over, but a job that fails at once (a bad prologue, a python that is
 #: not there on the nodes) is not resubmitted for ever.
@@ -148,8 +152,11 @@ def check_submission(compute, default_workers):
     with tempfile.NamedTemporaryFile("w", suffix=".sh") as script:
         script.write(job.job_script())
         script.flush()
-        run = subprocess.run([submit, "--test-only", script.name], capture_output=True,
-                             text=True, timeout=60)
+        try:
+            run = subprocess.run([submit, "--test-only", script.name], capture_output=True,
+                                 text=True, timeout=TEST_ONLY_SECONDS)
+        except subprocess.TimeoutExpired:
+            return  # a busy controller: the submission itself will tell
     if run.returncode != 0:
         raise _refused(compute, f"{submit} refused the job: {one_line(run.stderr)}")
 
@@ -290,8 +297,9 @@ class BatchJobs:
             run = subprocess.run(command, capture_output=True, text=True, timeout=30)
         except (OSError, subprocess.TimeoutExpired):
             return None
-        if run.returncode != 0 and self.scheduler == "slurm" and \
-                "Invalid job id" not in run.stderr:
+        # a job the batch system has forgotten is an error of its own ("Invalid job id" in
+        # squeue, "Unknown Job Id" in qstat): ended; any other failure is no answer
+        if run.returncode != 0 and not any(m in run.stderr for m in FORGOTTEN):
             return None
         states = {}
         for line in run.stdout.splitlines():
@@ -300,8 +308,8 @@ class BatchJobs:
                 states[parts[0]] = parts[1]
             elif self.scheduler == "pbs" and len(parts) >= 5:
                 # "Job id  Name  User  Time Use  S  Queue": the state is the fifth column
-                job_id = next((i for i in ids if parts[0].startswith(i.split(".")[0])),
-                              None)
+                job_id = next((i for i in ids
+                               if parts[0].split(".")[0] == i.split(".")[0]), None)
                 if job_id is not None:
                     states[job_id] = parts[4]
         return states

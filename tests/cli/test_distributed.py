@@ -262,7 +262,7 @@ def test_a_scheduler_left_without_workers_stops_the_sweep(monkeypatch):
     stops after NO_WORKER_SECONDS with WorkersLost, instead of waiting for ever."""
     monkeypatch.setattr(executors, "NO_WORKER_SECONDS", 1.0)
     monkeypatch.setattr(executors, "WATCH_SECONDS", 0.2)
-    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as empty, Client(empty) as client:
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as empty, Client(empty) as client:
         executor = executors.DaskExecutor(client)
         started = time.monotonic()
         with pytest.raises(executors.WorkersLost, match="no dask worker for 1 s"):
