@@ -313,6 +313,9 @@ class DaskExecutor:
         timeout = STOP_TIMEOUT if interrupted else 5
         if interrupted:  # tasks cancelled mid-run log tracebacks: the CLI says it in one line
             logging.getLogger("distributed").setLevel(logging.CRITICAL)
+            # a result waited for with a timeout while its worker was lost leaves a gather
+            # behind, which raises AllExit as the client closes: asyncio would log it
+            logging.getLogger("asyncio").setLevel(logging.CRITICAL)
             # before the scheduler goes: workers left without one log tracebacks to the
             # terminal (they share its stderr)
             kill_local_workers()
@@ -568,9 +571,13 @@ def executor_for(compute, n_tasks=None, log_directory=None):
         # set while the cluster, its workers and the client are made: they read it then
         with dask.config.set(CLUSTER_CONFIG):
             executor = _dask_executor(compute, compute.log_directory or log_directory)
-        if compute.scheduler != "threads":
-            _warm_up(executor.client)
     try:
+        # inside the try: a signal during the warm-up (its broadcast to the workers takes
+        # seconds on a loaded machine) closes the cluster as one during the run does,
+        # instead of leaving its scheduler to log "broadcast to ... failed" once the
+        # workers are killed
+        if not isinstance(executor, SynchronousExecutor) and compute.scheduler != "threads":
+            _warm_up(executor.client)
         yield executor
     except BaseException:
         executor.close(interrupted=True)
