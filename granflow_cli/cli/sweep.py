@@ -15,6 +15,9 @@ from .words import own_task_counts, plural, seconds, signal_name
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: Exit status of ``--strict`` when the result holds values flagged not valid.
 EXIT_INVALID = 3
+#: Exit status when every worker is gone and none is coming (the finished tasks are
+#: cached: rerun to resume).
+EXIT_WORKERS_LOST = 1
 
 
 @click.command("sweep")
@@ -43,10 +46,14 @@ EXIT_INVALID = 3
 @click.option("--strict", is_flag=True,
               help="Exit with status 3 if any value of the result is flagged not valid (the "
                    "file is still written): for batch jobs that must fail loudly.")
+@click.option("--skip-complete", is_flag=True,
+              help="If the output exists and holds this very sweep (the same sweep_hash and "
+                   "shard), leave it and exit 0: a rerun job array skips its finished "
+                   "shards.  An output of another sweep is still refused.")
 @quiet_option
 @click.pass_context
 def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overwrite, resume,
-          keep_cache, shard, yes, strict, quiet):
+          keep_cache, shard, yes, strict, skip_complete, quiet):
     """Compute the sweep described by the TOML file CONFIG and write NetCDF/HDF5 files.
 
     Every config error and refused output path is reported before anything is computed.
@@ -64,6 +71,7 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
       granflow sweep configs/fig6_C.toml --strict --quiet     # exit 3 on any invalid value
     """
     from granflow_cli.io.cache import cache_dir_for
+    from granflow_cli.sweep.batch import WorkersLost
     from granflow_cli.sweep.execute import run_sweep
     from granflow_cli.sweep.interrupts import Interrupts, SweepInterrupted
     from granflow_cli.sweep.plan import make_plan
@@ -71,6 +79,7 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
     # distributed's event loop can log a stray callback traceback while a cluster shuts
     # down after Ctrl-C; the interruption itself is reported in one line below.
     logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
+    _worker_lines_to_stderr()
     # One owner of SIGINT and SIGTERM for the whole command: `stop` (an Interrupts)
     # turns either into KeyboardInterrupt outside the run; run_sweep, given the same
     # signals, handles them during the run (never inside a write) and raises
@@ -85,6 +94,11 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
             outputs = parsed.output.paths()
             before = _file_ids(outputs)
             plan = make_plan(parsed, shard=shard_parts)
+            if skip_complete and not overwrite and _complete(outputs, plan):
+                click.echo(f"{' and '.join(map(str, outputs))} already holds this sweep"
+                           f"{' (shard %d/%d)' % plan.shard if plan.shard else ''}; "
+                           "left alone (--skip-complete)")
+                return
             stats = run_sweep(parsed, plan=plan, shard=shard_parts, overwrite=overwrite,
                               resume=resume, keep_cache=keep_cache, yes=yes,
                               progress=not quiet,
@@ -96,6 +110,11 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
             if strict and invalid:
                 click.echo(f"granflow: --strict: {invalid}", err=True)
                 ctx.exit(EXIT_INVALID)
+    except WorkersLost as lost:
+        done, total, cache = lost.progress or (0, 0, "")
+        click.echo(f"granflow: {lost}; {done} of {total} tasks are finished and kept in "
+                   f"{cache}; rerun the same command to resume", err=True)
+        ctx.exit(EXIT_WORKERS_LOST)
     except SweepInterrupted as interrupted:
         signum = interrupted.signum
         message = (f"stopped by {signal_name(signum)} after {interrupted.done} of "
@@ -119,6 +138,19 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
     click.echo(f"granflow: {message}", err=True)
     _exit_now_if_solves_run(128 + int(signum))
     ctx.exit(128 + int(signum))  # 130 after Ctrl-C, 143 after SIGTERM
+
+
+def _worker_lines_to_stderr():
+    """The executor's lines on lost workers and batch jobs (logger ``granflow_cli``), on
+    stderr as they happen, even with --quiet: a batch job's log should say them."""
+    logger = logging.getLogger("granflow_cli")
+    if not any(getattr(h, "granflow", False) for h in logger.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("granflow: %(message)s"))
+        handler.granflow = True
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+        logger.propagate = False
 
 
 def _exit_now_if_solves_run(status):
@@ -177,6 +209,24 @@ def _prepared(config, options, shard):
     return parsed, shard_parts, path_key, create_folder
 
 
+def _complete(outputs, plan):
+    """Whether every output file exists and holds the sweep of ``plan`` (its sweep_hash
+    and shard): published by an atomic rename, such a file is complete.  A file of
+    another sweep raises the usual refusal, saying why."""
+    from granflow_cli.io.errors import OutputError
+    from granflow_cli.io.reader import global_attrs
+
+    if not all(os.path.isfile(p) for p in outputs):
+        return False
+    attrs = global_attrs(outputs[0])
+    shard = f"{plan.shard[0]}/{plan.shard[1]}" if plan.shard else None
+    if attrs.get("sweep_hash") == plan.sweep_hash and attrs.get("shard") == shard:
+        return True
+    raise OutputError("--skip-complete", str(outputs[0]),
+                      "exists and holds another sweep (its sweep_hash or shard differs: the "
+                      "config or granflow changed); pass --overwrite to recompute it")
+
+
 def _file_id(path):
     """``(device, inode, mtime)`` of a file, None if there is none (a new file: a new id)."""
     try:
@@ -215,10 +265,17 @@ def _summary(stats, plan):
     # a sweep over theta (or y_m) alone has per-theta results and no (eta, ratio) points
     what = (plural(stats.n_points, 'point') if stats.n_points or plan.computes_points else
             f"per-{plan.first.name} results for {plural(len(plan.first.values), 'value')}")
+    slots = "" if stats.scheduler == "synchronous" else f", {plural(stats.slots, 'slot')}"
     click.echo(f"wrote {paths}{shard}: {what} in {seconds(stats.wall_time)}, "
-               f"scheduler {stats.scheduler}")
+               f"scheduler {stats.scheduler}{slots}")
     cached = f", {stats.tasks_from_cache} from the cache" if stats.tasks_from_cache else ""
     click.echo(f"{own_task_counts(plan)}: {stats.tasks_computed} computed{cached}")
+    if stats.lost_workers or stats.lost_jobs:
+        jobs = (f", {plural(stats.lost_jobs, 'batch job')} ended and "
+                f"{stats.replaced_jobs} replaced") if stats.lost_jobs else ""
+        click.echo(f"warning: {plural(stats.lost_workers, 'worker')} lost{jobs}; "
+                   f"{plural(stats.rerun_tasks, 'task')} re-run elsewhere, "
+                   f"{stats.lost_tasks} given up", err=True)
     if stats.task_errors:
         click.echo(f"warning: {plural(stats.task_errors, 'task')} raised; their points are "
                    f"flagged task_error (see `granflow info`); the cache is kept in "
