@@ -11,12 +11,7 @@ From Python (:mod:`granflow_cli.api`, docs/api.md)::
     ds = gf.run("configs/fig7_u.toml")      # an xarray.Dataset, nothing written
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("granflow")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0+unknown"
+from granflow_cli.version import __version__
 
 
 #: The Python API, imported on first use (``granflow --help`` stays instant).
@@ -25,7 +20,7 @@ _API = ("run", "load", "open_result", "normalized", "GranflowError")
 
 def __getattr__(name):
     if name in _API:
-        from granflow_cli import api
+        from granflow_cli import api  # lazy, for start-up time (the API loads xarray)
 
         return getattr(api, name)
     raise AttributeError(f"module 'granflow_cli' has no attribute {name!r}")

@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .measure import median_run
+
 RESUME = """\
 [sweep]
 y_m = {{ start = 0.88, stop = 0.95, num = 10 }}
@@ -55,11 +57,9 @@ def resume_case(quick=False, repeat=3):
     ``repeat`` pairs (a whole run, then its resume) in turn, each in a folder of its own;
     the row is the pair of median ``resume / full``, with the range over the pairs: the
     machine's speed varies by tens of percent from one minute to the next."""
-    from .sweep import _median_run
-
     pairs = [_resume_pair(quick) for _ in range(max(1, repeat))]
     ratios = sorted(p["resume/full"] for p in pairs)
-    row = _median_run(pairs, "resume/full")
+    row = median_run(pairs, "resume/full")
     row["identical"] = all(p["identical"] for p in pairs)
     row["ratio_range"] = f"{ratios[0]:.2f}-{ratios[-1]:.2f}"
     return row

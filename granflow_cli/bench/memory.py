@@ -32,7 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .sweep import _RssSampler
+from .measure import RssSampler
 
 SIZES = (10_000, 100_000, 1_000_000)
 QUICK_SIZES = (1_000, 10_000, 30_000)
@@ -72,7 +72,7 @@ def run_case(n_points, n_y=N_Y):
             process = subprocess.Popen([sys.executable, "-m", "granflow_cli.cli.main",
                                         "sweep", "bench.toml", "--quiet", "--yes"],
                                        cwd=folder, stdout=subprocess.DEVNULL, stderr=err)
-            sampler = _RssSampler(process.pid)
+            sampler = RssSampler(process.pid)
             sampler.start()
             _, status, usage = os.wait4(process.pid, 0)
             process.returncode = os.waitstatus_to_exitcode(status)

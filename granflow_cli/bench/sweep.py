@@ -48,9 +48,11 @@ import os
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
+
+from . import memory as memory_bench
+from .measure import RssSampler, median_run
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -83,61 +85,6 @@ path = "out.nc"
 """
 
 
-def _vm_hwm(pid):
-    """Peak resident set (bytes) of ``pid``'s address space from /proc, 0 if unavailable."""
-    try:
-        with open(f"/proc/{pid}/status") as status:
-            for line in status:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return 0
-
-
-class _RssSampler(threading.Thread):
-    """Samples the summed RSS of a process and its descendants every ``period`` s."""
-
-    def __init__(self, pid, period=0.05):
-        super().__init__(daemon=True)
-        self.pid, self.period = pid, period
-        self.peak_tree = 0
-        self.peak_main = 0
-        #: VmHWM of the process (Linux): the kernel's high-water mark of its own address
-        #: space, monotone, so the last sample is exact up to the final ~period.  Unlike
-        #: wait4's ru_maxrss it does not include the parent's RSS at fork time (exec keeps
-        #: the pre-exec peak in ru_maxrss, so a child of a large process reads large).
-        self.hwm_main = 0
-        self._stop_event = threading.Event()
-
-    def run(self):
-        import psutil
-
-        try:
-            main = psutil.Process(self.pid)
-        except psutil.Error:
-            return
-        while not self._stop_event.is_set():
-            try:
-                rss_main = main.memory_info().rss
-                tree = rss_main
-                for child in main.children(recursive=True):
-                    try:
-                        tree += child.memory_info().rss
-                    except psutil.Error:
-                        pass
-            except psutil.Error:
-                break
-            self.peak_main = max(self.peak_main, rss_main)
-            self.peak_tree = max(self.peak_tree, tree)
-            self.hwm_main = max(self.hwm_main, _vm_hwm(self.pid))
-            time.sleep(self.period)
-
-    def stop(self):
-        self._stop_event.set()
-        self.join()
-
-
 def run_case(name, text, kind):
     """Run one config through the CLI; a row of measurements."""
     import xarray as xr
@@ -149,7 +96,7 @@ def run_case(name, text, kind):
         process = subprocess.Popen([sys.executable, "-m", "granflow_cli.cli.main", "sweep",
                                     "bench.toml", "--quiet"], cwd=folder,
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        sampler = _RssSampler(process.pid)
+        sampler = RssSampler(process.pid)
         sampler.start()
         _, stderr = process.communicate()
         sampler.stop()
@@ -246,15 +193,6 @@ def _with_efficiency(rows):
     return rows
 
 
-def _median_run(rows, key):
-    """A copy of the row of median ``key`` among repeats of one case (its other columns
-    are that run's), with the number of ``runs``."""
-    ranked = sorted(rows, key=lambda r: r[key])
-    row = dict(ranked[len(ranked) // 2])
-    row["runs"] = len(rows)
-    return row
-
-
 def _solve_case(name, template, schedulers, workers, repeat, **fields):
     """Rows of a solve case: each scheduler ``repeat`` times, in turn (a change of the
     machine's speed hits every scheduler alike); each row is the run of median phase_s,
@@ -265,7 +203,7 @@ def _solve_case(name, template, schedulers, workers, repeat, **fields):
         for scheduler in schedulers:
             text = _config(template, scheduler, workers, **fields)
             runs[scheduler].append(run_case(name, text, "bvp"))
-    rows = _with_efficiency([_median_run(runs[s], "phase_s") for s in schedulers])
+    rows = _with_efficiency([median_run(runs[s], "phase_s") for s in schedulers])
     reference = runs[schedulers[0]]
     for row, scheduler in zip(rows[1:], schedulers[1:]):
         row["efficiency_range"] = _spread([
@@ -328,7 +266,7 @@ def _pool_row(n_theta, workers, repeat, pool_kind="processes"):
 def _median_row(rows):
     """The row of the median x_floor among repeats of one case, with the spread of
     x_floor."""
-    row = _median_run(rows, "x_floor")
+    row = median_run(rows, "x_floor")
     values = sorted(r["x_floor"] for r in rows)
     row["x_floor_range"] = f"{values[0]}-{values[-1]}"
     return row
@@ -374,8 +312,6 @@ def run(quick=False, workers=2, sizes=None, memory=True, repeat=3, cases=CASES):
         rows += _solve_case(f"map {n_map[0]}x{n_map[1]} full", MAP, schedulers, workers,
                             solve_repeat, n_theta=n_map[0], n_l=n_map[1])
     if memory and "memory" in cases:
-        from . import memory as memory_bench
-
         for row in memory_bench.run(quick=quick, sizes=sizes):
             rows.append({"case": f"memory {row['points']} pts", "scheduler": row["scheduler"],
                          "points": row["points"], "tasks": row["tasks"],

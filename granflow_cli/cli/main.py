@@ -11,7 +11,7 @@ import sys
 
 import click
 
-from granflow_cli import __version__
+from granflow_cli.version import __version__
 
 #: Exit status of refused input (bad config, bad output path): nothing was computed.
 EXIT_USER_ERROR = 2

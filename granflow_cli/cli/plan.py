@@ -41,10 +41,10 @@ def plan(config, output, format_, scheduler, workers, sets, overwrite, shard, ye
     from granflow_cli.sweep.execute import preflight
     from granflow_cli.sweep.plan import make_plan
 
-    from .sweep import _prepared
+    from .sweep import prepared
     from .words import plural, task_parts
 
-    parsed, shard_parts, path_key, create_folder = _prepared(
+    parsed, shard_parts, path_key, create_folder = prepared(
         config, config_options(output, format_, scheduler, workers, sets=sets), shard)
     p = make_plan(parsed, shard=shard_parts)
     preflight(parsed, p, overwrite=overwrite, yes=yes, path_key=path_key,

@@ -79,7 +79,7 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
     outputs, before, stats = (), (), None
     try:
         with stop:
-            parsed, shard_parts, path_key, create_folder = _prepared(
+            parsed, shard_parts, path_key, create_folder = prepared(
                 config, config_options(output, format_, scheduler, workers, address, sets),
                 shard)
             outputs = parsed.output.paths()
@@ -145,7 +145,7 @@ def _exit_now_if_solves_run(status):
         os._exit(status)
 
 
-def _prepared(config, options, shard):
+def prepared(config, options, shard):
     """The config with its command-line ``options`` (merged into the TOML table before the
     one validation), the shard, the output key and create_folder."""
     from pathlib import Path

@@ -55,7 +55,7 @@ CHUNK_CACHE_BYTES = 8 << 20
 #: per-point scalars (chunks of a few kB) filled up as the sweep grew: at 1 MiB a dataset
 #: the heap's peak at 3e6 points held 15.2 MiB allocated inside the writes, 8.3 MiB with
 #: no cache (memray), and at 8 MiB peak RSS of 1e6 points grew from ~165 to 190 MiB.
-#: Where the plan aligned the tasks with the storage chunks (``sweep.plan.point_layout``),
+#: Where the plan aligned the tasks with the storage chunks (``sweep.kinds.chunks.point_layout``),
 #: every write covers whole chunks, which HDF5 then compresses and writes through;
 #: unaligned layouts read back the chunks two tasks share.
 STREAM_CHUNK_CACHE_BYTES = 0

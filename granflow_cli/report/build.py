@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granflow_cli import __version__
+from granflow_cli.version import __version__
 from granflow_cli.io.errors import UserError
 from granflow_cli.io.reader import normalized
 

@@ -34,7 +34,7 @@ from granflow_cli.model.status import Status
 
 from . import tasks
 from .executors import check_scheduler, executor_for, runs_in_process, scheduler_for
-from .interrupts import Interrupts, SweepInterrupted, _Deferring
+from .interrupts import Deferring, Interrupts, SweepInterrupted
 from .kinds import BY_KEY
 from .memory import release_freed_memory
 from .results import (SmallKindsBuffer, entry_result, save_entry, share, write_errors,
@@ -120,8 +120,8 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
                 schema = replace(plan.schema, attrs=global_attrs(config, plan, command_line))
                 raw_writer = ResultWriter(output_targets(config), schema,
                                           point_dims=plan.point_dims)
-            writer = _Deferring(raw_writer, interrupts)
-            cache = _Deferring(cache, interrupts)
+            writer = Deferring(raw_writer, interrupts)
+            cache = Deferring(cache, interrupts)
             # the small kinds' values are gathered here and written once at the end:
             # hundreds of tiny writes, alternating netCDF4 (text) and h5py, took 139 s of a
             # 148 s run of 600 (theta, l*) solves

@@ -10,7 +10,7 @@ import time
 from collections import deque
 from contextlib import contextmanager
 
-from .tasks import _error_text, task_error_text
+from .tasks import located_error_text, task_error_text
 
 #: ``distributed.scheduler.allowed-failures`` of the clusters started here: a task is
 #: given up (KilledWorker -> task_error points) after its worker died this many times + 1.
@@ -69,7 +69,7 @@ class SynchronousExecutor:
             try:
                 yield tag, function(arg), None
             except Exception as error:
-                yield tag, None, _error_text(error)
+                yield tag, None, located_error_text(error)
 
     def close(self, interrupted=False):
         pass

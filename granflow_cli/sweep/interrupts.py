@@ -70,7 +70,7 @@ class Interrupts:
             raise KeyboardInterrupt
 
 
-class _Deferring:
+class Deferring:
     """``target`` (the writer, the cache) with each method call in :meth:`Interrupts.deferred`."""
 
     def __init__(self, target, interrupts):

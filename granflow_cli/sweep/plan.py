@@ -8,8 +8,9 @@ From a :class:`~granflow_cli.sweep.config.Config` and the registry of solve kind
   numerical phi solves for); the points are the scene times the ratios;
 * each enabled kind gets an index (its dims) and flat ranges of it, its tasks: the
   numerical phi is one solve per distinct (theta, l*) with a compressible solution (never
-  per grid point); C and u are chunks of a fixed size in bytes (:data:`TASK_BYTES`: the
-  memory of a run does not grow with the sweep);
+  per grid point); C and u are chunks of a fixed size in bytes
+  (:data:`~granflow_cli.sweep.kinds.chunks.TASK_BYTES`: the memory of a run does not grow
+  with the sweep);
 * only the variables in ``config.output.variables`` are planned.
 
 Nothing here runs a solver or touches a file; :func:`make_plan` is cheap even for 1e8
@@ -22,31 +23,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from granflow_cli.io.cache import cache_key
-from granflow_cli.io.schema import FileSchema, aligned_point_chunks
+from granflow_cli.io.errors import UserError
+from granflow_cli.io.schema import FileSchema
 from granflow_cli.model import closures
 from granflow_cli.model.status import Status
 from granflow_cli.wording import plural
 
 from . import kinds as registry
+from .config import ConfigError
+from .kinds.scene import scene
 from .layout import build_schema
 from .provenance import source_hash
-
-#: Automatic chunk size: a fixed amount of results per task [bytes], whatever the size of
-#: the sweep, so that what is in flight (a bounded window of tasks) and the size of every
-#: allocation are the same at 1e4 and at 1e8 points: peak memory does not grow with the
-#: sweep.  8 MiB is ~2500 points of C + u + u_normalized at n_y = 201 (under a second of
-#: work on one core, against dask's ~1 ms per task).
-TASK_BYTES = 8 << 20
-#: Bounds of the automatic chunk size [points]: at least a few hundred points per task
-#: (dask's per-task cost), at most 4096 (sweeps without profiles, ~64 bytes per point).
-MIN_CHUNK_POINTS = 256
-MAX_CHUNK_POINTS = 4096
-#: Largest result of one task [bytes] when choosing the chunk size automatically (wins
-#: over MIN_CHUNK_POINTS for very long profiles).
-MAX_CHUNK_BYTES = 16 << 20
-#: Largest storage (compression) chunk of a variable [bytes].
-STORAGE_CHUNK_BYTES = 1 << 20
-
+from .variants import base_plans, varied_kinds
 
 @dataclass(frozen=True, eq=False)
 class FirstAxis:
@@ -217,16 +205,6 @@ def output_grid(config):
     return y
 
 
-def scene(config):
-    """The dims of the analytic scene and where its eta comes from: ``"axis"``,
-    ``"material"`` or ``"bvp"``."""
-    if config.eta_from == "bvp":
-        return ("theta",) + (("l",) if config.has_l_axis else ()), "bvp"
-    if config.eta_from == "material":
-        return (config.first.name,), "material"
-    return (config.first.name, "eta"), "axis"
-
-
 def dim_sizes(config, first, y, ls):
     sizes = {first.name: len(first.values), "y": len(y), "l": len(ls)}
     if config.eta is not None:
@@ -234,44 +212,6 @@ def dim_sizes(config, first, y, ls):
     if config.ratio is not None:
         sizes["ratio"] = len(config.ratio)
     return sizes
-
-
-def auto_chunk_size(n_y, computes_u):
-    """Points per task when [compute] chunk_size is not given: :data:`TASK_BYTES` of results.
-
-    Depends on the grid and the variables only: never on the number of points (memory in
-    flight independent of the sweep's size) nor on the number of workers (a rerun with
-    other workers finds the same chunks in the cache).
-    """
-    per_point = 64 + (2 * 8 * n_y if computes_u else 0)  # bytes of results per point
-    by_memory = max(1, MAX_CHUNK_BYTES // per_point)
-    target = max(MIN_CHUNK_POINTS, TASK_BYTES // per_point)
-    return int(min(by_memory, MAX_CHUNK_POINTS, target))
-
-
-def point_layout(point_shape, n_y, computes_u, chunk_size=None):
-    """Points per task and the storage chunks of per-point variables, aligned.
-
-    Returns ``(chunk_size, storage)``: ``storage`` is the storage chunk shape over the
-    point dims from :func:`~granflow_cli.io.schema.aligned_point_chunks` (None: no aligned
-    layout, the writer's default chunks), and every task covers whole storage chunks
-    (``chunk_size`` a multiple of their flat size), so that no compressed chunk is
-    written by two tasks (read back, decompressed, recompressed).  A ``chunk_size`` given
-    in [compute] is kept; the storage chunks are then chosen to divide it if they can.
-    """
-    n_points = math.prod(point_shape)
-    per_point = 8 * n_y if computes_u else 8  # bytes of the largest variable per point
-    if chunk_size:
-        storage, _ = aligned_point_chunks(point_shape, per_point, divides=chunk_size)
-        return int(chunk_size), storage
-    target = min(auto_chunk_size(n_y, computes_u), n_points)
-    # Storage chunks no larger than a task, so that a task can hold whole chunks.
-    storage, block = aligned_point_chunks(point_shape, per_point,
-                                          target_bytes=min(STORAGE_CHUNK_BYTES,
-                                                           target * per_point))
-    if storage is None:
-        return target, None
-    return max(1, target // block) * block, storage
 
 
 def parse_shard(text):
@@ -330,8 +270,6 @@ def _planned(config, draft, enabled, shard):
 
 def _varied_plan(config, shard):
     """The plan of a sweep with scalar keys as axes (:mod:`.variants`)."""
-    from .variants import base_plans, varied_kinds
-
     _refuse_unsupported_variants(config)
     plans = base_plans(config, make_plan)
     base = plans[tuple(0 for _ in config.variants)]
@@ -344,8 +282,6 @@ def _varied_plan(config, shard):
 
 
 def _refuse_unsupported_variants(config):
-    from .config import ConfigError
-
     names = [axis.name for _, _, axis in config.variants]
     if names.count("alpha") > 1:
         raise ConfigError("phi_bvp.alpha", list(config.phi_bvp.alpha.values),
@@ -363,8 +299,6 @@ def _shard(draft, enabled, shard):
     hosts = [kind for kind in enabled if kind.key in draft.ranges and kind.inside is None]
     for kind in hosts:
         if kind.needs and any(need in draft.ranges for need in kind.needs):
-            from granflow_cli.io.errors import UserError
-
             raise UserError("--shard", f"{k}/{n}",
                             f"this sweep's {kind.noun}s need the results of other tasks "
                             "(eta = \"bvp\"): run it without --shard")
@@ -381,8 +315,6 @@ def _refuse_empty_shard(k, n, counts):
     Tasks are dealt to the shards in turn (each kind's), so only the first
     ``max(counts)`` shards get work.
     """
-    from granflow_cli.io.errors import UserError
-
     useful = max((c for _, c in counts), default=0)
     if not useful:
         raise UserError("--shard", f"{k}/{n}", "this sweep has no task to share (its variables "

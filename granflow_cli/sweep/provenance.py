@@ -13,7 +13,7 @@ import os
 from datetime import datetime, timezone
 from pathlib import Path
 
-from granflow_cli import __version__
+from granflow_cli.version import __version__
 
 #: The global ``references`` attribute: the paper, and granflow's own documents of what
 #: it computes (in the granflow repository).

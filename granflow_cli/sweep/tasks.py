@@ -203,7 +203,7 @@ def solve_phi_entry(inputs):
                              method=inputs["method"])
     except Exception as error:  # one bad inclination must not sink the sweep
         out["phi_bvp_status"][0] = Status.TASK_ERROR
-        out["phi_bvp_message"][0] = out["error"] = _error_text(error)
+        out["phi_bvp_message"][0] = out["error"] = located_error_text(error)
         out["compute_time"] = time.perf_counter() - started
         return out
     status = int(solution.status)
@@ -300,7 +300,7 @@ def solve_full_velocity_entry(inputs, host):
         out["velocity_status_bvp"][0] = status
     except Exception as error:  # one bad solve must not sink the sweep
         out["velocity_status_bvp"][0] = Status.TASK_ERROR
-        out["error"] = _error_text(error)
+        out["error"] = located_error_text(error)
     out["compute_time"] = time.perf_counter() - started
     return out
 
@@ -335,7 +335,7 @@ def task_error_text(error):
     return " ".join(f"{type(error).__name__}: {error}".split())
 
 
-def _error_text(error):
+def located_error_text(error):
     """One line: the exception type, its message and where it was raised."""
     frames = traceback.extract_tb(error.__traceback__)
     where = f" (at {frames[-1].filename.rsplit('/', 1)[-1]}:{frames[-1].lineno})" if frames else ""

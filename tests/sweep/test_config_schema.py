@@ -175,6 +175,20 @@ def test_available_variables_is_the_one_rule():
         config.output.variables
 
 
+def test_the_kinds_declare_the_configs_variables_in_file_order():
+    """The config states which variables exist (sweep/config/variables.py) without
+    importing the kinds; each kind declares its outputs with one of those rules."""
+    from granflow_cli.sweep.kinds import KINDS
+
+    for text in (POINTS, POINTS + '[velocity]\nmodel = "both"\n[phi_bvp]\n' + MU_S, T,
+                 T + "[phi_bvp]\n", "[sweep]\ny_m = 0.9\neta = 3.0\nratio = -1.0\n",
+                 T + 'eta = "bvp"\nratio = -1.0\n[phi_bvp]\n' + MU_S):
+        config = parse_config(text)
+        assert [g for k in KINDS for g in k.groups(config)] == cfg.variable_groups(config)
+        assert {n for k in KINDS for n in k.outputs} >= set(cfg.available_variables(config))
+    assert {n for k in KINDS for n in k.on_request} == {"u_normalized"}
+
+
 def test_old_phi_solve_names_are_refused_with_the_new_one():
     for old in ("bvp_n_nodes", "bvp_wall_time", "bvp_mass_error", "bvp_max_residual",
                 "bvp_status", "bvp_message"):

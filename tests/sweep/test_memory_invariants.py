@@ -13,8 +13,8 @@ from granflow_cli.io import writer as writer_module
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import output_targets, run_sweep
 from granflow_cli.sweep.executors import DaskExecutor
-from granflow_cli.sweep.plan import (MAX_CHUNK_BYTES, MAX_CHUNK_POINTS, make_plan,
-                                     unit_inputs)
+from granflow_cli.sweep.kinds.chunks import MAX_CHUNK_BYTES, MAX_CHUNK_POINTS
+from granflow_cli.sweep.plan import make_plan, unit_inputs
 
 
 def sweep_text(n_theta, n_eta=100, n_ratio=100, n_y=201):

@@ -6,8 +6,8 @@ import pytest
 from granflow_cli.model.status import Status
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.kinds import kind
-from granflow_cli.sweep.plan import (MAX_CHUNK_POINTS, auto_chunk_size, make_plan, parse_shard,
-                                     unit_inputs, unit_key)
+from granflow_cli.sweep.kinds.chunks import MAX_CHUNK_POINTS, auto_chunk_size
+from granflow_cli.sweep.plan import make_plan, parse_shard, unit_inputs, unit_key
 
 
 def point_chunk_inputs(plan, index):

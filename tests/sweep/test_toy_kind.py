@@ -1,7 +1,7 @@
 """A new solve is a local change: a toy kind per (theta, l*) with three outputs, declared
 in one class and registered, is planned, computed, cached, written, merged and described
-like the real ones (issue 12: what a new solve touches is its kind, its glossary rows, one
-registry entry and its task function)."""
+like the real ones (CONTRACTS.md, "Adding a solve": what a new solve touches is its kind,
+its glossary rows, its availability rule, one registry entry and its task function)."""
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ from granflow_cli.glossary import Entry
 from granflow_cli.io.merge import merge_parts
 from granflow_cli.model.status import Status
 from granflow_cli.sweep import kinds, tasks
-from granflow_cli.sweep.config import parse_config
+from granflow_cli.sweep.config import parse_config, variables
 from granflow_cli.sweep.execute import run_sweep
 from granflow_cli.sweep.kinds.phi_bvp import PhiBvp
 
@@ -33,7 +33,7 @@ class Toy(PhiBvp):
     solve = "solve_toy"
 
     def groups(self, config):
-        return [(self.outputs, None if config.phi_bvp is not None else "needs [phi_bvp]")]
+        return toy_groups(config)
 
     def enabled(self, config):
         return bool(self.wanted(config))
@@ -50,6 +50,12 @@ class Toy(PhiBvp):
         return {}
 
 
+def toy_groups(config):
+    """The toy's availability rule (in sweep/config/variables.py for a real kind)."""
+    return [(tuple(r.name for r in ROWS),
+             None if config.phi_bvp is not None else "needs [phi_bvp]")]
+
+
 def solve_toy(inputs):
     return {"toy_scale": np.array([inputs["theta"] * inputs["l_star"]]),
             "toy_profile": (inputs["y"] * inputs["theta"])[None, :],
@@ -61,6 +67,7 @@ def toy(monkeypatch):
     kind = Toy()
     monkeypatch.setattr(kinds, "KINDS", kinds.KINDS + (kind,))
     monkeypatch.setitem(kinds.BY_KEY, "toy", kind)
+    monkeypatch.setattr(variables, "GROUP_RULES", variables.GROUP_RULES + (toy_groups,))
     monkeypatch.setattr(glossary, "_BY_NAME", {**glossary._BY_NAME,
                                                 **{r.name: r for r in ROWS}})
     monkeypatch.setattr(glossary, "STATUS_OF", {**glossary.STATUS_OF,

@@ -29,13 +29,13 @@ from pathlib import Path
 
 from granflow_cli.io.errors import NO_VALUE
 
-from .axes import axis
+from .axes import SPACINGS, Axis, axis
 from .overrides import apply_sets, merge_options
 from .rules import RULES, SCENE_RULES
 from .schema import ConfigError, ConfigFileError, OptionError, build, check_keys, dump_toml, suggest
 from .tables import (BATCH_SCHEDULERS, BVP_METHODS, BVP_MODES, DEFAULT_SCHEDULER, FORMATS,
-                     GRID_SPACINGS, MAX_N_Y, SCHEDULERS, SPACINGS, SWEEP_KEYS, TABLES,
-                     TOP_LEVEL_KEYS, VELOCITY_MODELS, Axis, Closure, Compute, Grid, Material,
+                     GRID_SPACINGS, MAX_N_Y, SCHEDULERS, SWEEP_KEYS, TABLES,
+                     TOP_LEVEL_KEYS, VELOCITY_MODELS, Closure, Compute, Grid, Material,
                      Output, PhiBvp, Velocity)
 from .variables import (ALWAYS_WITH_GROUP, BVP_VARIABLES, CLOSURE_VARIABLES, ETA_VARIABLES,
                         FULL_VELOCITY_BVP_VARIABLES, FULL_VELOCITY_VARIABLES, POINT_VARIABLES,

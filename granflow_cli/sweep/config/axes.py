@@ -1,13 +1,15 @@
 """The axes of [sweep]: a number, a list of numbers, or a range {start, stop, num, spacing}."""
 
 import math
+from dataclasses import dataclass
 
 from granflow_cli.io.errors import NO_VALUE, toml_value
 
 from .schema import ConfigError, check_keys, choice, integer, is_number, number
-from .tables import SPACINGS, Axis
 
 _RANGE_KEYS = ("start", "stop", "num", "spacing")
+#: ``spacing`` of a range table {start, stop, num, spacing}.
+SPACINGS = ("linear", "log")
 
 #: Axis rules: (check, message) applied to every value.
 AXIS_RULES = {
@@ -23,6 +25,28 @@ AXIS_RULES = {
     "alpha": (lambda v: v > 0.0, "every value must be > 0"),
     "tol": (lambda v: 0.0 < v < 1.0, "every value must be in (0, 1), e.g. 1e-6"),
 }
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One sweep axis: its name and its values, in the order the user gave them."""
+
+    name: str
+    values: tuple
+    given_as: str = "list"  #: "number", "list", "linear range" or "log range" (for `plan`)
+
+    def __len__(self):
+        return len(self.values)
+
+    def array(self):
+        """The values as a float64 array."""
+        import numpy as np
+
+        return np.asarray(self.values, dtype=np.float64)
+
+    def __repr__(self):
+        # as the file's attributes name it: "the mu_s axis [0.3, 0.35]"
+        return f"the {self.name} axis [{', '.join(f'{v:g}' for v in self.values)}]"
 
 
 def axis(name, value, key=None):

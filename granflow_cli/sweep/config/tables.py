@@ -9,6 +9,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from .axes import axis
 from .schema import ConfigError, choice, derived, integer, is_number, key, matching, names_from
 from .schema import number, string
 
@@ -25,8 +26,6 @@ BATCH_SCHEDULERS = ("slurm", "pbs")
 FORMATS = ("netcdf", "hdf5")
 BVP_MODES = ("regular", "fixed_alpha")
 BVP_METHODS = ("logit", "paper")
-#: ``spacing`` of a range table {start, stop, num, spacing}.
-SPACINGS = ("linear", "log")
 #: ``[grid] spacing``; a grid given as ``[grid] y`` has the spacing "explicit".
 GRID_SPACINGS = ("uniform", "surface")
 VELOCITY_MODELS = ("asymptotic", "full", "both")
@@ -48,8 +47,6 @@ def _or_axis(dim, scalar):
     or an :class:`Axis` of two or more values."""
     def check(name, value):
         if isinstance(value, (list, dict)):
-            from .axes import axis
-
             values = axis(dim, value, key=name)
             for item in values.values:
                 scalar(name, item)
@@ -57,28 +54,6 @@ def _or_axis(dim, scalar):
         return scalar(name, value)
     return check
 _COUNT = integer(1)
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One sweep axis: its name and its values, in the order the user gave them."""
-
-    name: str
-    values: tuple
-    given_as: str = "list"  #: "number", "list", "linear range" or "log range" (for `plan`)
-
-    def __len__(self):
-        return len(self.values)
-
-    def array(self):
-        """The values as a float64 array."""
-        import numpy as np
-
-        return np.asarray(self.values, dtype=np.float64)
-
-    def __repr__(self):
-        # as the file's attributes name it: "the mu_s axis [0.3, 0.35]"
-        return f"the {self.name} axis [{', '.join(f'{v:g}' for v in self.values)}]"
 
 
 def _fit(name, index):

@@ -21,15 +21,4 @@ def kind(key):
     return BY_KEY[key]
 
 
-def variable_groups(config):
-    """``[(names, why_not), ...]`` of every kind, in file order: the one availability rule
-    (see :meth:`~.base.Kind.groups`)."""
-    return [group for k in KINDS for group in k.groups(config)]
-
-
-def on_request():
-    """The outputs of every kind written only when ``output.variables`` names them."""
-    return {name for k in KINDS for name in k.on_request}
-
-
-__all__ = ["KINDS", "BY_KEY", "Kind", "kind", "on_request", "variable_groups"]
+__all__ = ["KINDS", "BY_KEY", "Kind", "kind"]

@@ -10,6 +10,7 @@ from granflow_cli import glossary
 from granflow_cli.model.phi import phi_asymptotic
 from granflow_cli.model.status import Status
 
+from ..config import variables
 from .base import Kind
 
 
@@ -23,17 +24,7 @@ class Closures(Kind):
     code = ("granflow_cli.model",)
 
     def groups(self, config):
-        material = config.material
-        theta = None if config.has_theta else "needs sweep.theta"
-        eta = None if (config.has_theta and material is not None and material.gives_eta
-                       and not config.eta_bvp) else \
-            "is a variable only when eta comes from [material]; otherwise it is an axis"
-        depth = None if config.has_theta and material is not None and material.gives_depth \
-            else "needs material.alpha_pa and material.rho_s with sweep.theta"
-        if depth is None and config.phi_bvp is not None:
-            depth = "comes from the numerical phi's alpha*"  # the phi_bvp kind's output then
-        return [(("phi_max", "phi_bar", "y_m", "closure_status", "phi"), theta),
-                (("eta",), eta), (("depth",), depth)]
+        return variables.closure_groups(config)
 
     def depends_on(self, config):
         # eta by (10b), and the depth H of a given alpha*

@@ -10,8 +10,14 @@ import numpy as np
 
 from granflow_cli import glossary
 
+from ..config import variables
 from .base import Kind
+from .chunks import point_layout
+from .phi_bvp import PhiBvp, runs_full_velocity
 from .scene import SceneKind, scene_entries
+
+#: The kind this one runs inside (its index, its entries).
+_PHI = PhiBvp()
 
 
 class FullVelocityBvp(Kind):
@@ -29,16 +35,10 @@ class FullVelocityBvp(Kind):
     solve = "solve_full_velocity_entry"  #: granflow_cli.sweep.tasks.solve_full_velocity_entry
 
     def groups(self, config):
-        material = config.material
-        why = ("needs a [phi_bvp] table" if config.phi_bvp is None else
-               "needs sweep.theta" if not config.has_theta else
-               "needs material.mu_s" if material is None or material.mu_s is None else
-               None if config.velocity.full or config.eta_bvp else
-               'needs velocity.model = "full" or "both", or sweep.eta = "bvp"')
-        return [(self.outputs, why)]
+        return variables.full_velocity_bvp_groups(config)
 
     def enabled(self, config):
-        return bool(self.wanted(config)) or config.eta_bvp and bool(self.available(config))
+        return runs_full_velocity(config)
 
     def depends_on(self, config):
         return {"phi_bvp.tol", "phi_bvp.alpha", "material.mu_s"}
@@ -51,7 +51,7 @@ class FullVelocityBvp(Kind):
 
     def inputs(self, plan, start, stop, upstream):
         config = plan.config
-        i_theta, l_star = _phi()._entry(plan, start)
+        i_theta, l_star = _PHI._entry(plan, start)
         return {
             "start": start, "stop": stop,
             "theta": float(plan.first.values[i_theta]),
@@ -65,12 +65,12 @@ class FullVelocityBvp(Kind):
         }
 
     def initial(self, plan):
-        status = _phi().initial_status(plan)
+        status = _PHI.initial_status(plan)
         wanted = self.wanted(plan.config)
         return {self.status: status} if self.status in wanted else {}
 
     def theta_of(self, plan, start):
-        return _phi().theta_of(plan, start)
+        return _PHI.theta_of(plan, start)
 
     def solves(self, plan):
         per = "(theta, l*)" if plan.config.has_l_axis else "theta"
@@ -95,14 +95,9 @@ class FullVelocity(SceneKind):
     solve = "solve_full_velocity_chunk"  #: granflow_cli.sweep.tasks.solve_full_velocity_chunk
 
     def groups(self, config):
-        why = ('needs velocity.model = "full" or "both"' if not config.velocity.full else
-               None if config.eta_from else
-               'needs an eta: sweep.eta, [material] mu_s, l and alpha, or sweep.eta = "bvp"')
-        return [(self.outputs, why)]
+        return variables.full_velocity_groups(config)
 
     def ranges(self, plan):
-        from ..plan import point_layout
-
         shape = plan.spaces[self.key][1]
         n = int(np.prod(shape))
         if not n:
@@ -131,13 +126,6 @@ class FullVelocity(SceneKind):
         return {"full_velocity_solver": (
             "granflow_cli.model.full_velocity: (4b) on the asymptotic phi (7), closed form "
             "in Bessel J of order +-1/7 (docs/model.md)")}
-
-
-def _phi():
-    """The kind this one runs inside (its index, its entries)."""
-    from . import BY_KEY
-
-    return BY_KEY["phi_bvp"]
 
 
 def _gamma_s_prime(config):

@@ -13,6 +13,7 @@ from granflow_cli import glossary
 from granflow_cli.model import closures
 from granflow_cli.model.status import MESSAGES, Status
 
+from ..config import variables
 from .base import Kind
 
 
@@ -28,17 +29,10 @@ class PhiBvp(Kind):
     solve = "solve_phi_entry"  #: granflow_cli.sweep.tasks.solve_phi_entry
 
     def groups(self, config):
-        bvp = "needs a [phi_bvp] table" if config.phi_bvp is None else \
-            None if config.has_theta else "needs sweep.theta"
-        material = config.material
-        depth = bvp or (None if material is not None and material.gives_depth else
-                        "needs material.alpha_pa and material.rho_s with sweep.theta")
-        return [(glossary.NUMERICAL_PHI_NAMES, bvp), (("depth",), depth)]
+        return variables.phi_bvp_groups(config)
 
     def enabled(self, config):
-        from . import BY_KEY
-
-        return bool(self.wanted(config)) or BY_KEY["full_velocity_bvp"].enabled(config)
+        return bool(self.wanted(config)) or runs_full_velocity(config)
 
     def depends_on(self, config):
         return {"phi_bvp.tol", "phi_bvp.alpha"}
@@ -71,13 +65,11 @@ class PhiBvp(Kind):
         fixed_alpha is a search over ~6 such solves (docs/bvp.md sections 7, 8).  The
         full velocity on the phi runs in the same task and costs about as much again
         (12 theta x 8 l* in 0.01..10, synchronous: 19 ms the phi, 20 ms the velocity)."""
-        from . import BY_KEY
-
         _, l_star = self._entry(plan, start)
         settings = plan.config.phi_bvp
         cost = 0.02 * max(1.0, (0.01 / l_star) ** 0.5) * (1e-6 / settings.tol) ** 0.1
         cost *= 6.0 if settings.mode == "fixed_alpha" else 1.0
-        return cost * (2.0 if BY_KEY["full_velocity_bvp"].enabled(plan.config) else 1.0)
+        return cost * (2.0 if runs_full_velocity(plan.config) else 1.0)
 
     def inputs(self, plan, start, stop, upstream):
         config = plan.config
@@ -138,3 +130,10 @@ class PhiBvp(Kind):
             f"granflow_cli.bvp.solve_phi mode = {b.mode}, l* = {l_text}, "
             + (f"alpha* = {b.alpha!r}, " if b.alpha is not None else "")
             + f"tol = {b.tol!r}, method = {b.method}")}
+
+
+def runs_full_velocity(config):
+    """Whether the full velocity on the numerical phi (the ``full_velocity_bvp`` kind) runs
+    in this kind's tasks: its outputs are asked for, or ``eta = "bvp"`` needs its eta."""
+    ((names, why),) = variables.full_velocity_bvp_groups(config)
+    return why is None and (config.eta_bvp or any(config.wants(n) for n in names))

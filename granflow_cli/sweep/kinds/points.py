@@ -3,6 +3,9 @@
 import numpy as np
 
 from granflow_cli import glossary
+
+from ..config import variables
+from .chunks import point_layout
 from .scene import SceneKind, scene_entries
 
 
@@ -13,7 +16,7 @@ class Points(SceneKind):
     status = "status"
     trailing = {"u": ("y",), "u_normalized": ("y",)}
     derived = {"u_normalized": "u"}
-    on_request = ("u_normalized",)
+    on_request = variables.ON_REQUEST
     code = ("granflow_cli.model", "granflow_cli.sweep.tasks")
     small = False
     extra_dims = ("ratio",)
@@ -21,8 +24,6 @@ class Points(SceneKind):
 
 
     def ranges(self, plan):
-        from ..plan import point_layout
-
         shape = plan.spaces[self.key][1]
         n = int(np.prod(shape))
         computes_u = any(plan.config.wants(v) for v in ("u", "u_normalized"))

@@ -2,7 +2,7 @@
 
 The points (C and u of (12)) and the full model on phi (7) are both indexed by the scene
 ``(theta|y_m, eta)`` (or ``(theta,)``, or ``(theta[, l])`` with ``eta = "bvp"``; see
-:func:`granflow_cli.sweep.plan.scene`), then the points by the ratio: one function gives
+:func:`scene`), then the points by the ratio: one function gives
 both their per-entry inputs.
 """
 
@@ -13,6 +13,16 @@ from granflow_cli.model.status import Status
 from .base import Kind
 
 
+def scene(config):
+    """The dims of the analytic scene and where its eta comes from: ``"axis"``,
+    ``"material"`` or ``"bvp"``."""
+    if config.eta_from == "bvp":
+        return ("theta",) + (("l",) if config.has_l_axis else ()), "bvp"
+    if config.eta_from == "material":
+        return (config.first.name,), "material"
+    return (config.first.name, "eta"), "axis"
+
+
 class SceneKind(Kind):
     """A kind indexed by the analytic scene (then ``extra_dims``): it needs the eta that
     the full velocity on the numerical phi computes when ``eta = "bvp"``."""
@@ -20,18 +30,12 @@ class SceneKind(Kind):
     extra_dims = ()
 
     def needs_of(self, config):
-        from ..plan import scene
-
         return ("full_velocity_bvp",) if scene(config)[1] == "bvp" else ()
 
     def dims(self, plan):
-        from ..plan import scene
-
         return scene(plan.config)[0] + self.extra_dims
 
     def depends_on(self, config):
-        from ..plan import scene
-
         # eta from [material] by (10b): its mu_s and alpha*
         return {"material.mu_s", "material.alpha"} if scene(config)[1] == "material" else set()
 
@@ -42,8 +46,6 @@ def scene_entries(plan, flat, upstream):
     ``upstream``: with ``eta = "bvp"``, ``{"eta_bvp": array over (theta[, l])}`` from the
     full-velocity kind on the numerical phi; where it is NaN the entry is eta_undefined.
     """
-    from ..plan import scene
-
     dims, source = scene(plan.config)
     index = np.unravel_index(flat, _sizes(plan, dims))
     i_first = index[0]
