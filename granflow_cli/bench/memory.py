@@ -1,4 +1,4 @@
-"""Memory benchmark of ``granflow sweep`` (issue 5): peak RSS against the number of points.
+"""Memory benchmark of ``granflow sweep``: peak RSS against the number of points.
 
 Each case runs the real command (``python -m granflow_cli.cli.main sweep --yes``) in a
 subprocess on a generated config of ``N`` analytic points (C and u, n_y = 201; theta x
@@ -132,7 +132,7 @@ def main(argv=None):
     rows = run(quick=args.quick, sizes=args.sizes)
     print(format_rows(rows))
     largest = max(rows, key=lambda r: r["points"])
-    # issue 5 asked for 1.5x from 1e4 to 1e6 points, issue 11 for 1.2x from 1e4 to 3e6
+    # the target: at most 1.2x from 1e4 to 3e6 points (README, "Long runs")
     verdict = "within" if largest["vs_smallest"] <= 1.2 else "NOT within"
     print(f"largest/smallest peak RSS (main process): {largest['vs_smallest']} "
           f"({verdict} the 1.2x target)")

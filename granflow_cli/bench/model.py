@@ -8,7 +8,7 @@ Paths, each timed for C alone, for the profile alone (C given) and for both:
 * ``meijer-g dps=15``: the paper's route, ``reference.u_profile_meijerg`` (two mpmath
   Meijer-G per point), with C by ``reference.solve_c_mp`` at 15 digits;
 * ``mpmath dps=30``: the closed-form reference ``reference.u_profile_mp`` at 30 digits;
-* ``fast sweep path``: C and the 201-point u on issue 11's box (eta 2-9, y_m 0.88-0.95,
+* ``fast sweep path``: C and the 201-point u on the sweep box (eta 2-9, y_m 0.88-0.95,
   ratio -0.1..-1000) as a sweep computes them, in chunks of points: 1e4 random points,
   and a sweep grid y_m x eta x ratio (10 x 50 x 200, ratio log-spaced and fastest, as the
   sweep flattens it; quick: 4 x 10 x 50 and 2 000 random points).  Each is computed
@@ -24,7 +24,7 @@ mpmath paths: over 2 of them (quick: 1), as one 1001-point profile costs seconds
 
 Time is ``time.perf_counter``: the minimum over repeats for the fast single point, then the
 median over cases; one timed call for the slow paths.  Other processes on the machine make
-it noisy: compare ratios from one run.  Issue 2's targets: a 1001-point profile with its C
+it noisy: compare ratios from one run.  The targets: a 1001-point profile with its C
 in under 0.3 ms on one core, at least 5000x faster than the Meijer-G path, at <= 1e-13
 relative error.
 
@@ -52,10 +52,10 @@ QUICK_GRID = [(eta, y_m, ratio) for eta in (3.0, 9.0) for y_m in (0.90, 0.93)
 SLOW_CASES = [(7.3, 0.92, -1.0), (9.0, 0.90, -0.1)]
 REFERENCE_DPS = 40
 
-#: The sweep path's profile grid (issue 11's n_y) and its reference points (every 10th).
+#: The sweep path's profile grid (the default n_y) and its reference points (every 10th).
 SWEEP_Y = np.linspace(0.0, 1.0, 201)
 SWEEP_CHECK = slice(0, None, 10)
-#: Points per chunk: the timed run, then the other chunking (issue 11's chunk_size).
+#: Points per chunk: the timed run, then the other chunking (a chunk_size that divides none of the others).
 C_CHUNK, U_CHUNK, OTHER_CHUNK = 5000, 1000, 1234
 
 
@@ -141,7 +141,7 @@ def _fast_vectorised(cases, refs, n_points):
 
 
 def _random_box(n):
-    """n random points of issue 11's box: eta 2-9, y_m 0.88-0.95, ratio -0.1..-1000."""
+    """n random points of the sweep box: eta 2-9, y_m 0.88-0.95, ratio -0.1..-1000."""
     rng = np.random.default_rng(11)
     return (rng.uniform(2.0, 9.0, n), rng.uniform(0.88, 0.95, n),
             -10.0 ** rng.uniform(-1.0, 3.0, n))

@@ -175,7 +175,7 @@ class BenchPanel:
 
 
 #: The panels of bench.png, in order.  A panel whose part has no rows is left out, so a
-#: new problem (the full velocity of issue 10, say) is one more entry here, naming its
+#: new problem (as the full velocity was) is one more entry here, naming its
 #: bench part, its rows and the one error column all its methods report.
 BENCH_PANELS = [
     BenchPanel("C (13) and u (12): one point, 1001-node profile", "model",

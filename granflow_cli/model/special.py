@@ -1,5 +1,4 @@
-"""Small numerical helpers for (13) and (12): outer factors with their small-x series,
-exponentially scaled Bessel products.
+"""Small numerical helpers for (13) and (12): outer factors with their small-x series.
 
 Nothing here is a physics formula on its own; :mod:`.ratio` and :mod:`.velocity` use these
 to evaluate the relation (13) and the profile (12) without overflow (C > 700) and without
@@ -7,7 +6,6 @@ cancellation (y_m -> 1), the hard cases of docs/model.md section 5.
 """
 
 import numpy as np
-from scipy.special import i0e, i1e, k0e, k1e
 
 _np_exp, _np_log, _np_sin, _np_cos = np.exp, np.log, np.sin, np.cos
 _np_expm1, _np_log1p = np.expm1, np.log1p
@@ -142,11 +140,3 @@ def outer_factors_scalar(eta, y_m):
     else:
         Dg = cos_one(x) - sin_one(x) / x
     return Wg, Dg
-
-
-def scaled_bessels(z):
-    """``i0e, i1e, k0e, k1e`` of ``z`` (one call each): ``I_n(z) = i_ne(z) e^{z}``,
-    ``K_n(z) = k_ne(z) e^{-z}``.  Finite for all z > 0, so products like ``I0(C) K1(C*)``
-    can be formed as ``i0e(C) k1e(C*) e^{C - C*}`` with the exponent kept apart.
-    """
-    return i0e(z), i1e(z), k0e(z), k1e(z)

@@ -63,7 +63,3 @@ def status_words(codes):
     names = sorted({Status(int(c)).name.lower() for c in np.ravel(codes)})
     return ", ".join(names)
 
-
-def fmt_ratio(value):
-    """A ratio as a short label: -0.1, -1, -100."""
-    return f"{value:g}"

@@ -57,11 +57,6 @@ def value_label(dim, value, among=None):
     return text + UNITS.get(dim, "")
 
 
-def value_labels(dim, values):
-    """Labels with units of every value of axis ``dim`` (told apart from each other)."""
-    return [text + UNITS.get(dim, "") for text in distinct(values)]
-
-
 def name_value(dim, value, among=None):
     """``$\\theta$ = 28.6$^\\circ$``: the axis symbol, then its rounded value."""
     return f"{SYMBOLS.get(dim, dim)} = {value_label(dim, value, among)}"

@@ -68,11 +68,12 @@ def claim_l2_errors(paper=PAPER_L2, l_stars=L2_L_STARS, closure=Closure(), tol=1
     rows = []
     for theta, paper_value in paper.items():
         pm, pb, y_m = (float(v) for v in fits(theta, closure))
-        errors, statuses = {}, {}
+        errors, statuses, solutions = {}, {}, {}
         for l_star in l_stars:
             sol = solve_phi(pm, pb, l_star, y=np.linspace(0.0, 1.0, 3), tol=tol)
             statuses[l_star] = Status(sol.status)
             errors[l_star] = float(sol.l2_error) if sol.status == Status.VALID else math.nan
+            solutions[l_star] = sol
         finite = {k: v for k, v in errors.items() if np.isfinite(v)}
         claim = f"L2 error of (7) vs numerical phi at {theta:g} deg"
         values = {"theta": theta, "phi_max": pm, "phi_bar": pb, "y_m": y_m,
@@ -90,14 +91,25 @@ def claim_l2_errors(paper=PAPER_L2, l_stars=L2_L_STARS, closure=Closure(), tol=1
         ok = abs(best - paper_value) <= L2_HALF_UNIT
         shown = ", ".join(f"{v:.3f}" for v in finite.values())
         measured = f"{lo:.3f}-{hi:.3f} (l* = {', '.join(f'{k:g}' for k in finite)}: {shown})"
+        l_best = next(k for k, v in finite.items() if v == best)
         reason = (f"closest {best:.3f} is within {L2_HALF_UNIT} of the paper's value" if ok else
-                  "the numerical profile is a plateau just below phi_max with a thin surface "
-                  "layer, not the linear ramp of (7c); the paper's own method (fixed alpha*, "
-                  "shooting on phi(0)) does not converge (docs/bvp.md), so its number cannot "
-                  "be recomputed")
+                  _l2_shape_reason(best, paper_value, l_best, solutions[l_best], pm, y_m))
         rows.append(Claim(claim, f"{paper_value:g}", measured,
                           REPRODUCED if ok else NOT_REPRODUCED, reason, values))
     return rows
+
+
+def _l2_shape_reason(best, paper_value, l_star, sol, phi_max, y_m):
+    """Why an L2 error is not the paper's, from the solve itself: how far the closest value
+    is, and the numerical phi against the ramp of (7c) midway between y_m and the surface
+    (where (7c) is phi_max / 2)."""
+    y_mid = 0.5 * (y_m + 1.0)
+    at_mid = float(sol.dense(np.array([y_mid]))[0]) / phi_max
+    return (f"closest {best:.3f} (l* = {l_star:g}) is {abs(best - paper_value):.3f} from the "
+            f"paper's {paper_value:g}, more than {L2_HALF_UNIT}: midway between y_m and the "
+            f"surface (y = {y_mid:.3f}) the numerical phi is {at_mid:.2f} phi_max where the "
+            f"ramp of (7c) is 0.50 phi_max, and it falls to phi_max / 2 only "
+            f"{sol.surface_layer:.2g} below the surface (docs/bvp.md)")
 
 
 # ---------------------------------------------------------------------------------------

@@ -80,10 +80,6 @@ class Plan:
         return self.ranges.get("points", ())
 
     @property
-    def own_chunks(self):
-        return self.own.get("points", ())
-
-    @property
     def chunk_size(self):
         chunks = self.chunks
         return chunks[0][1] - chunks[0][0] if chunks else 0
@@ -111,15 +107,6 @@ class Plan:
     @property
     def n_bvp_solves(self):
         return len(self.ranges.get("phi_bvp", ()))
-
-    @property
-    def bvp_indices(self):
-        """Flat (theta[, l]) indices of the numerical phi solves."""
-        return tuple(start for start, _ in self.ranges.get("phi_bvp", ()))
-
-    @property
-    def n_theta_closures(self):
-        return len(self.first.values) if self.first.name == "theta" else 0
 
     @property
     def output_bytes(self):

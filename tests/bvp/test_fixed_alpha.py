@@ -1,4 +1,4 @@
-"""fixed_alpha mode above the threshold: the surface pressure p_c(1) = P > 0 (MODEL.md).
+"""fixed_alpha mode above the threshold: the surface pressure p_c(1) = P > 0 (docs/bvp.md section 8).
 
 Each solution is checked against physics that the solver does not use: (1b) rebuilt from
 phi alone, (4a) by adaptive quadrature, an independent shooting integration from the base

@@ -28,7 +28,7 @@ def test_at_threshold_is_the_regular_solution(solve_cache):
 
 
 def test_paper_method_reports_that_it_does_not_converge(solve_cache):
-    # MODEL.md: the paper's procedure never reaches status 0.  At alpha*_c (where the
+    # docs/bvp.md section 7: the paper's procedure never reaches status 0.  At alpha*_c (where the
     # paper's conditions have the regular solution) it must report that, with the error.
     reg = solve_cache(25.0, 0.01)
     sol = solve_phi(*fits(25.0), 0.01, y=Y_GRID, mode="fixed_alpha",

@@ -1,4 +1,4 @@
-"""Regular mode: alpha* as eigen-parameter, p_c(1) = 0 (MODEL.md "BVP notes")."""
+"""Regular mode: alpha* as eigen-parameter, p_c(1) = 0 (docs/bvp.md sections 2 and 6)."""
 
 import warnings
 
@@ -16,7 +16,7 @@ from .conftest import Y_GRID, dense_check_points, fits, pressure_from_phi
 THETAS = (20.0, 25.0, 30.0)
 L_STARS = (1e-3, 1e-2, 0.1, 1.0, 100.0)
 
-# MODEL.md "BVP notes": independent solves on the project's machines (not from this code).
+# docs/bvp.md section 6: independent solves on the project's machines (not from this code).
 ALPHA_C_L001 = {20.0: 1.307e-12, 25.0: 1.023e-9, 30.0: 2.093e-8}
 L2_RANGE = {20.0: (0.057, 0.065), 25.0: (0.10, 0.13), 30.0: (0.13, 0.17)}
 
@@ -180,7 +180,7 @@ def test_solver_warnings_never_escape():
 
 
 def test_surface_layer_matches_the_scaling_estimate(solve_cache):
-    # MODEL.md: layer thickness ~ (112 alpha* l*^2 / phi_max^4)^(1/3) -- same order.
+    # docs/bvp.md section 3: layer thickness ~ (112 alpha* l*^2 / phi_max^4)^(1/3) -- same order.
     from granflow_cli.bvp import layer_thickness_estimate
     for theta in THETAS:
         for l_star in (1e-3, 1.0):

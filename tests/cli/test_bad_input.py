@@ -1,5 +1,5 @@
 """Bad input is refused before any solve: one line naming the key, exit 2, no traceback,
-and an existing output file untouched byte for byte (issue 5, item 1)."""
+and an existing output file untouched byte for byte."""
 
 import subprocess
 import sys
@@ -205,7 +205,7 @@ def test_size_limit_refuses_without_yes_and_accepts_with_it(cli, tmp_path, monke
 
 
 # ---------------------------------------------------------------------------------------
-# Frozen messages (issue 12, section 3): the exact line of every ConfigError that the
+# Frozen messages: the exact line of every ConfigError that the
 # config (granflow_cli/sweep/config/, once config.py) raises, as `granflow sweep` and
 # `granflow plan` print it.  A message changes only together with this table, and the
 # row's comment says why.
@@ -223,7 +223,7 @@ FROZEN = [
     ("table-unknown", G + "[sweeps]\nx = 1\n", [],
      'sweeps = {x = 1}: unknown key in the top level; did you mean "sweep"? allowed: title, '
      "sweep, grid, closure, material, velocity, phi_bvp, compute, output"),
-    # changed: [sweep] has the new key l (l* as an axis, issue 10), so "allowed" names it
+    # changed: [sweep] has the key l (l* as an axis), so "allowed" names it
     ("key-unknown", P + "thetta = 3\n", [],
      'sweep.thetta = 3: unknown key in [sweep]; did you mean "theta"? allowed: theta, y_m, '
      "eta, ratio, l"),
@@ -469,7 +469,7 @@ FROZEN = [
 
 MU = "[material]\nmu_s = 0.38\n"
 
-# The new keys (issue 10, sections 2 and 4) and --set (issue 13, section 4): each with its
+# The keys [sweep] l, eta = "bvp", [velocity] model, [grid] spacing and --set: each with its
 # bad values, (id, config text, extra args, the whole message after "Error: ").
 NEW_KEYS = [
     ("l-negative", T + "l = [0.01, -0.1]\n[phi_bvp]\n", [],
@@ -635,7 +635,7 @@ def test_frozen_message_of_sweep(case, cli, tmp_path):
 @pytest.mark.parametrize("case", [c for c in FROZEN if "--address" not in c[2]],
                          ids=[c[0] for c in FROZEN if "--address" not in c[2]])
 def test_frozen_message_of_plan(case, cli, tmp_path):
-    """`plan` refuses what `sweep` refuses, with the same line (issue 13, section 3)."""
+    """`plan` refuses what `sweep` refuses, with the same line."""
     name, text, args, message = case
     (tmp_path / "cfg.toml").write_text(text, encoding="utf-8")
     result = cli("plan", "cfg.toml", *args)

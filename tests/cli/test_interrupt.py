@@ -1,4 +1,4 @@
-"""Interrupted sweeps (issue 5): SIGKILL, SIGINT or SIGTERM part-way, then the same command
+"""Interrupted sweeps: SIGKILL, SIGINT or SIGTERM part-way, then the same command
 again computes only what is missing and writes the data of an uninterrupted run.
 
 No sleeps decide anything here: the test waits until some chunks are cached, freezes the

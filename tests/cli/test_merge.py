@@ -1,4 +1,4 @@
-"""`granflow sweep --shard K/N` + `granflow merge` equals a single run (issue 5, item 6)."""
+"""`granflow sweep --shard K/N` + `granflow merge` equals a single run."""
 
 import xarray as xr
 

@@ -19,7 +19,7 @@ from granflow_cli.model.ratio import log_ratio_of_c, ratio_of_c, solve_c
 from granflow_cli.model.velocity import u_normalized, u_profile, velocity_coefficients
 
 Y = np.linspace(0.0, 1.0, 201)
-#: Sub-batch sizes: one point, small odd batches, and chunk_size = 1234 of issue 11.
+#: Sub-batch sizes: one point, small odd batches, and chunk_size = 1234 (a size that divides no other).
 SIZES = (1, 2, 7, 64, 1234)
 
 #: Hard cases mixed into the batch: very negative ratios (C ~ 800, panel level 10), the steep
@@ -33,7 +33,7 @@ HARD = [(3.0, 0.9, -1e300), (3.0, 0.9, -1e12), (12.0, 0.85, -1.0), (9.0, 0.9, 0.
 
 def _points(n_random=1500, seed=11):
     """A sweep-grid slice (ratio fastest, as the sweep flattens it), random points of
-    issue 11's box (eta 2-9, y_m 0.88-0.95, ratio -0.1..-1000), random points of a wide
+    the sweep box (eta 2-9, y_m 0.88-0.95, ratio -0.1..-1000), random points of a wide
     box (eta 0.5-60, y_m 0.3-0.99, |ratio| 1e-2..1e12, both signs: folds, several roots,
     steep crossings) and the hard cases."""
     ym, eta, ratio = np.meshgrid([0.88, 0.9125], np.linspace(2.0, 9.0, 5),

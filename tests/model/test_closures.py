@@ -16,7 +16,7 @@ def test_fits_are_the_papers_lines_in_tan_theta():
 
 
 def test_y_m_at_23_75_deg_is_0_958_not_the_papers_0_92():
-    # MODEL.md: the fits give y_m = 0.958 at 23.75 deg (the paper's figure 7 says 0.92).
+    # docs/model.md section 3.2: the fits give y_m = 0.958 at 23.75 deg (the paper's figure 7 says 0.92).
     y_m = matching_point(phi_max(23.75), phi_bar(23.75))
     assert y_m == pytest.approx(0.958, abs=5e-4)
 

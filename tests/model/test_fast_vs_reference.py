@@ -57,7 +57,7 @@ def test_c_and_normalised_profile_on_the_issue_grid(eta, y_m, ratio):
        log_ratio=st.floats(-1.0, 3.0))
 def test_c_and_normalised_profile_on_random_points(eta, y_m, log_ratio):
     # eta (1 - y_m) <= 1.2 and |ratio| <= 1e3: away from the steep crossings and eta L ~ pi,
-    # where MODEL.md says C has fewer digits; those have their own tests below.
+    # where docs/model.md section 5 says C has fewer digits; those have their own tests below.
     _check_point(eta, y_m, -10.0**log_ratio, y=np.linspace(0.0, 1.0, 11))
 
 
@@ -94,7 +94,7 @@ def test_velocity_coefficients_match_the_reference():
 
 @pytest.mark.parametrize("ratio", [-1e12, -1e300])
 def test_c_at_very_negative_ratios(ratio):
-    # MODEL.md: C ~ ln|R| / (1 - e^{-5 y_m/2}); about 777 at -1e300 (I0 overflows past 700).
+    # docs/model.md section 5: C ~ ln|R| / (1 - e^{-5 y_m/2}); about 777 at -1e300 (I0 overflows past 700).
     sol = solve_c(7.3, 0.9, ratio)
     assert sol.status == Status.VALID
     c_ref = solve_c_mp(7.3, 0.9, ratio, dps=40)
@@ -114,7 +114,7 @@ HARD = [
     (9.0, 0.90, 0.3),  # a positive ratio with two roots (3.5 and 6.5)
     (5.0, 1 - 1e-9, -1.0),  # y_m -> 1: Dg cancels in float64 without its series
     (25.0, 0.90, -1.0),  # eta L = 2.5: the root runs to C = 160, dR/dC ~ 1e62
-    (12.0, 0.85, -10.0),  # the steep crossing of MODEL.md near C = 27.77
+    (12.0, 0.85, -10.0),  # the steep crossing of docs/model.md section 5 near C = 27.77
     pytest.param(30.0, 0.90, -1.0, marks=pytest.mark.slow),  # eta L = 3.0: C = 832
 ]
 

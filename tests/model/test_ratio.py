@@ -1,4 +1,4 @@
-"""C from the relation (13): physics checks, every hard case of MODEL.md, vectorisation."""
+"""C from the relation (13): physics checks, every hard case of docs/model.md section 5, vectorisation."""
 
 import mpmath as mp
 import numpy as np
@@ -107,7 +107,7 @@ def test_relation_agrees_with_40_digit_evaluation():
 
 
 def test_small_c_limit_is_R0():
-    # MODEL.md: R0 = Wg - y_m Dg, about -0.0717 at eta = 3, y_m = 0.9.
+    # docs/model.md section 5: R0 = Wg - y_m Dg, about -0.0717 at eta = 3, y_m = 0.9.
     R0 = ratio_limit_small_c(3.0, 0.9)
     assert R0 == pytest.approx(-0.0717, abs=5e-5)
     assert ratio_of_c(1e-9, 3.0, 0.9) == pytest.approx(R0, rel=1e-12)
@@ -230,7 +230,7 @@ def test_y_m_close_to_one_uses_the_series():
 
 
 def test_steep_crossing_is_flagged_ill_conditioned():
-    # MODEL.md: eta 12, y_m 0.85: R(C) falls from +1e6 to -3e6 near C = 27.77.
+    # docs/model.md section 5: eta 12, y_m 0.85: R(C) falls from +1e6 to -3e6 near C = 27.77.
     # 27.766631426023316 from a 40-digit mpmath findroot of (13) at ratio -1.
     sol = solve_c(12.0, 0.85, -1.0)
     assert sol.status == Status.VALID_ILL_CONDITIONED

@@ -18,7 +18,7 @@ from granflow_cli.model.reference import (_k0_mp, e_k_mp, f_i_mp, ratio_of_c_mp,
 DPS = 30
 
 #: (eta, y_m, ratio) for the profile checks: a figure-7 point, the c1-cancellation point of
-#: MODEL.md (eta 9, y_m 0.9, R -0.1), a steep large-ratio point, and eta (1 - y_m) = 2.5
+#: docs/model.md section 5 (eta 9, y_m 0.9, R -0.1), a steep large-ratio point, and eta (1 - y_m) = 2.5
 #: (near pi: the root runs to C = 160).
 PROFILE_CASES = [(7.3, 0.92, -1.0), (9.0, 0.90, -0.1), (3.0, 0.93, -100.0), (25.0, 0.90, -1.0)]
 
@@ -43,7 +43,7 @@ def test_e_k_series_is_the_tail_integral_of_k0_over_t(z):
 
 @pytest.mark.parametrize("z", ["0.3", "4", "15"])
 def test_e_k_is_a_quarter_of_the_meijer_g_of_12a(z):
-    # MODEL.md: G^{3,0}_{1,3}(z^2/4 | 1; 0,0,0) = 4 E_K(z), and the paper's generalised
+    # docs/model.md section 4.4: G^{3,0}_{1,3}(z^2/4 | 1; 0,0,0) = 4 E_K(z), and the paper's generalised
     # form G(z/2, r=1/2) is the same function.
     with mp.workdps(DPS):
         z = mp.mpf(z)
@@ -129,7 +129,7 @@ def test_ratio_matches_the_papers_printed_13():
 
 
 def test_ratio_tends_to_the_small_c_limit():
-    # R -> R0 = Wg - y_m Dg as C -> 0 (MODEL.md); the correction is O(C^2 ln C).
+    # R -> R0 = Wg - y_m Dg as C -> 0 (docs/model.md section 5); the correction is O(C^2 ln C).
     eta, y_m = mp.mpf(3), mp.mpf("0.9")
     x = eta * (1 - y_m)
     r0 = -mp.sin(x) / eta - y_m * (mp.cos(x) - mp.sin(x) / x)
@@ -154,7 +154,7 @@ def test_roots_finds_both_roots_of_a_positive_ratio():
 
 
 def test_solve_c_at_a_very_negative_ratio():
-    # MODEL.md: C ~ ln|R| / (1 - e^{-5 y_m/2}), about 35.7 at R = -1e12.
+    # docs/model.md section 5: C ~ ln|R| / (1 - e^{-5 y_m/2}), about 35.7 at R = -1e12.
     C = solve_c_mp(7.3, 0.9, -1e12, dps=DPS)
     assert 30 < C < 40
     assert _rel(ratio_of_c_mp(C, 7.3, 0.9, dps=DPS + 10), mp.mpf(-1e12)) < mp.mpf(10) ** -25
@@ -259,7 +259,7 @@ def test_meijer_g_route_agrees_with_the_closed_form(eta, y_m, ratio):
 
 
 def test_results_are_stable_when_the_precision_is_raised():
-    eta, y_m, ratio = 9.0, 0.90, -0.1  # the point where c1 cancels (MODEL.md)
+    eta, y_m, ratio = 9.0, 0.90, -0.1  # the point where c1 cancels (docs/model.md section 5)
     c40 = solve_c_mp(eta, y_m, ratio, dps=40)
     c60 = solve_c_mp(eta, y_m, ratio, C0=c40, dps=60)
     assert _rel(c40, c60) < mp.mpf(10) ** -35

@@ -1,4 +1,4 @@
-"""u(y) of (12) as corrected in MODEL.md: ODEs, boundary and matching conditions, quadrature."""
+"""u(y) of (12) as corrected in docs/model.md section 4: ODEs, boundary and matching conditions, quadrature."""
 
 import mpmath as mp
 import numpy as np
@@ -10,12 +10,12 @@ from granflow_cli.model.ratio import solve_c
 from granflow_cli.model.velocity import u_normalized, u_profile, velocity_coefficients
 
 def _F_I(s):
-    """int I0(t)/t dt = ln s + (s^2/8) 2F3(1,1;2,2,2;s^2/4) (MODEL.md closed form)."""
+    """int I0(t)/t dt = ln s + (s^2/8) 2F3(1,1;2,2,2;s^2/4) (docs/model.md section 4.4, the closed form)."""
     return mp.log(s) + s**2 / 8 * mp.hyp2f3(1, 1, 2, 2, 2, s**2 / 4)
 
 
 def _E_K(z):
-    """E_K(z) = int_z^inf K0(t)/t dt = G^{3,0}_{1,3}(z^2/4 | 1; 0,0,0) / 4 (MODEL.md)."""
+    """E_K(z) = int_z^inf K0(t)/t dt = G^{3,0}_{1,3}(z^2/4 | 1; 0,0,0) / 4 (docs/model.md section 4.4)."""
     return mp.meijerg([[], [1]], [[0, 0, 0], []], z**2 / 4) / 4
 
 
@@ -165,7 +165,7 @@ def test_huge_C_profile_is_finite_and_matches_scaled_quadrature():
 
 
 def test_c1_from_the_base_condition_where_the_formula_cancels():
-    # MODEL.md: the c1 formula cancels at eta 9, y_m 0.9, ratio -0.1; at the steep crossing
+    # docs/model.md section 5: the c1 formula cancels at eta 9, y_m 0.9, ratio -0.1; at the steep crossing
     # eta 12, y_m 0.85 (C = 27.77) the formula keeps only ~8 digits of c1.
     mp.mp.dps = 30
     g = -1.0

@@ -30,6 +30,16 @@ def test_l2_rows_come_from_solve_phi_and_follow_the_closure():
     assert abs(row_25.values["l2_l*=0.01"] - at_25.values["l2_l*=0.01"]) > 1e-3
 
 
+def test_each_l2_row_computes_its_own_reason():
+    rows = claims.claim_l2_errors(paper={20.0: 0.02, 30.0: 0.02}, l_stars=(0.01,), tol=1e-3)
+    assert [r.verdict for r in rows] == [claims.NOT_REPRODUCED] * 2
+    assert rows[0].reason != rows[1].reason
+    for row in rows:
+        best = row.values["l2_l*=0.01"]
+        assert f"closest {best:.3f} (l* = 0.01) is {best - 0.02:.3f} from" in row.reason
+        assert "does not converge" not in row.reason
+
+
 def test_y_m_band_matches_the_closed_form_and_moves_with_the_fits():
     (row,) = claims.claim_y_m_band()
     v = row.values
@@ -53,7 +63,7 @@ def test_eta_balance_is_a_root_of_the_c_difference():
         c_a = float(solve_c(eta, 0.90, row.values["ratio"]).C)
         c_b = float(solve_c(eta, 0.93, row.values["ratio"]).C)
         assert c_a == pytest.approx(c_b, rel=1e-8)
-    # MODEL.md (40-digit mpmath): 6.19 at ratio -1, 7.49 at ratio -100
+    # docs/model.md section 6 (40-digit mpmath): 6.19 at ratio -1, 7.49 at ratio -100
     assert [round(r.values["eta_crossing"], 2) for r in rows] == [6.19, 7.49]
     # the verdict follows the measured difference at eta 7.3, not a list
     assert [r.verdict for r in rows] == [claims.NOT_REPRODUCED, claims.REPRODUCED]

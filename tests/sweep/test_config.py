@@ -5,6 +5,7 @@ import pytest
 
 from granflow_cli.model.closures import PHI_BAR_FIT, PHI_MAX_FIT
 from granflow_cli.sweep.config import BVP_VARIABLES, ConfigError, parse_config, with_overrides
+from granflow_cli.sweep.plan import make_plan
 
 BASE = """
 [sweep]
@@ -26,7 +27,7 @@ def test_axis_forms_number_list_linear_and_log_ranges():
     # log spacing: equal ratios between neighbours, both ends included
     np.testing.assert_allclose(config.ratio.array(), [-0.1, -1.0, -10.0, -100.0, -1000.0],
                                rtol=1e-13)
-    assert config.point_axes == (config.first, config.eta, config.ratio)
+    assert make_plan(config).point_dims == ("theta", "eta", "ratio")
 
 
 def test_range_with_num_1_is_its_start():
@@ -85,14 +86,14 @@ def test_requested_variables_get_their_status_flag():
 def test_phi_only_sweep_needs_no_eta_or_ratio():
     config = parse_config('[sweep]\ntheta = [20.0, 30.0]\n[phi_bvp]\n'
                           '[output]\nvariables = ["phi", "phi_bvp"]\n')
-    assert config.ratio is None and config.point_axes == ()
+    assert config.ratio is None and make_plan(config).point_dims == ()
 
 
 def test_eta_from_material():
     config = parse_config("[sweep]\ntheta = [25.0, 30.0]\nratio = -1.0\n"
                           "[material]\nmu_s = 0.38\nl = 0.01\nalpha = 1e-9\n")
     assert config.eta is None and config.eta_from_material
-    assert [a.name for a in config.point_axes] == ["theta", "ratio"]
+    assert make_plan(config).point_dims == ("theta", "ratio")
     assert "eta" in config.output.variables
 
 

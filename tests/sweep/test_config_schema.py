@@ -1,5 +1,5 @@
-"""The config schema stated once (issue 12, section 3), the new keys (issue 10, sections 2
-and 4) and --set (issue 13, section 4): what each gives, checked against what the user
+"""The config schema stated once (sweep/config/tables.py), the keys [sweep] l, eta = "bvp",
+[grid] spacing, [velocity] model, and --set: what each gives, checked against what the user
 wrote.  Their refusals (exit 2, one line, the key named) are in tests/cli/test_bad_input."""
 
 import glob
@@ -14,6 +14,7 @@ from granflow_cli.sweep import config as cfg
 from granflow_cli.sweep.config import ConfigError, parse_config, with_overrides
 from granflow_cli.sweep.config.rules import RULES, SCENE_RULES
 from granflow_cli.sweep.config.schema import dump_toml, toml_keys
+from granflow_cli.sweep.plan import make_plan
 
 T = "[sweep]\ntheta = [25.0, 30.0]\n"
 POINTS = T + "eta = [3.0, 7.3]\nratio = -1.0\n"
@@ -121,10 +122,10 @@ def test_a_material_l_that_agrees_is_accepted():
 def test_eta_bvp():
     config = parse_config(T + 'eta = "bvp"\nratio = [-1.0, -10.0]\n[phi_bvp]\n' + MU_S)
     assert config.eta_bvp and config.eta is None and not config.eta_from_material
-    assert [a.name for a in config.point_axes] == ["theta", "ratio"]
+    assert make_plan(config).point_dims == ("theta", "ratio")
     assert "eta_bvp" in config.output.variables and "C" in config.output.variables
     with_l = parse_config(T + 'eta = "bvp"\nratio = -1.0\nl = [0.01, 0.1]\n[phi_bvp]\n' + MU_S)
-    assert [a.name for a in with_l.point_axes] == ["theta", "l", "ratio"]
+    assert make_plan(with_l).point_dims == ("theta", "l", "ratio")
 
 
 def test_eta_from_material_is_unchanged():
@@ -141,7 +142,7 @@ def test_velocity_model_default_keeps_todays_variables():
 
 def test_full_model_needs_no_ratio():
     config = parse_config(T + "eta = [3.0, 7.3]\n[velocity]\nmodel = \"full\"\n")
-    assert config.ratio is None and config.point_axes == ()
+    assert config.ratio is None and make_plan(config).point_dims == ()
     assert config.eta.values == (3.0, 7.3)  # the full model on phi (7) is per (theta, eta)
     assert config.output.variables == cfg.CLOSURE_VARIABLES + glossary.FULL_VELOCITY_NAMES
     # with a ratio, the analytic profile comes too

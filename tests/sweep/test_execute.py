@@ -1,7 +1,9 @@
 """run_sweep: numerical phi values, task errors, cache and resume, interruption, shards,
 dask-jobqueue configuration."""
 
+import re
 import signal
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +18,8 @@ from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import SweepInterrupted, run_sweep
 
 from ..results import data_of
+
+REPO = Path(__file__).resolve().parents[2]
 
 POINTS = """
 [sweep]
@@ -334,7 +338,7 @@ def test_profiles_compressed_in_the_tasks_read_back_as_computed(tmp_path, schedu
             for name in expected:
                 np.testing.assert_array_equal(ds[name].values, expected[name])
             assert ds["u"].dims == plan.point_dims + ("y",)
-    # a resume copies the cached chunk bytes into the file as they are (issue 11: never
+    # a resume copies the cached chunk bytes into the file as they are (never
     # decoded and encoded again): same values
     seen.clear()
     first = data_of(path)
@@ -362,10 +366,11 @@ def test_references_point_to_the_paper_and_the_project_docs(tmp_path):
         assert "docs/model.md" in references and "docs/bvp.md" in references
         assert "Compressibility and nonlocality on inclined surfaces" in references
         assert "docs/model.md" in ds.attrs["velocity_solver"]
-        # MODEL.md is the developers' file, not shipped to users: no attribute names it
+        # every document an attribute cites is a file of the repository
         texts = [str(v) for v in ds.attrs.values()] + [
             str(v) for name in ds.variables for v in ds[name].attrs.values()]
-        assert not [t for t in texts if "MODEL.md" in t]
+        cited = {m for t in texts for m in re.findall(r"[\w./-]+\.md\b", t)}
+        assert cited and all((REPO / m).is_file() for m in cited), cited
 
 
 def test_a_kept_cache_serves_a_changed_config_and_stays_within_its_limit(tmp_path):

@@ -126,7 +126,7 @@ def test_a_resume_finds_the_phi_and_solves_only_the_velocity(tmp_path):
 
 
 def test_chunk_size_and_shards_do_not_change_a_bit(tmp_path):
-    """Issue 11: a point's values are the same bytes whatever chunk it was computed in
+    """A point's values are the same bytes whatever chunk it was computed in
     (chunk_size 7 against the automatic one) and whichever shard computed it."""
     from granflow_cli.io.merge import merge_parts
 

@@ -1,4 +1,4 @@
-"""What keeps the memory of a sweep independent of its size (issue 5), checked without
+"""What keeps the memory of a sweep independent of its size, checked without
 timing: the executor keeps a bounded window of tasks in flight and pulls no task ahead of
 it; a task's result is bounded whatever the sweep; the plan of a huge sweep holds no
 per-point arrays; the writer's chunk caches are bounded."""

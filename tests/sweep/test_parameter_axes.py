@@ -1,4 +1,4 @@
-"""Scalar keys as axes (issue 13): [material] mu_s and alpha, [phi_bvp] tol and alpha as
+"""Scalar keys as axes (README, "Scalar keys as axes"): [material] mu_s and alpha, [phi_bvp] tol and alpha as
 lists.  Each output gets the dims of the keys its numbers depend on, and no others: a
 tol axis multiplies the phi solves, not the C solves; the values equal direct calls."""
 

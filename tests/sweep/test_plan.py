@@ -36,9 +36,8 @@ n_y = 51
 def test_phi_solves_are_one_per_distinct_theta_never_per_grid_point():
     plan = make_plan(parse_config(THETA + "[phi_bvp]\n"))
     assert plan.n_points == 4 * 3 * 7
-    assert plan.n_theta_closures == 4
+    assert plan.kind("closures").dims(plan) == ("theta",) and len(plan.first.values) == 4
     # theta 15 has no compressible solution (phi_bar >= phi_max): not solved at all
-    assert plan.bvp_indices == (1, 2, 3)
     assert plan.ranges["phi_bvp"] == ((1, 2), (2, 3), (3, 4))  # one task per solve
     # C per (y_m, eta, ratio) with a valid y_m: 3 valid thetas x 3 eta x 7 ratios
     assert plan.n_c_solves == 3 * 3 * 7
@@ -74,7 +73,7 @@ def test_chunk_inputs_follow_c_order_of_the_axes():
 def test_only_requested_variables_are_planned():
     plan = make_plan(parse_config(THETA + '[output]\nvariables = ["C"]\n'))
     assert [v.name for v in plan.schema.variables] == ["C", "status"]
-    assert not plan.computes_u and plan.bvp_indices == ()
+    assert not plan.computes_u and "phi_bvp" not in plan.ranges
     assert "y" not in plan.schema.dims  # no profile requested: no y axis
     phi_only = make_plan(parse_config('[sweep]\ntheta = [20.0, 25.0]\n[phi_bvp]\n'
                                       '[output]\nvariables = ["phi_bvp"]\n'))
@@ -84,7 +83,7 @@ def test_only_requested_variables_are_planned():
 
 def test_y_m_axis_plans_no_closures():
     plan = make_plan(parse_config("[sweep]\ny_m = [0.9, 0.93]\neta = 7.3\nratio = [-1.0, -10.0]\n"))
-    assert plan.n_theta_closures == 0 and plan.n_bvp_solves == 0 and plan.n_c_solves == 4
+    assert "closures" not in {k.key for k in plan.kinds} and plan.n_bvp_solves == 0 and plan.n_c_solves == 4
     assert plan.point_dims == ("y_m", "eta", "ratio")
 
 
@@ -117,8 +116,8 @@ def test_shards_are_disjoint_and_complete():
     config = parse_config(THETA + "[compute]\nchunk_size = 8\n[phi_bvp]\n")
     full = make_plan(config)
     parts = [make_plan(config, shard=(k, 3)) for k in (1, 2, 3)]
-    chunks = sorted(i for p in parts for i in p.own_chunks)
-    assert chunks == list(full.own_chunks)
+    chunks = sorted(i for p in parts for i in p.own["points"])
+    assert chunks == list(full.own["points"])
     solves = [i for p in parts for i in p.own["phi_bvp"]]
     assert sorted(solves) == list(full.own["phi_bvp"])
     assert parse_shard("2/3") == (2, 3)

@@ -116,17 +116,6 @@ class Config:
                                                          **{name: float(value)})})
         return config
 
-    @property
-    def point_axes(self):
-        """The axes of the sweep points (C, u of (12)), outermost first (empty: none)."""
-        if self.ratio is None:
-            return ()
-        if self.eta is not None:
-            return (self.first, self.eta, self.ratio)
-        if self.eta_bvp and self.l is not None:
-            return (self.first, self.l, self.ratio)
-        return (self.first, self.ratio)
-
     def wants(self, name):
         return name in self.output.variables
 
