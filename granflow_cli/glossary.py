@@ -27,6 +27,9 @@ class Entry(NamedTuple):
     fill: object = float("nan")
     #: a CF flag variable (a status): int8 codes of :class:`~granflow_cli.model.Status`
     flag: bool = False
+    #: a flag's meanings: the words of the :class:`~granflow_cli.model.Status` codes it can
+    #: take, in code order; its ``flag_values``/``flag_meanings`` list these and no others
+    meanings: tuple = ()
 
     @property
     def is_flag(self):
@@ -34,8 +37,21 @@ class Entry(NamedTuple):
         return self.flag
 
 
-def _flag(name, long_name, description):
-    return Entry(name, "", "", long_name, description, "i1", 0, True)
+def _flag(name, long_name, description, meanings, fill=0):
+    return Entry(name, "", "", long_name, description, "i1", fill, True, tuple(meanings))
+
+
+# -- the meanings each flag can take (words of granflow_cli.model.status.Status) -----------
+#: Where the closures leave an inclination: the regimes of (7) and (10b).
+_CLOSURE_REGIMES = ("no_compressible_solution", "y_m_out_of_range", "eta_undefined")
+#: What a task adds to any solve's flag: it raised, or another shard computes the entry.
+_TASK = ("task_error", "not_computed")
+#: The flow-regime flags: the full model's own outcome (monotone or not), whatever (12)
+#: makes of it (granflow_cli.model.status.REGIMES); an entry without a solve is
+#: not_computed, and its velocity status says why.
+REGIME_MEANINGS = ("not_computed", "flow_reversal", "not_resolved", "not_converged",
+                   "monotone")
+_NOT_COMPUTED_CODE = 11  # Status.NOT_COMPUTED: what an unsolved regime entry holds
 
 
 # The table, in sections: one per solve kind (granflow_cli/sweep/kinds/), whose outputs
@@ -74,7 +90,7 @@ CLOSURES = (
           "Fit (8b): phi_bar = a tan(theta) + b."),
     _flag("closure_status", "status of the closures at this inclination",
           "Regime of (7) and (10b): valid, no_compressible_solution (phi_bar >= phi_max), "
-          "y_m_out_of_range, or eta_undefined."),
+          "y_m_out_of_range, or eta_undefined.", ("valid",) + _CLOSURE_REGIMES),
     Entry("phi", "phi", "1", "volume fraction, matched-asymptotic solution",
           "Profile (7b), (7c): phi_max below y*_m and a linear decrease to 0 above it; NaN "
           "without a compressible solution."),
@@ -110,7 +126,9 @@ NUMERICAL_PHI = (
     Entry("phi_bvp_max_residual", "", "1", "largest relative residual of the numerical phi solve",
           "Maximum relative residual of the collocation equations reported by solve_bvp."),
     _flag("phi_bvp_status", "status of the numerical phi solve",
-          "valid, bvp_not_converged, bvp_invalid, bvp_below_threshold, ... (flag values)."),
+          "valid, bvp_not_converged, bvp_invalid, bvp_below_threshold, ... (flag values).",
+          ("valid", "no_compressible_solution", "y_m_out_of_range", "bvp_not_converged",
+           "bvp_invalid", "bvp_below_threshold") + _TASK),
     Entry("phi_bvp_message", "", "", "message of the numerical phi solve",
           "The solver's own explanation of its status, and any warnings.", "str", ""),
     Entry("depth", "H", "m", "implied layer depth",
@@ -134,7 +152,9 @@ POINTS = (
           "u at y = 1 for free)."),
     _flag("status", "status of the sweep point",
           "Why a point has or has no value: valid, no_compressible_solution, no_root, "
-          "task_error, ..."),
+          "task_error, ...",
+          ("valid", "valid_ill_conditioned") + _CLOSURE_REGIMES
+          + ("no_root", "root_not_converged") + _TASK + ("u_not_resolved",)),
 )
 FULL_VELOCITY = (
     # -- the full model's velocity (4b) on the asymptotic phi (7), per (theta|y_m, eta) ----
@@ -153,7 +173,15 @@ FULL_VELOCITY = (
     Entry("full_first_zero", "", "1", "height of the first zero of u' of the full model on phi (7)",
           "Where u' first vanishes inside (0, 1): a flow reversal; NaN for a monotone flow."),
     _flag("velocity_status", "status of the full-model velocity on phi (7)",
-          "valid, flow_reversal, no_root_at_ratio_full, outer_not_monotone, not_resolved, ..."),
+          "valid, flow_reversal, no_root_at_ratio_full, outer_not_monotone, not_resolved, ...",
+          ("valid", "valid_ill_conditioned") + _CLOSURE_REGIMES + ("root_not_converged",)
+          + _TASK + ("flow_reversal", "no_root_at_ratio_full", "outer_not_monotone",
+                     "not_resolved")),
+    _flag("flow_regime", "flow regime of the full model on phi (7)",
+          "monotone (u' > 0 in (0, 1)), flow_reversal, not_converged, not_resolved, or "
+          "not_computed (no flow solved: velocity_status says why); the full model's own "
+          "outcome, whatever velocity_status says of (12) at its ratio.",
+          REGIME_MEANINGS, _NOT_COMPUTED_CODE),
 )
 FULL_VELOCITY_BVP = (
     # -- the full model's velocity (4b) on the numerical phi, per (theta, l*) --------------
@@ -177,7 +205,16 @@ FULL_VELOCITY_BVP = (
     Entry("C_at_ratio_full_bvp", "C", "1", "C of (13) at the full model's ratio and eta_bvp",
           "Root of (13) at R = ratio_full_bvp, eta = eta_bvp and the y*_m of the fits."),
     _flag("velocity_status_bvp", "status of the full-model velocity on the numerical phi",
-          "valid, flow_reversal, no_root_at_ratio_full, outer_not_monotone, not_resolved, ..."),
+          "valid, flow_reversal, no_root_at_ratio_full, outer_not_monotone, not_resolved, ...",
+          ("valid", "valid_ill_conditioned") + _CLOSURE_REGIMES
+          + ("root_not_converged", "bvp_not_converged", "bvp_invalid", "bvp_below_threshold")
+          + _TASK + ("flow_reversal", "no_root_at_ratio_full", "outer_not_monotone",
+                     "not_resolved", "not_converged")),
+    _flag("flow_regime_bvp", "flow regime of the full model on the numerical phi",
+          "monotone (u' > 0 in (0, 1)), flow_reversal, not_converged, not_resolved, or "
+          "not_computed (no flow solved: velocity_status_bvp says why); the full model's "
+          "own outcome, whatever velocity_status_bvp says of (12) at its ratio.",
+          REGIME_MEANINGS, _NOT_COMPUTED_CODE),
 )
 TASK_ERRORS = (
     # -- diagnostics of failed tasks -----------------------------------------------------
@@ -209,10 +246,14 @@ RENAMED = {old: "phi_" + old for old in ("bvp_n_nodes", "bvp_wall_time", "bvp_ma
 
 _BY_NAME = {entry.name: entry for entry in GLOSSARY}
 
-#: name -> the flag variable of its section (the status of the solve that computed it).
-STATUS_OF = {row.name: flag.name
+#: The flow-regime flags: not validity flags (a reversing flow is a result, not a failure).
+REGIME_FLAGS = ("flow_regime", "flow_regime_bvp")
+
+#: name -> the flag variable of its section (the status of the solve that computed it: the
+#: section's first flag; a regime flag is computed by the same solve).
+STATUS_OF = {row.name: next(r.name for r in section if r.is_flag)
              for section in (CLOSURES, NUMERICAL_PHI, POINTS, FULL_VELOCITY, FULL_VELOCITY_BVP)
-             for flag in section if flag.is_flag for row in section}
+             for row in section}
 
 
 def status_of(name):

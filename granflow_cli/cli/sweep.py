@@ -195,13 +195,13 @@ def _health(stats, plan, quiet):
     with the likely cause when most of a flag is invalid; returns the counts in one line
     ("" when everything is valid)."""
     from granflow_cli.io.reader import read_flags
-    from granflow_cli.sweep.health import likely_causes, summary_lines
+    from granflow_cli.sweep.health import likely_causes, regime_lines, summary_lines
 
     flags = read_flags(stats.paths[0])
     lines, causes = summary_lines(flags), likely_causes(flags)
     if not quiet:
         _summary(stats, plan)
-        for line in lines:
+        for line in lines + regime_lines(flags):
             click.echo(f"  {line}")
     for cause in causes:
         click.echo(f"warning: {cause}", err=True)

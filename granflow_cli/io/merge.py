@@ -33,7 +33,12 @@ _DTYPE_CODES = {np.dtype(np.float64): "f8", np.dtype(np.int8): "i1", np.dtype(np
 
 
 def _not_computed_value(variable):
+    """The code of ``not_computed`` in a flag variable, or None when the flag cannot take
+    it (each flag lists only its own meanings: the closures, computed in the plan of every
+    shard, are never not_computed)."""
     meanings = str(variable.attrs["flag_meanings"]).split()
+    if _NOT_COMPUTED_MEANING not in meanings:
+        return None
     return int(np.asarray(variable.attrs["flag_values"])[meanings.index(_NOT_COMPUTED_MEANING)])
 
 
@@ -209,11 +214,11 @@ def _merge_into(writer, parts, schema, point_dims=None):
     first = parts[0]
     for spec in schema.variables:
         flag = _flag_in(first, spec.name)
-        if flag is None:
+        not_computed = None if flag is None else _not_computed_value(first[flag])
+        if not_computed is None:  # the same in every shard
             writer.write(spec.name, np.asarray(first[spec.name].values))
             continue
         flag_dims = tuple(first[flag].dims)
-        not_computed = _not_computed_value(first[flag])
         shape = tuple(schema.dims[d] for d in flag_dims)
         total = int(np.prod(shape))
         block = _block_points(spec.chunks, len(flag_dims))
@@ -238,6 +243,8 @@ def _merged_messages(parts, flag):
     lines = [str(p[flag].attrs["messages"]).split("\n") for p in parts]
     values = [np.asarray(p[flag].values).ravel() for p in parts]
     out = list(lines[0])
+    if not_computed is None:
+        return "\n".join(out)
     for part_lines, part_values in zip(lines[1:], values[1:]):
         for i in np.flatnonzero(part_values != not_computed):
             out[i] = part_lines[i]

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granflow_cli.glossary import RENAMED
+from granflow_cli.glossary import REGIME_FLAGS, RENAMED
 from granflow_cli.wording import plural
 
 from .errors import UserError
@@ -194,7 +194,9 @@ def format_summary(summary):
         lines.append(f"  {var['name']:<18} ({dims}){units}  {var['long_name']}")
     for name, counts in summary["flags"].items():
         total = sum(counts.values())
-        lines.append(f"flags of {name} ({plural(total, 'value')}):")
+        what = "" if name not in REGIME_FLAGS else (
+            f"; the full model's flow regime: monotone at {counts.get('monotone', 0)}")
+        lines.append(f"flags of {name} ({plural(total, 'value')}{what}):")
         for meaning, count in counts.items():
             if count:
                 lines.append(f"  {meaning:<28} {count:>9}  {100.0 * count / total:6.2f} %")

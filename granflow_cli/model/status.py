@@ -55,6 +55,9 @@ class Status(IntEnum):
     #: the full-velocity integration did not converge (step size underflow or a
     #: non-finite state).
     NOT_CONVERGED = 17
+    #: full model (4b): u' > 0 in (0, 1), a monotone flow (a meaning of the flow-regime
+    #: flags only: whether (12) agrees with it is the velocity status's business).
+    MONOTONE = 18
 
 
 #: CF ``flag_meanings`` words, one per :class:`Status` value, in value order.
@@ -82,7 +85,30 @@ MESSAGES = {
     Status.OUTER_NOT_MONOTONE: "eta L >= pi: the outer u' of (12) changes sign",
     Status.NOT_RESOLVED: "profile not resolved in float64",
     Status.NOT_CONVERGED: "full-velocity integration did not converge",
+    Status.MONOTONE: "full model: u' > 0 in (0, 1), a monotone flow",
 }
+
+#: The meanings of the flow-regime flags (``flow_regime``, ``flow_regime_bvp``): the full
+#: model's own outcome, whatever (12) makes of it.
+REGIMES = (Status.NOT_COMPUTED, Status.FLOW_REVERSAL, Status.NOT_RESOLVED,
+           Status.NOT_CONVERGED, Status.MONOTONE)
+
+
+def flow_regime(full_status, ratio):
+    """The flow regime of the full model (4b) from its own solve: ``full_status`` (VALID for
+    a monotone flow, FLOW_REVERSAL, NOT_CONVERGED, or the reason no flow was solved) and
+    the ``ratio`` u'(0)/u''(1) it implies.  A monotone flow whose ratio is not finite in
+    float64 is NOT_RESOLVED; an entry without a solve is NOT_COMPUTED (its velocity
+    status says why).  Arrays of the shape of ``full_status``, int8."""
+    full_status = np.asarray(full_status)
+    finite = np.isfinite(np.asarray(ratio, dtype=np.float64))
+    out = np.full(full_status.shape, Status.NOT_COMPUTED, dtype=np.int8)
+    solved = full_status == Status.VALID
+    out[solved & finite] = Status.MONOTONE
+    out[solved & ~finite] = Status.NOT_RESOLVED
+    for kept in (Status.FLOW_REVERSAL, Status.NOT_CONVERGED, Status.NOT_RESOLVED):
+        out[full_status == kept] = kept
+    return out
 
 
 def is_usable(status):

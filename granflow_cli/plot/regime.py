@@ -1,9 +1,11 @@
 """Where the full model (4b) flows monotonically: a map over (theta, l*) of the numerical phi.
 
-Each cell of the map is one (theta, l*) entry of the file: monotone flow (u' > 0 in
-(0, 1), whatever the flag of the comparison with (12)), flow reversal
-(``velocity_status_bvp`` flow_reversal, ``full_first_zero_bvp`` finite) or, in grey, no
-full-model profile, named by its flag (e.g. eta_undefined: ``tan theta <= mu_s``, no flow).
+Each cell of the map is one (theta, l*) entry of the file, coloured by its flow regime
+(``flow_regime_bvp``): monotone flow (u' > 0 in (0, 1), whatever ``velocity_status_bvp``
+says of the comparison with (12)), flow reversal or, in grey, no full-model profile,
+named by its flag (e.g. eta_undefined: ``tan theta <= mu_s``, no flow).  Files written
+before the regime had a flag of its own are read from ``velocity_status_bvp`` and
+``full_first_zero_bvp``.
 Drawn over it:
 
 * ``l*_min(theta)``: per theta, the smallest l* of the file with a monotone profile
@@ -31,7 +33,8 @@ from .labels import rounded, wrap_parts
 from .style import TEXT_WIDTH, new_figure, styled
 
 #: Statuses of velocity_status_bvp that come with a monotone full-model profile: valid,
-#: or a flag of (12)'s comparison with it (the full solve itself was valid).
+#: or a flag of (12)'s comparison with it (the full solve itself was valid).  Only for
+#: files without ``flow_regime_bvp``.
 MONOTONE_STATUSES = (Status.VALID, Status.VALID_ILL_CONDITIONED, Status.NO_ROOT_AT_RATIO_FULL,
                      Status.OUTER_NOT_MONOTONE, Status.NOT_RESOLVED, Status.ROOT_NOT_CONVERGED)
 #: Category codes of the map.
@@ -47,27 +50,38 @@ _HINT = ('the regime figure is a map over (theta, l*): it needs [sweep] theta an
 
 
 def flow_regime(ds):
-    """``(category, status)`` arrays over (theta, l): MONOTONE, REVERSAL or 2 + a flag index.
+    """``(category, others, status)`` arrays over (theta, l): MONOTONE, REVERSAL or 2 + a
+    flag index, from the file's ``flow_regime_bvp`` (older files: from
+    ``velocity_status_bvp`` and ``full_first_zero_bvp``).
 
     Returns
     -------
     category : ndarray (n_theta, n_l) int -- MONOTONE, REVERSAL, or ``2 + k`` for the k-th
         of ``others``
-    others : list of str -- the flag words of the other categories
+    others : list of str -- the flag words of the other categories: the regime's
+        (not_converged, not_resolved), or for an entry without a solve its
+        ``velocity_status_bvp`` (eta_undefined, ...)
     status : ndarray (n_theta, n_l) int -- ``velocity_status_bvp``
     """
     status = np.asarray(ds["velocity_status_bvp"].transpose("theta", "l").values, int)
-    zero = np.asarray(ds["full_first_zero_bvp"].transpose("theta", "l").values, float)
-    monotone = np.isin(status, [int(s) for s in MONOTONE_STATUSES]) & ~np.isfinite(zero)
-    if "ratio_full_bvp" in ds.variables:
-        ratio = np.asarray(ds["ratio_full_bvp"].transpose("theta", "l").values, float)
-        monotone &= np.isfinite(ratio)
-    reversal = status == Status.FLOW_REVERSAL
+    if "flow_regime_bvp" in ds.variables:
+        regime = np.asarray(ds["flow_regime_bvp"].transpose("theta", "l").values, int)
+        monotone = regime == Status.MONOTONE
+        reversal = regime == Status.FLOW_REVERSAL
+        named = np.where(regime == Status.NOT_COMPUTED, status, regime)
+    else:  # a file from before the regime flag
+        zero = np.asarray(ds["full_first_zero_bvp"].transpose("theta", "l").values, float)
+        monotone = np.isin(status, [int(s) for s in MONOTONE_STATUSES]) & ~np.isfinite(zero)
+        if "ratio_full_bvp" in ds.variables:
+            ratio = np.asarray(ds["ratio_full_bvp"].transpose("theta", "l").values, float)
+            monotone &= np.isfinite(ratio)
+        reversal = status == Status.FLOW_REVERSAL
+        named = status
     category = np.where(monotone, MONOTONE, np.where(reversal, REVERSAL, -1))
-    rest = sorted({int(s) for s in status[category < 0]})
+    rest = sorted({int(s) for s in named[category < 0]})
     others = [Status(s).name.lower() for s in rest]
     for k, code in enumerate(rest):
-        category[(category < 0) & (status == code)] = 2 + k
+        category[(category < 0) & (named == code)] = 2 + k
     return category, others, status
 
 
@@ -267,7 +281,8 @@ def _words(word):
 
 
 def _comparison_flags(status, category):
-    """Parts of a note on the monotone cells whose comparison with (12) is flagged."""
+    """Parts of a note on what (12) makes of the monotone cells, where it is flagged
+    (``velocity_status_bvp``: a fact of (12), not of the regime)."""
     mono = category == MONOTONE
     counts = {}
     for code in status[mono]:
@@ -278,6 +293,7 @@ def _comparison_flags(status, category):
         return []
     total = sum(counts.values())
     parts = [f"{w}: {n}" for w, n in counts.items()]
-    parts[0] = f"monotone includes {total} entries whose (12) is flagged ({parts[0]}"
+    parts[0] = (f"(12) at the full model's ratio is flagged at {total} of the "
+                f"{int(mono.sum())} monotone cells ({parts[0]}")
     parts[-1] += ")"
     return parts

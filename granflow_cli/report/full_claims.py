@@ -363,6 +363,12 @@ def claim_u_l2(full_paper, full_map, close=None):
         word = Status(int(code)).name.lower()
         counts[word] = counts.get(word, 0) + 1
     ok = bool(finite.size and np.all(finite < close))
+    eta_map = np.asarray(ds["eta_bvp"].transpose("theta", "l").values, float)
+    eta_mono = eta_map[monotone]
+    # eta L of (12) at the file's y_m (outer_not_monotone where it reaches pi)
+    y_m = (np.asarray(ds["y_m"].values, float) if "y_m" in ds.variables else
+           np.array([float(fits(t)[2]) for t in ds["theta"].values]))
+    x_mono = _finite((eta_map * (1.0 - y_m)[:, None])[monotone])
     theta = ds["theta"].values
     th_have = theta[np.any(have, axis=1)]
     rows.append(Claim(
@@ -376,8 +382,10 @@ def claim_u_l2(full_paper, full_map, close=None):
         REPRODUCED if ok else NOT_REPRODUCED,
         f"(12) at eta_bvp and the full model's ratio, y_m of (7a), against the full model "
         f"on the same numerical phi, on the solvers' own meshes; 'reproduced' below "
-        f"{close:g}. With eta_bvp in the thousands eta L >> pi: (12)'s outer u' changes "
-        f"sign (outer_not_monotone) or (13) has no root at the ratio",
+        f"{close:g}. Where flow_regime_bvp is monotone, eta_bvp is {_range_text(eta_mono)}"
+        + (f" and eta (1 - y_m) {_range_text(x_mono)}" if x_mono.size else "")
+        + ("; velocity_status_bvp flags (12) there: "
+           + ", ".join(f"{w} {n}" for w, n in counts.items()) if counts else ""),
         {"min": float(finite.min()) if finite.size else math.nan,
          "max": float(finite.max()) if finite.size else math.nan,
          "n": int(finite.size), "no_comparison": counts}))

@@ -8,7 +8,7 @@ variables get the storage chunks the plan aligned with the tasks; y_m (and eta f
 
 from granflow_cli.io.schema import (DEFAULT_COMPRESSION, DEFAULT_PROFILE_COMPRESSION,
                                     FileSchema, VariableSpec, flag_attrs)
-from granflow_cli.model.status import FLAG_MEANINGS, FLAG_VALUES
+from granflow_cli.model.status import Status
 
 def build_schema(config, draft, enabled, layouts):
     """The :class:`FileSchema` of the result: only the variables asked for.
@@ -36,7 +36,6 @@ def build_schema(config, draft, enabled, layouts):
             coords[name] = getattr(config, name).array()
 
     add_dim(draft.first.name)
-    flags = flag_attrs(FLAG_VALUES, FLAG_MEANINGS)
     by_name = {}
     for k in enabled:
         index_dims = draft.spaces[k.key][0]
@@ -51,7 +50,7 @@ def build_schema(config, draft, enabled, layouts):
             if storage is not None:
                 chunks = tuple(storage) + tuple(draft.sizes[d] for d in trailing)
             by_name[name] = VariableSpec(name, var_dims, row.dtype,
-                                         flags if row.is_flag else {}, chunks,
+                                         flags_of(row) if row.is_flag else {}, chunks,
                                          _compression(config, k, name))
     variables = tuple(by_name[name] for name in config.output.variables if name in by_name)
     variables = _with_auxiliary_coordinates(variables)
@@ -99,3 +98,11 @@ def _compression(config, kind, name):
     if not kind.small and kind.trailing.get(name):
         return DEFAULT_PROFILE_COMPRESSION
     return DEFAULT_COMPRESSION
+
+
+def flags_of(row):
+    """The CF flag attributes of the flag variable of glossary ``row``: the meanings it
+    can take (:attr:`~granflow_cli.glossary.Entry.meanings`), with their Status codes."""
+    if not row.meanings:  # a new flag must say what it can hold (CONTRACTS.md)
+        raise ValueError(f"the glossary row of the flag {row.name!r} declares no meanings")
+    return flag_attrs([int(Status[m.upper()]) for m in row.meanings], row.meanings)

@@ -13,7 +13,7 @@ import traceback
 
 import numpy as np
 
-from granflow_cli.model.status import MESSAGES, Status, is_usable
+from granflow_cli.model.status import MESSAGES, Status, flow_regime, is_usable
 
 
 def solve_point_chunk(inputs):
@@ -255,6 +255,9 @@ def solve_full_velocity_chunk(inputs):
                             ("full_first_zero", "first_zero")):
             out[name][solve] = getattr(result, field)
         status[solve] = result.status
+        # the full model's own outcome, before (12)'s comparison flags its status
+        out["flow_regime"][solve] = flow_regime(
+            np.where(result.monotone, Status.VALID, result.status), result.ratio_full)
     out["velocity_status"] = status
     out["u_full"] = rescaled(out["u_full"], out["ratio_full"], inputs)
     out["u_full_normalized"] = derive("u_full_normalized", out["u_full"])
@@ -287,6 +290,7 @@ def solve_full_velocity_entry(inputs, host):
         full = solve_full_velocity(solution, theta, mu_s, y=inputs["y"],
                                    gamma_s_prime=inputs["gamma_s_prime"])
         status = int(full.status)
+        out["flow_regime_bvp"][0] = flow_regime(status, full.ratio)
         out["ratio_full_bvp"][0] = full.ratio
         out["u_full_bvp"][0] = rescaled(full.u[None, :], np.array([full.ratio]), inputs)[0]
         out["u_full_bvp_normalized"][0] = full.u_normalized

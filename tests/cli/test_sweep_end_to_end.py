@@ -155,10 +155,18 @@ def test_schema_dims_coords_flags_and_global_attrs(small_run):
         assert ds.theta.attrs["units"] == "degree"
         for name in ("theta", "eta", "ratio", "y"):
             assert ds[name].attrs["long_name"] and ds[name].attrs["units"]
+        # each flag lists the meanings it can take, and only those
+        assert ds.closure_status.attrs["flag_meanings"] == \
+            "valid no_compressible_solution y_m_out_of_range eta_undefined"
+        np.testing.assert_array_equal(ds.closure_status.attrs["flag_values"], [0, 2, 3, 4])
+        assert ds.status.attrs["flag_meanings"] == (
+            "valid valid_ill_conditioned no_compressible_solution y_m_out_of_range "
+            "eta_undefined no_root root_not_converged task_error not_computed u_not_resolved")
         for name in ("status", "closure_status"):
             assert ds[name].dtype == np.int8
-            np.testing.assert_array_equal(ds[name].attrs["flag_values"], FLAG_VALUES)
-            assert ds[name].attrs["flag_meanings"] == " ".join(FLAG_MEANINGS)
+            values = ds[name].attrs["flag_values"]
+            assert [FLAG_MEANINGS[list(FLAG_VALUES).index(v)] for v in values] == \
+                ds[name].attrs["flag_meanings"].split()
         attrs = ds.attrs
         assert attrs["Conventions"] == "CF-1.10" and attrs["title"] == "end-to-end test"
         assert attrs["source"].startswith("granflow ")

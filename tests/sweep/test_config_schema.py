@@ -164,8 +164,8 @@ def test_both_models_on_both_phis():
 def test_status_variables_come_with_their_group():
     config = parse_config(POINTS + '[velocity]\nmodel = "both"\n[phi_bvp]\n' + MU_S +
                           '[output]\nvariables = ["u_full", "u_full_bvp"]\n')
-    assert config.output.variables == ("u_full", "velocity_status", "u_full_bvp",
-                                       "velocity_status_bvp")
+    assert config.output.variables == ("u_full", "velocity_status", "flow_regime",
+                                       "u_full_bvp", "velocity_status_bvp", "flow_regime_bvp")
     assert config.ratio is None  # no C/u asked for: no ratio needed
 
 

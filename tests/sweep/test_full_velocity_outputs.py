@@ -163,3 +163,65 @@ def test_gamma_b_sets_the_full_models_scale():
     # u/u(1) of the rescaled u: equal up to the rounding of the rescaling (a few ulp)
     np.testing.assert_allclose(b.u_full_normalized.values, a.u_full_normalized.values,
                                rtol=1e-15, atol=0)
+
+
+REGIME_MAP = """
+[sweep]
+theta = [20.5, 21.0, 21.6, 22.4, 24.0]
+l = [0.03, 1.0, 30.0]
+eta = [3.0, 300.0]
+ratio = [-1.0]
+[grid]
+n_y = 21
+[material]
+mu_s = 0.38
+[velocity]
+model = "both"
+[phi_bvp]
+tol = 1e-6
+[compute]
+scheduler = "synchronous"
+"""
+
+
+def test_the_flow_regime_on_every_entry_of_a_map(tmp_path):
+    """flow_regime(_bvp) is monotone exactly where the ratio is finite, a flow reversal
+    exactly where u' has a first zero, and agrees with direct calls' ``monotone``."""
+    _, ds = run(tmp_path, REGIME_MAP)
+    regime = ds["flow_regime_bvp"].transpose("theta", "l").values
+    ratio = ds["ratio_full_bvp"].transpose("theta", "l").values
+    zero = ds["full_first_zero_bvp"].transpose("theta", "l").values
+    status = ds["velocity_status_bvp"].transpose("theta", "l").values
+    np.testing.assert_array_equal(regime == Status.MONOTONE, np.isfinite(ratio))
+    np.testing.assert_array_equal(regime == Status.FLOW_REVERSAL, np.isfinite(zero))
+    # 20.5 deg: tan(theta) < mu_s, no flow solved, and velocity_status_bvp says why
+    np.testing.assert_array_equal(regime[0], Status.NOT_COMPUTED)
+    np.testing.assert_array_equal(status[0], Status.ETA_UNDEFINED)
+    for i, theta in enumerate(ds["theta"].values):
+        for j, l_star in enumerate(ds["l"].values):
+            if i == 0:
+                continue
+            solution = solve_phi(closures.phi_max(theta), closures.phi_bar(theta), l_star,
+                                 y=np.linspace(0.0, 1.0, 3), tol=1e-6)
+            full = solve_full_velocity(solution, theta, 0.38, y=np.linspace(0.0, 1.0, 3))
+            assert (regime[i, j] == Status.MONOTONE) == bool(full.monotone), (theta, l_star)
+    # the map holds both regimes: 4 monotone, 8 reversing of the 12 solved (l* >= 1 at 21
+    # and 21.6 deg flows monotonically; the direct calls above agree entry by entry)
+    assert (regime == Status.MONOTONE).sum() == 4 and (regime == Status.FLOW_REVERSAL).sum() == 8
+    # whatever (12) makes of a monotone flow, velocity_status_bvp is never flow_reversal there
+    assert not np.any((regime == Status.MONOTONE) & (status == Status.FLOW_REVERSAL))
+    # on phi (7), per (theta, eta)
+    regime7 = ds["flow_regime"].transpose("theta", "eta").values
+    ratio7 = ds["ratio_full"].transpose("theta", "eta").values
+    np.testing.assert_array_equal(regime7 == Status.MONOTONE, np.isfinite(ratio7))
+    np.testing.assert_array_equal(regime7 == Status.FLOW_REVERSAL,
+                                  np.isfinite(ds["full_first_zero"].transpose("theta", "eta")))
+    y_m = np.repeat(ds["y_m"].values, 2)
+    direct = full_velocity_asymptotic(np.linspace(0.0, 1.0, 3), np.tile([3.0, 300.0], 5), y_m)
+    solved = ds["closure_status"].values.repeat(2) == Status.VALID
+    np.testing.assert_array_equal((regime7.ravel() == Status.MONOTONE)[solved],
+                                  direct.monotone[solved])
+    # eta = 3 flows monotonically on phi (7) at every theta; eta = 300 reverses from 22.4
+    # deg on (eta (1 - y_m) grows with theta)
+    np.testing.assert_array_equal(regime7[:, 0], Status.MONOTONE)
+    np.testing.assert_array_equal(regime7[:, 1], [Status.MONOTONE] * 3 + [Status.FLOW_REVERSAL] * 2)

@@ -18,7 +18,9 @@ from granflow_cli.sweep.kinds.phi_bvp import PhiBvp
 
 ROWS = (Entry("toy_scale", "", "1", "toy scalar", "theta times l*."),
         Entry("toy_profile", "", "1", "toy profile", "y times theta."),
-        Entry("toy_status", "", "", "status of the toy", "valid.", "i1", 0, True))
+        Entry("toy_status", "", "", "status of the toy", "valid.", "i1", 0, True,
+              ("valid", "no_compressible_solution", "y_m_out_of_range", "task_error",
+               "not_computed")))
 
 
 class Toy(PhiBvp):
