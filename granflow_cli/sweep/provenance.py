@@ -15,6 +15,8 @@ from pathlib import Path
 
 from granflow_cli.version import __version__
 
+from .config import recorded_text
+
 #: The global ``references`` attribute: the paper, and granflow's own documents of what
 #: it computes (in the granflow repository).
 REFERENCES = ("Revisiting dense granular flow dynamics: Compressibility and nonlocality on "
@@ -55,7 +57,7 @@ def global_attrs(config, plan, command_line):
         "history": f"{stamp}: {command_line or 'granflow sweep ' + config.source}",
         "source": f"granflow {__version__}",
         "references": REFERENCES,
-        "config": config.text,
+        "config": recorded_text(config),
         "sweep_hash": plan.sweep_hash,
     }
     attrs.update(plan.schema.attrs)

@@ -271,3 +271,25 @@ def test_plan_takes_set_too(cli, tmp_path):
     result = cli("plan", "c.toml", "--set", "sweep.theta=[20, 25, 30]")
     assert result.exit_code == 0, result.output
     assert "3 values" in result.stdout
+
+
+def test_the_file_records_the_output_it_was_written_to(cli, tmp_path):
+    """`-o` (and the default path) is in the file's config attribute, which run again
+    writes where this run did; a text that names its path is recorded as it is."""
+    import xarray as xr
+
+    text = '[sweep]\ntheta = 25.0\neta = 3.0\nratio = -1.0\n[grid]\nn_y = 11\n' \
+           '[output]\npath = "named.nc"\n'
+    (tmp_path / "c.toml").write_text(text)
+    assert cli("sweep", "c.toml", "--quiet", "-o", "other.nc").exit_code == 0
+    with xr.open_dataset(tmp_path / "other.nc") as ds:
+        recorded = ds.attrs["config"]
+    assert recorded.startswith("# c.toml with --output other.nc\n")
+    assert str(parse_config(recorded).output.path) == "other.nc"
+    assert cli("sweep", "c.toml", "--quiet").exit_code == 0
+    with xr.open_dataset(tmp_path / "named.nc") as ds:
+        assert ds.attrs["config"] == text
+    default = parse_config(text.replace('[output]\npath = "named.nc"\n', ""), source="d.toml")
+    recorded = cfg.recorded_text(default)
+    assert recorded.startswith("# d.toml, to its default output outputs/d.nc\n")
+    assert str(parse_config(recorded).output.path) == "outputs/d.nc"

@@ -197,6 +197,31 @@ def with_overrides(config, **options):
     return parse_config(**origin, sets=sets)
 
 
+def recorded_text(config):
+    """The config text a result file records (its ``config`` attribute): ``config.text``,
+    with the output this run wrote as ``[output] path`` (and ``formats``) when the text
+    does not name it (``--output``, ``--format``, or the default path), so that the text
+    run again writes where this run did."""
+    origin = config.origin or {}
+    if config.output.path_from == "output.path" and origin.get("formats") is None:
+        return config.text
+    doc = tomllib.loads(config.text)
+    output = doc.setdefault("output", {})
+    output["path"] = str(config.output.path)
+    output["formats"] = list(config.output.formats)
+    first = config.text.split("\n", 1)[0]
+    given = f"# {config.source} with "
+    args = [first[len(given):]] if first.startswith(given) else []  # --set, recorded so
+    if config.output.path_from == "--output":
+        args.append(f"--output {shlex.quote(str(config.output.path))}")
+    if origin.get("formats") is not None:
+        args += [f"--format {f}" for f in config.output.formats]
+    head = f"# {config.source}" + (f" with {' '.join(args)}" if args else "")
+    if config.output.path_from == "default":
+        head += f", to its default output {config.output.path}"
+    return head.replace("\n", " ") + "\n" + dump_toml(doc)
+
+
 # ---------------------------------------------------------------------------------------
 # The one validation
 # ---------------------------------------------------------------------------------------
@@ -286,5 +311,5 @@ __all__ = [
     "MAX_N_Y", "Material", "Output", "POINT_VARIABLES", "PhiBvp", "RENAMED", "SCHEDULERS",
     "SPACINGS", "VELOCITY_MODELS", "VELOCITY_VARIABLES", "Velocity", "apply_sets",
     "available_variables", "load_config", "merge_options", "parse_config",
-    "resolve_variables", "variable_groups", "with_overrides",
+    "recorded_text", "resolve_variables", "variable_groups", "with_overrides",
 ]
