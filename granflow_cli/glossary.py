@@ -246,6 +246,16 @@ RENAMED = {old: "phi_" + old for old in ("bvp_n_nodes", "bvp_wall_time", "bvp_ma
 
 _BY_NAME = {entry.name: entry for entry in GLOSSARY}
 
+#: Global attributes that carry the numbers a reader needs (the figures draw the fits and
+#: the onset of flow from them): attribute -> (table, key) of the config they record.
+NUMERIC_ATTRS = {
+    "closure_phi_max_slope": ("closure", "phi_max_slope"),
+    "closure_phi_max_intercept": ("closure", "phi_max_intercept"),
+    "closure_phi_bar_slope": ("closure", "phi_bar_slope"),
+    "closure_phi_bar_intercept": ("closure", "phi_bar_intercept"),
+    "material_mu_s": ("material", "mu_s"),
+}
+
 #: The flow-regime flags: not validity flags (a reversing flow is a result, not a failure).
 REGIME_FLAGS = ("flow_regime", "flow_regime_bvp")
 

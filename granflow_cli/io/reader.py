@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granflow_cli.glossary import REGIME_FLAGS, RENAMED
+from granflow_cli.glossary import NUMERIC_ATTRS, REGIME_FLAGS, RENAMED
 from granflow_cli.wording import plural
 
 from .errors import UserError
@@ -29,12 +29,14 @@ class Flags:
     counts: dict
     theta: np.ndarray | None = None
     config: str = ""
+    #: the numeric attributes of :data:`granflow_cli.glossary.NUMERIC_ATTRS` it has
+    numbers: dict = field(default_factory=dict)
 
     @classmethod
     def of_dataset(cls, ds):
         theta = np.asarray(ds["theta"].values) if "theta" in ds.coords else None
         return cls({name: flag_counts(ds[name]) for name in _flag_variables(ds)}, theta,
-                   str(ds.attrs.get("config", "")))
+                   str(ds.attrs.get("config", "")), _numbers(ds.attrs))
 
 
 @dataclass
@@ -76,8 +78,13 @@ def read_flags(path):
                 counts[RENAMED.get(name, name)] = flag_counts(_Variable(attrs, var))
         theta = np.asarray(nc.variables["theta"][...]) if "theta" in nc.dimensions and \
             "theta" in nc.variables else None
-        config = str(nc.getncattr("config")) if "config" in nc.ncattrs() else ""
-    return Flags(counts, theta, config)
+        attrs = {key: nc.getncattr(key) for key in nc.ncattrs()}
+    return Flags(counts, theta, str(attrs.get("config", "")), _numbers(attrs))
+
+
+def _numbers(attrs):
+    return {name: float(np.asarray(attrs[name]).ravel()[0]) for name in NUMERIC_ATTRS
+            if name in attrs}
 
 
 def normalized(ds, name="u"):

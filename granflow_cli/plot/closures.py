@@ -11,10 +11,11 @@ import math
 
 import numpy as np
 
+from granflow_cli.glossary import NUMERIC_ATTRS
 from granflow_cli.model import closures
 from granflow_cli.sweep.config import Closure
 
-from .data import require, usable_mask
+from .data import numeric_attrs, require, usable_mask
 from .style import new_figure, panel_label, styled
 
 #: Inclinations the paper says its fits cover ("about 12 to 36 deg", its ref. [16]) [degree].
@@ -23,21 +24,15 @@ PAPER_THETA_RANGE = (12.0, 36.0)
 PAPER_Y_M_BAND = (0.90, 0.93)
 
 
-def closure_from_dataset(ds):
-    """The closure coefficients a file was computed with (its ``config`` attribute).
-
-    Files carry the TOML text of their config; its ``[closure]`` table (or the paper's
-    defaults) is what the sweep used.  A file without it is drawn with the defaults.
-    """
-    text = ds.attrs.get("config")
-    if not text:
-        return Closure()
-    from granflow_cli.sweep.config import parse_config
-
-    try:
-        return parse_config(str(text), source="file config").closure
-    except Exception:  # a file from another version: the fits are the defaults then
-        return Closure()
+def closure_from_dataset(ds, figure="closures"):
+    """The closure coefficients a file was computed with: its numeric attributes
+    ``closure_phi_max_slope``, ... (:data:`granflow_cli.glossary.NUMERIC_ATTRS`), never
+    re-parsed from its config text.  A file without them is refused
+    (:class:`~.data.FigureDataError`): drawn with the defaults, the fits would be wrong
+    without a word."""
+    names = [n for n, (table, _) in NUMERIC_ATTRS.items() if table == "closure"]
+    values = numeric_attrs(ds, figure, names)
+    return Closure(**{NUMERIC_ATTRS[n][1]: v for n, v in values.items()})
 
 
 def fits(theta, closure=Closure()):

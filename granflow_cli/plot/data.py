@@ -26,6 +26,20 @@ def require(ds, figure, dims=(), variables=(), hint=""):
                               f"{have}){more}")
 
 
+def numeric_attrs(ds, figure, names, hint=""):
+    """``{name: float}`` of the global attributes ``names`` of ``ds`` (the numbers a
+    figure draws from); :class:`FigureDataError` naming the missing ones, rather than a
+    figure drawn with defaults."""
+    missing = [n for n in names if n not in ds.attrs]
+    if missing:
+        more = f"; {hint}" if hint else ""
+        raise FigureDataError("--figure", figure,
+                              f"the file has no {', '.join(missing)} attribute"
+                              f"{'s' if len(missing) > 1 else ''}: it was written by an older "
+                              f"granflow, or without them; rerun its sweep{more}")
+    return {n: float(np.asarray(ds.attrs[n]).ravel()[0]) for n in names}
+
+
 def require_any(ds, figure, variables, hint=""):
     """Raise :class:`FigureDataError` unless ``ds`` has at least one of ``variables``."""
     if any(v in ds.variables for v in variables):

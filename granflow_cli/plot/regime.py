@@ -28,7 +28,7 @@ from matplotlib.patches import Patch
 
 from granflow_cli.model.status import Status
 
-from .data import require
+from .data import FigureDataError, numeric_attrs, require
 from .labels import rounded, wrap_parts
 from .style import TEXT_WIDTH, new_figure, styled
 
@@ -120,18 +120,16 @@ def upper_edge_bracket(ds, category=None):
     return float(theta[columns[-1]]), float(theta[order[position + 1]]), "bracket"
 
 
-def mu_s_of(ds):
-    """The file's [material] mu_s (its config attribute), or NaN."""
-    text = ds.attrs.get("config")
-    if not text:
-        return math.nan
-    try:
-        from granflow_cli.sweep.config import parse_config
-
-        value = parse_config(str(text), source="file config").material.mu_s
-    except Exception:  # a file from another version
-        return math.nan
-    return float(value) if value is not None else math.nan
+def mu_s_of(ds, figure="regime"):
+    """The file's [material] mu_s: its ``mu_s`` coordinate after a selection of one value,
+    else its numeric attribute ``material_mu_s`` (never re-parsed from the config text);
+    :class:`~.data.FigureDataError` without either."""
+    if "mu_s" in ds.coords and ds["mu_s"].size == 1:
+        return float(np.asarray(ds["mu_s"].values).ravel()[0])
+    if "mu_s" in ds.dims:
+        raise FigureDataError("--figure", figure, f"the file has {ds.sizes['mu_s']} values "
+                              "of mu_s: choose one with --sel mu_s=...")
+    return numeric_attrs(ds, figure, ["material_mu_s"])["material_mu_s"]
 
 
 def _edges(values, log):
@@ -185,6 +183,7 @@ def figure_regime(ds, upper_edge=None, l_star_min=None):
     """
     require(ds, "regime", dims=("theta", "l"),
             variables=("velocity_status_bvp", "full_first_zero_bvp", "eta_bvp"), hint=_HINT)
+    mu_s = mu_s_of(ds)  # before anything is drawn: a file without it is refused
     ds = ds.sortby(["theta", "l"])
     theta = np.asarray(ds["theta"].values, float)
     l_values = np.asarray(ds["l"].values, float)
@@ -253,8 +252,7 @@ def figure_regime(ds, upper_edge=None, l_star_min=None):
             notes.append("the monotone band reaches the file's largest theta")
         else:
             notes.append("no monotone profile in the file")
-    mu_s = mu_s_of(ds)
-    lower = math.degrees(math.atan(mu_s)) if np.isfinite(mu_s) else math.nan
+    lower = math.degrees(math.atan(mu_s))
     x_lo, x_hi = _edges(theta, False)[[0, -1]]
     if np.isfinite(lower) and x_lo <= lower <= x_hi:
         ax.axvline(lower, color="0.3", linestyle=":", linewidth=1.2)
@@ -266,9 +264,7 @@ def figure_regime(ds, upper_edge=None, l_star_min=None):
     ax.set_xlabel(r"inclination $\theta$ [deg]")
     ax.set_ylabel(r"nonlocal length $\ell^*$ [-]")
     notes += _comparison_flags(status, category)
-    title = "flow of the full model (4b) on the numerical $\\phi$"
-    if np.isfinite(mu_s):
-        title += f", $\\mu_s$ = {rounded(mu_s)}"
+    title = f"flow of the full model (4b) on the numerical $\\phi$, $\\mu_s$ = {rounded(mu_s)}"
     if notes:
         title += "\n" + wrap_parts(notes, int(14 * TEXT_WIDTH))
     ax.set_title(title, fontsize=8)

@@ -118,7 +118,7 @@ def likely_causes(flags):
 
 def _cause(flags, meaning):
     if meaning == "no_compressible_solution" and flags.theta is not None:
-        threshold = no_solution_threshold(*_fits(flags.config))
+        threshold = no_solution_threshold(*_fits(flags))
         theta = flags.theta
         if np.isfinite(threshold) and np.all(theta < threshold):
             hint = "; degrees expected" if np.nanmax(theta) < 2 * np.pi else ""
@@ -142,15 +142,20 @@ def _cause(flags, meaning):
     return ""
 
 
-def _fits(config):
-    """The closure coefficients recorded in a file's ``config`` attribute (the defaults
-    when it has none)."""
+def _fits(flags):
+    """The closure coefficients of a file: its numeric attributes; a file written before
+    them has them only in its ``config`` text (its [closure] table, the defaults without
+    one)."""
     import tomllib
 
     from granflow_cli.model.closures import PHI_BAR_FIT, PHI_MAX_FIT
 
+    names = ("closure_phi_max_slope", "closure_phi_max_intercept", "closure_phi_bar_slope",
+             "closure_phi_bar_intercept")
+    if all(n in flags.numbers for n in names):
+        return tuple(flags.numbers[n] for n in names)
     try:
-        closure = tomllib.loads(config).get("closure", {})
+        closure = tomllib.loads(flags.config).get("closure", {})
     except tomllib.TOMLDecodeError:
         closure = {}
     return (closure.get("phi_max_slope", PHI_MAX_FIT[0]),

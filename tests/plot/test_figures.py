@@ -199,3 +199,26 @@ def test_no_solution_threshold_follows_the_closure_coefficients():
         math.degrees(math.atan((0.95 - 0.9356) / 0.14)), rel=1e-12)
     # parallel fits never cross
     assert math.isnan(no_solution_threshold(Closure(phi_bar_slope=-0.3929)))
+
+
+def test_the_closures_figure_draws_the_files_numbers_not_its_text(tmp_path):
+    """The fits come from the file's numeric attributes: an unknown key in its config text
+    changes nothing, and a file without them is refused in one line, not drawn with the
+    defaults (the paper's phi_bar intercept 0.9813 instead of the file's 0.99)."""
+    from granflow_cli import run
+
+    ds = run("[sweep]\ntheta = [20.0, 30.0]\n[grid]\nn_y = 11\n[closure]\n"
+             "phi_bar_intercept = 0.99\n")
+    assert ds.attrs["closure_phi_bar_intercept"] == 0.99
+    ds.attrs["config"] += "[closure]\nunknown_key = 1\n"  # no longer parses
+    threshold = no_solution_threshold(Closure(phi_bar_intercept=0.99))
+    fig = FIGURES["closures"](ds)
+    drawn = [line for ax in fig.axes for line in ax.get_lines()
+             if np.allclose(line.get_xdata(), threshold)]
+    assert drawn  # the no-solution line at the file's 19.94 deg, not the defaults' 18.08
+    assert abs(threshold - no_solution_threshold()) > 1.0
+    del ds.attrs["closure_phi_bar_intercept"]
+    with pytest.raises(FigureDataError) as error:
+        FIGURES["closures"](ds)
+    assert "no closure_phi_bar_intercept attribute" in str(error.value)
+    assert "\n" not in str(error.value)

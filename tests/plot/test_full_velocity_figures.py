@@ -214,3 +214,15 @@ def test_u_full_of_one_height_is_refused(full_files):
     with _open(full_files["full_paper"]) as ds, pytest.raises(FigureDataError) as error:
         FIGURES["u_full"](select(ds, {"y": [0.5]})[0])
     assert "--sel y=0.5:1" in str(error.value)
+
+
+def test_regime_reads_mu_s_from_the_files_number_and_stops_without_it(full_files):
+    with _open(full_files["full_map"]) as ds:
+        assert ds.attrs["material_mu_s"] == 0.38
+        ds.attrs["config"] = ds.attrs["config"].replace("0.38", "0.5")  # the text is not read
+        fig = FIGURES["regime"](ds)
+        assert "$\\mu_s$ = 0.38" in fig.axes[0].get_title()
+        del ds.attrs["material_mu_s"]
+        with pytest.raises(FigureDataError) as error:
+            FIGURES["regime"](ds)
+    assert "no material_mu_s attribute" in str(error.value) and "\n" not in str(error.value)

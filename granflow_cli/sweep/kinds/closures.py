@@ -64,6 +64,12 @@ class Closures(Kind):
         attrs = {}
         if config.has_theta:
             fit = config.closure
+            # the numbers themselves, for readers (the figures): never parsed from text
+            for name, (table, key) in glossary.NUMERIC_ATTRS.items():
+                source = getattr(config, table)
+                value = getattr(source, key, None) if source is not None else None
+                if isinstance(value, (int, float)):  # an axis is a coordinate instead
+                    attrs[name] = float(value)
             attrs["closure_fits"] = (
                 f"phi_max = {fit.phi_max_slope!r} tan(theta) + {fit.phi_max_intercept!r} (8a); "
                 f"phi_bar = {fit.phi_bar_slope!r} tan(theta) + {fit.phi_bar_intercept!r} (8b)")
