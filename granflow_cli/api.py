@@ -40,7 +40,7 @@ def load(config, *, sets=(), **options):
         the command-line options of the same names
     """
     from granflow_cli.sweep.config import Config, load_config, parse_config, with_overrides
-    from granflow_cli.sweep.config.schema import dump_toml
+    from granflow_cli.io.errors import dump_toml
 
     options = {k: v for k, v in options.items() if v is not None}
     if isinstance(config, Config):

@@ -218,10 +218,9 @@ FULL_VELOCITY_BVP = (
 )
 TASK_ERRORS = (
     # -- diagnostics of failed tasks -----------------------------------------------------
-    Entry("task_error_message", "", "", "error raised by a sweep task",
-          "Text of the exception of a task whose entries are flagged task_error.", "str", ""),
     Entry("task_error_kind", "", "", "solve kind of a failed task",
-          "Name of the solve kind whose task raised (points, phi_bvp, ...).", "str", ""),
+          "The solve kind whose task raised (a CF flag: points, phi_bvp, ...); the text of "
+          "each task's exception is a line of its messages attribute.", "i1", -1),
     Entry("task_error_first_point", "", "1", "first flattened index of a failed task",
           "Index into the C-order flattening of the dims of the task's kind.", "i8", -1),
     Entry("task_error_last_point", "", "1", "last flattened index of a failed task",

@@ -1,18 +1,28 @@
 """Helpers shared by the tests that compare result files of different runs."""
 
+import tomllib
+
 import xarray as xr
+
+from granflow_cli.io.errors import dump_toml
 
 
 def data_of(path, without_wall_time=False):
     """The Dataset of ``path`` without what describes the run rather than the result.
 
-    The ``run_*`` and ``history`` attributes (when, where, how long) always go;
+    The ``run_*`` and ``history`` attributes (when, where, how long) always go, and the
+    ``config`` attribute loses its ``[output]`` table and header line (where this file was
+    written, which differs between the runs compared; the rest of the config must match);
     ``without_wall_time`` also drops ``phi_bvp_wall_time``, seconds measured in each solve.
     """
     with xr.open_dataset(path) as ds:
         ds = ds.load()
     for key in [k for k in ds.attrs if k.startswith("run_") or k == "history"]:
         del ds.attrs[key]
+    if "config" in ds.attrs:
+        doc = tomllib.loads(str(ds.attrs["config"]))
+        doc.pop("output", None)
+        ds.attrs["config"] = dump_toml(doc)
     if without_wall_time and "phi_bvp_wall_time" in ds:
         ds = ds.drop_vars("phi_bvp_wall_time")
     return ds

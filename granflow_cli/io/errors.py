@@ -116,3 +116,14 @@ NO_VALUE = _NO_VALUE
 
 class OutputError(UserError):
     """The output path cannot be written as asked (exists, folder missing, unwritable, too big)."""
+
+
+def dump_toml(doc):
+    """TOML text of ``doc`` (a dict as tomllib returns it): top-level values first, then one
+    ``[table]`` per table; a table inside a table is written inline."""
+    lines = [f"{k} = {toml_literal(v)}" for k, v in doc.items() if not isinstance(v, dict)]
+    for name, table in doc.items():
+        if isinstance(table, dict):
+            lines += ["", f"[{name}]"] if lines else [f"[{name}]"]
+            lines += [f"{k} = {toml_literal(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"

@@ -12,6 +12,7 @@ shards (times in seconds of all shards together, not the elapsed time of a job a
 ``run_scheduler`` their schedulers, and ``run_shards`` lists each shard's own values.
 """
 
+import tomllib
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -20,9 +21,10 @@ import numpy as np
 from granflow_cli.glossary import RENAMED, status_of
 from granflow_cli.wording import plural
 
-from .errors import UserError
+from .errors import UserError, dump_toml
 from .schema import COMPRESSIONS, FileSchema, VariableSpec
 from .slabs import flat_slabs
+from .reader import task_errors
 from .writer import ResultWriter
 
 #: The value of the status flags that marks a value as computed by another shard.
@@ -89,6 +91,20 @@ def check_parts(parts, paths):
             + [f"repeated {', '.join(f'{k}/{n}' for k in repeated)}"] * bool(repeated))
         raise UserError("PARTS", [p.attrs["shard"] for p in parts],
                         f"must be each of the {plural(n, 'shard')} exactly once ({what})")
+
+
+def merged_config(text, targets):
+    """The ``config`` attribute of a merged file: the shards' config, recording the merged
+    output as ``[output] path`` and ``formats`` (a shard's names the shard's own file)."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:  # not a config granflow wrote: kept as it is
+        return text
+    output = doc.setdefault("output", {})
+    output["path"] = str(targets[0][1])
+    output["formats"] = [fmt for fmt, _ in targets]
+    return (f"# the shards of this config, merged by granflow merge into {targets[0][1]}\n"
+            + dump_toml(doc))
 
 
 def _shard_number(part):
@@ -181,6 +197,8 @@ def merge_parts(paths, targets, command_line=""):
         lines.append(f"{stamp:%Y-%m-%dT%H:%M:%SZ}: {command_line or 'granflow merge'}")
         attrs["history"] = "\n".join(lines)
         attrs.update(merged_run_attrs(by_shard))
+        if "config" in attrs:
+            attrs["config"] = merged_config(str(attrs["config"]), targets)
         writer = ResultWriter(targets, FileSchema(schema.dims, schema.coords, schema.variables,
                                                   attrs))
         try:
@@ -261,16 +279,14 @@ def _block_points(chunks, n_point_dims):
 
 
 def _merge_errors(writer, parts):
-    columns = {"task_error_kind": "str", "task_error_first_point": "i8",
-               "task_error_last_point": "i8", "task_error_theta": "f8",
-               "task_error_message": "str"}
-    found = [p for p in parts if "task_error_message" in p]
-    if not found:
+    """The parts' tables of failed tasks, one after the other (the parts' own layout:
+    ``task_error_kind`` with its ``messages``, or the string variables of older files)."""
+    rows = [row for p in parts for row in task_errors(p)]
+    if not rows:
         return
-    table = {}
-    for name, dtype in columns.items():
-        if not all(name in p for p in found):  # written before the column existed
-            continue
-        values = np.concatenate([np.asarray(p[name].values) for p in found])
-        table[name] = (dtype, values.astype(object) if dtype == "str" else values)
-    writer.add_table("task_error", table)
+    kinds, first, last, theta, messages = zip(*rows)
+    meanings = next((tuple(str(p["task_error_kind"].attrs["flag_meanings"]).split())
+                     for p in parts if "task_error_kind" in p
+                     and "flag_meanings" in p["task_error_kind"].attrs), ())
+    meanings += tuple(k for k in dict.fromkeys(kinds) if k not in meanings)
+    writer.add_error_table(kinds, first, last, theta, messages, meanings)

@@ -170,9 +170,7 @@ def summarize(path):
                       "long_name": var.attrs.get("long_name", "")}
                      for name, var in ds.data_vars.items()]
         flags = Flags.of_dataset(ds).counts
-        errors = []
-        if "task_error_message" in ds:
-            errors = [str(m) for m in np.asarray(ds["task_error_message"].values)]
+        errors = [row[4] for row in task_errors(ds)]
         run = {k: v for k, v in ds.attrs.items() if k.startswith("run_")}
         return {"path": str(path), "title": ds.attrs.get("title", ""),
                 "source": ds.attrs.get("source", ""), "history": ds.attrs.get("history", ""),
@@ -219,6 +217,31 @@ def format_summary(summary):
         lines.append(f"task errors ({len(summary['errors'])}):")
         lines.extend(f"  {message}" for message in summary["errors"])
     return "\n".join(lines)
+
+
+def task_errors(ds):
+    """``[(kind, first point, last point, theta, message), ...]``: the table of failed
+    tasks of a result, whichever layout wrote it (the messages attribute of
+    ``task_error_kind``, or the string variables of older files)."""
+    if "task_error_kind" not in ds:
+        return []
+    n = ds.sizes["task_error"]
+    kind = ds["task_error_kind"]
+    if "flag_meanings" in kind.attrs:
+        meanings = str(kind.attrs["flag_meanings"]).split()
+        values = list(np.asarray(kind.attrs["flag_values"]).astype(int))
+        kinds = [meanings[values.index(int(c))] for c in np.asarray(kind.values)]
+        texts = list(messages(ds, "task_error_kind"))
+    else:  # written before text became attributes: string variables
+        kinds = [str(k) for k in np.asarray(kind.values)]
+        texts = [str(m) for m in np.asarray(ds["task_error_message"].values)]
+
+    def column(name, fill):
+        return (np.asarray(ds[name].values) if name in ds else np.full(n, fill)).tolist()
+
+    return list(zip(kinds, column("task_error_first_point", -1),
+                    column("task_error_last_point", -1), column("task_error_theta", np.nan),
+                    texts))
 
 
 def messages(ds, flag):

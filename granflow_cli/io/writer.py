@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .schema import COMPRESSIONS, DEFAULT_COMPRESSION, DTYPES, storage_chunks
+from .schema import COMPRESSIONS, DEFAULT_COMPRESSION, DTYPES, flag_attrs, storage_chunks
 from .slabs import flat_slabs
 
 FORMATS = ("netcdf", "hdf5")
@@ -391,8 +391,9 @@ class ResultWriter:
         for offset, data in chunks:
             dset.id.write_direct_chunk(offset, data, filter_mask=0)
 
-    def add_table(self, dim, columns):
-        """A new dimension ``dim`` with 1-D variables ``columns`` (name -> (dtype, values)).
+    def add_table(self, dim, columns, attrs=None):
+        """A new dimension ``dim`` with 1-D variables ``columns`` (name -> (dtype, values)),
+        each with its glossary attributes and ``attrs[name]``.
 
         Used for diagnostics known only at the end (the errors of failed tasks).
         """
@@ -403,9 +404,27 @@ class ResultWriter:
             sink.netcdf().createDimension(dim, n)
             for name, (dtype, values) in columns.items():
                 var = sink.create(name, dtype, (dim,), chunks=None, compression="none")
-                for key, value in glossary.attrs(name).items():
+                for key, value in {**glossary.attrs(name), **(attrs or {}).get(name, {})}.items():
                     var.setncattr(key, value)
                 var[:] = np.asarray(values, dtype=object if dtype == "str" else DTYPES[dtype])
+
+    def add_error_table(self, kinds, first, last, theta, messages, meanings):
+        """The table of failed tasks (dimension ``task_error``), one row per task: its
+        kind (``task_error_kind``, a CF flag whose ``meanings`` are the solve kinds' keys),
+        its flat range and inclination, and its error text as the ``messages`` attribute
+        of ``task_error_kind``, one line per row (``task_error = 0: ValueError: ...``):
+        text is an attribute, never a string variable, which cdo skips and CF checkers
+        flag."""
+        codes = np.array([meanings.index(k) for k in kinds], dtype=np.int8)
+        lines = "\n".join(f"task_error = {i}: {' '.join(str(m).split())}"
+                           for i, m in enumerate(messages))
+        self.add_table("task_error", {
+            "task_error_kind": ("i1", codes),
+            "task_error_first_point": ("i8", np.asarray(first, dtype=np.int64)),
+            "task_error_last_point": ("i8", np.asarray(last, dtype=np.int64)),
+            "task_error_theta": ("f8", np.asarray(theta, dtype=np.float64)),
+        }, attrs={"task_error_kind": {**flag_attrs(np.arange(len(meanings)), meanings),
+                                      "messages": lines}})
 
     def set_variable_attrs(self, name, attrs):
         """Set attributes of the variable ``name`` (None values are skipped)."""

@@ -138,7 +138,7 @@ def _cause(flags, meaning):
                 "full_first_zero* (granflow plot --figure regime maps where its flow is "
                 "monotone)")
     if meaning == "task_error":
-        return "tasks raised: see task_error_message (granflow info)"
+        return "tasks raised: their errors are in the messages of task_error_kind (granflow info)"
     return ""
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from granflow_cli.model.status import Status
 
+from . import kinds as registry
 from . import tasks
 from .kinds.base import fill_arrays
 
@@ -206,10 +207,4 @@ def write_errors(writer, stats):
     if not stats.errors:
         return
     kind, first, last, theta, message = zip(*stats.errors)
-    writer.add_table("task_error", {
-        "task_error_kind": ("str", np.asarray(kind, dtype=object)),
-        "task_error_first_point": ("i8", np.asarray(first, dtype=np.int64)),
-        "task_error_last_point": ("i8", np.asarray(last, dtype=np.int64)),
-        "task_error_theta": ("f8", np.asarray(theta, dtype=np.float64)),
-        "task_error_message": ("str", np.asarray(message, dtype=object)),
-    })
+    writer.add_error_table(kind, first, last, theta, message, tuple(k.key for k in registry.KINDS))

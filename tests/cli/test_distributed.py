@@ -14,6 +14,7 @@ import pytest
 import xarray as xr
 from distributed import Client, LocalCluster
 
+from granflow_cli.io.reader import task_errors
 from granflow_cli.model.status import Status
 from granflow_cli.sweep import executors, tasks
 from granflow_cli.sweep.config import parse_config, with_overrides
@@ -200,7 +201,7 @@ def test_a_task_that_kills_its_workers_is_flagged_and_the_run_goes_on(tmp_path, 
                                       ref.u.values.reshape(24, -1)[~lost])
         assert np.isnan(ds.u.values.reshape(24, -1)[lost]).all()
         assert 6 in ds.task_error_first_point.values.tolist()
-        assert all(str(m).startswith("KilledWorker") for m in ds.task_error_message.values)
+        assert all(row[4].startswith("KilledWorker") for row in task_errors(ds))
     # the rerun computes the lost chunks only and writes the reference data
     monkeypatch.setattr(tasks, "solve_point_chunk", real)
     two_workers.client.wait_for_workers(2, timeout=60)

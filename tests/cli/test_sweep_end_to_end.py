@@ -174,7 +174,7 @@ def test_schema_dims_coords_flags_and_global_attrs(small_run):
         assert attrs["config"] == SMALL
         assert "(8a)" in attrs["closure_fits"] and "solve_c" in attrs["C_solver"]
         assert attrs["run_tasks"] == 1 and attrs["run_task_errors"] == 0
-        assert "task_error_message" not in ds  # no task failed
+        assert "task_error_kind" not in ds  # no task failed
         assert "phi_bvp" not in ds  # not asked for (no [phi_bvp])
 
 

@@ -53,6 +53,9 @@ def test_the_merged_file_carries_the_timings_and_history_of_every_shard(tmp_path
                                 data_of(tmp_path / "m.nc", without_wall_time=True))
     shard = [attrs_of(p) for p in parts]
     merged = attrs_of(tmp_path / "m.nc")
+    # each file's config records the output it is: the shard's own, then the merged one
+    assert str(parse_config(shard[0]["config"]).output.path) == str(parts[0])
+    assert str(parse_config(merged["config"]).output.path) == str(tmp_path / "m.nc")
     assert merged["run_tasks"] == shard[0]["run_tasks"] + shard[1]["run_tasks"] == 7
     assert merged["run_tasks_computed"] == 7 and merged["run_task_errors"] == 0
     for key in ("run_wall_time", "run_compute_time_points", "run_compute_time_bvp",

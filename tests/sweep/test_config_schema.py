@@ -13,7 +13,8 @@ from granflow_cli import glossary
 from granflow_cli.sweep import config as cfg
 from granflow_cli.sweep.config import ConfigError, parse_config, with_overrides
 from granflow_cli.sweep.config.rules import RULES, SCENE_RULES
-from granflow_cli.sweep.config.schema import dump_toml, toml_keys
+from granflow_cli.io.errors import dump_toml
+from granflow_cli.sweep.config.schema import toml_keys
 from granflow_cli.sweep.plan import make_plan
 
 T = "[sweep]\ntheta = [25.0, 30.0]\n"

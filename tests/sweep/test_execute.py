@@ -10,6 +10,7 @@ import pytest
 import xarray as xr
 
 from granflow_cli.bvp import implied_depth, solve_phi
+from granflow_cli.io.reader import task_errors
 from granflow_cli.model import closures
 from granflow_cli.model.status import Status
 from granflow_cli.sweep import execute, executors, tasks
@@ -92,7 +93,14 @@ def test_a_raising_task_becomes_task_error_points(tmp_path, monkeypatch):
         assert np.isnan(ds.C.values.ravel()[5:10]).all()
         assert ds.task_error_first_point.values.tolist() == [5]
         assert ds.task_error_last_point.values.tolist() == [9]
-        assert "RuntimeError: injected failure" in str(ds.task_error_message.values[0])
+        # one text policy: the error is a line of task_error_kind's messages attribute,
+        # not a string variable (cdo skips those, CF checkers flag them)
+        assert not [n for n in ds.variables if ds[n].dtype.kind in "OUS"]
+        assert ds.task_error_kind.attrs["flag_meanings"].split()[int(ds.task_error_kind[0])] \
+            == "points"
+        (line,) = ds.task_error_kind.attrs["messages"].split("\n")
+        assert line.startswith("task_error = 0: RuntimeError: injected failure")
+        assert task_errors(ds)[0][0] == "points" and task_errors(ds)[0][1:3] == (5, 9)
         assert ds.attrs["run_task_errors"] == 1
     # the rerun computes the failed chunk only and gives a complete file
     monkeypatch.setattr(tasks, "solve_point_chunk", real)
@@ -116,7 +124,7 @@ def test_a_raising_task_under_dask_threads(tmp_path, monkeypatch):
     assert stats.task_errors == 1 and stats.tasks_computed == 5
     with xr.open_dataset(tmp_path / "out.nc") as ds:
         assert (ds.status.values.ravel()[:5] == Status.TASK_ERROR).all()
-        assert "ValueError: boom" in str(ds.task_error_message.values[0])
+        assert "ValueError: boom" in task_errors(ds)[0][4]
 
 
 def test_resume_computes_only_missing_chunks_and_gives_the_same_data(tmp_path):

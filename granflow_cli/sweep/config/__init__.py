@@ -27,12 +27,12 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from granflow_cli.io.errors import NO_VALUE
+from granflow_cli.io.errors import NO_VALUE, dump_toml
 
 from .axes import SPACINGS, Axis, axis
 from .overrides import apply_sets, merge_options
 from .rules import RULES, SCENE_RULES
-from .schema import ConfigError, ConfigFileError, OptionError, build, check_keys, dump_toml, suggest
+from .schema import ConfigError, ConfigFileError, OptionError, build, check_keys, suggest
 from .tables import (BATCH_SCHEDULERS, BVP_METHODS, BVP_MODES, DEFAULT_SCHEDULER, FORMATS,
                      GRID_SPACINGS, MAX_N_Y, SCHEDULERS, SWEEP_KEYS, TABLES,
                      TOP_LEVEL_KEYS, VELOCITY_MODELS, Closure, Compute, Grid, Material,

@@ -183,14 +183,3 @@ def names_from(choices, what):
 # ---------------------------------------------------------------------------------------
 # Writing a table back as TOML (the config attribute of a run with --set)
 # ---------------------------------------------------------------------------------------
-def dump_toml(doc):
-    """TOML text of ``doc`` (a dict as tomllib returns it): top-level values first, then one
-    ``[table]`` per table; a table inside a table is written inline."""
-    from granflow_cli.io.errors import toml_literal
-
-    lines = [f"{k} = {toml_literal(v)}" for k, v in doc.items() if not isinstance(v, dict)]
-    for name, table in doc.items():
-        if isinstance(table, dict):
-            lines += ["", f"[{name}]"] if lines else [f"[{name}]"]
-            lines += [f"{k} = {toml_literal(v)}" for k, v in table.items()]
-    return "\n".join(lines) + "\n"
