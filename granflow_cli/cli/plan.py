@@ -58,6 +58,11 @@ def plan(config, output, format_, scheduler, workers, sets, overwrite, shard, ye
             f"{values.min():.6g} .. {values.max():.6g}"
         lines.append(f"  {axis.name:<6} {plural(len(axis), 'value'):<11} "
                      f"{span}{_UNITS.get(axis.name, '')}  ({axis.given_as})")
+    for table, key, axis in parsed.variants:  # scalar keys given as axes
+        values = axis.array()
+        lines.append(f"  {axis.name:<6} {plural(len(axis), 'value'):<11} "
+                     f"{values.min():.6g} .. {values.max():.6g}  ([{table}] {key}, "
+                     f"{axis.given_as})")
     if parsed.eta_from_material:
         lines.append("  eta    from [material] by (10b), one value per theta")
     if parsed.eta_bvp:
@@ -74,7 +79,8 @@ def plan(config, output, format_, scheduler, workers, sets, overwrite, shard, ye
     chunks = f", chunks of up to {plural(p.chunk_size, 'point')}" if p.chunks else ""
     lines.append(f"tasks: {p.n_tasks(own=False)} ({task_parts(p.task_counts(own=False))})"
                  f"{chunks}")
-    lines.append("variables: " + ", ".join(parsed.output.variables))
+    # the file's own variables (a solver's messages are an attribute of its flag)
+    lines.append("variables: " + ", ".join(v.name for v in p.schema.variables))
     size = p.output_bytes
     note = "" if size <= SIZE_LIMIT_BYTES else "  (above the limit: sweep needs --yes)"
     lines.append(f"output: {', '.join(str(x) for x in parsed.output.paths())}, about "

@@ -152,7 +152,7 @@ def prepared(config, options, shard):
 
     from granflow_cli.io.errors import UserError
     from granflow_cli.sweep.config import load_config
-    from granflow_cli.sweep.plan import parse_shard
+    from granflow_cli.sweep.plan import parse_shard, surface_grid_warning
 
     parsed = load_config(config, **options)
     output = options["output_path"]
@@ -174,6 +174,9 @@ def prepared(config, options, shard):
     # The default folder outputs/ is created when missing (a fresh clone has none); any
     # other missing folder is refused: it is more likely a typo than a wish.
     create_folder = parsed.output.path.parent == Path("outputs")
+    warning = surface_grid_warning(parsed)
+    if warning:  # sweep and plan alike, before anything runs
+        click.echo(f"warning: {warning}", err=True)
     return parsed, shard_parts, path_key, create_folder
 
 

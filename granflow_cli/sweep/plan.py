@@ -173,8 +173,9 @@ def output_grid(config):
 
     ``surface``: half the nodes uniform on [0, 1], half geometric in the distance to the
     surface ``1 - y`` from 1e-9 (the numerical phi's own truncation) to 0.5, so that a
-    surface layer of any thickness above ~1e-8 holds at least 10 nodes (11.5 per decade
-    at n_y = 201) without knowing it before the solve.
+    surface layer of any thickness above :data:`SURFACE_LAYER_MIN` holds at least
+    :data:`SURFACE_NODES` nodes (11.5 per decade at n_y = 201) without knowing it before
+    the solve -- from n_y = 156 on; below it :func:`surface_grid_warning` says so.
     """
     grid = config.grid
     if grid.y is not None:
@@ -190,6 +191,40 @@ def output_grid(config):
         extra = 0.5 * (y[:-1] + y[1:])[np.argmax(np.diff(y))]
         y = np.unique(np.append(y, extra))
     return y
+
+
+#: The thinnest surface layer the surface grid resolves, and with how many nodes at least.
+SURFACE_LAYER_MIN = 1e-8
+SURFACE_NODES = 10
+
+
+def surface_nodes(y, depth=SURFACE_LAYER_MIN):
+    """Nodes of the grid ``y`` within ``depth`` of the surface (``1 - y <= depth``)."""
+    return int(np.count_nonzero(1.0 - np.asarray(y) <= depth * (1.0 + 1e-12)))
+
+
+def surface_grid_warning(config):
+    """One line when a ``surface`` grid is too coarse to keep its promise (every surface
+    layer thicker than :data:`SURFACE_LAYER_MIN` holds :data:`SURFACE_NODES` nodes), with
+    the n_y that keeps it; None otherwise."""
+    grid = config.grid
+    if grid.y is not None or grid.spacing != "surface":
+        return None
+    held = surface_nodes(output_grid(config))
+    if held >= SURFACE_NODES:
+        return None
+    need = config.n_y
+    while surface_nodes(output_grid(_with_n_y(config, need))) < SURFACE_NODES:
+        need += 1
+    return (f'grid.n_y = {config.n_y} is too small for spacing = "surface" to put '
+            f"{SURFACE_NODES} nodes in every surface layer: one {SURFACE_LAYER_MIN:g} thick "
+            f"holds {held}; n_y >= {need} holds {SURFACE_NODES}")
+
+
+def _with_n_y(config, n_y):
+    from dataclasses import replace
+
+    return replace(config, grid=replace(config.grid, n_y=n_y))
 
 
 def dim_sizes(config, first, y, ls):

@@ -103,9 +103,18 @@ class Varied:
                 for name in parts[0]}
 
     def solves(self, plan):
-        n = len(self._combos())
-        return [(label, count * n, note) for label, count, note
-                in self.kind.solves(self._plans[self._first])]
+        """The base kind's lines, each count summed over the values of the axes this kind
+        depends on (a combination may solve fewer: eta undefined at one mu_s), and its
+        note saying so ("one per theta, at each of 3 tol")."""
+        per_combo = [self.kind.solves(self._plan_of(sub)) for sub in self._combos()]
+        each = ", ".join(f"{n} {dim}" for _, dim, n in self.axes)
+        out = []
+        for i, (label, _, note) in enumerate(per_combo[0]):
+            count = sum(lines[i][1] for lines in per_combo)
+            if self.axes:
+                note = f"{note}, at each of {each}" if note else f"at each of {each}"
+            out.append((label, count, note))
+        return out
 
     def attrs(self, config):
         return self.kind.attrs(config)

@@ -2,9 +2,12 @@
 scheduler (a single task runs in the process), and plain English ("1 value")."""
 
 import re
+from pathlib import Path
 
 import pytest
 import xarray as xr
+
+REPO = Path(__file__).resolve().parents[2]
 
 POINTS = """\
 [sweep]
@@ -86,3 +89,48 @@ def test_plan_uses_singular_for_one(cli, tmp_path):
     assert "  y      3 nodes     0 .. 1" in out
     assert "tasks: 1 (1 point chunk), chunks of up to 4 points" in out
     assert not re.search(r"\b1 [a-z]+s\b", out), out
+
+
+def _one_value_sets(path):
+    """``--set`` options that shrink a shipped config's axes to their first value (the
+    variables a file holds do not depend on the axes' lengths) and its grid to 11 nodes."""
+    import tomllib
+
+    doc = tomllib.loads(path.read_text())
+    sets = []
+    for key, value in doc["sweep"].items():
+        if isinstance(value, list):
+            sets.append(f"sweep.{key}=[{value[0]!r}]")
+        elif isinstance(value, dict):
+            sets.append(f"sweep.{key}=[{float(value['start'])!r}]")
+    if "y" not in doc.get("grid", {}):
+        sets.append("grid.n_y=11")
+    return [arg for s in sets for arg in ("--set", s)]
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in
+                                        (REPO / "configs").glob("*.toml")))
+def test_plan_lists_exactly_the_variables_of_the_file(cli, tmp_path, name):
+    import netCDF4
+
+    config = REPO / "configs" / f"{name}.toml"
+    options = _one_value_sets(config) + ["-o", tmp_path / "out.nc"]
+    planned = cli("plan", config, *options)
+    assert planned.exit_code == 0, planned.output
+    listed = plan_line(planned.stdout, "variables").split(", ")
+    ran = cli("sweep", config, "--quiet", "--yes", *options)
+    assert ran.exit_code == 0, ran.output
+    with netCDF4.Dataset(tmp_path / "out.nc") as nc:
+        held = [n for n in nc.variables if n not in nc.dimensions]
+    assert listed == held
+
+
+def test_plan_and_sweep_warn_in_one_line_of_a_surface_grid_too_coarse(cli, tmp_path):
+    (tmp_path / "s.toml").write_text(THETA.replace("n_y = 11", 'n_y = 41\nspacing = "surface"'))
+    for command in (("plan",), ("sweep", "--quiet")):
+        result = cli(*command, "s.toml")
+        assert result.exit_code == 0, result.output
+        warnings = [line for line in result.stderr.splitlines() if "surface" in line]
+        assert warnings == ['warning: grid.n_y = 41 is too small for spacing = "surface" to '
+                            "put 10 nodes in every surface layer: one 1e-08 thick holds 3; "
+                            "n_y >= 156 holds 10"], result.stderr

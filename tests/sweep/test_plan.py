@@ -203,3 +203,21 @@ def test_flag_variables_have_flag_attributes_and_no_units():
     for name in ("phi", "phi_bvp", "C", "u", "p_c_surface"):
         assert attrs[name]["units"] == "1", name
     assert attrs["phi_bvp_wall_time"]["units"] == "s"
+
+
+def test_the_surface_grid_keeps_its_promise_or_says_it_cannot():
+    """spacing = "surface" puts 10 nodes in every surface layer thicker than 1e-8 from
+    n_y = 156 on (counted on the grid itself); below, one line says so and names it."""
+    from granflow_cli.sweep.plan import output_grid, surface_grid_warning, surface_nodes
+
+    def config(n_y, spacing="surface"):
+        return parse_config(f'[sweep]\ntheta = 25.0\n[grid]\nn_y = {n_y}\n'
+                            f'spacing = "{spacing}"\n')
+
+    assert [surface_nodes(output_grid(config(n))) for n in (41, 155, 156, 201)] == \
+        [3, 9, 10, 12]
+    assert surface_grid_warning(config(156)) is None and surface_grid_warning(config(201)) is None
+    assert surface_grid_warning(config(41)) == (
+        'grid.n_y = 41 is too small for spacing = "surface" to put 10 nodes in every surface '
+        "layer: one 1e-08 thick holds 3; n_y >= 156 holds 10")
+    assert surface_grid_warning(config(41, "uniform")) is None  # no promise made
