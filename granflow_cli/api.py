@@ -96,6 +96,8 @@ def run(config, *, sets=(), scheduler=None, workers=None, address=None, output=N
                           create_folder=output is not None and Path(output).parent == Path("outputs"))
         with _open(stats.paths[0]) as ds:
             result = ds.load()
+    if output is None:  # no file was kept: the config as given, not the temporary path
+        result.attrs["config"] = load(config, sets=sets).text
     if strict:
         check_strict(result)
     return result

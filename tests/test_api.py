@@ -1,6 +1,7 @@
 """The Python API: granflow_cli.run returns the Dataset the CLI writes, and refuses alike."""
 
 import os
+import tomllib
 
 import numpy as np
 import pytest
@@ -9,6 +10,7 @@ from click.testing import CliRunner
 
 import granflow_cli as gf
 from granflow_cli.cli.main import main
+from granflow_cli.io.errors import dump_toml
 
 CONFIG = """
 [sweep]
@@ -23,9 +25,14 @@ l = 0.01
 
 
 def _without_run(ds):
+    """Without what differs between runs: the timings, the history, and where the config
+    says the output went (-o cli.nc for the file, none for run())."""
     ds = ds.drop_vars("phi_bvp_wall_time")
     for key in [k for k in ds.attrs if k.startswith("run_") or k == "history"]:
         del ds.attrs[key]
+    doc = tomllib.loads(ds.attrs["config"])
+    doc.pop("output", None)
+    ds.attrs["config"] = dump_toml(doc)
     return ds
 
 

@@ -308,11 +308,6 @@ def _refuse_unsupported_variants(config):
     if names.count("alpha") > 1:
         raise ConfigError("phi_bvp.alpha", list(config.phi_bvp.alpha.values),
                           "and material.alpha are both axes: give one of them as a list")
-    if config.eta_bvp:
-        table, key, axis = config.variants[0]
-        raise ConfigError(f"{table}.{key}", list(axis.values),
-                          'an axis with sweep.eta = "bvp" is not supported yet: give one value, '
-                          "or sweep eta")
 
 
 def _shard(draft, enabled, shard):

@@ -72,7 +72,27 @@ class Varied:
 
     def inputs(self, plan, start, stop, upstream):
         base, s0, s1 = self._locate(start, stop)
-        return self.kind.inputs(base, s0, s1, upstream)
+        return self.kind.inputs(base, s0, s1, self._upstream_of(plan, start, upstream))
+
+    def _upstream_of(self, plan, start, upstream):
+        """What the kinds this one needs hand on (``Kind.shared``, over each producer's own
+        index: its axes, then its base index), cut to this range's combination of the
+        axes: the base kind reads it over the base index (eta_bvp at this mu_s and tol).
+        A producer's axes are among this kind's (it depends on what it reads)."""
+        if not upstream:
+            return upstream
+        full = list(self._first)
+        for (position, _, _), i in zip(self.axes, self._combos()[start // self.base_size]):
+            full[position] = i
+        out = dict(upstream)
+        for producer in plan.kinds:
+            for name in producer.shared:
+                if name not in upstream or not isinstance(producer, Varied):
+                    continue
+                sub = tuple(full[position] for position, _, _ in producer.axes)
+                block = producer._combos().index(sub) * producer.base_size
+                out[name] = upstream[name][block:block + producer.base_size]
+        return out
 
     def inside_ranges(self, host, start, stop):
         """The ranges of this kind (run inside ``host``'s tasks, on the same base index)

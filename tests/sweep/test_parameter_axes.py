@@ -99,9 +99,6 @@ def test_a_fixed_alpha_axis_gives_the_surface_pressure_per_alpha(tmp_path):
      "material.mu_s = [0.3, -1]: every value must be > 0; -1.0 is not"),
     (TOL.replace("tol = [1e-3, 1e-6]", "tol = [1e-3, 2]"),
      "phi_bvp.tol = [0.001, 2]: every value must be in (0, 1), e.g. 1e-6; 2.0 is not"),
-    (TOL.replace("eta = 3.0", 'eta = "bvp"').replace(
-        "[phi_bvp]", "[material]\nmu_s = 0.38\n[phi_bvp]"),
-     'phi_bvp.tol = [0.001, 1e-6]: an axis with sweep.eta = "bvp" is not supported yet'),
 ])
 def test_unsupported_or_bad_axes_are_refused_with_one_line(text, message):
     with pytest.raises(ConfigError) as error:
@@ -132,3 +129,69 @@ def test_a_mu_s_axis_solves_the_full_velocity_per_mu_s_on_one_phi_solve(tmp_path
         at = ds.sel(tol=1e-6, mu_s=mu_s, theta=25.0, l=1.0)
         np.testing.assert_array_equal(at.u_full_bvp_normalized.values, full.u_normalized)
         assert int(at.velocity_status_bvp) in (int(full.status), 14, 15)
+
+
+ETA_BVP = """
+[sweep]
+theta = [21.0, 22.0, 25.0]
+eta = "bvp"
+ratio = [-0.1, -10.0]
+l = [0.1, 1.0]
+[grid]
+n_y = 21
+[material]
+mu_s = [0.36, 0.38]
+[phi_bvp]
+tol = [1e-4, 1e-6]
+[compute]
+scheduler = "synchronous"
+"""
+
+
+def _eta_and_c_direct(theta, l_star, mu_s, y, ratios, **solve):
+    """eta_bvp and C of (13) at it, as a user would call them."""
+    from granflow_cli.bvp.velocity import eta_bvp
+
+    pm, pb = closures.phi_max(theta), closures.phi_bar(theta)
+    solution = solve_phi(pm, pb, l_star, y=y, **solve)
+    eta = eta_bvp(theta, mu_s, solution, pb)[0]
+    n = len(ratios)
+    c = solve_c(np.full(n, eta), np.full(n, closures.matching_point(pm, pb)), np.array(ratios))
+    return eta, c.C
+
+
+def test_mu_s_and_tol_axes_with_eta_bvp_equal_direct_calls(tmp_path):
+    """With eta = "bvp", the analytic model takes eta_bvp at each (mu_s, tol): C and u get
+    the axes eta_bvp depends on, the phi is solved once per (tol, theta, l*)."""
+    stats, ds = run(tmp_path, ETA_BVP)
+    assert stats.bvp_solves == 2 * 3 * 2
+    assert ds.eta_bvp.dims == ("mu_s", "tol", "theta", "l")
+    assert ds.C.dims == ("mu_s", "tol", "theta", "l", "ratio")
+    assert ds.phi_bvp.dims == ("tol", "theta", "l", "y")
+    for mu_s in (0.36, 0.38):
+        for tol in (1e-4, 1e-6):
+            for theta in (21.0, 22.0, 25.0):
+                for l_star in (0.1, 1.0):
+                    eta, c = _eta_and_c_direct(theta, l_star, mu_s, ds.y.values,
+                                               [-0.1, -10.0], tol=tol)
+                    at = ds.sel(mu_s=mu_s, tol=tol, theta=theta, l=l_star)
+                    assert float(at.eta_bvp) == eta
+                    np.testing.assert_array_equal(at.C.values, c)
+    # the axes change the numbers: eta_bvp moves with mu_s (by 2.6x at 21 deg, l* = 0.1)
+    at = ds.eta_bvp.sel(tol=1e-6, theta=21.0, l=0.1)
+    assert float(at.sel(mu_s=0.36)) / float(at.sel(mu_s=0.38)) == pytest.approx(2.553, abs=1e-3)
+
+
+def test_a_fixed_alpha_axis_with_eta_bvp_equals_direct_calls(tmp_path):
+    text = ETA_BVP.replace("mu_s = [0.36, 0.38]", "mu_s = 0.38").replace(
+        "tol = [1e-4, 1e-6]", 'mode = "fixed_alpha"\nalpha = [1e-8, 1e-7]\ntol = 1e-6').replace(
+        "l = [0.1, 1.0]", "l = [0.01]")
+    _, ds = run(tmp_path, text)
+    assert ds.C.dims == ("alpha", "theta", "l", "ratio")
+    for alpha in (1e-8, 1e-7):
+        for theta in (21.0, 22.0, 25.0):
+            eta, c = _eta_and_c_direct(theta, 0.01, 0.38, ds.y.values, [-0.1, -10.0],
+                                       mode="fixed_alpha", alpha_star=alpha, tol=1e-6)
+            at = ds.sel(alpha=alpha, theta=theta, l=0.01)
+            np.testing.assert_array_equal(at.eta_bvp.values, eta)
+            np.testing.assert_array_equal(at.C.values, c)

@@ -14,7 +14,7 @@ from ..config import variables
 from .base import Kind
 from .chunks import point_layout
 from .phi_bvp import PhiBvp, runs_full_velocity
-from .scene import SceneKind, scene_entries
+from .scene import ETA_BVP_DEPENDS_ON, SceneKind, scene_entries
 
 #: The kind this one runs inside (its index, its entries).
 _PHI = PhiBvp()
@@ -41,7 +41,7 @@ class FullVelocityBvp(Kind):
         return runs_full_velocity(config)
 
     def depends_on(self, config):
-        return {"phi_bvp.tol", "phi_bvp.alpha", "material.mu_s"}
+        return set(ETA_BVP_DEPENDS_ON)
 
     def dims(self, plan):
         return plan.spaces["phi_bvp"][0]

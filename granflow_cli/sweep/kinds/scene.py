@@ -12,6 +12,10 @@ from granflow_cli.model.status import Status
 
 from .base import Kind
 
+#: The config keys given as axes that ``eta_bvp`` (the full velocity on the numerical phi,
+#: kinds.full_velocity.FullVelocityBvp) depends on: with eta = "bvp" the scene does too.
+ETA_BVP_DEPENDS_ON = ("phi_bvp.tol", "phi_bvp.alpha", "material.mu_s")
+
 
 def scene(config):
     """The dims of the analytic scene and where its eta comes from: ``"axis"``,
@@ -36,8 +40,12 @@ class SceneKind(Kind):
         return scene(plan.config)[0] + self.extra_dims
 
     def depends_on(self, config):
-        # eta from [material] by (10b): its mu_s and alpha*
-        return {"material.mu_s", "material.alpha"} if scene(config)[1] == "material" else set()
+        source = scene(config)[1]
+        if source == "material":  # eta by (10b) with [material]: its mu_s and alpha*
+            return {"material.mu_s", "material.alpha"}
+        if source == "bvp":  # eta_bvp: what the full velocity on the numerical phi reads
+            return set(ETA_BVP_DEPENDS_ON)
+        return set()
 
 
 def scene_entries(plan, flat, upstream):
