@@ -139,6 +139,9 @@ def _exit_now_if_solves_run(status):
     dask = any(t.is_alive() and (t.name.startswith("Dask-") or "-Dask-" in t.name
                                  or t.name == "IO loop") for t in threading.enumerate())
     if dask:
+        # the run has said its one line: killing the workers would have the scheduler log
+        # its failed broadcasts to them ("CommClosedError") after it, on a loaded machine
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
         kill_local_workers(trackers_too=True)
         sys.stdout.flush()
         sys.stderr.flush()

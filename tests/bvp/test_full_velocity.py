@@ -170,7 +170,10 @@ def test_fast_and_reference_agree_on_a_grid(phi_cache):
         else:
             assert fast.first_zero == pytest.approx(ref.first_zero, rel=1e-8), where
             assert fast.u_surface == pytest.approx(ref.u_surface, rel=1e-7), where
-    assert 3 <= n_monotone < len(GRID)
+    # 8 of the 20 flow monotonically (l* = 0.1-10 at 21 and 21.5 deg, 1-10 at 22 deg; none
+    # at 25 and 30 deg or at l* = 0.01): the grid holds both regimes, and a change of this
+    # count is a change of regime
+    assert n_monotone == 8
 
 
 def test_tolerance_controls_the_error(phi_cache):

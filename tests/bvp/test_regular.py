@@ -18,7 +18,12 @@ L_STARS = (1e-3, 1e-2, 0.1, 1.0, 100.0)
 
 # docs/bvp.md section 6: independent solves on the project's machines (not from this code).
 ALPHA_C_L001 = {20.0: 1.307e-12, 25.0: 1.023e-9, 30.0: 2.093e-8}
-L2_RANGE = {20.0: (0.057, 0.065), 25.0: (0.10, 0.13), 30.0: (0.13, 0.17)}
+#: E2 of docs/bvp.md section 6's table, per (theta, l*), quoted to 4 decimals: a solve
+#: must round to it (within 5e-5, the quoting, plus 1e-5, the tol 1e-6 solve's change of
+#: E2 between meshes; measured: within 4.9e-5 of every entry, the quoting itself).
+L2_TABLE = {20.0: (0.0647, 0.0623, 0.0582, 0.0566, 0.0566),
+            25.0: (0.1251, 0.1197, 0.1064, 0.1014, 0.1013),
+            30.0: (0.1690, 0.1621, 0.1403, 0.1313, 0.1311)}
 
 
 @pytest.mark.parametrize("theta", THETAS)
@@ -34,9 +39,8 @@ def test_cold_start_converges_and_validates(solve_cache, theta, l_star):
     assert abs(sol.mass_error) < 1e-8                       # mean = phi_bar
     assert abs(sol.p_c_surface) < 1e-20                     # p_c(1) = 0 (regular)
     assert sol.max_residual <= 1e-6
-    lo, hi = L2_RANGE[theta]
-    # the reference ranges are quoted to 2 significant digits: compare after rounding
-    assert lo <= round(sol.l2_error, 3 if theta == 20.0 else 2) <= hi
+    quoted = L2_TABLE[theta][L_STARS.index(l_star)]
+    assert sol.l2_error == pytest.approx(quoted, abs=6e-5)
     assert sol.warnings == ()
 
 
@@ -180,13 +184,16 @@ def test_solver_warnings_never_escape():
 
 
 def test_surface_layer_matches_the_scaling_estimate(solve_cache):
-    # docs/bvp.md section 3: layer thickness ~ (112 alpha* l*^2 / phi_max^4)^(1/3) -- same order.
+    # docs/bvp.md sections 3 and 6: the layer is 0.93-0.94 times the estimate
+    # (112 alpha* l*^2 / phi_max^4)^(1/3).  Measured here (tol 1e-6): 0.9364-0.9406, the
+    # largest at 30 deg, l* = 1e-3; the bounds add 0.005, the half-value depth's change
+    # between solver meshes at that tolerance.
     from granflow_cli.bvp import layer_thickness_estimate
     for theta in THETAS:
         for l_star in (1e-3, 1.0):
             sol = solve_cache(theta, l_star)
             est = layer_thickness_estimate(sol.alpha_star, l_star, fits(theta)[0])
-            assert 0.1 < sol.surface_layer / est < 10.0
+            assert 0.931 < sol.surface_layer / est < 0.946, (theta, l_star)
 
 
 def test_very_dilute_layer_returns_a_status_not_an_exception():
@@ -194,7 +201,7 @@ def test_very_dilute_layer_returns_a_status_not_an_exception():
     # once failed here with brentq's ValueError.  The solve must report, never raise.
     from granflow_cli.model import phi_bar as phi_bar_fit, phi_max as phi_max_fit
     sol = solve_phi(phi_max_fit(59.5), phi_bar_fit(59.5), 0.01, y=np.linspace(0, 1, 11))
-    assert sol.status in (Status.VALID, Status.BVP_NOT_CONVERGED, Status.BVP_INVALID)
-    if sol.status == Status.VALID:
-        assert np.all((sol.phi[:-1] > 0) & (sol.phi[:-1] < phi_max_fit(59.5)))
-        assert abs(sol.mass_error) < 1e-5
+    # the numerical phi needs no matching point: it is solved, and valid
+    assert sol.status == Status.VALID, sol.message
+    assert np.all((sol.phi[:-1] > 0) & (sol.phi[:-1] < phi_max_fit(59.5)))
+    assert abs(sol.mass_error) < 1e-5

@@ -135,7 +135,9 @@ def test_sigint_exits_promptly_and_says_how_to_resume(tmp_path, reference):
     sent = time.monotonic()
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
-    assert time.monotonic() - sent < 30
+    # measured 0.6-1.7 s (2 cores shared with other test runs); 3 s is that and a margin
+    # for the load, far below the 25 s a wait for the chunk in flight would take
+    assert time.monotonic() - sent < 3.0
     assert "rerun the same command to resume" in stderr and "Traceback" not in stderr
     assert not (tmp_path / "out.nc").exists() and not (tmp_path / ".out.nc.partial").exists()
     kept = cached(tmp_path)
@@ -186,8 +188,9 @@ def test_a_signal_during_long_solves_stops_without_waiting_for_them(tmp_path, sc
                                                                     signum):
     """Each of these solves takes 5-40 s; the stop must not wait for the running ones.
 
-    The bound below is not a speed target (that is 2 s, measured in the closing note):
-    it only tells "did not wait for a solve" from "waited"."""
+    Measured on 2 cores shared with other test runs: 0.55-0.65 s with threads, 0.05-1.13
+    s with processes (their start and kill).  The bound, 2 s, is the largest of those and
+    a margin for the load; a wait for one solve would take 5 s at least."""
     (tmp_path / "s.toml").write_text(LONG_SOLVES.replace("SCHEDULER", scheduler))
     process = subprocess.Popen([sys.executable, "-m", "granflow_cli.cli.main", "sweep",
                                 "s.toml"], cwd=tmp_path, stdout=subprocess.PIPE,
@@ -204,5 +207,5 @@ def test_a_signal_during_long_solves_stops_without_waiting_for_them(tmp_path, sc
     took = time.monotonic() - sent
     assert process.returncode == 128 + signum
     assert err.strip().count("\n") == 0 and err.startswith("granflow: stopped by "), err
-    assert took < 5.0, f"waited {took:.1f} s for the running solves"
+    assert took < 2.0, f"waited {took:.1f} s for the running solves"
     assert not (tmp_path / "out.nc").exists() and not any(tmp_path.glob(".out.nc.partial"))

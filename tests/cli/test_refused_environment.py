@@ -61,8 +61,20 @@ def test_merge_refuses_a_part_that_is_not_netcdf(cli, small_config, tmp_path):
     assert not (tmp_path / "m.nc").exists()
 
 
-@pytest.mark.skipif(shutil.which("sbatch") is not None, reason="sbatch is installed here")
-def test_slurm_without_sbatch_is_refused_at_once(cli, small_config, tmp_path):
-    # dask-jobqueue would otherwise retry the submission forever, logging tracebacks.
+def test_slurm_without_sbatch_is_refused_at_once(cli, small_config, tmp_path, monkeypatch):
+    # dask-jobqueue would otherwise retry the submission forever, logging tracebacks.  The
+    # PATH is this one without the folders that hold sbatch, so the test runs everywhere.
+    folders = [d for d in os.environ.get("PATH", "").split(os.pathsep)
+               if d and not os.path.exists(os.path.join(d, "sbatch"))]
+    monkeypatch.setenv("PATH", os.pathsep.join(folders))
+    assert shutil.which("sbatch") is None
     _one_line_error(cli("sweep", small_config, "-o", tmp_path / "s.nc", "--scheduler", "slurm"),
                     "compute.scheduler", "sbatch")
+    # and with an sbatch on the PATH the refusal is gone (plan stops before submitting)
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "sbatch").write_text("#!/bin/sh\nexit 1\n")
+    (fake / "sbatch").chmod(0o755)
+    monkeypatch.setenv("PATH", os.pathsep.join([str(fake)] + folders))
+    planned = cli("plan", small_config, "-o", tmp_path / "s.nc", "--scheduler", "slurm")
+    assert planned.exit_code == 0 and "scheduler: slurm" in planned.output, planned.output

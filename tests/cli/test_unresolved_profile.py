@@ -27,7 +27,8 @@ def test_profile_beyond_the_quadrature_is_flagged_u_not_resolved(cli, write_conf
         status = ds.status.values.reshape(2)
         u = ds.u.values.reshape(2, -1)
         C = ds.C.values.reshape(2)
-    assert status[0] in (Status.VALID, Status.VALID_ILL_CONDITIONED)
+    # C ~ 8770 so near eta L = pi has few digits (ill-conditioned), but its u is resolved
+    assert status[0] == Status.VALID_ILL_CONDITIONED
     assert np.isfinite(u[0]).all()
     assert status[1] == Status.U_NOT_RESOLVED
     assert np.isnan(u[1]).all() and C[1] > 2e5

@@ -101,7 +101,8 @@ def test_c_at_very_negative_ratios(ratio):
     assert _rel(sol.C, c_ref) <= RTOL, (float(sol.C), float(c_ref))
 
 
-@pytest.mark.parametrize("ratio", [-1e12, pytest.param(-1e300, marks=pytest.mark.slow)])
+# -1e300 runs in CI: 1.3 s of mpmath reference (under the 10 s a check may take there)
+@pytest.mark.parametrize("ratio", [-1e12, -1e300])
 def test_profile_at_huge_negative_ratio(ratio):
     y = np.linspace(0.0, 1.0, 11)
     sol = solve_c(7.3, 0.9, ratio)
@@ -115,7 +116,7 @@ HARD = [
     (5.0, 1 - 1e-9, -1.0),  # y_m -> 1: Dg cancels in float64 without its series
     (25.0, 0.90, -1.0),  # eta L = 2.5: the root runs to C = 160, dR/dC ~ 1e62
     (12.0, 0.85, -10.0),  # the steep crossing of docs/model.md section 5 near C = 27.77
-    pytest.param(30.0, 0.90, -1.0, marks=pytest.mark.slow),  # eta L = 3.0: C = 832
+    (30.0, 0.90, -1.0),  # eta L = 3.0: C = 832 (3.1 s of mpmath roots: runs in CI)
 ]
 
 

@@ -201,7 +201,8 @@ def test_flags_of_the_comparison():
 def test_unresolvable_outer_oscillation_is_flagged():
     """eta L = 1e6: more outer panels than MAX_OUTER_PANELS (if (13) has a root there)."""
     cmp = compare_with_analytic(lambda y: np.asarray(y), [], 1e7, 0.9, -1e3)
-    assert cmp.status in (Status.NOT_RESOLVED, Status.NO_ROOT_AT_RATIO_FULL)
+    # (13) has a root there, and its profile is beyond the outer panels
+    assert cmp.status == Status.NOT_RESOLVED
     assert np.isnan(cmp.u_l2_error)
 
 

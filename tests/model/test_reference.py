@@ -219,8 +219,7 @@ def test_shear_work_condition_11_with_the_phi_profile_7(eta, y_m, ratio):
         assert _rel(left, right) < mp.mpf(10) ** -20
 
 
-@pytest.mark.parametrize("eta, y_m, ratio", PROFILE_CASES[:3] + [
-    pytest.param(*PROFILE_CASES[3], marks=pytest.mark.slow)])  # C = 160: 6 s
+@pytest.mark.parametrize("eta, y_m, ratio", PROFILE_CASES)  # C = 160: 1.7 s, runs in CI
 def test_profile_solves_the_inner_ode_9_and_the_outer_ode_10a(eta, y_m, ratio):
     with mp.workdps(DPS):
         C = _solved(eta, y_m, ratio)

@@ -18,8 +18,9 @@ def test_l2_rows_come_from_solve_phi_and_follow_the_closure():
     no_solution, at_25 = default
     assert no_solution.granflow == "no solution" and no_solution.verdict == claims.NOT_REPRODUCED
     assert "no compressible solution" in no_solution.reason
-    # docs/bvp.md reports 0.1197 at 25 deg, l* = 0.01 (regular mode, tol 1e-6)
-    assert at_25.values["l2_l*=0.01"] == pytest.approx(0.1197, abs=2e-3)
+    # docs/bvp.md section 6 quotes 0.1197 at 25 deg, l* = 0.01 (tol 1e-6); this tol 1e-3
+    # solve gives 0.119724: within the quoting's 5e-5, and 1e-5 for the looser tolerance
+    assert at_25.values["l2_l*=0.01"] == pytest.approx(0.1197, abs=6e-5)
     # Shift phi_bar's intercept so that 15 deg has a compressible solution: the row must now
     # carry a number, and 25 deg's number must change.
     shifted = Closure(phi_bar_intercept=0.95)

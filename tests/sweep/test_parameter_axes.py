@@ -115,7 +115,8 @@ def test_set_makes_an_axis_from_the_command_line(tmp_path):
 def test_a_mu_s_axis_solves_the_full_velocity_per_mu_s_on_one_phi_solve(tmp_path):
     """The full velocity runs inside the phi solve's task: a mu_s axis gives it one range per
     mu_s there, on the same dense phi, and the phi is solved once per (tol, theta, l*)."""
-    from granflow_cli.bvp.velocity import solve_full_velocity
+    from granflow_cli.bvp.velocity import compare_bvp, solve_full_velocity
+    from granflow_cli.model.status import Status
 
     text = TOL.replace("[phi_bvp]", "[material]\nmu_s = [0.36, 0.38]\n[velocity]\n"
                        'model = "full"\n[phi_bvp]').replace("ratio = [-0.1, -10.0]\n", "")
@@ -128,7 +129,9 @@ def test_a_mu_s_axis_solves_the_full_velocity_per_mu_s_on_one_phi_solve(tmp_path
         full = solve_full_velocity(solution, 25.0, mu_s, y=ds.y.values)
         at = ds.sel(tol=1e-6, mu_s=mu_s, theta=25.0, l=1.0)
         np.testing.assert_array_equal(at.u_full_bvp_normalized.values, full.u_normalized)
-        assert int(at.velocity_status_bvp) in (int(full.status), 14, 15)
+        expected = compare_bvp(full, 25.0, mu_s, solution, pb).status \
+            if full.status == Status.VALID else full.status
+        assert int(at.velocity_status_bvp) == int(expected)
 
 
 ETA_BVP = """
