@@ -9,7 +9,7 @@ complete new one, never a partial file.
 * NetCDF: the netCDF4 library (format NETCDF4), each variable with the filters its spec
   names (:data:`~granflow_cli.io.schema.COMPRESSIONS`, all readable without plugins):
   by default shuffle + zlib 1, and none for the per-point profiles, where compression
-  cost more than the physics for 1.34x (the measurement is with COMPRESSIONS).
+  costs about as much as the physics for 1.34x (the measurement is with COMPRESSIONS).
 * HDF5: a NetCDF-4 file *is* an HDF5 file: its coordinates are HDF5 dimension scales
   (``CLASS = "DIMENSION_SCALE"``) attached to every variable through ``DIMENSION_LIST``,
   which is what plain h5py and h5dump users see, and h5netcdf reads it.  So the ``.h5``

@@ -312,7 +312,7 @@ def build_report(output="docs/report.md", *, quick=False, configs_dir=None, work
         lines += [
             f"* **The full model's velocity** (rows {full_rows[0]}-{full_rows[-1]}; mu_s = "
             f"{MU_S:g}, {MU_S_SOURCE}: the paper states no value). Two sweeps through the "
-            "sweep machinery, their TOML in `granflow_cli/report/claims.py` (`FULL_SWEEPS`): "
+            "sweep machinery, their TOML in `granflow_cli/report/full_claims.py` (`FULL_SWEEPS`): "
             "`full_paper`, the full model (4b) on φ (7) at the paper's own (η, y*_m) "
             "(`ratio_full`, `u_l2_error`: closed form in J_±1/7, (12) at that ratio by C of "
             "(13)); `full_map`, on the numerical φ over (θ, ℓ*) "

@@ -47,7 +47,8 @@ class Kind:
     code = ()
     #: True: its solver spends its time in Python (scipy's solve_bvp, an ODE integrator's
     #: steps), which holds the GIL, so two threads run it at about the speed of one (a
-    #: 30 x 20 map of phi and full-velocity solves: 51 s on threads, 30 s on processes)
+    #: 30 x 20 map of phi and full-velocity solves: 34.3 s on threads, 17.4 s on
+    #: processes; docs/report.md, benchmark row `map 30x20 full`)
     holds_gil = False
     #: True: the kind's index is small (per theta, per (theta, l)): its initial values are
     #: written over the whole index at once; False: range by range (the points).
