@@ -90,7 +90,7 @@ def phi_regime(phi_max, phi_bar):
     -------
     status : ndarray of int8 -- :class:`Status` codes: ``VALID``,
         ``NO_COMPRESSIBLE_SOLUTION`` where ``phi_bar >= phi_max`` (y_m >= 1; with the
-        paper's fits this is theta below about 18.07 deg), ``Y_M_OUT_OF_RANGE`` where
+        paper's fits this is theta below about 18.078 deg), ``Y_M_OUT_OF_RANGE`` where
         ``2 phi_bar <= phi_max`` (y_m <= 0).
     """
     phi_max, phi_bar = np.broadcast_arrays(np.asarray(phi_max, float), np.asarray(phi_bar, float))
@@ -156,7 +156,7 @@ def no_solution_threshold(phi_max_slope=PHI_MAX_FIT[0], phi_max_intercept=PHI_MA
 
     .. math:: \tan\theta_c = \frac{b_{\bar\phi} - b_{max}}{a_{max} - a_{\bar\phi}}
 
-    Below it ``phi_bar > phi_max``: no compressible solution (18.07 deg with the paper's
+    Below it ``phi_bar > phi_max``: no compressible solution (18.078 deg with the paper's
     fits).  NaN if the fits never cross at a positive inclination.
 
     References

@@ -17,7 +17,7 @@ class Status(IntEnum):
     VALID = 0
     #: C was found, but ``|d ln C / d ln|R||`` is large: C has only a few digits.
     VALID_ILL_CONDITIONED = 1
-    #: ``phi_bar >= phi_max`` (theta below ~18.07 deg with the paper's fits): y_m >= 1.
+    #: ``phi_bar >= phi_max`` (theta below 18.078 deg with the paper's fits): y_m >= 1.
     NO_COMPRESSIBLE_SOLUTION = 2
     #: ``y_m <= 0`` (``2 phi_bar <= phi_max``): no inner region.
     Y_M_OUT_OF_RANGE = 3

@@ -46,7 +46,7 @@ def no_solution_threshold(closure=Closure()):
     """Inclination [degree] at which ``phi_bar = phi_max`` (y_m = 1), or NaN if the fits never cross.
 
     Both fits are linear in ``tan theta``: ``a1 t + b1 = a2 t + b2`` at
-    ``t = (b2 - b1) / (a1 - a2)``.  With the paper's fits this is 18.07 deg; below it
+    ``t = (b2 - b1) / (a1 - a2)``.  With the paper's fits this is 18.078 deg; below it
     ``phi_bar > phi_max`` and there is no compressible solution.
     """
     da = closure.phi_max_slope - closure.phi_bar_slope
