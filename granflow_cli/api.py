@@ -40,7 +40,7 @@ def load(config, *, sets=(), **options):
         the command-line options of the same names
     """
     from granflow_cli.sweep.config import Config, load_config, parse_config, with_overrides
-    from granflow_cli.sweep.config.schema import dump_toml
+    from granflow_cli.io.errors import dump_toml
 
     options = {k: v for k, v in options.items() if v is not None}
     if isinstance(config, Config):
@@ -96,6 +96,8 @@ def run(config, *, sets=(), scheduler=None, workers=None, address=None, output=N
                           create_folder=output is not None and Path(output).parent == Path("outputs"))
         with _open(stats.paths[0]) as ds:
             result = ds.load()
+    if output is None:  # no file was kept: the config as given, not the temporary path
+        result.attrs["config"] = load(config, sets=sets).text
     if strict:
         check_strict(result)
     return result

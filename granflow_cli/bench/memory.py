@@ -1,4 +1,4 @@
-"""Memory benchmark of ``granflow sweep`` (issue 5): peak RSS against the number of points.
+"""Memory benchmark of ``granflow sweep``: peak RSS against the number of points.
 
 Each case runs the real command (``python -m granflow_cli.cli.main sweep --yes``) in a
 subprocess on a generated config of ``N`` analytic points (C and u, n_y = 201; theta x
@@ -32,7 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .sweep import _RssSampler
+from .measure import RssSampler
 
 SIZES = (10_000, 100_000, 1_000_000)
 QUICK_SIZES = (1_000, 10_000, 30_000)
@@ -72,7 +72,7 @@ def run_case(n_points, n_y=N_Y):
             process = subprocess.Popen([sys.executable, "-m", "granflow_cli.cli.main",
                                         "sweep", "bench.toml", "--quiet", "--yes"],
                                        cwd=folder, stdout=subprocess.DEVNULL, stderr=err)
-            sampler = _RssSampler(process.pid)
+            sampler = RssSampler(process.pid)
             sampler.start()
             _, status, usage = os.wait4(process.pid, 0)
             process.returncode = os.waitstatus_to_exitcode(status)
@@ -132,7 +132,7 @@ def main(argv=None):
     rows = run(quick=args.quick, sizes=args.sizes)
     print(format_rows(rows))
     largest = max(rows, key=lambda r: r["points"])
-    # issue 5 asked for 1.5x from 1e4 to 1e6 points, issue 11 for 1.2x from 1e4 to 3e6
+    # the target: at most 1.2x from 1e4 to 3e6 points (README, "Long runs")
     verdict = "within" if largest["vs_smallest"] <= 1.2 else "NOT within"
     print(f"largest/smallest peak RSS (main process): {largest['vs_smallest']} "
           f"({verdict} the 1.2x target)")

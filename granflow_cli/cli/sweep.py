@@ -88,7 +88,7 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
     outputs, before, stats = (), (), None
     try:
         with stop:
-            parsed, shard_parts, path_key, create_folder = _prepared(
+            parsed, shard_parts, path_key, create_folder = prepared(
                 config, config_options(output, format_, scheduler, workers, address, sets),
                 shard)
             outputs = parsed.output.paths()
@@ -171,20 +171,23 @@ def _exit_now_if_solves_run(status):
     dask = any(t.is_alive() and (t.name.startswith("Dask-") or "-Dask-" in t.name
                                  or t.name == "IO loop") for t in threading.enumerate())
     if dask:
+        # the run has said its one line: killing the workers would have the scheduler log
+        # its failed broadcasts to them ("CommClosedError") after it, on a loaded machine
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
         kill_local_workers(trackers_too=True)
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)
 
 
-def _prepared(config, options, shard):
+def prepared(config, options, shard):
     """The config with its command-line ``options`` (merged into the TOML table before the
     one validation), the shard, the output key and create_folder."""
     from pathlib import Path
 
     from granflow_cli.io.errors import UserError
     from granflow_cli.sweep.config import load_config
-    from granflow_cli.sweep.plan import parse_shard
+    from granflow_cli.sweep.plan import parse_shard, surface_grid_warning
 
     parsed = load_config(config, **options)
     output = options["output_path"]
@@ -206,6 +209,9 @@ def _prepared(config, options, shard):
     # The default folder outputs/ is created when missing (a fresh clone has none); any
     # other missing folder is refused: it is more likely a typo than a wish.
     create_folder = parsed.output.path.parent == Path("outputs")
+    warning = surface_grid_warning(parsed)
+    if warning:  # sweep and plan alike, before anything runs
+        click.echo(f"warning: {warning}", err=True)
     return parsed, shard_parts, path_key, create_folder
 
 
@@ -245,13 +251,13 @@ def _health(stats, plan, quiet):
     with the likely cause when most of a flag is invalid; returns the counts in one line
     ("" when everything is valid)."""
     from granflow_cli.io.reader import read_flags
-    from granflow_cli.sweep.health import likely_causes, summary_lines
+    from granflow_cli.sweep.health import likely_causes, regime_lines, summary_lines
 
     flags = read_flags(stats.paths[0])
     lines, causes = summary_lines(flags), likely_causes(flags)
     if not quiet:
         _summary(stats, plan)
-        for line in lines:
+        for line in lines + regime_lines(flags):
             click.echo(f"  {line}")
     for cause in causes:
         click.echo(f"warning: {cause}", err=True)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granflow_cli.glossary import RENAMED
+from granflow_cli.glossary import NUMERIC_ATTRS, REGIME_FLAGS, RENAMED
 from granflow_cli.wording import plural
 
 from .errors import UserError
@@ -29,12 +29,14 @@ class Flags:
     counts: dict
     theta: np.ndarray | None = None
     config: str = ""
+    #: the numeric attributes of :data:`granflow_cli.glossary.NUMERIC_ATTRS` it has
+    numbers: dict = field(default_factory=dict)
 
     @classmethod
     def of_dataset(cls, ds):
         theta = np.asarray(ds["theta"].values) if "theta" in ds.coords else None
         return cls({name: flag_counts(ds[name]) for name in _flag_variables(ds)}, theta,
-                   str(ds.attrs.get("config", "")))
+                   str(ds.attrs.get("config", "")), _numbers(ds.attrs))
 
 
 @dataclass
@@ -76,8 +78,13 @@ def read_flags(path):
                 counts[RENAMED.get(name, name)] = flag_counts(_Variable(attrs, var))
         theta = np.asarray(nc.variables["theta"][...]) if "theta" in nc.dimensions and \
             "theta" in nc.variables else None
-        config = str(nc.getncattr("config")) if "config" in nc.ncattrs() else ""
-    return Flags(counts, theta, config)
+        attrs = {key: nc.getncattr(key) for key in nc.ncattrs()}
+    return Flags(counts, theta, str(attrs.get("config", "")), _numbers(attrs))
+
+
+def _numbers(attrs):
+    return {name: float(np.asarray(attrs[name]).ravel()[0]) for name in NUMERIC_ATTRS
+            if name in attrs}
 
 
 def normalized(ds, name="u"):
@@ -171,9 +178,7 @@ def summarize(path):
                       "long_name": var.attrs.get("long_name", "")}
                      for name, var in ds.data_vars.items()]
         flags = Flags.of_dataset(ds).counts
-        errors = []
-        if "task_error_message" in ds:
-            errors = [str(m) for m in np.asarray(ds["task_error_message"].values)]
+        errors = [row[4] for row in task_errors(ds)]
         run = {k: v for k, v in ds.attrs.items() if k.startswith("run_")}
         return {"path": str(path), "title": ds.attrs.get("title", ""),
                 "source": ds.attrs.get("source", ""), "history": ds.attrs.get("history", ""),
@@ -202,7 +207,9 @@ def format_summary(summary):
         lines.append(f"  {var['name']:<18} ({dims}){units}  {var['long_name']}")
     for name, counts in summary["flags"].items():
         total = sum(counts.values())
-        lines.append(f"flags of {name} ({plural(total, 'value')}):")
+        what = "" if name not in REGIME_FLAGS else (
+            f"; the full model's flow regime: monotone at {counts.get('monotone', 0)}")
+        lines.append(f"flags of {name} ({plural(total, 'value')}{what}):")
         for meaning, count in counts.items():
             if count:
                 lines.append(f"  {meaning:<28} {count:>9}  {100.0 * count / total:6.2f} %")
@@ -218,6 +225,31 @@ def format_summary(summary):
         lines.append(f"task errors ({len(summary['errors'])}):")
         lines.extend(f"  {message}" for message in summary["errors"])
     return "\n".join(lines)
+
+
+def task_errors(ds):
+    """``[(kind, first point, last point, theta, message), ...]``: the table of failed
+    tasks of a result, whichever layout wrote it (the messages attribute of
+    ``task_error_kind``, or the string variables of older files)."""
+    if "task_error_kind" not in ds:
+        return []
+    n = ds.sizes["task_error"]
+    kind = ds["task_error_kind"]
+    if "flag_meanings" in kind.attrs:
+        meanings = str(kind.attrs["flag_meanings"]).split()
+        values = list(np.asarray(kind.attrs["flag_values"]).astype(int))
+        kinds = [meanings[values.index(int(c))] for c in np.asarray(kind.values)]
+        texts = list(messages(ds, "task_error_kind"))
+    else:  # written before text became attributes: string variables
+        kinds = [str(k) for k in np.asarray(kind.values)]
+        texts = [str(m) for m in np.asarray(ds["task_error_message"].values)]
+
+    def column(name, fill):
+        return (np.asarray(ds[name].values) if name in ds else np.full(n, fill)).tolist()
+
+    return list(zip(kinds, column("task_error_first_point", -1),
+                    column("task_error_last_point", -1), column("task_error_theta", np.nan),
+                    texts))
 
 
 def messages(ds, flag):

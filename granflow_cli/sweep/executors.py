@@ -11,7 +11,7 @@ from collections import deque
 from contextlib import contextmanager
 
 from .batch import (BatchJobs, WorkersLost, check_submission, cluster_class, job_options)
-from .tasks import _error_text, task_error_text
+from .tasks import located_error_text, task_error_text
 
 LOG = logging.getLogger("granflow_cli")
 
@@ -83,7 +83,7 @@ class SynchronousExecutor:
             try:
                 yield tag, function(arg), None
             except Exception as error:
-                yield tag, None, _error_text(error)
+                yield tag, None, located_error_text(error)
 
     def close(self, interrupted=False):
         pass

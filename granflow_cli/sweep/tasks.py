@@ -13,7 +13,7 @@ import traceback
 
 import numpy as np
 
-from granflow_cli.model.status import MESSAGES, Status, is_usable
+from granflow_cli.model.status import MESSAGES, Status, flow_regime, is_usable
 
 
 def solve_point_chunk(inputs):
@@ -205,7 +205,7 @@ def solve_phi_entry(inputs):
                              method=inputs["method"], solver=inputs["solver"])
     except Exception as error:  # one bad inclination must not sink the sweep
         out["phi_bvp_status"][0] = Status.TASK_ERROR
-        out["phi_bvp_message"][0] = out["error"] = _error_text(error)
+        out["phi_bvp_message"][0] = out["error"] = located_error_text(error)
         out["compute_time"] = time.perf_counter() - started
         return out
     status = int(solution.status)
@@ -257,6 +257,9 @@ def solve_full_velocity_chunk(inputs):
                             ("full_first_zero", "first_zero")):
             out[name][solve] = getattr(result, field)
         status[solve] = result.status
+        # the full model's own outcome, before (12)'s comparison flags its status
+        out["flow_regime"][solve] = flow_regime(
+            np.where(result.monotone, Status.VALID, result.status), result.ratio_full)
     out["velocity_status"] = status
     out["u_full"] = rescaled(out["u_full"], out["ratio_full"], inputs)
     out["u_full_normalized"] = derive("u_full_normalized", out["u_full"])
@@ -290,6 +293,7 @@ def solve_full_velocity_entry(inputs, host):
                                    gamma_s_prime=inputs["gamma_s_prime"],
                                    method=inputs["velocity_method"])
         status = int(full.status)
+        out["flow_regime_bvp"][0] = flow_regime(status, full.ratio)
         out["ratio_full_bvp"][0] = full.ratio
         out["u_full_bvp"][0] = rescaled(full.u[None, :], np.array([full.ratio]), inputs)[0]
         out["u_full_bvp_normalized"][0] = full.u_normalized
@@ -303,7 +307,7 @@ def solve_full_velocity_entry(inputs, host):
         out["velocity_status_bvp"][0] = status
     except Exception as error:  # one bad solve must not sink the sweep
         out["velocity_status_bvp"][0] = Status.TASK_ERROR
-        out["error"] = _error_text(error)
+        out["error"] = located_error_text(error)
     out["compute_time"] = time.perf_counter() - started
     return out
 
@@ -338,7 +342,7 @@ def task_error_text(error):
     return " ".join(f"{type(error).__name__}: {error}".split())
 
 
-def _error_text(error):
+def located_error_text(error):
     """One line: the exception type, its message and where it was raised."""
     frames = traceback.extract_tb(error.__traceback__)
     where = f" (at {frames[-1].filename.rsplit('/', 1)[-1]}:{frames[-1].lineno})" if frames else ""

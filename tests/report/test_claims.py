@@ -18,8 +18,9 @@ def test_l2_rows_come_from_solve_phi_and_follow_the_closure():
     no_solution, at_25 = default
     assert no_solution.granflow == "no solution" and no_solution.verdict == claims.NOT_REPRODUCED
     assert "no compressible solution" in no_solution.reason
-    # docs/bvp.md reports 0.1197 at 25 deg, l* = 0.01 (regular mode, tol 1e-6)
-    assert at_25.values["l2_l*=0.01"] == pytest.approx(0.1197, abs=2e-3)
+    # docs/bvp.md section 6 quotes 0.1197 at 25 deg, l* = 0.01 (tol 1e-6); this tol 1e-3
+    # solve gives 0.119724: within the quoting's 5e-5, and 1e-5 for the looser tolerance
+    assert at_25.values["l2_l*=0.01"] == pytest.approx(0.1197, abs=6e-5)
     # Shift phi_bar's intercept so that 15 deg has a compressible solution: the row must now
     # carry a number, and 25 deg's number must change.
     shifted = Closure(phi_bar_intercept=0.95)
@@ -28,6 +29,16 @@ def test_l2_rows_come_from_solve_phi_and_follow_the_closure():
     assert np.isfinite(row_15.values["l2_l*=0.01"])
     assert row_15.granflow != "no solution"
     assert abs(row_25.values["l2_l*=0.01"] - at_25.values["l2_l*=0.01"]) > 1e-3
+
+
+def test_each_l2_row_computes_its_own_reason():
+    rows = claims.claim_l2_errors(paper={20.0: 0.02, 30.0: 0.02}, l_stars=(0.01,), tol=1e-3)
+    assert [r.verdict for r in rows] == [claims.NOT_REPRODUCED] * 2
+    assert rows[0].reason != rows[1].reason
+    for row in rows:
+        best = row.values["l2_l*=0.01"]
+        assert f"closest {best:.3f} (l* = 0.01) is {best - 0.02:.3f} from" in row.reason
+        assert "does not converge" not in row.reason
 
 
 def test_y_m_band_matches_the_closed_form_and_moves_with_the_fits():
@@ -53,7 +64,7 @@ def test_eta_balance_is_a_root_of_the_c_difference():
         c_a = float(solve_c(eta, 0.90, row.values["ratio"]).C)
         c_b = float(solve_c(eta, 0.93, row.values["ratio"]).C)
         assert c_a == pytest.approx(c_b, rel=1e-8)
-    # MODEL.md (40-digit mpmath): 6.19 at ratio -1, 7.49 at ratio -100
+    # docs/model.md section 6 (40-digit mpmath): 6.19 at ratio -1, 7.49 at ratio -100
     assert [round(r.values["eta_crossing"], 2) for r in rows] == [6.19, 7.49]
     # the verdict follows the measured difference at eta 7.3, not a list
     assert [r.verdict for r in rows] == [claims.NOT_REPRODUCED, claims.REPRODUCED]

@@ -1,5 +1,5 @@
-"""The config schema stated once (issue 12, section 3), the new keys (issue 10, sections 2
-and 4) and --set (issue 13, section 4): what each gives, checked against what the user
+"""The config schema stated once (sweep/config/tables.py), the keys [sweep] l, eta = "bvp",
+[grid] spacing, [velocity] model, and --set: what each gives, checked against what the user
 wrote.  Their refusals (exit 2, one line, the key named) are in tests/cli/test_bad_input."""
 
 import glob
@@ -13,7 +13,9 @@ from granflow_cli import glossary
 from granflow_cli.sweep import config as cfg
 from granflow_cli.sweep.config import ConfigError, parse_config, with_overrides
 from granflow_cli.sweep.config.rules import RULES, SCENE_RULES
-from granflow_cli.sweep.config.schema import dump_toml, toml_keys
+from granflow_cli.io.errors import dump_toml
+from granflow_cli.sweep.config.schema import toml_keys
+from granflow_cli.sweep.plan import make_plan
 
 T = "[sweep]\ntheta = [25.0, 30.0]\n"
 POINTS = T + "eta = [3.0, 7.3]\nratio = -1.0\n"
@@ -121,10 +123,10 @@ def test_a_material_l_that_agrees_is_accepted():
 def test_eta_bvp():
     config = parse_config(T + 'eta = "bvp"\nratio = [-1.0, -10.0]\n[phi_bvp]\n' + MU_S)
     assert config.eta_bvp and config.eta is None and not config.eta_from_material
-    assert [a.name for a in config.point_axes] == ["theta", "ratio"]
+    assert make_plan(config).point_dims == ("theta", "ratio")
     assert "eta_bvp" in config.output.variables and "C" in config.output.variables
     with_l = parse_config(T + 'eta = "bvp"\nratio = -1.0\nl = [0.01, 0.1]\n[phi_bvp]\n' + MU_S)
-    assert [a.name for a in with_l.point_axes] == ["theta", "l", "ratio"]
+    assert make_plan(with_l).point_dims == ("theta", "l", "ratio")
 
 
 def test_eta_from_material_is_unchanged():
@@ -141,7 +143,7 @@ def test_velocity_model_default_keeps_todays_variables():
 
 def test_full_model_needs_no_ratio():
     config = parse_config(T + "eta = [3.0, 7.3]\n[velocity]\nmodel = \"full\"\n")
-    assert config.ratio is None and config.point_axes == ()
+    assert config.ratio is None and make_plan(config).point_dims == ()
     assert config.eta.values == (3.0, 7.3)  # the full model on phi (7) is per (theta, eta)
     assert config.output.variables == cfg.CLOSURE_VARIABLES + glossary.FULL_VELOCITY_NAMES
     # with a ratio, the analytic profile comes too
@@ -163,8 +165,8 @@ def test_both_models_on_both_phis():
 def test_status_variables_come_with_their_group():
     config = parse_config(POINTS + '[velocity]\nmodel = "both"\n[phi_bvp]\n' + MU_S +
                           '[output]\nvariables = ["u_full", "u_full_bvp"]\n')
-    assert config.output.variables == ("u_full", "velocity_status", "u_full_bvp",
-                                       "velocity_status_bvp")
+    assert config.output.variables == ("u_full", "velocity_status", "flow_regime",
+                                       "u_full_bvp", "velocity_status_bvp", "flow_regime_bvp")
     assert config.ratio is None  # no C/u asked for: no ratio needed
 
 
@@ -173,6 +175,20 @@ def test_available_variables_is_the_one_rule():
     # all by default, but what is written on request only (u_normalized: u / u(1))
     assert tuple(v for v in cfg.available_variables(config) if v != "u_normalized") == \
         config.output.variables
+
+
+def test_the_kinds_declare_the_configs_variables_in_file_order():
+    """The config states which variables exist (sweep/config/variables.py) without
+    importing the kinds; each kind declares its outputs with one of those rules."""
+    from granflow_cli.sweep.kinds import KINDS
+
+    for text in (POINTS, POINTS + '[velocity]\nmodel = "both"\n[phi_bvp]\n' + MU_S, T,
+                 T + "[phi_bvp]\n", "[sweep]\ny_m = 0.9\neta = 3.0\nratio = -1.0\n",
+                 T + 'eta = "bvp"\nratio = -1.0\n[phi_bvp]\n' + MU_S):
+        config = parse_config(text)
+        assert [g for k in KINDS for g in k.groups(config)] == cfg.variable_groups(config)
+        assert {n for k in KINDS for n in k.outputs} >= set(cfg.available_variables(config))
+    assert {n for k in KINDS for n in k.on_request} == {"u_normalized"}
 
 
 def test_old_phi_solve_names_are_refused_with_the_new_one():
@@ -256,3 +272,25 @@ def test_plan_takes_set_too(cli, tmp_path):
     result = cli("plan", "c.toml", "--set", "sweep.theta=[20, 25, 30]")
     assert result.exit_code == 0, result.output
     assert "3 values" in result.stdout
+
+
+def test_the_file_records_the_output_it_was_written_to(cli, tmp_path):
+    """`-o` (and the default path) is in the file's config attribute, which run again
+    writes where this run did; a text that names its path is recorded as it is."""
+    import xarray as xr
+
+    text = '[sweep]\ntheta = 25.0\neta = 3.0\nratio = -1.0\n[grid]\nn_y = 11\n' \
+           '[output]\npath = "named.nc"\n'
+    (tmp_path / "c.toml").write_text(text)
+    assert cli("sweep", "c.toml", "--quiet", "-o", "other.nc").exit_code == 0
+    with xr.open_dataset(tmp_path / "other.nc") as ds:
+        recorded = ds.attrs["config"]
+    assert recorded.startswith("# c.toml with --output other.nc\n")
+    assert str(parse_config(recorded).output.path) == "other.nc"
+    assert cli("sweep", "c.toml", "--quiet").exit_code == 0
+    with xr.open_dataset(tmp_path / "named.nc") as ds:
+        assert ds.attrs["config"] == text
+    default = parse_config(text.replace('[output]\npath = "named.nc"\n', ""), source="d.toml")
+    recorded = cfg.recorded_text(default)
+    assert recorded.startswith("# d.toml, to its default output outputs/d.nc\n")
+    assert str(parse_config(recorded).output.path) == "outputs/d.nc"

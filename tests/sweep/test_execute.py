@@ -1,13 +1,16 @@
 """run_sweep: numerical phi values, task errors, cache and resume, interruption, shards,
 dask-jobqueue configuration."""
 
+import re
 import signal
+from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
 
 from granflow_cli.bvp import implied_depth, solve_phi
+from granflow_cli.io.reader import task_errors
 from granflow_cli.model import closures
 from granflow_cli.model.status import Status
 from granflow_cli.sweep import execute, executors, tasks
@@ -16,6 +19,8 @@ from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import SweepInterrupted, run_sweep
 
 from ..results import data_of
+
+REPO = Path(__file__).resolve().parents[2]
 
 POINTS = """
 [sweep]
@@ -88,7 +93,14 @@ def test_a_raising_task_becomes_task_error_points(tmp_path, monkeypatch):
         assert np.isnan(ds.C.values.ravel()[5:10]).all()
         assert ds.task_error_first_point.values.tolist() == [5]
         assert ds.task_error_last_point.values.tolist() == [9]
-        assert "RuntimeError: injected failure" in str(ds.task_error_message.values[0])
+        # one text policy: the error is a line of task_error_kind's messages attribute,
+        # not a string variable (cdo skips those, CF checkers flag them)
+        assert not [n for n in ds.variables if ds[n].dtype.kind in "OUS"]
+        assert ds.task_error_kind.attrs["flag_meanings"].split()[int(ds.task_error_kind[0])] \
+            == "points"
+        (line,) = ds.task_error_kind.attrs["messages"].split("\n")
+        assert line.startswith("task_error = 0: RuntimeError: injected failure")
+        assert task_errors(ds)[0][0] == "points" and task_errors(ds)[0][1:3] == (5, 9)
         assert ds.attrs["run_task_errors"] == 1
     # the rerun computes the failed chunk only and gives a complete file
     monkeypatch.setattr(tasks, "solve_point_chunk", real)
@@ -112,7 +124,7 @@ def test_a_raising_task_under_dask_threads(tmp_path, monkeypatch):
     assert stats.task_errors == 1 and stats.tasks_computed == 5
     with xr.open_dataset(tmp_path / "out.nc") as ds:
         assert (ds.status.values.ravel()[:5] == Status.TASK_ERROR).all()
-        assert "ValueError: boom" in str(ds.task_error_message.values[0])
+        assert "ValueError: boom" in task_errors(ds)[0][4]
 
 
 def test_resume_computes_only_missing_chunks_and_gives_the_same_data(tmp_path):
@@ -334,7 +346,7 @@ def test_profiles_compressed_in_the_tasks_read_back_as_computed(tmp_path, schedu
             for name in expected:
                 np.testing.assert_array_equal(ds[name].values, expected[name])
             assert ds["u"].dims == plan.point_dims + ("y",)
-    # a resume copies the cached chunk bytes into the file as they are (issue 11: never
+    # a resume copies the cached chunk bytes into the file as they are (never
     # decoded and encoded again): same values
     seen.clear()
     first = data_of(path)
@@ -362,10 +374,11 @@ def test_references_point_to_the_paper_and_the_project_docs(tmp_path):
         assert "docs/model.md" in references and "docs/bvp.md" in references
         assert "Compressibility and nonlocality on inclined surfaces" in references
         assert "docs/model.md" in ds.attrs["velocity_solver"]
-        # MODEL.md is the developers' file, not shipped to users: no attribute names it
+        # every document an attribute cites is a file of the repository
         texts = [str(v) for v in ds.attrs.values()] + [
             str(v) for name in ds.variables for v in ds[name].attrs.values()]
-        assert not [t for t in texts if "MODEL.md" in t]
+        cited = {m for t in texts for m in re.findall(r"[\w./-]+\.md\b", t)}
+        assert cited and all((REPO / m).is_file() for m in cited), cited
 
 
 def test_a_kept_cache_serves_a_changed_config_and_stays_within_its_limit(tmp_path):

@@ -6,8 +6,8 @@ import pytest
 from granflow_cli.model.status import Status
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.kinds import kind
-from granflow_cli.sweep.plan import (MAX_CHUNK_POINTS, auto_chunk_size, make_plan, parse_shard,
-                                     unit_inputs, unit_key)
+from granflow_cli.sweep.kinds.chunks import MAX_CHUNK_POINTS, auto_chunk_size
+from granflow_cli.sweep.plan import make_plan, parse_shard, unit_inputs, unit_key
 
 
 def point_chunk_inputs(plan, index):
@@ -36,9 +36,8 @@ n_y = 51
 def test_phi_solves_are_one_per_distinct_theta_never_per_grid_point():
     plan = make_plan(parse_config(THETA + "[phi_bvp]\n"))
     assert plan.n_points == 4 * 3 * 7
-    assert plan.n_theta_closures == 4
+    assert plan.kind("closures").dims(plan) == ("theta",) and len(plan.first.values) == 4
     # theta 15 has no compressible solution (phi_bar >= phi_max): not solved at all
-    assert plan.bvp_indices == (1, 2, 3)
     assert plan.ranges["phi_bvp"] == ((1, 2), (2, 3), (3, 4))  # one task per solve
     # C per (y_m, eta, ratio) with a valid y_m: 3 valid thetas x 3 eta x 7 ratios
     assert plan.n_c_solves == 3 * 3 * 7
@@ -74,7 +73,7 @@ def test_chunk_inputs_follow_c_order_of_the_axes():
 def test_only_requested_variables_are_planned():
     plan = make_plan(parse_config(THETA + '[output]\nvariables = ["C"]\n'))
     assert [v.name for v in plan.schema.variables] == ["C", "status"]
-    assert not plan.computes_u and plan.bvp_indices == ()
+    assert not plan.computes_u and "phi_bvp" not in plan.ranges
     assert "y" not in plan.schema.dims  # no profile requested: no y axis
     phi_only = make_plan(parse_config('[sweep]\ntheta = [20.0, 25.0]\n[phi_bvp]\n'
                                       '[output]\nvariables = ["phi_bvp"]\n'))
@@ -84,7 +83,7 @@ def test_only_requested_variables_are_planned():
 
 def test_y_m_axis_plans_no_closures():
     plan = make_plan(parse_config("[sweep]\ny_m = [0.9, 0.93]\neta = 7.3\nratio = [-1.0, -10.0]\n"))
-    assert plan.n_theta_closures == 0 and plan.n_bvp_solves == 0 and plan.n_c_solves == 4
+    assert "closures" not in {k.key for k in plan.kinds} and plan.n_bvp_solves == 0 and plan.n_c_solves == 4
     assert plan.point_dims == ("y_m", "eta", "ratio")
 
 
@@ -117,8 +116,8 @@ def test_shards_are_disjoint_and_complete():
     config = parse_config(THETA + "[compute]\nchunk_size = 8\n[phi_bvp]\n")
     full = make_plan(config)
     parts = [make_plan(config, shard=(k, 3)) for k in (1, 2, 3)]
-    chunks = sorted(i for p in parts for i in p.own_chunks)
-    assert chunks == list(full.own_chunks)
+    chunks = sorted(i for p in parts for i in p.own["points"])
+    assert chunks == list(full.own["points"])
     solves = [i for p in parts for i in p.own["phi_bvp"]]
     assert sorted(solves) == list(full.own["phi_bvp"])
     assert parse_shard("2/3") == (2, 3)
@@ -204,3 +203,21 @@ def test_flag_variables_have_flag_attributes_and_no_units():
     for name in ("phi", "phi_bvp", "C", "u", "p_c_surface"):
         assert attrs[name]["units"] == "1", name
     assert attrs["phi_bvp_wall_time"]["units"] == "s"
+
+
+def test_the_surface_grid_keeps_its_promise_or_says_it_cannot():
+    """spacing = "surface" puts 10 nodes in every surface layer thicker than 1e-8 from
+    n_y = 156 on (counted on the grid itself); below, one line says so and names it."""
+    from granflow_cli.sweep.plan import output_grid, surface_grid_warning, surface_nodes
+
+    def config(n_y, spacing="surface"):
+        return parse_config(f'[sweep]\ntheta = 25.0\n[grid]\nn_y = {n_y}\n'
+                            f'spacing = "{spacing}"\n')
+
+    assert [surface_nodes(output_grid(config(n))) for n in (41, 155, 156, 201)] == \
+        [3, 9, 10, 12]
+    assert surface_grid_warning(config(156)) is None and surface_grid_warning(config(201)) is None
+    assert surface_grid_warning(config(41)) == (
+        'grid.n_y = 41 is too small for spacing = "surface" to put 10 nodes in every surface '
+        "layer: one 1e-08 thick holds 3; n_y >= 156 holds 10")
+    assert surface_grid_warning(config(41, "uniform")) is None  # no promise made

@@ -27,15 +27,16 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from granflow_cli.io.errors import NO_VALUE
+from granflow_cli.io.errors import NO_VALUE, dump_toml
 
-from .axes import axis
+from .axes import SPACINGS, Axis, axis
 from .overrides import apply_sets, merge_options
 from .rules import RULES, SCENE_RULES
-from .schema import ConfigError, ConfigFileError, OptionError, build, check_keys, dump_toml, suggest
-from .tables import (BATCH_SCHEDULERS, BVP_METHODS, BVP_MODES, BVP_SOLVERS, DEFAULT_SCHEDULER, FORMATS,
-                     GRID_SPACINGS, MAX_N_Y, SCHEDULERS, SPACINGS, SWEEP_KEYS, TABLES,
-                     TOP_LEVEL_KEYS, VELOCITY_MODELS, Axis, Closure, Compute, Grid, Material,
+from .schema import ConfigError, ConfigFileError, OptionError, build, check_keys, suggest
+from .tables import (BATCH_SCHEDULERS, BVP_METHODS, BVP_MODES, BVP_SOLVERS,
+                     DEFAULT_SCHEDULER, FORMATS,
+                     GRID_SPACINGS, MAX_N_Y, SCHEDULERS, SWEEP_KEYS, TABLES,
+                     TOP_LEVEL_KEYS, VELOCITY_MODELS, Closure, Compute, Grid, Material,
                      Output, PhiBvp, Velocity)
 from .variables import (ALWAYS_WITH_GROUP, BVP_VARIABLES, CLOSURE_VARIABLES, ETA_VARIABLES,
                         FULL_VELOCITY_BVP_VARIABLES, FULL_VELOCITY_VARIABLES, POINT_VARIABLES,
@@ -116,17 +117,6 @@ class Config:
                                                          **{name: float(value)})})
         return config
 
-    @property
-    def point_axes(self):
-        """The axes of the sweep points (C, u of (12)), outermost first (empty: none)."""
-        if self.ratio is None:
-            return ()
-        if self.eta is not None:
-            return (self.first, self.eta, self.ratio)
-        if self.eta_bvp and self.l is not None:
-            return (self.first, self.l, self.ratio)
-        return (self.first, self.ratio)
-
     def wants(self, name):
         return name in self.output.variables
 
@@ -206,6 +196,31 @@ def with_overrides(config, **options):
     sets = origin.pop("sets", ()) + tuple(options.pop("sets", ()))
     origin.update({k: v for k, v in options.items() if v is not None})
     return parse_config(**origin, sets=sets)
+
+
+def recorded_text(config):
+    """The config text a result file records (its ``config`` attribute): ``config.text``,
+    with the output this run wrote as ``[output] path`` (and ``formats``) when the text
+    does not name it (``--output``, ``--format``, or the default path), so that the text
+    run again writes where this run did."""
+    origin = config.origin or {}
+    if config.output.path_from == "output.path" and origin.get("formats") is None:
+        return config.text
+    doc = tomllib.loads(config.text)
+    output = doc.setdefault("output", {})
+    output["path"] = str(config.output.path)
+    output["formats"] = list(config.output.formats)
+    first = config.text.split("\n", 1)[0]
+    given = f"# {config.source} with "
+    args = [first[len(given):]] if first.startswith(given) else []  # --set, recorded so
+    if config.output.path_from == "--output":
+        args.append(f"--output {shlex.quote(str(config.output.path))}")
+    if origin.get("formats") is not None:
+        args += [f"--format {f}" for f in config.output.formats]
+    head = f"# {config.source}" + (f" with {' '.join(args)}" if args else "")
+    if config.output.path_from == "default":
+        head += f", to its default output {config.output.path}"
+    return head.replace("\n", " ") + "\n" + dump_toml(doc)
 
 
 # ---------------------------------------------------------------------------------------
@@ -297,5 +312,5 @@ __all__ = [
     "MAX_N_Y", "Material", "Output", "POINT_VARIABLES", "PhiBvp", "RENAMED", "SCHEDULERS",
     "SPACINGS", "VELOCITY_MODELS", "VELOCITY_VARIABLES", "Velocity", "apply_sets",
     "available_variables", "load_config", "merge_options", "parse_config",
-    "resolve_variables", "variable_groups", "with_overrides",
+    "recorded_text", "resolve_variables", "variable_groups", "with_overrides",
 ]

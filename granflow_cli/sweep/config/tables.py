@@ -9,13 +9,15 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from .axes import axis
 from .schema import ConfigError, choice, derived, integer, is_number, key, matching, names_from
 from .schema import number, string
 
 # -- the one list of each choice in the code base ------------------------------------------
 SCHEDULERS = ("threads", "processes", "synchronous", "distributed", "slurm", "pbs")
 #: Local scheduler used when [compute] scheduler is absent, for numpy work (the analytic
-#: points: 1.2e5 at n_y = 201 in 4.95 s on threads, 6.5 s on processes, 2 cores): numpy
+#: points: 1.2e5 at n_y = 201 in 3.88 s on threads, 5.33 s on processes, 2 cores;
+#: docs/report.md, benchmark row `analytic 120000 pts`): numpy
 #: releases the GIL, and threads save the process start-up and the transfer of results.
 #: Solves that hold the GIL move to processes or to this process
 #: (:func:`granflow_cli.sweep.executors.scheduler_for`).
@@ -26,8 +28,6 @@ FORMATS = ("netcdf", "hdf5")
 BVP_MODES = ("regular", "fixed_alpha")
 BVP_METHODS = ("logit", "paper")
 BVP_SOLVERS = ("fast", "scipy")
-#: ``spacing`` of a range table {start, stop, num, spacing}.
-SPACINGS = ("linear", "log")
 #: ``[grid] spacing``; a grid given as ``[grid] y`` has the spacing "explicit".
 GRID_SPACINGS = ("uniform", "surface")
 VELOCITY_MODELS = ("asymptotic", "full", "both")
@@ -72,8 +72,6 @@ def _or_axis(dim, scalar):
     or an :class:`Axis` of two or more values."""
     def check(name, value):
         if isinstance(value, (list, dict)):
-            from .axes import axis
-
             values = axis(dim, value, key=name)
             for item in values.values:
                 scalar(name, item)
@@ -81,28 +79,6 @@ def _or_axis(dim, scalar):
         return scalar(name, value)
     return check
 _COUNT = integer(1)
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One sweep axis: its name and its values, in the order the user gave them."""
-
-    name: str
-    values: tuple
-    given_as: str = "list"  #: "number", "list", "linear range" or "log range" (for `plan`)
-
-    def __len__(self):
-        return len(self.values)
-
-    def array(self):
-        """The values as a float64 array."""
-        import numpy as np
-
-        return np.asarray(self.values, dtype=np.float64)
-
-    def __repr__(self):
-        # as the file's attributes name it: "the mu_s axis [0.3, 0.35]"
-        return f"the {self.name} axis [{', '.join(f'{v:g}' for v in self.values)}]"
 
 
 def _fit(name, index):
