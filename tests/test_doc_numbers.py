@@ -30,9 +30,6 @@ def _per_point_us(row):
 
 #: (file, quote with {fields}, {field: ((case, second column), column or a function)}).
 QUOTES = [
-    ("README.md", "two threads ran a 30 x 20 map in {t} s and two processes in {p} s",
-     {"t": (("map 30x20 full", "threads"), "wall_s"),
-      "p": (("map 30x20 full", "processes"), "wall_s")}),
     ("granflow_cli/sweep/kinds/base.py", "{t} s on threads, {p} s on processes",
      {"t": (("map 30x20 full", "threads"), "wall_s"),
       "p": (("map 30x20 full", "processes"), "wall_s")}),

@@ -39,8 +39,8 @@ SWEEP_LAYERS = {
     "config": ("config",),
     "kinds": ("kinds",),
     "plan": ("plan", "layout", "variants", "provenance"),
-    "execute": ("execute", "executors", "tasks", "results", "interrupts", "stats", "memory",
-                "health"),
+    "execute": ("execute", "executors", "batch", "tasks", "results", "interrupts", "stats",
+                "memory", "health"),
 }
 
 

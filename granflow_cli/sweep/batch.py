@@ -121,7 +121,8 @@ def one_line(error):
     text = str(error)
     if "stderr:" in text:
         text = text.split("stderr:", 1)[1]
-    return " ".join(text.split()) or str(error).splitlines()[0]
+    lines = str(error).splitlines()
+    return " ".join(text.split()) or (lines[0] if lines else "no message")
 
 
 def check_submission(compute, default_workers):

@@ -568,6 +568,7 @@ NEW_KEYS = [
      '"phi_bvp_status"? available: phi_max, phi_bar, y_m, closure_status, phi, phi_bvp, '
      "alpha_star, p_c_surface, p_c_surface_condition, surface_layer, phi_l2_error, "
      "phi_bvp_n_nodes, phi_bvp_wall_time, phi_bvp_mass_error, phi_bvp_max_residual, "
+     "phi_bvp_error_bound, alpha_star_error_bound, "
      "phi_bvp_status, phi_bvp_message, C, C_sensitivity, n_roots, ratio_limit, u, "
      "u_normalized, status"),
     ("grid-spacing-typo", P + '[grid]\nspacing = "surfac"\n', [],

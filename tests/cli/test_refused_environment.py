@@ -1,6 +1,7 @@
 """Refusals found by trying the CLI as a user: each is one line, exit 2, nothing touched."""
 
 import os
+import shutil
 
 import pytest
 
@@ -69,11 +70,24 @@ def test_slurm_without_sbatch_is_refused_at_once(cli, small_config, tmp_path, mo
     assert shutil.which("sbatch") is None
     _one_line_error(cli("sweep", small_config, "-o", tmp_path / "s.nc", "--scheduler", "slurm"),
                     "compute.scheduler", "sbatch")
-    # and with an sbatch on the PATH the refusal is gone (plan stops before submitting)
+    # and with an sbatch on the PATH that accepts the job script (plan runs its
+    # --test-only, then stops before submitting) the refusal is gone
     fake = tmp_path / "bin"
     fake.mkdir()
-    (fake / "sbatch").write_text("#!/bin/sh\nexit 1\n")
+    (fake / "sbatch").write_text("#!/bin/sh\nexit 0\n")
     (fake / "sbatch").chmod(0o755)
     monkeypatch.setenv("PATH", os.pathsep.join([str(fake)] + folders))
     planned = cli("plan", small_config, "-o", tmp_path / "s.nc", "--scheduler", "slurm")
     assert planned.exit_code == 0 and "scheduler: slurm" in planned.output, planned.output
+
+
+def test_an_sbatch_that_refuses_without_a_word_is_one_line(cli, small_config, tmp_path,
+                                                             monkeypatch):
+    # sbatch --test-only failing with an empty stderr: the refusal still names the key
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "sbatch").write_text("#!/bin/sh\nexit 1\n")
+    (fake / "sbatch").chmod(0o755)
+    monkeypatch.setenv("PATH", os.pathsep.join([str(fake), os.environ.get("PATH", "")]))
+    _one_line_error(cli("plan", small_config, "-o", tmp_path / "s.nc", "--scheduler", "slurm"),
+                    "compute.scheduler", "refused the job")
