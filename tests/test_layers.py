@@ -10,27 +10,7 @@ a cycle is still a cycle here.
 import ast
 from pathlib import Path
 
-import pytest
-
 PACKAGE = Path(__file__).resolve().parents[1] / "granflow_cli"
-
-#: Cycles still in the code, each with its reason: the test of no cycle fails on any
-#: other, and :func:`test_the_known_cycles_are_gone` (strict xfail) fails when one is gone (then
-#: remove its entry).
-KNOWN_CYCLES = {
-    frozenset({"granflow_cli.bvp.api", "granflow_cli.bvp.fixed"}):
-        "bvp/fixed.py imports bvp.api's _empty and _solve_regular_mode inside functions, and "
-        "bvp/api.py imports bvp.fixed: the numerical phi solver is being rewritten, and this "
-        "cycle goes with it",
-}
-#: Private names imported across modules, the same way: (importer, module, name) -> reason.
-KNOWN_PRIVATE = {
-    ("granflow_cli.bvp.fixed", "granflow_cli.bvp.api", "_empty"): "the bvp cycle above",
-    ("granflow_cli.bvp.fixed", "granflow_cli.bvp.api", "_solve_regular_mode"):
-        "the bvp cycle above",
-    ("granflow_cli.bvp.fixed", "granflow_cli.bvp.regular", "_max_nodes"):
-        "bvp/ is being rewritten with the cycle above",
-}
 
 #: sweep/ in one order (CONTRACTS.md): a module imports only from its own layer or those
 #: before it.  config: typed settings, knowing nothing of the kinds; kinds: declarations;
@@ -137,23 +117,14 @@ def test_the_collector_sees_imports_inside_functions_and_the_finder_their_cycles
 
 
 def test_no_import_cycle_among_the_package_modules():
-    found = [c for c in cycles(import_graph()) if c not in KNOWN_CYCLES]
+    found = cycles(import_graph())
     assert not found, "import cycles: " + "; ".join(" <-> ".join(sorted(c)) for c in found)
-
-
-@pytest.mark.xfail(strict=True, reason="passes once bvp/api.py and bvp/fixed.py stop "
-                   "importing each other: then remove KNOWN_CYCLES' and KNOWN_PRIVATE's "
-                   "bvp entries and this test")
-def test_the_known_cycles_are_gone():
-    found = set(cycles(import_graph()))
-    assert not (set(KNOWN_CYCLES) & found)
 
 
 def test_no_private_name_is_imported_from_another_module():
     found = [(m, target, name, line) for m in MODULES for target, name, line in imports_of(m)
              if name and name.startswith("_") and not name.startswith("__")
-             and not target.endswith("." + name)  # a module, not a name in one
-             and (m, target, name) not in KNOWN_PRIVATE]
+             and not target.endswith("." + name)]  # a module, not a name in one
     assert not found, "private names imported: " + "; ".join(
         f"{m}:{line} imports {target}.{name}" for m, target, name, line in found)
 

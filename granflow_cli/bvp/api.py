@@ -7,10 +7,8 @@ import numpy as np
 from granflow_cli.model.closures import phi_regime
 from granflow_cli.model.status import MESSAGES, Status
 
-from . import collocation
-from .equations import phi_from_xi, surface_expansion
-from .solution import DensePhi, PhiSolution
-from .validate import check_solution, half_value_depth, l2_relative_error
+from .regular import solve_regular_mode
+from .solution import empty_solution
 
 MODES = ("regular", "fixed_alpha")
 METHODS = ("logit", "paper")
@@ -66,40 +64,6 @@ def _validate(phi_max, phi_bar, l_star, y, mode, alpha_star, tol, method, solver
     return phi_max, phi_bar, l_star, y, alpha_star, tol
 
 
-def solver_fields(res, solver):
-    """The PhiSolution fields a solver's result gives: its name and, for the fast solver,
-    its a-posteriori error bounds (docs/bvp.md section 10)."""
-    return dict(solver=solver, phi_error_bound=getattr(res, "phi_error_bound", np.nan),
-                alpha_star_error_bound=getattr(res, "alpha_star_error_bound", np.nan))
-
-
-def unsolved(res, solver):
-    """(status, message) of a solver result that is not a solution."""
-    if solver == "scipy":
-        return Status.BVP_NOT_CONVERGED, (f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: solve_bvp "
-                                          f"status {res.status}: {res.message}")
-    if res.status == collocation.NOT_RESOLVED:
-        return Status.NOT_RESOLVED, f"{MESSAGES[Status.NOT_RESOLVED]}: {res.message}"
-    return Status.BVP_NOT_CONVERGED, f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: {res.message}"
-
-
-def residual_limit(res, solver):
-    """The residuals that validation holds to tol: solve_bvp's (its own stopping test);
-    None for the fast solver, whose error bound it already held to tol."""
-    return res.rms_residuals if solver == "scipy" else None
-
-
-def _empty(y, status, message, start, **kw):
-    """A result without a profile (phi NaN), for points where no solve is attempted."""
-    nan = np.full(y.shape, np.nan)
-    fields = dict(phi=nan, alpha_star=np.nan, p_c_surface=np.nan, surface_layer=np.nan,
-                  surface_slope=np.nan, l2_error=np.nan, n_nodes=0, status=int(status),
-                  message=message, wall_time=time.perf_counter() - start, mass_error=np.nan,
-                  max_residual=np.nan, warnings=(), niter=0, phi_last_iterate=nan)
-    fields.update(kw)
-    return PhiSolution(**fields)
-
-
 def solve_phi(phi_max, phi_bar, l_star, *, y, mode="regular", alpha_star=None, tol=1e-6,
               method="logit", solver="fast"):
     r"""Numerical volume fraction phi(y) of (4a) + (1b) + (2) with solve_bvp.
@@ -152,54 +116,16 @@ def solve_phi(phi_max, phi_bar, l_star, *, y, mode="regular", alpha_star=None, t
     common = dict(mode=mode, method=method, tol=tol)
     regime = Status(int(phi_regime(phi_max, phi_bar)))
     if regime == Status.NO_COMPRESSIBLE_SOLUTION:
-        message = (f"{MESSAGES[regime]}: phi_bar = {phi_bar:.6g} >= phi_max = {phi_max:.6g} "
-                   "(theta below ~18.07 deg with the fits (8)); no solve attempted")
-        return _empty(y, regime, message, start, **common)
+        # the inputs are the two volume fractions, whatever closure gave them
+        message = (f"{MESSAGES[regime]}: phi_bar = {phi_bar:.6g} >= phi_max = {phi_max:.6g}; "
+                   "no solve attempted")
+        return empty_solution(y, regime, message, start, **common)
     if method == "paper":
+        # imported on first use: start-up time (scipy's solve_bvp set-up)
         from .paper import solve_paper
         return solve_paper(phi_max, phi_bar, l_star, y, alpha_star, tol, start)
     if mode == "regular":
-        return _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver)
+        return solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver)
+    # imported on first use, as the paper's method above: start-up time
     from .fixed import solve_fixed_alpha
     return solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start, solver)
-
-
-def _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver="fast"):
-    from .guess import GuessError
-    from .regular import solve_regular
-    try:
-        res, s0, recorded = solve_regular(phi_max, phi_bar, l_star, tol, solver=solver)
-    except GuessError as error:
-        # Very dilute layers (theta above ~59 deg with the fits): reported, never raised.
-        return _empty(y, Status.BVP_NOT_CONVERGED,
-                      f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: {error}", start,
-                      mode="regular", method="logit", tol=tol)
-    q = float(res.p[0])
-    alpha = float(np.exp(q))
-    phi0 = float(phi_from_xi(res.y[0, 0], phi_max)[0])
-    _, p0, c1, c3 = surface_expansion(phi0, s0, q, phi_max, l_star)
-    dense = DensePhi(res.sol, res.x, phi_max, alpha, l_star, s0, c1, c3)
-    phi_last = dense(y)
-    # p_c(1) = p_c(s0) - (mass above s0): the residual of the surface condition.
-    p_c_surface = float(dense.states_t(np.array([np.log(s0)]))[2][0] - p0)
-    max_res = float(np.max(res.rms_residuals)) if res.rms_residuals is not None else np.nan
-    common = dict(alpha_star=alpha, n_nodes=int(res.x.size), max_residual=max_res,
-                  warnings=tuple(recorded), niter=int(res.niter), mode="regular",
-                  method="logit", tol=tol, s_truncation=s0, phi_last_iterate=phi_last,
-                  **solver_fields(res, solver))
-    if res.status != 0:
-        return _empty(y, *unsolved(res, solver), start, **common)
-    mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol, residual_limit(res, solver))
-    if reasons:
-        return _empty(y, Status.BVP_INVALID,
-                      f"{MESSAGES[Status.BVP_INVALID]}: " + "; ".join(reasons), start,
-                      mass_error=mass_error, **common)
-    l2 = l2_relative_error(dense, phi_max, phi_bar)
-    message = f"valid: {res.message}"
-    if not np.isfinite(l2):
-        message += "; l2_error undefined: the asymptotic profile (7) needs 0 < y_m < 1"
-    return PhiSolution(phi=phi_last, p_c_surface=p_c_surface,
-                       surface_layer=half_value_depth(dense), surface_slope=c1,
-                       l2_error=l2, status=int(Status.VALID), message=message,
-                       wall_time=time.perf_counter() - start, mass_error=mass_error,
-                       dense=dense, **common)

@@ -66,12 +66,6 @@ def phi_from_xi(xi, phi_max):
     return np.exp(ln_phi), np.exp(ln_e), ln_phi, ln_e
 
 
-def xi_from_phi(phi, phi_max):
-    """Logit variable xi = ln(phi / (phi_max - phi)) [1]."""
-    phi = np.asarray(phi, float)
-    return np.log(phi) - np.log(phi_max - phi)
-
-
 def ln_pi_closure(ln_phi, ln_e, q):
     r"""ln Pi(phi) of (2) with phi_min = 0: ``q + 2 ln phi - 5 ln(phi_max - phi)``, q = ln alpha*."""
     return q + 2.0 * ln_phi - 5.0 * ln_e

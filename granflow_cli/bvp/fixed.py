@@ -51,8 +51,9 @@ from granflow_cli.model.status import MESSAGES, Status
 
 from . import collocation, kernels
 from .equations import ln_pi_closure, phi_from_xi, rhs, rhs_jacobian
-from .regular import S0_LAYER_FRACTION, S0_MAX, _max_nodes, initial_mesh
-from .solution import DensePhi, PhiSolution
+from .regular import (S0_LAYER_FRACTION, S0_MAX, initial_mesh, max_nodes, residual_limit,
+                      solve_regular_mode, solver_fields)
+from .solution import DensePhi, PhiSolution, empty_solution
 from .validate import check_solution, half_value_depth, l2_relative_error
 
 #: alpha* within this multiple of tol of alpha*_c is the threshold (regular) solution.
@@ -141,7 +142,7 @@ def solve_given_pressure(phi_max, phi_bar, l_star, p_surface, guess, q_guess, la
         warnings.simplefilter("always")
         with np.errstate(all="ignore"):
             res = solve_bvp(fun, bc, t, guess(t), p=[q_guess], fun_jac=fun_jac, tol=tol,
-                            max_nodes=_max_nodes(tol))
+                            max_nodes=max_nodes(tol))
     return res, s0, [str(w.message) for w in recorded]
 
 
@@ -244,17 +245,16 @@ def _condition_number(found, members):
 
 def solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start, solver="fast"):
     """fixed_alpha mode (inputs validated).  See the module docstring."""
-    from .api import _empty, _solve_regular_mode
-    reg = _solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver)
+    reg = solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver)
     base = dict(mode="fixed_alpha", method="logit", tol=tol, alpha_star=alpha_star,
                 solver=solver)
     if reg.status != Status.VALID:
-        return _empty(y, reg.status, "fixed_alpha: the threshold alpha*_c(l*) could not be "
+        return empty_solution(y, reg.status, "fixed_alpha: the threshold alpha*_c(l*) could not be "
                       f"computed (regular solve: {reg.message})", start, **base)
     alpha_c = reg.alpha_star
     base["alpha_star_threshold"] = alpha_c
     if alpha_star < alpha_c * (1.0 - THRESHOLD_BAND * tol):
-        return _empty(y, Status.BVP_BELOW_THRESHOLD,
+        return empty_solution(y, Status.BVP_BELOW_THRESHOLD,
                       f"{MESSAGES[Status.BVP_BELOW_THRESHOLD]}: alpha* = {alpha_star:.6g} < "
                       f"alpha*_c(l*={l_star:g}) = {alpha_c:.6g}", start, **base)
     if alpha_star <= alpha_c * (1.0 + THRESHOLD_BAND * tol):
@@ -269,7 +269,6 @@ def solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start, solve
 
 def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, base,
                            solver):
-    from .api import _empty, residual_limit, solver_fields
     q_target = np.log(alpha)
     search = _FamilySearch(phi_max, phi_bar, l_star, reg, q_target, solver)
     # Search at SEARCH_TOL at most: below it the family solves cost 5-10x more, and the
@@ -286,7 +285,7 @@ def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, 
         detail = ("no family member converged" if best is None else
                   f"closest converged member: P = {np.exp(best.ln_p):.6g} at tol "
                   f"{best.tol:g} gives |ln alpha* mismatch| = {abs(best.q - q_target):.3g}")
-        return _empty(y, Status.BVP_NOT_CONVERGED,
+        return empty_solution(y, Status.BVP_NOT_CONVERGED,
                       f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: fixed_alpha above threshold "
                       f"(alpha*_c = {reg.alpha_star:.6g}): {detail}; {summary}", start,
                       niter=search.niter, **base)
@@ -303,7 +302,7 @@ def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, 
     mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol,
                                          residual_limit(res, solver))
     if reasons:
-        return _empty(y, Status.BVP_INVALID, f"{MESSAGES[Status.BVP_INVALID]}: "
+        return empty_solution(y, Status.BVP_INVALID, f"{MESSAGES[Status.BVP_INVALID]}: "
                       + "; ".join(reasons), start, mass_error=mass_error, **common)
     return PhiSolution(phi=phi_last, p_c_surface=big_p, surface_layer=half_value_depth(dense),
                        surface_slope=np.inf, l2_error=l2_relative_error(dense, phi_max, phi_bar),

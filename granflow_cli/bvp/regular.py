@@ -19,14 +19,19 @@ Physically ``alpha* = alpha / (rho_s g H cos theta)``: solving for it is solving
 layer depth H that carries the given mean volume fraction (:func:`implied_depth`).
 """
 
+import time
 import warnings
 
 import numpy as np
 from scipy.integrate import solve_bvp
 
+from granflow_cli.model.status import MESSAGES, Status
+
 from . import collocation, kernels
 from .equations import ln_pi_closure, phi_from_xi, rhs, rhs_jacobian, surface_expansion
-from .guess import blended_guess, guess_alpha, layer_thickness_estimate
+from .guess import GuessError, blended_guess, guess_alpha, layer_thickness_estimate
+from .solution import DensePhi, PhiSolution, empty_solution
+from .validate import check_solution, half_value_depth, l2_relative_error
 
 #: Largest truncation distance s0 = 1 - y of the surface end (docs/bvp.md section 3: [ln 1e-9, 0]).
 S0_MAX = 1e-9
@@ -58,7 +63,7 @@ def initial_mesh(s0, l_star, n_surface=N_SURFACE_NODES, n_bulk=N_BULK_NODES,
     return np.concatenate((t_surface, np.log1p(-y_bulk)))
 
 
-def _max_nodes(tol):
+def max_nodes(tol):
     # tol 1e-9 at l* = 1e-3 needs a few thousand nodes; 1e-10 at l* = 1e-3 runs away to
     # 2e5+ (the residual is near its rounding floor): cap it so a solve fails in seconds.
     return 20000 if tol >= 1e-8 else 100000
@@ -118,5 +123,70 @@ def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1
         warnings.simplefilter("always")
         with np.errstate(all="ignore"):
             res = solve_bvp(fun, bc, t, y0, p=[q0], fun_jac=fun_jac, tol=tol,
-                            max_nodes=_max_nodes(tol))
+                            max_nodes=max_nodes(tol))
     return res, s0, [str(w.message) for w in recorded]
+
+
+def solver_fields(res, solver):
+    """The PhiSolution fields a solver's result gives: its name and, for the fast solver,
+    its a-posteriori error bounds (docs/bvp.md section 10)."""
+    return dict(solver=solver, phi_error_bound=getattr(res, "phi_error_bound", np.nan),
+                alpha_star_error_bound=getattr(res, "alpha_star_error_bound", np.nan))
+
+
+def unsolved(res, solver):
+    """(status, message) of a solver result that is not a solution."""
+    if solver == "scipy":
+        return Status.BVP_NOT_CONVERGED, (f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: solve_bvp "
+                                          f"status {res.status}: {res.message}")
+    if res.status == collocation.NOT_RESOLVED:
+        return Status.NOT_RESOLVED, f"{MESSAGES[Status.NOT_RESOLVED]}: {res.message}"
+    return Status.BVP_NOT_CONVERGED, f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: {res.message}"
+
+
+def residual_limit(res, solver):
+    """The residuals that validation holds to tol: solve_bvp's (its own stopping test);
+    None for the fast solver, whose error bound it already held to tol."""
+    return res.rms_residuals if solver == "scipy" else None
+
+
+def solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver="fast"):
+    """The regular mode of :func:`granflow_cli.bvp.solve_phi` (inputs validated): the solve,
+    its dense solution, the checks of docs/bvp.md section 4 and the diagnostics, as a
+    :class:`~granflow_cli.bvp.solution.PhiSolution`."""
+    try:
+        res, s0, recorded = solve_regular(phi_max, phi_bar, l_star, tol, solver=solver)
+    except GuessError as error:
+        # Very dilute layers (theta above ~59 deg with the fits): reported, never raised.
+        return empty_solution(y, Status.BVP_NOT_CONVERGED,
+                      f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: {error}", start,
+                      mode="regular", method="logit", tol=tol)
+    q = float(res.p[0])
+    alpha = float(np.exp(q))
+    phi0 = float(phi_from_xi(res.y[0, 0], phi_max)[0])
+    _, p0, c1, c3 = surface_expansion(phi0, s0, q, phi_max, l_star)
+    dense = DensePhi(res.sol, res.x, phi_max, alpha, l_star, s0, c1, c3)
+    phi_last = dense(y)
+    # p_c(1) = p_c(s0) - (mass above s0): the residual of the surface condition.
+    p_c_surface = float(dense.states_t(np.array([np.log(s0)]))[2][0] - p0)
+    max_res = float(np.max(res.rms_residuals)) if res.rms_residuals is not None else np.nan
+    common = dict(alpha_star=alpha, n_nodes=int(res.x.size), max_residual=max_res,
+                  warnings=tuple(recorded), niter=int(res.niter), mode="regular",
+                  method="logit", tol=tol, s_truncation=s0, phi_last_iterate=phi_last,
+                  **solver_fields(res, solver))
+    if res.status != 0:
+        return empty_solution(y, *unsolved(res, solver), start, **common)
+    mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol, residual_limit(res, solver))
+    if reasons:
+        return empty_solution(y, Status.BVP_INVALID,
+                      f"{MESSAGES[Status.BVP_INVALID]}: " + "; ".join(reasons), start,
+                      mass_error=mass_error, **common)
+    l2 = l2_relative_error(dense, phi_max, phi_bar)
+    message = f"valid: {res.message}"
+    if not np.isfinite(l2):
+        message += "; l2_error undefined: the asymptotic profile (7) needs 0 < y_m < 1"
+    return PhiSolution(phi=phi_last, p_c_surface=p_c_surface,
+                       surface_layer=half_value_depth(dense), surface_slope=c1,
+                       l2_error=l2, status=int(Status.VALID), message=message,
+                       wall_time=time.perf_counter() - start, mass_error=mass_error,
+                       dense=dense, **common)

@@ -1,5 +1,6 @@
 """The result of one phi solve, its continuous form, and the implied layer depth."""
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -157,6 +158,17 @@ class PhiSolution:
     def success(self):
         """True when status is VALID (0)."""
         return self.status == 0
+
+
+def empty_solution(y, status, message, start, **kw):
+    """A result without a profile (phi NaN), for points where no solve is attempted."""
+    nan = np.full(y.shape, np.nan)
+    fields = dict(phi=nan, alpha_star=np.nan, p_c_surface=np.nan, surface_layer=np.nan,
+                  surface_slope=np.nan, l2_error=np.nan, n_nodes=0, status=int(status),
+                  message=message, wall_time=time.perf_counter() - start, mass_error=np.nan,
+                  max_residual=np.nan, warnings=(), niter=0, phi_last_iterate=nan)
+    fields.update(kw)
+    return PhiSolution(**fields)
 
 
 def implied_depth(alpha_star, alpha, rho_s, g, theta_deg):
