@@ -61,6 +61,9 @@ NEWTON_MAX_ITER = 40
 #: Rescale the velocity state when |W| or |V| exceeds this (overflow guard on w < 0).
 RESCALE_ABOVE = 1e100
 
+#: Relative accuracy of a mesh node's position (a node only has to be where it is, the
+#: same every time: 1e-10 of t takes 2-3 Newton steps a node, 1e-13 took 4-5).
+MESH_XTOL = 1e-10
 #: Kernel status codes (the Python side turns them into messages).
 OK = 0
 NOT_CONVERGED = 1
@@ -578,7 +581,7 @@ def equidistributed_mesh(t0, n, ln_delta, l_star, w_uniform, w_gauss, gauss_widt
             x_new = x - (c - target) / d
             if not lo < x_new < hi:
                 x_new = 0.5 * (lo + hi)
-            if abs(x_new - x) <= 1e-13 * (1.0 + abs(x)):
+            if abs(x_new - x) <= MESH_XTOL * (1.0 + abs(x)):
                 x = x_new
                 break
             x = x_new

@@ -51,6 +51,7 @@ of one equation, their surface start and reversal branch, and the comparison wit
 """
 
 import bisect
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -112,14 +113,25 @@ class _Coefficient:
         self.knots = np.asarray(pp.x, float)
         self.c_w = np.asarray(pp.c[:, :, 2], float)            # ln(M/Pi): (4, m)
         self.c_xi = np.asarray(pp.c[:, :, 0], float)
-        self._knots = self.knots.tolist()
-        self._cw = [row.tolist() for row in self.c_w]
-        self._cxi = [row.tolist() for row in self.c_xi]
         self._ln_phi_max = math.log(dense.phi_max)
         self._ln_alpha = math.log(dense.alpha_star)
-        self._last = len(self._knots) - 2
+        self._last = self.knots.size - 2
         self.ln_kappa = math.log(self.kappa) if self.kappa > 0 else -math.inf
         self.ln_kappa_minus = math.log(self.kappa_minus)
+
+    # The scalar stepper's tables as Python lists, made on first use: the compiled method
+    # never reads them (3 lists of a phi mesh: ~0.1 ms a solve)
+    @functools.cached_property
+    def _knots(self):
+        return self.knots.tolist()
+
+    @functools.cached_property
+    def _cw(self):
+        return [row.tolist() for row in self.c_w]
+
+    @functools.cached_property
+    def _cxi(self):
+        return [row.tolist() for row in self.c_xi]
 
     def ln_m_over_pi(self, t):
         """ln(M/Pi) on an array of t."""
