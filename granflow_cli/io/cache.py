@@ -21,11 +21,11 @@ from pathlib import Path
 import numpy as np
 
 #: Bump when the layout of entries changes, to ignore old entries.
-CACHE_FORMAT = 3
-#: Names inside an entry: arrays, texts, and the entry's format and key; the numeric
-#: arrays packed one flat array per dtype, with their index.
-_ARRAY, _TEXT, _HEADER, _KEY, _BLOBS = "a_", "t_", "_format", "_key", "_blobs"
-_PACKED, _INDEX = "p_", "_index"
+CACHE_FORMAT = 4
+#: Names inside an entry: arrays that are not numbers, the numeric arrays packed one flat
+#: array per dtype, and one JSON text with the entry's format, key, texts, blob names and
+#: the index of the packed arrays.
+_ARRAY, _PACKED, _META = "a_", "p_", "_meta"
 
 
 def cache_key(kind, settings, arrays):
@@ -41,11 +41,13 @@ def cache_key(kind, settings, arrays):
 
 
 def _packed(arrays):
-    """The members of an entry for ``arrays``: numeric arrays concatenated into one flat
-    array per dtype with a JSON index of (name, dtype, offset, shape), the others as
-    members of their own.  An ``.npz`` member costs ~40 us to write: an entry of a
-    numerical phi solve has 20 arrays, most of them one number (1.06 ms a save as 20
-    members, 0.68 ms packed; both measured on the same loaded 2-core machine)."""
+    """The members of an entry for ``arrays`` and the index of the packed ones: numeric
+    arrays concatenated into one flat array per dtype, indexed by (name, dtype, offset,
+    shape), the others as members of their own.  An ``.npz`` member costs ~40 us to
+    write: an entry of a numerical phi solve has 20 arrays, most of them one number, and
+    the texts, key and format were 5 members more (1.06 ms a save as 25 members, 0.68 ms
+    with the arrays packed, 0.49 ms with the rest in one JSON member; measured on the same
+    loaded 2-core machine)."""
     groups, index, content = {}, [], {}
     for name, value in arrays.items():
         array = np.asarray(value)
@@ -58,15 +60,14 @@ def _packed(arrays):
         index.append([name, array.dtype.str, offset, list(array.shape)])
     for dtype, parts in groups.items():
         content[_PACKED + dtype] = np.concatenate(parts)
-    content[_INDEX] = np.array(json.dumps(index))
-    return content
+    return content, index
 
 
-def _unpacked(entry):
+def _unpacked(entry, index):
     """The numeric arrays of an entry read with ``np.load`` (the inverse of :func:`_packed`)."""
     out = {}
     packed = {}
-    for name, dtype, offset, shape in json.loads(str(entry[_INDEX])):
+    for name, dtype, offset, shape in index:
         if dtype not in packed:
             packed[dtype] = entry[_PACKED + dtype]
         size = int(np.prod(shape, dtype=np.int64))
@@ -126,12 +127,10 @@ class ChunkCache:
                     handle.write(part)
             os.replace(temp, blob)
         temp = final.with_name(f".{final.name}{suffix}")
-        content = _packed(arrays)
-        content.update({_TEXT + name: np.array(str(value)) for name, value in
-                        (texts or {}).items()})
-        content[_BLOBS] = np.array(sorted(blobs or {}), dtype=str)
-        content[_HEADER] = np.array([CACHE_FORMAT])
-        content[_KEY] = np.array(key)
+        content, index = _packed(arrays)
+        content[_META] = np.array(json.dumps({
+            "format": CACHE_FORMAT, "key": key, "index": index, "blobs": sorted(blobs or {}),
+            "texts": {name: str(value) for name, value in (texts or {}).items()}}))
         # zipfile seeks back over each member's header: in a real file every seek is a
         # flush and a system call (an entry of 21 small arrays, with the rename: 1.06-1.26
         # ms written to the file, 0.82-1.00 ms built in memory and written at once)
@@ -150,13 +149,13 @@ class ChunkCache:
             return None
         try:
             with np.load(path, allow_pickle=False) as entry:
-                if int(entry[_HEADER][0]) != CACHE_FORMAT or str(entry[_KEY]) != key:
+                meta = json.loads(str(entry[_META]))
+                if meta["format"] != CACHE_FORMAT or meta["key"] != key:
                     raise ValueError("another format or key")
                 arrays = {n[len(_ARRAY):]: entry[n] for n in entry.files if n.startswith(_ARRAY)}
-                arrays.update(_unpacked(entry))
-                texts = {n[len(_TEXT):]: str(entry[n]) for n in entry.files
-                         if n.startswith(_TEXT)}
-                blobs = [str(n) for n in entry[_BLOBS]] if _BLOBS in entry.files else []
+                arrays.update(_unpacked(entry, meta["index"]))
+                texts = meta["texts"]
+                blobs = meta["blobs"]
             for name in blobs:
                 arrays[name] = np.load(self._blob(kind, key, name), allow_pickle=False)
             return arrays, texts
