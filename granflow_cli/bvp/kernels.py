@@ -636,34 +636,6 @@ def explicit_xi(s, alpha_star, phi_max):
 # --------------------------------------------------------------------------------------
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _solve3(a, b):
-    """Solve the 3 x 3 system a x = b in place in b (partial pivoting)."""
-    for col in range(3):
-        p = col
-        for r in range(col + 1, 3):
-            if abs(a[r, col]) > abs(a[p, col]):
-                p = r
-        if p != col:
-            for c in range(3):
-                tmp = a[col, c]
-                a[col, c] = a[p, c]
-                a[p, c] = tmp
-            tmp = b[col]
-            b[col] = b[p]
-            b[p] = tmp
-        for r in range(col + 1, 3):
-            factor = a[r, col] / a[col, col]
-            for c in range(col, 3):
-                a[r, c] -= factor * a[col, c]
-            b[r] -= factor * b[col]
-    for r in range(2, -1, -1):
-        acc = b[r]
-        for c in range(r + 1, 3):
-            acc -= a[r, c] * b[c]
-        b[r] = acc / a[r, r]
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
 def _ppoly_value(c, knots, k, state, t):
     """Value of state ``state`` of a PPoly with coefficients c (4, m, n_states) on
     interval k at t."""
@@ -688,15 +660,14 @@ def _sk2(c, knots, k, t, branch, ln_kappa, ln_kappa_minus, pressure_term, ln_alp
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _hs_step(y0, y1, ta, h, qa, qm, qb, a_mat, rhs):
+def _hs_step(y0, y1, ta, h, qa, qm, qb):
     """One Hermite-Simpson step of (W, V, U)_t = A (W, V, U), A = [[0, 1, 0], [-q, 1, 0],
     [e^t, 0, 0]], from y0 at ta to y1 at ta + h (q = s^2 k^2 at the ends and midpoint;
     for the w < 0 branch q is negated by the caller).
 
     The scheme's linear system ``(I - h/6 A_b - h/3 A_m + h^2/12 A_m A_b) y1 =
     (I + h/6 A_a + h/3 A_m + h^2/12 A_m A_a) y0`` written out for this A: U does not feed
-    back, so (W, V) is a 2 x 2 solve and U follows.  ``a_mat``, ``rhs``: unused scratch
-    kept for the signature."""
+    back, so (W, V) is a 2 x 2 solve and U follows."""
     sa = math.exp(ta)
     sm = math.exp(ta + 0.5 * h)
     sb = math.exp(ta + h)
@@ -733,20 +704,17 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
     or |V| passes RESCALE_ABOVE, the logarithm of the factor kept in ``log_out``.
 
     Outputs (allocated by the caller, one row per point): ``t_out``, ``y_out`` (W, V, U
-    at the scale ``exp(log_out)``), ``branch_out`` (+1, -1).  Returns (points used,
-    t of the first zero or NaN, status).
+    at the scale ``exp(log_out)``), ``branch_out`` (+1, -1, and -2 at the first zero).
+    Returns (points used, t of the first zero or NaN, status).
     """
     y = np.empty(3)
     y1 = np.empty(3)
-    a_mat = np.empty((3, 3))
-    rhs = np.empty(3)
     t = math.log(s0)
     y[0] = s0 - k2_surface * s0**3 / 6.0
     y[1] = s0 - k2_surface * s0**3 / 2.0
     y[2] = s0 * s0 / 2.0 - k2_surface * s0**4 / 24.0
     branch = 1
     log_scale = 0.0
-    n_out = 0
     t_out[0] = t
     y_out[0, :] = y
     log_out[0] = 0.0
@@ -783,7 +751,7 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
             t_last = tb
             q_last = qb
             branch_last = branch
-            _hs_step(y, y1, ta, h, qa, qm, qb, a_mat, rhs)
+            _hs_step(y, y1, ta, h, qa, qm, qb)
             if not (math.isfinite(y1[0]) and math.isfinite(y1[1]) and math.isfinite(y1[2])):
                 return n_out, t_zero, NOT_FINITE
             if branch > 0 and y1[0] <= 0.0 < y[0]:
@@ -806,7 +774,7 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
                               ln_alpha, phi_max)
                     qmz = _sk2(c, knots, k, ta + 0.5 * hz, 1, ln_kappa, ln_kappa_minus,
                                pressure_term, ln_alpha, phi_max)
-                    _hs_step(y, y1, ta, hz, qa, qmz, qz, a_mat, rhs)
+                    _hs_step(y, y1, ta, hz, qa, qmz, qz)
                 y1[0] = 0.0
                 t_zero = tz
                 t = tz
@@ -827,7 +795,7 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
                            pressure_term, ln_alpha, phi_max)
                 qb = -_sk2(c, knots, k, tb, -1, ln_kappa, ln_kappa_minus, pressure_term,
                            ln_alpha, phi_max)
-                _hs_step(y, y1, t, h, qa, qm, qb, a_mat, rhs)
+                _hs_step(y, y1, t, h, qa, qm, qb)
             y[:] = y1
             t = tb
             size = max(abs(y[0]), abs(y[1]))
