@@ -7,11 +7,12 @@ solver (docs/bvp.md section 10):
 * the mesh is not adapted during Newton: its nodes equidistribute a density built from
   the layer estimate (:func:`initial_nodes`), with a node count set by tol;
 * ``q = ln alpha*`` is a fourth state, so each Newton step is one band LU
-  (:mod:`granflow_cli.bvp.kernels`, compiled, the GIL released);
-* after convergence the error is checked a posteriori with solve_bvp's own residual
-  estimate; where it exceeds tol the failing intervals are split once (1 or 2 new
-  nodes each, as solve_bvp does) and the solve repeated from the first solution; if the
-  check fails again the solve is not resolved, with the residual in the message.
+  (:mod:`granflow_cli.bvp.kernels`, compiled, the GIL released); Newton runs from the
+  guess on every fourth node, then every other, then all of them;
+* the error is bounded a posteriori from the solution on every other node
+  (:func:`error_bound`); where a bound exceeds tol, every interval is halved once and the
+  solve repeated from the first solution; if a bound still exceeds tol the solve is not
+  resolved, with both bounds in the message.
 
 :func:`solve` returns a :class:`CollocationResult` with the attributes of a solve_bvp
 result that the rest of the package reads (``x, y, p, sol, status, message, niter,
@@ -35,9 +36,9 @@ N_MIN = 61
 N_MAX = 20001
 #: The error bound is the coarse-fine difference over this (see :func:`error_bound`).
 BOUND_DIVISOR = 8.0
-#: Mesh density terms (docs/bvp.md section 10): the uniform-in-t weight (the others have
-#: unit mass), the Gaussian's width in t around the layer estimate, and the l* below which
-#: a base layer of width l* gets its own term.
+#: Mesh density terms (docs/bvp.md section 10), each a weight (its share of the nodes):
+#: uniform in t, a Gaussian in t of width GAUSS_WIDTH around the layer estimate, uniform in
+#: y, and below l* = BASE_LAYER_BELOW the base layer (1/(y + l*) in y).
 W_UNIFORM_T = 5.0
 W_GAUSS = 1.0
 GAUSS_WIDTH = 2.5
