@@ -2,13 +2,14 @@
 
 For each theta (20, 25, 30 deg; quick: 25 only) at l* = 0.01:
 
-* reference: the regular solve at tol 1e-10;
-* regular mode ("logit") at tol 1e-3, 1e-6, 1e-9;
+* reference: the regular solve by solve_bvp at tol 1e-10;
+* regular mode at tol 1e-3, 1e-6, 1e-9, by solve_bvp ("logit") and by the fast solver
+  ("fast", docs/bvp.md section 10), against the same reference;
 * the paper's method at alpha* = alpha*_c(l*) of the reference (the one alpha* at which the
   paper's three conditions have the regular solution), at solve_bvp's default tol 1e-3;
 * fixed_alpha mode above the threshold (full run only), at alpha* = 2 and 100 alpha*_c:
-  its own reference at tol 1e-10, then tol 1e-3, 1e-6, 1e-9, with the surface pressure
-  p_c(1) and its relative error against the reference.
+  its own reference (solve_bvp) at tol 1e-10, then tol 1e-3, 1e-6, 1e-9 on both solvers,
+  with the surface pressure p_c(1) and its relative error against the reference.
 
 Every timed call returns phi on a 201-point sweep grid.  Accuracy is measured against the
 reference on the union of a uniform 201-point grid and the Gauss-Legendre points of the
@@ -27,6 +28,7 @@ grids of docs/bvp.md section 8 (210 solves, about a minute) and prints how many 
 and validate, with the median and largest wall time per solve.
 """
 
+import itertools
 import sys
 import time
 
@@ -43,6 +45,9 @@ TOLS = (1e-3, 1e-6, 1e-9)
 #: alpha*/alpha*_c of the fixed_alpha rows: moderate (P ~ 0.1) and large (P ~ 20)
 FIXED_FACTORS = (2.0, 100.0)
 PAPER_TOL = 1e-3
+#: The solvers of the regular-mode rows, with their method labels: solve_bvp ("logit",
+#: the formulation of docs/bvp.md section 3) and the fast solver (section 10).
+SOLVERS = (("scipy", "logit"), ("fast", "fast"))
 #: The grid every timed call returns phi on (a sweep's y axis).
 Y_SWEEP = np.linspace(0.0, 1.0, 201)
 
@@ -83,7 +88,8 @@ def run(quick=False):
     for theta in thetas:
         pm, pb = float(phi_max(theta)), float(phi_bar(theta))
         t0 = time.perf_counter()
-        ref = solve_phi(pm, pb, L_STAR, y=np.linspace(0, 1, 3), tol=REFERENCE_TOL)
+        ref = solve_phi(pm, pb, L_STAR, y=np.linspace(0, 1, 3), tol=REFERENCE_TOL,
+                        solver="scipy")
         ref_time = time.perf_counter() - t0
         if ref.status != Status.VALID:
             raise RuntimeError(f"reference solve failed at theta={theta}: {ref.message}")
@@ -94,16 +100,17 @@ def run(quick=False):
                          max_abs_dphi=0.0, l2_dphi=0.0, n_nodes=ref.n_nodes,
                          alpha_star=ref.alpha_star, l2_error=ref.l2_error,
                          message=ref.message))
-        for tol in TOLS:
-            # timed on a sweep-sized grid; errors from the returned continuous solution
-            sol, dt = _timed(repeats, phi_max=pm, phi_bar=pb, l_star=L_STAR, y=Y_SWEEP,
-                             tol=tol)
-            phi = sol.dense(y) if sol.dense is not None else np.full(y.shape, np.nan)
-            emax, el2 = _errors(phi, phi_ref, weights)
-            rows.append(dict(theta=theta, l_star=L_STAR, method="logit", tol=tol,
-                             status=sol.status, time_ms=1e3 * dt, max_abs_dphi=emax,
-                             l2_dphi=el2, n_nodes=sol.n_nodes, alpha_star=sol.alpha_star,
-                             l2_error=sol.l2_error, message=sol.message))
+        for solver, label in SOLVERS:
+            for tol in TOLS:
+                # timed on a sweep-sized grid; errors from the returned continuous solution
+                sol, dt = _timed(repeats, phi_max=pm, phi_bar=pb, l_star=L_STAR, y=Y_SWEEP,
+                                 tol=tol, solver=solver)
+                phi = sol.dense(y) if sol.dense is not None else np.full(y.shape, np.nan)
+                emax, el2 = _errors(phi, phi_ref, weights)
+                rows.append(dict(theta=theta, l_star=L_STAR, method=label, tol=tol,
+                                 status=sol.status, time_ms=1e3 * dt, max_abs_dphi=emax,
+                                 l2_dphi=el2, n_nodes=sol.n_nodes, alpha_star=sol.alpha_star,
+                                 l2_error=sol.l2_error, message=sol.message))
         paper = dict(phi_max=pm, phi_bar=pb, l_star=L_STAR, mode="fixed_alpha",
                      alpha_star=ref.alpha_star, method="paper", tol=PAPER_TOL)
         sol, dt = _timed(max(1, repeats // 2), y=Y_SWEEP, **paper)
@@ -121,12 +128,13 @@ def run(quick=False):
 
 
 def _fixed_alpha_rows(theta, pm, pb, alpha_star, factor, repeats):
-    """fixed_alpha rows at one alpha*: reference at tol 1e-10, then each tol of TOLS."""
+    """fixed_alpha rows at one alpha*: reference (solve_bvp) at tol 1e-10, then each tol of
+    TOLS on each solver of SOLVERS."""
     method = f"fixed_alpha x{factor:g}"
     fixed = dict(phi_max=pm, phi_bar=pb, l_star=L_STAR, mode="fixed_alpha",
                  alpha_star=alpha_star)
     t0 = time.perf_counter()
-    ref = solve_phi(y=Y_SWEEP, tol=REFERENCE_TOL, **fixed)
+    ref = solve_phi(y=Y_SWEEP, tol=REFERENCE_TOL, solver="scipy", **fixed)
     ref_time = time.perf_counter() - t0
     if ref.status != Status.VALID:
         raise RuntimeError(f"fixed_alpha reference failed at theta={theta}: {ref.message}")
@@ -137,11 +145,12 @@ def _fixed_alpha_rows(theta, pm, pb, alpha_star, factor, repeats):
                  max_abs_dphi=0.0, l2_dphi=0.0, n_nodes=ref.n_nodes, alpha_star=alpha_star,
                  l2_error=ref.l2_error, p_c_surface=ref.p_c_surface, p_c_surface_rel_error=0.0,
                  message=ref.message)]
-    for tol in TOLS:
-        sol, dt = _timed(repeats, y=Y_SWEEP, tol=tol, **fixed)
+    for (solver, label), tol in itertools.product(SOLVERS, TOLS):
+        sol, dt = _timed(repeats, y=Y_SWEEP, tol=tol, solver=solver, **fixed)
         phi = sol.dense(y) if sol.dense is not None else np.full(y.shape, np.nan)
         emax, el2 = _errors(phi, phi_ref, weights)
-        rows.append(dict(theta=theta, l_star=L_STAR, method=method, tol=tol,
+        rows.append(dict(theta=theta, l_star=L_STAR,
+                         method=method + (" fast" if solver == "fast" else ""), tol=tol,
                          status=sol.status, time_ms=1e3 * dt, max_abs_dphi=emax,
                          l2_dphi=el2, n_nodes=sol.n_nodes, alpha_star=alpha_star,
                          l2_error=sol.l2_error, p_c_surface=sol.p_c_surface,
