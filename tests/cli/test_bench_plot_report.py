@@ -144,7 +144,9 @@ def test_bench_part_writes_csv_plot_and_table(cli, tmp_path):
     assert result.exit_code == 0, result.output
     csv = (out / "bench_bvp.csv").read_text().splitlines()
     assert csv[0].startswith("theta,l_star,method,tol")
-    assert len(csv) == 1 + 5  # reference, three tolerances, the paper's method
+    # the reference, three tolerances on each of the two solvers, the paper's method
+    assert len(csv) == 1 + 8
+    assert sum(",fast," in line for line in csv) == 3
     assert (out / "bench.png").stat().st_size > 5000
     md = (out / "bench.md").read_text()
     assert "| theta | l_star | method |" in md and "--quick" in md
