@@ -486,13 +486,12 @@ def runs_in_process(compute, n_tasks=None):
         not compute.scheduler_given and n_tasks is not None and n_tasks <= 1)
 
 
-#: Estimated seconds of GIL-bound solves (:meth:`~granflow_cli.sweep.plan.Plan.gil_seconds`)
-#: above which a sweep without a chosen scheduler runs on processes: their start-up
-#: (1.2-1.5 s on the project's 2-core machine) is then paid back.  40 phi solves
-#: (~0.8 s) ran as fast on either; a 30 x 20 map with the full velocity took 51 s on
-#: threads and 30 s on processes (``python -m granflow_cli.bench.sweep``).  Below it, a
-#: sweep of GIL-bound solves alone runs in this process: two threads ran 40 phi solves in
-#: 2.0-2.2 s, one after the other in 0.85 s.
+#: Estimated seconds of GIL-bound solves (:meth:`~granflow_cli.sweep.plan.Plan.gil_seconds`:
+#: solve_bvp and DOP853, ``[phi_bvp] solver = "scipy"``) above which a sweep without a
+#: chosen scheduler runs on processes: their start-up (1.5-4.5 s on the project's 2-core
+#: machine, docs/report.md's ``setup_s`` column) is then paid back, as on the map of the
+#: benchmark rows ``map 30x20 full, scipy``.  Below it, a sweep of GIL-bound solves alone
+#: runs in this process: two threads sharing the GIL took longer than one after the other.
 PROCESSES_ABOVE_SECONDS = 2.0
 
 
