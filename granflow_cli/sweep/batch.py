@@ -26,7 +26,10 @@ log = logging.getLogger(__name__)
 
 #: Per batch system: submit, cancel, and list the given jobs' states.
 COMMANDS = {"slurm": {"submit": "sbatch", "cancel": "scancel",
-                      "status": ["squeue", "--noheader", "--format=%i %T", "--jobs"]},
+                      # --states=all: the jobs that ended too (CANCELLED, TIMEOUT, FAILED),
+                      # while SLURM remembers them; squeue shows only live ones otherwise
+                      "status": ["squeue", "--noheader", "--format=%i %T", "--states=all",
+                                 "--jobs"]},
             "pbs": {"submit": "qsub", "cancel": "qdel", "status": ["qstat"]}}
 #: States after which a job runs no worker any more (SLURM's names; PBS's letters: E
 #: exiting, F finished, C completed by Torque).  A job the batch system no longer lists
@@ -34,6 +37,9 @@ COMMANDS = {"slurm": {"submit": "sbatch", "cancel": "scancel",
 ENDED = {"BOOT_FAIL", "CANCELLED", "COMPLETED", "COMPLETING", "DEADLINE", "FAILED",
          "NODE_FAIL", "OUT_OF_MEMORY", "PREEMPTED", "REVOKED", "SPECIAL_EXIT", "STOPPED",
          "TIMEOUT", "E", "F", "C"}
+#: SLURM's state between a job's end and its final state (CANCELLED, TIMEOUT, ...): it
+#: is asked again each second, for up to this long [s], to say why the job ended.
+COMPLETING_SECONDS = 30.0
 #: What the status command says of a job it no longer knows (it has ended).
 FORGOTTEN = ("Invalid job id", "Unknown Job Id", "Job has finished")
 #: How often [s] the batch system is asked about the jobs while the sweep waits for a
@@ -177,6 +183,7 @@ class Job:
     state: str = "PENDING"
     connected: bool = False
     ended: str = ""  #: why it is gone ("" while it is queued or running)
+    completing_since: float = 0.0
 
     @property
     def id(self):
@@ -202,6 +209,9 @@ class BatchJobs:
         self.replaced = 0
         self.replacements_left = REPLACEMENTS_PER_JOB * jobs
         self.refusal = ""
+        #: a job is COMPLETING: ask again at the next watch, for its final state
+        self.settling = False
+        self._unreplaced = []  #: lines of lost jobs not yet replaced (found at a stage's end)
         self._count = 0
         self._checked = 0.0
         self._commands = COMMANDS[scheduler]
@@ -241,22 +251,29 @@ class BatchJobs:
                                          for w in names):
                 job.connected = True
 
-    def check(self, now=None):
-        """Compare the jobs with the batch system (every :data:`CHECK_SECONDS`): replace
-        those that ended, while replacements are left; raise :class:`JobsLost` when none
-        is queued or running any more.  Returns the lines that say what happened (one
-        per lost job, with its replacement)."""
+    def check(self, now=None, force=False, replace=True):
+        """Compare the jobs with the batch system (every :data:`CHECK_SECONDS`, or now
+        with ``force``: a worker was lost): replace those that ended (with ``replace``),
+        while replacements are left; raise :class:`JobsLost` when none is queued or
+        running any more.  Returns the lines that say what happened (one per lost job,
+        with its replacement)."""
         now = time.monotonic() if now is None else now
-        if now - self._checked < CHECK_SECONDS:
+        if not force and now - self._checked < CHECK_SECONDS:
             return []
         self._checked = now
         live = [job for job in self.jobs if not job.ended]
         states = self._states([job.id for job in live])
         if states is None:  # the batch system did not answer: ask again next time
             return []
-        lines = []
+        lines, found = [], []
+        self.settling = False
         for job in live:
             state = states.get(job.id)
+            if state == "COMPLETING" and job.state != "COMPLETING":
+                job.completing_since = now
+            if state == "COMPLETING" and now - job.completing_since < COMPLETING_SECONDS:
+                job.state, self.settling = state, True  # its final state is coming
+                continue
             if state is not None and state not in ENDED:
                 job.state = state
                 continue
@@ -267,17 +284,13 @@ class BatchJobs:
             line = f"batch job {job.id} ended ({job.ended}{when})"
             if log_file:
                 line += f"; its log: {log_file}"
-            if self.replacements_left > 0:
-                self.replacements_left -= 1
-                try:
-                    new = self._submit()
-                except RuntimeError as error:
-                    self.refusal = one_line(error)
-                    line += f"; its replacement was refused: {self.refusal}"
-                else:
-                    self.replaced += 1
-                    line += f"; replaced by batch job {new.id}"
-            lines.append(line)
+            found.append(line)
+        if not replace:  # said now, replaced if the sweep goes on (another stage)
+            self._unreplaced += found
+            return found
+        for line in self._unreplaced + found:
+            lines.append(self._replace(line))
+        self._unreplaced = []
         if not any(not job.ended for job in self.jobs):
             gone = ", ".join(f"{job_id}: {why}" for job_id, why in self.lost[-3:])
             more = f" and {len(self.lost) - 3} more" if len(self.lost) > 3 else ""
@@ -286,6 +299,21 @@ class BatchJobs:
                            f"the {REPLACEMENTS_PER_JOB * self.asked} replacements allowed "
                            f"were made{refused}")
         return lines
+
+    def _replace(self, line):
+        """Submit a job in place of a lost one, if replacements are left; ``line`` (the
+        loss) with what was done."""
+        if self.replacements_left <= 0:
+            return (f"{line}; not replaced (the {REPLACEMENTS_PER_JOB * self.asked} "
+                    "replacements allowed are used)")
+        self.replacements_left -= 1
+        try:
+            new = self._submit()
+        except RuntimeError as error:
+            self.refusal = one_line(error)
+            return f"{line}; its replacement was refused: {self.refusal}"
+        self.replaced += 1
+        return f"{line}; replaced by batch job {new.id}"
 
     def _states(self, ids):
         """``{job id: state}`` of the jobs the batch system lists; None if it failed."""

@@ -121,6 +121,7 @@ class DaskExecutor:
         self._lost_keys = set()
         self._event_queue = deque()
         self._watched = 0.0
+        self._unchecked_loss = False
         self._no_worker_since = None
         self._names = {}  #: worker address -> name, of every worker seen
         self._keys = set()  #: the keys of this sweep's tasks in flight
@@ -141,7 +142,7 @@ class DaskExecutor:
     def _slots_now(self):
         return self.live_slots or self.slots
 
-    def _watch(self, waiting):
+    def _watch(self, waiting, final=False):
         """Follow the workers (every :data:`WATCH_SECONDS`): count the lost ones, refresh
         the threads connected, check the batch jobs; raise
         :class:`~.batch.WorkersLost` when none is left and none is coming."""
@@ -155,6 +156,7 @@ class DaskExecutor:
                 self.lost_workers += 1
                 if self.jobs is not None:  # it had connected, however briefly
                     self.jobs.seen([self._names.get(message.get("worker"), "")])
+                    self._unchecked_loss = True  # ask the batch system now
                 held = set(message.get("processing-tasks", ())) & self._keys
                 self._lost_keys |= held
                 self.events.append(f"worker {message.get('worker', '?')} lost, with "
@@ -164,7 +166,7 @@ class DaskExecutor:
             elif action in ("add-worker", "remove-worker"):
                 changed = True
         now = time.monotonic()
-        if not (changed or now - self._watched >= WATCH_SECONDS):
+        if not (changed or final or now - self._watched >= WATCH_SECONDS):
             return
         self._watched = now
         try:
@@ -176,7 +178,10 @@ class DaskExecutor:
         self.live_slots = threads or None
         if self.jobs is not None:
             self.jobs.seen(self._names[a] for a in workers)
-            for line in self.jobs.check(now):
+            force = self._unchecked_loss or self.jobs.settling
+            self._unchecked_loss = False
+            # at the end, a lost job is reported but not replaced: nothing is left to do
+            for line in self.jobs.check(now, force=force, replace=not final):
                 self.events.append(line)
                 LOG.warning(line)
             if waiting and not threads and self._no_worker_since is not None and \
@@ -303,7 +308,7 @@ class DaskExecutor:
                 yield batch.pop(0)[0], result, error
                 result = None
             fill()  # a batch given up is resent item by item from here on
-        self._watch(waiting=False)  # the losses of the last moments are counted too
+        self._watch(waiting=False, final=True)  # the losses of the last moments count too
 
     def close(self, interrupted=False):
         """Close the client, the batch jobs and the cluster started here.  ``interrupted`` (a signal is
