@@ -36,15 +36,23 @@ def cli(tmp_path, monkeypatch):
     return run
 
 
+#: The node ids of the collected tests marked ``slurm`` (for the count below).
+SLURM_TESTS = set()
+
+
+def pytest_collection_modifyitems(items):
+    SLURM_TESTS.update(item.nodeid for item in items if item.get_closest_marker("slurm"))
+
+
 def pytest_terminal_summary(terminalreporter):
     """How many tests ran against the real SLURM cluster (tests/slurm/), so that a CI log
     shows they ran rather than skipped."""
     counts = {}
     for outcome in ("passed", "failed", "error", "skipped"):
         for report in terminalreporter.stats.get(outcome, []):
-            if "slurm" in getattr(report, "keywords", {}) and \
+            if getattr(report, "nodeid", None) in SLURM_TESTS and \
                     (report.when == "call" or outcome in ("skipped", "error")):
                 counts[outcome] = counts.get(outcome, 0) + 1
-    if counts:
+    if SLURM_TESTS:
         terminalreporter.write_line("real-SLURM tests: " + ", ".join(
             f"{counts.get(o, 0)} {o}" for o in ("passed", "failed", "error", "skipped")))
