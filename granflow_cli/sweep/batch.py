@@ -287,9 +287,12 @@ class BatchJobs:
             found.append(line)
         if not replace:  # said now, replaced if the sweep goes on (another stage)
             self._unreplaced += found
+            for line in found:
+                log.warning(line)
             return found
         for line in self._unreplaced + found:
             lines.append(self._replace(line))
+            log.warning(lines[-1])
         self._unreplaced = []
         if not any(not job.ended for job in self.jobs):
             gone = ", ".join(f"{job_id}: {why}" for job_id, why in self.lost[-3:])

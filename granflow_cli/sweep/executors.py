@@ -181,9 +181,8 @@ class DaskExecutor:
             force = self._unchecked_loss or self.jobs.settling
             self._unchecked_loss = False
             # at the end, a lost job is reported but not replaced: nothing is left to do
-            for line in self.jobs.check(now, force=force, replace=not final):
-                self.events.append(line)
-                LOG.warning(line)
+            # (each line is logged as it happens, before a JobsLost that may follow it)
+            self.events += self.jobs.check(now, force=force, replace=not final)
             if waiting and not threads and self._no_worker_since is not None and \
                     now - self._no_worker_since > WAITING_NOTE_SECONDS:
                 note = self.jobs.waiting()

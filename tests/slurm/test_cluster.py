@@ -148,44 +148,54 @@ def test_a_cancelled_worker_job_is_survived_and_reported(tmp_path, long_referenc
     same_data(long_reference, tmp_path / "long.nc")
 
 
+#: LONG whose worker jobs fail at their start once the file stop-workers is in the folder
+#: the jobs run in (the sweep's): the replacements of cancelled jobs fail too.
+STOPPABLE = LONG.replace('walltime = "00:10:00"\n', 'walltime = "00:10:00"\n'
+                         'job_script_prologue = ["if [ -e stop-workers ]; then exit 1; fi"]\n')
+
+
 def test_every_job_lost_stops_the_sweep_and_a_resume_gives_the_same_data(tmp_path,
                                                                         long_reference):
-    """Each job, and each replacement, cancelled as soon as it is queued: the sweep stops
-    with exit 1 and one line naming the cause and a job id, its finished tasks cached; the
-    rerun computes the rest and writes the reference's bytes."""
-    (tmp_path / "long.toml").write_text(LONG)
+    """Both jobs cancelled part-way, and every replacement failing at its start: the
+    sweep stops with exit 1 and one line naming the cause and the job ids, its finished
+    tasks cached; the rerun computes the rest and writes the reference's bytes."""
+    assert STOPPABLE != LONG
+    (tmp_path / "long.toml").write_text(STOPPABLE)
     process = granflow("sweep", "long.toml", cwd=tmp_path)
-    cancelled = set()
     try:
         wait_for(lambda: cached(tmp_path / "long.nc.cache") >= 2, 120,
                  "2 tasks were finished", process)
-        # a hang guard, not a speed target: 4 replacements, each found within 5 s
-        deadline = time.monotonic() + 150
-        while process.poll() is None and time.monotonic() < deadline:
-            ids = job_ids("granflow-worker")
-            if ids:
-                subprocess.run(["scancel"] + ids, timeout=20)
-                cancelled.update(ids)
-            time.sleep(0.2)
-        out, err = process.communicate(timeout=30)
+        (tmp_path / "stop-workers").touch()
+        first = job_ids("granflow-worker")
+        subprocess.run(["scancel"] + first, check=True, timeout=20)
+        # a hang guard, not a speed target
+        out, err = process.communicate(timeout=150)
     finally:
         if process.poll() is None:
             process.kill()
     assert process.returncode == 1, err
-    last = err.strip().splitlines()[-1]
-    assert last.startswith("granflow: every batch job is gone (job ") and "Traceback" not in err
-    assert any(f"job {i}:" in last or f", {i}:" in last for i in cancelled), last
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert all(f"granflow: batch job {i} ended (CANCELLED" in err for i in first), err
+    failed = [line for line in lines if "(FAILED, before its worker connected)" in line]
+    assert len(failed) == batch.REPLACEMENTS_PER_JOB * 2, err  # every replacement
+    last = lines[-1]
+    assert last.startswith("granflow: every batch job is gone (job ") and ": FAILED" in last
+    assert "4 of the 4 replacements allowed were made" in last, last
     assert "rerun the same command to resume" in last and "long.nc.cache" in last
     done = cached(tmp_path / "long.nc.cache")
     assert done >= 2 and not (tmp_path / "long.nc").exists()
-    assert len(cancelled) == 2 + batch.REPLACEMENTS_PER_JOB * 2
+    assert not job_ids("granflow-worker")  # nothing left queued or running
+    (tmp_path / "stop-workers").unlink()
     again = subprocess.run([sys.executable, "-m", "granflow_cli.cli.main", "sweep",
                             "long.toml"], cwd=tmp_path, capture_output=True, text=True,
                            timeout=300)
     assert again.returncode == 0, again.stderr
-    with xr.open_dataset(tmp_path / "long.nc") as ds:
-        assert ds.attrs["run_tasks_from_cache"] >= 2
-    same_data(long_reference, tmp_path / "long.nc")
+    with xr.open_dataset(tmp_path / "long.nc") as ds:  # a task caches one entry a kind
+        assert ds.attrs["run_tasks_from_cache"] >= 1
+        assert ds.attrs["run_tasks_from_cache"] + ds.attrs["run_tasks_computed"] == \
+            ds.attrs["run_tasks"]
+    same_data(long_reference, tmp_path / "long.nc", same_config=False)
 
 
 def test_a_refused_job_is_one_line_and_exit_2_before_anything_is_computed(cli, tmp_path):
