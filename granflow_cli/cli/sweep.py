@@ -111,6 +111,9 @@ def sweep(ctx, config, output, format_, scheduler, workers, address, sets, overw
                 click.echo(f"granflow: --strict: {invalid}", err=True)
                 ctx.exit(EXIT_INVALID)
     except WorkersLost as lost:
+        # the process ends here: results it waited for on workers that are gone leave
+        # gathers behind that log AllExit tracebacks as they are collected
+        logging.disable(logging.CRITICAL)
         done, total, cache = lost.progress or (0, 0, "")
         click.echo(f"granflow: {lost}; {done} of {total} tasks are finished and kept in "
                    f"{cache}; rerun the same command to resume", err=True)

@@ -310,16 +310,18 @@ class DaskExecutor:
         self._watch(waiting=False, final=True)  # the losses of the last moments count too
 
     def close(self, interrupted=False):
-        """Close the client, the batch jobs and the cluster started here.  ``interrupted`` (a signal is
-        stopping the run): without waiting for running tasks (a thread in the middle of a
+        """Close the client, the batch jobs and the cluster started here.  ``interrupted``
+        (a signal is stopping the run, or every worker is gone): without waiting for running tasks (a thread in the middle of a
         solve cannot be stopped, and waiting for it took 38-40 s), and a close that times
         out is not an error -- the process is about to exit."""
         timeout = STOP_TIMEOUT if interrupted else 5
         if interrupted:  # tasks cancelled mid-run log tracebacks: the CLI says it in one line
             logging.getLogger("distributed").setLevel(logging.CRITICAL)
             # a result waited for with a timeout while its worker was lost leaves a gather
-            # behind, which raises AllExit as the client closes: asyncio would log it
-            logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+            # behind, which raises AllExit as the client closes: no logger says it while
+            # this closes (the level before is restored after)
+            disabled = logging.root.manager.disable
+            logging.disable(logging.ERROR)
             # before the scheduler goes: workers left without one log tracebacks to the
             # terminal (they share its stderr)
             kill_local_workers()
@@ -338,12 +340,15 @@ class DaskExecutor:
                 raise
         finally:
             STARTED_WORKERS.clear()
-            if self.cluster is not None:
-                try:
+            try:
+                if self.cluster is not None:
                     self.cluster.close(timeout=timeout)
-                except Exception:
-                    if not interrupted:
-                        raise
+            except Exception:
+                if not interrupted:
+                    raise
+            finally:
+                if interrupted:
+                    logging.disable(disabled)
 
 
 #: What every task imports: loaded in each worker process before the first task (part of
