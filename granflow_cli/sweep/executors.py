@@ -121,6 +121,7 @@ class DaskExecutor:
         self._lost_keys = set()
         self._event_queue = deque()
         self._watched = 0.0
+        self._unchecked_loss = False
         self._no_worker_since = None
         self._names = {}  #: worker address -> name, of every worker seen
         self._keys = set()  #: the keys of this sweep's tasks in flight
@@ -141,7 +142,7 @@ class DaskExecutor:
     def _slots_now(self):
         return self.live_slots or self.slots
 
-    def _watch(self, waiting):
+    def _watch(self, waiting, final=False):
         """Follow the workers (every :data:`WATCH_SECONDS`): count the lost ones, refresh
         the threads connected, check the batch jobs; raise
         :class:`~.batch.WorkersLost` when none is left and none is coming."""
@@ -155,6 +156,7 @@ class DaskExecutor:
                 self.lost_workers += 1
                 if self.jobs is not None:  # it had connected, however briefly
                     self.jobs.seen([self._names.get(message.get("worker"), "")])
+                    self._unchecked_loss = True  # ask the batch system now
                 held = set(message.get("processing-tasks", ())) & self._keys
                 self._lost_keys |= held
                 self.events.append(f"worker {message.get('worker', '?')} lost, with "
@@ -164,7 +166,7 @@ class DaskExecutor:
             elif action in ("add-worker", "remove-worker"):
                 changed = True
         now = time.monotonic()
-        if not (changed or now - self._watched >= WATCH_SECONDS):
+        if not (changed or final or now - self._watched >= WATCH_SECONDS):
             return
         self._watched = now
         try:
@@ -176,9 +178,11 @@ class DaskExecutor:
         self.live_slots = threads or None
         if self.jobs is not None:
             self.jobs.seen(self._names[a] for a in workers)
-            for line in self.jobs.check(now):
-                self.events.append(line)
-                LOG.warning(line)
+            force = self._unchecked_loss or self.jobs.settling
+            self._unchecked_loss = False
+            # at the end, a lost job is reported but not replaced: nothing is left to do
+            # (each line is logged as it happens, before a JobsLost that may follow it)
+            self.events += self.jobs.check(now, force=force, replace=not final)
             if waiting and not threads and self._no_worker_since is not None and \
                     now - self._no_worker_since > WAITING_NOTE_SECONDS:
                 note = self.jobs.waiting()
@@ -303,19 +307,21 @@ class DaskExecutor:
                 yield batch.pop(0)[0], result, error
                 result = None
             fill()  # a batch given up is resent item by item from here on
-        self._watch(waiting=False)  # the losses of the last moments are counted too
+        self._watch(waiting=False, final=True)  # the losses of the last moments count too
 
     def close(self, interrupted=False):
-        """Close the client, the batch jobs and the cluster started here.  ``interrupted`` (a signal is
-        stopping the run): without waiting for running tasks (a thread in the middle of a
+        """Close the client, the batch jobs and the cluster started here.  ``interrupted``
+        (a signal is stopping the run, or every worker is gone): without waiting for running tasks (a thread in the middle of a
         solve cannot be stopped, and waiting for it took 38-40 s), and a close that times
         out is not an error -- the process is about to exit."""
         timeout = STOP_TIMEOUT if interrupted else 5
         if interrupted:  # tasks cancelled mid-run log tracebacks: the CLI says it in one line
             logging.getLogger("distributed").setLevel(logging.CRITICAL)
             # a result waited for with a timeout while its worker was lost leaves a gather
-            # behind, which raises AllExit as the client closes: asyncio would log it
-            logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+            # behind, which raises AllExit as the client closes: no logger says it while
+            # this closes (the level before is restored after)
+            disabled = logging.root.manager.disable
+            logging.disable(logging.ERROR)
             # before the scheduler goes: workers left without one log tracebacks to the
             # terminal (they share its stderr)
             kill_local_workers()
@@ -334,12 +340,15 @@ class DaskExecutor:
                 raise
         finally:
             STARTED_WORKERS.clear()
-            if self.cluster is not None:
-                try:
+            try:
+                if self.cluster is not None:
                     self.cluster.close(timeout=timeout)
-                except Exception:
-                    if not interrupted:
-                        raise
+            except Exception:
+                if not interrupted:
+                    raise
+            finally:
+                if interrupted:
+                    logging.disable(disabled)
 
 
 #: What every task imports: loaded in each worker process before the first task (part of
