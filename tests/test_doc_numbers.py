@@ -30,9 +30,9 @@ def _per_point_us(row):
 
 #: (file, quote with {fields}, {field: ((case, second column), column or a function)}).
 QUOTES = [
-    ("granflow_cli/sweep/kinds/base.py", "{t} s on threads, {p} s on processes",
-     {"t": (("map 30x20 full", "threads"), "wall_s"),
-      "p": (("map 30x20 full", "processes"), "wall_s")}),
+    ("granflow_cli/sweep/kinds/base.py", "{s} s in one process, {p} s on processes",
+     {"s": (("map 30x20 full, scipy", "synchronous"), "wall_s"),
+      "p": (("map 30x20 full, scipy", "processes"), "wall_s")}),
     ("README.md", "1.34x, at {us} us per point: about what computing C and u costs, {c} us",
      {"us": (("codecs", "shuffle+zlib1"), "us_per_point"),
       "c": (("analytic 120000 pts", "synchronous"), _per_point_us)}),

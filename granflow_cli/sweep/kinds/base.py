@@ -46,9 +46,9 @@ class Kind:
     on_request = ()
     code = ()
     #: True: its solver spends its time in Python (scipy's solve_bvp, an ODE integrator's
-    #: steps), which holds the GIL, so two threads run it at about the speed of one (a
-    #: 30 x 20 map of phi and full-velocity solves: 34.3 s on threads, 17.4 s on
-    #: processes; docs/report.md, benchmark row `map 30x20 full`)
+    #: steps), which holds the GIL, so such solves go to processes (a 30 x 20 map of
+    #: solve_bvp and DOP853 solves: 26.7 s in one process, 19.9 s on processes;
+    #: docs/report.md, benchmark rows `map 30x20 full, scipy`)
     holds_gil = False
 
     def holds_gil_in(self, config):
