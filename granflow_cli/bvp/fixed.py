@@ -250,13 +250,14 @@ def solve_fixed_alpha(phi_max, phi_bar, l_star, y, alpha_star, tol, start, solve
                 solver=solver)
     if reg.status != Status.VALID:
         return empty_solution(y, reg.status, "fixed_alpha: the threshold alpha*_c(l*) could not be "
-                      f"computed (regular solve: {reg.message})", start, **base)
+                              f"computed (regular solve: {reg.message})", start, **base)
     alpha_c = reg.alpha_star
     base["alpha_star_threshold"] = alpha_c
     if alpha_star < alpha_c * (1.0 - THRESHOLD_BAND * tol):
         return empty_solution(y, Status.BVP_BELOW_THRESHOLD,
-                      f"{MESSAGES[Status.BVP_BELOW_THRESHOLD]}: alpha* = {alpha_star:.6g} < "
-                      f"alpha*_c(l*={l_star:g}) = {alpha_c:.6g}", start, **base)
+                              f"{MESSAGES[Status.BVP_BELOW_THRESHOLD]}: alpha* = "
+                              f"{alpha_star:.6g} < alpha*_c(l*={l_star:g}) = {alpha_c:.6g}",
+                              start, **base)
     if alpha_star <= alpha_c * (1.0 + THRESHOLD_BAND * tol):
         fields = {k: getattr(reg, k) for k in reg.__dataclass_fields__}
         fields.update(base, wall_time=time.perf_counter() - start,
@@ -286,9 +287,9 @@ def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, 
                   f"closest converged member: P = {np.exp(best.ln_p):.6g} at tol "
                   f"{best.tol:g} gives |ln alpha* mismatch| = {abs(best.q - q_target):.3g}")
         return empty_solution(y, Status.BVP_NOT_CONVERGED,
-                      f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: fixed_alpha above threshold "
-                      f"(alpha*_c = {reg.alpha_star:.6g}): {detail}; {summary}", start,
-                      niter=search.niter, **base)
+                              f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: fixed_alpha above threshold "
+                              f"(alpha*_c = {reg.alpha_star:.6g}): {detail}; {summary}", start,
+                              niter=search.niter, **base)
     res, s0, big_p = found.res, found.s0, float(np.exp(found.ln_p))
     phi0 = float(phi_from_xi(res.y[0, 0], phi_max)[0])
     dense = DensePhi(res.sol, res.x, phi_max, np.exp(found.q), l_star, s0, phi0 / s0, 0.0,
@@ -303,7 +304,7 @@ def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, 
                                          residual_limit(res, solver))
     if reasons:
         return empty_solution(y, Status.BVP_INVALID, f"{MESSAGES[Status.BVP_INVALID]}: "
-                      + "; ".join(reasons), start, mass_error=mass_error, **common)
+                              + "; ".join(reasons), start, mass_error=mass_error, **common)
     return PhiSolution(phi=phi_last, p_c_surface=big_p, surface_layer=half_value_depth(dense),
                        surface_slope=np.inf, l2_error=l2_relative_error(dense, phi_max, phi_bar),
                        status=int(Status.VALID),

@@ -159,8 +159,8 @@ def solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver="fast"):
     except GuessError as error:
         # Very dilute layers (theta above ~59 deg with the fits): reported, never raised.
         return empty_solution(y, Status.BVP_NOT_CONVERGED,
-                      f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: {error}", start,
-                      mode="regular", method="logit", tol=tol)
+                              f"{MESSAGES[Status.BVP_NOT_CONVERGED]}: {error}", start,
+                              mode="regular", method="logit", tol=tol)
     q = float(res.p[0])
     alpha = float(np.exp(q))
     phi0 = float(phi_from_xi(res.y[0, 0], phi_max)[0])
@@ -176,11 +176,12 @@ def solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver="fast"):
                   **solver_fields(res, solver))
     if res.status != 0:
         return empty_solution(y, *unsolved(res, solver), start, **common)
-    mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol, residual_limit(res, solver))
+    mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol,
+                                         residual_limit(res, solver))
     if reasons:
         return empty_solution(y, Status.BVP_INVALID,
-                      f"{MESSAGES[Status.BVP_INVALID]}: " + "; ".join(reasons), start,
-                      mass_error=mass_error, **common)
+                              f"{MESSAGES[Status.BVP_INVALID]}: " + "; ".join(reasons), start,
+                              mass_error=mass_error, **common)
     l2 = l2_relative_error(dense, phi_max, phi_bar)
     message = f"valid: {res.message}"
     if not np.isfinite(l2):
