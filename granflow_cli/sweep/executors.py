@@ -89,6 +89,25 @@ class SynchronousExecutor:
         pass
 
 
+class AbandonedGathers(logging.Filter):
+    """Drops asyncio's "Task exception was never retrieved" for distributed's ``AllExit``.
+
+    A result waited for with a timeout while its worker was lost leaves a gather behind;
+    it ends with ``AllExit`` as the client closes, and asyncio says so whenever the task is
+    collected -- on the client's own thread, after :meth:`DaskExecutor.close` has restored
+    the logging it silenced (the every-job-lost test printed the traceback in 1 run of 3).
+    The gather was given up on purpose: nothing is lost by not saying it.
+    """
+
+    def filter(self, record):
+        error = record.exc_info[1] if record.exc_info else None
+        return not (error is not None and type(error).__name__ == "AllExit")
+
+
+#: Installed once, on the logger asyncio reports unretrieved task exceptions to.
+_ABANDONED_GATHERS = AbandonedGathers()
+
+
 class DaskExecutor:
     """A :class:`distributed.Client` streaming results with ``as_completed``.
 
@@ -102,6 +121,7 @@ class DaskExecutor:
     """
 
     def __init__(self, client, cluster=None, window=None, jobs=None):
+        logging.getLogger("asyncio").addFilter(_ABANDONED_GATHERS)  # addFilter keeps one copy
         self.client = client
         self.cluster = cluster
         self.jobs = jobs
