@@ -25,7 +25,7 @@ Columns: points/s and distinct solves/s over the whole command (start-up and wri
 included); ``phase_s`` the wall time of the loop over the tasks (first submission to last
 result); ``overhead_%`` = 1 - (time inside tasks / slots) / phase_s, the share of the
 workers' time in that phase not spent in the physics (scheduling, transfers, and workers
-idle while the single writer catches up) -- the issue-4 "dask overhead", target < 5 %;
+idle while the single writer catches up) -- the "dask overhead", aimed below 5 %;
 ``write_s`` the main process's time caching and writing results, and ``wait_s`` its time
 waiting for the next result, reported separately.
 
@@ -301,7 +301,7 @@ def run(quick=False, workers=2, sizes=None, memory=True, repeat=3, cases=CASES):
                 floor = bessel_floor(n_theta * 3000)
                 text = _config(ANALYTIC, scheduler, workers, n_theta=n_theta, chunk="")
                 row = run_case(f"analytic {n_theta * 3000} pts", text, "analytic")
-                # the issue-11 target: end to end (writing included) at <= 3x this floor
+                # end to end (writing included), aimed at <= 3x this floor
                 row["floor_us_per_pt"] = round(1e6 * floor, 2)
                 row["x_floor"] = round(row["wall_s"] / row["points"] / floor, 2)
                 runs.append(row)
