@@ -39,6 +39,8 @@ from granflow_cli.bvp.validate import gauss_points_t
 from granflow_cli.model.closures import phi_bar, phi_max
 from granflow_cli.model.status import Status
 
+from .measure import median_time
+
 L_STAR = 0.01
 REFERENCE_TOL = 1e-10
 TOLS = (1e-3, 1e-6, 1e-9)
@@ -72,12 +74,9 @@ def _errors(phi, phi_ref, weights):
 
 
 def _timed(repeats, **kwargs):
-    times, sol = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        sol = solve_phi(**kwargs)
-        times.append(time.perf_counter() - t0)
-    return sol, float(np.median(times))
+    """(solve_phi(**kwargs), its median wall time [s]) over ``repeats`` calls."""
+    sol, seconds, _ = median_time(lambda: solve_phi(**kwargs), repeats)
+    return sol, seconds
 
 
 def run(quick=False):

@@ -17,7 +17,6 @@ times noisy: compare ratios within one run.
 """
 
 import sys
-import time
 
 import numpy as np
 
@@ -27,6 +26,8 @@ from granflow_cli.bvp.warm import compile_kernels
 from granflow_cli.model.closures import phi_bar, phi_max
 from granflow_cli.model.status import Status
 
+from .measure import median_time
+
 THETAS = (21.0, 25.0, 30.0, 35.0, 50.0)
 L_STARS = (1e-3, 1e-2, 0.1, 1.0, 10.0)
 QUICK_THETAS = (25.0, 35.0)
@@ -35,15 +36,6 @@ TOLS = (1e-3, 1e-6, 1e-9)
 REFERENCE_TOL = 1e-9
 MU_S = 0.38
 Y = np.linspace(0.0, 1.0, 201)
-
-
-def _median_time(repeats, call):
-    times, result = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = call()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times)), result
 
 
 def _phi_error(solution, reference):
@@ -61,11 +53,11 @@ def phi_rows(thetas, l_stars, repeats):
         pm, pb = float(phi_max(theta)), float(phi_bar(theta))
         for l_star in l_stars:
             ref = solve_phi(pm, pb, l_star, y=Y, tol=REFERENCE_TOL, solver="scipy")
-            t_scipy, _ = _median_time(1, lambda: solve_phi(pm, pb, l_star, y=Y, tol=1e-6,
-                                                           solver="scipy"))
+            _, t_scipy, _ = median_time(lambda: solve_phi(pm, pb, l_star, y=Y, tol=1e-6,
+                                                          solver="scipy"), 1)
             for tol in TOLS:
-                seconds, sol = _median_time(repeats, lambda: solve_phi(pm, pb, l_star, y=Y,
-                                                                       tol=tol))
+                sol, seconds, _ = median_time(lambda: solve_phi(pm, pb, l_star, y=Y,
+                                                                tol=tol), repeats)
                 ok = sol.status == Status.VALID and ref.status == Status.VALID
                 rows.append(dict(
                     theta=theta, l_star=l_star, tol=tol, status=int(sol.status),
@@ -85,12 +77,12 @@ def velocity_rows(thetas, l_stars, repeats):
             sol = solve_phi(pm, pb, l_star, y=Y, tol=1e-6)
             if sol.status != Status.VALID:
                 continue
-            seconds, fast = _median_time(repeats, lambda: solve_full_velocity(
-                sol, theta, MU_S, y=Y, method="collocation"))
-            t_ref, ref = _median_time(1, lambda: solve_full_velocity(sol, theta, MU_S, y=Y,
-                                                                      method="reference"))
-            t_dop, _ = _median_time(1, lambda: solve_full_velocity(sol, theta, MU_S, y=Y,
-                                                                    method="fast"))
+            fast, seconds, _ = median_time(lambda: solve_full_velocity(
+                sol, theta, MU_S, y=Y, method="collocation"), repeats)
+            ref, t_ref, _ = median_time(lambda: solve_full_velocity(sol, theta, MU_S, y=Y,
+                                                                     method="reference"), 1)
+            _, t_dop, _ = median_time(lambda: solve_full_velocity(sol, theta, MU_S, y=Y,
+                                                                   method="fast"), 1)
             monotone = ref.status == Status.VALID
             rows.append(dict(
                 theta=theta, l_star=l_star, verdict="monotone" if monotone else "reverses",
@@ -117,10 +109,10 @@ def per_entry_rows(thetas, l_stars, repeats):
     for theta in thetas:
         pm, pb = float(phi_max(theta)), float(phi_bar(theta))
         for l_star in l_stars:
-            fast_total += _median_time(repeats, lambda: both(theta, pm, pb, l_star, "fast",
-                                                             "collocation"))[0]
-            scipy_total += _median_time(1, lambda: both(theta, pm, pb, l_star, "scipy",
-                                                        "fast"))[0]
+            fast_total += median_time(lambda: both(theta, pm, pb, l_star, "fast",
+                                                   "collocation"), repeats)[1]
+            scipy_total += median_time(lambda: both(theta, pm, pb, l_star, "scipy", "fast"),
+                                       1)[1]
             n += 1
     return [dict(entries=n, fast_ms_per_entry=1e3 * fast_total / n,
                  scipy_ms_per_entry=1e3 * scipy_total / n, speedup=scipy_total / fast_total)]

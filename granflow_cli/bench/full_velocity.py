@@ -43,23 +43,14 @@ from granflow_cli.model.reference_full import ratio_full_mp, u_full_profile_mp
 from granflow_cli.model.status import Status
 from granflow_cli.model.velocity import u_profile
 
+from .measure import median_time
+
 MU_S = 0.38
 THETAS = (21.0, 21.5, 22.0, 25.0, 30.0)
 L_STARS = (0.01, 0.1, 1.0, 10.0)
 RTOLS = (1e-8, 1e-10, 1e-12)
 PHI_TOL = 1e-6
 Y = np.linspace(0.0, 1.0, 201)
-
-
-def _median_time(fn, repeats):
-    """(result, median wall time [s], median CPU time of this thread [s])."""
-    times, cpu, out = [], [], None
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.thread_time()
-        out = fn()
-        cpu.append(time.thread_time() - c0)
-        times.append(time.perf_counter() - t0)
-    return out, float(np.median(times)), float(np.median(cpu))
 
 
 def _rel(a, b):
@@ -87,21 +78,21 @@ def bvp_rows(thetas, l_stars, repeats):
     for theta in thetas:
         pm, pb = float(phi_max(theta)), float(phi_bar(theta))
         for l_star in l_stars:
-            sol, t_phi, c_phi = _median_time(
+            sol, t_phi, c_phi = median_time(
                 lambda: solve_phi(pm, pb, l_star, y=Y, tol=PHI_TOL), repeats)
             common = dict(theta=theta, l_star=l_star, mu_s=MU_S)
             rows.append(dict(common, method="phi solve", tol=PHI_TOL, status=sol.status,
                              time_ms=1e3 * t_phi, cpu_ms=1e3 * c_phi, message=sol.message))
             if sol.status != Status.VALID:
                 continue
-            ref, t_ref, c_ref = _median_time(lambda: solve_full_velocity(
+            ref, t_ref, c_ref = median_time(lambda: solve_full_velocity(
                 sol, theta, MU_S, y=Y, method="reference"), max(1, repeats // 2))
             rows.append(dict(common, method="reference", tol=np.nan, status=ref.status,
                              time_ms=1e3 * t_ref, cpu_ms=1e3 * c_ref, monotone=ref.monotone, ratio=ref.ratio,
                              first_zero=ref.first_zero, u_surface=ref.u_surface,
                              n_panels=ref.n_panels, max_rel_error=0.0, message=ref.message))
             for rtol in RTOLS:
-                res, t, c = _median_time(lambda: solve_full_velocity(
+                res, t, c = median_time(lambda: solve_full_velocity(
                     sol, theta, MU_S, y=Y, method="fast", rtol=rtol), repeats)
                 rows.append(dict(common, method="fast", tol=rtol, status=res.status,
                                  time_ms=1e3 * t, cpu_ms=1e3 * c, monotone=res.monotone, ratio=res.ratio,
@@ -109,7 +100,7 @@ def bvp_rows(thetas, l_stars, repeats):
                                  n_steps=res.n_steps, n_rejected=res.n_rejected,
                                  **_errors(res, ref), message=res.message))
             fast = solve_full_velocity(sol, theta, MU_S, y=Y)
-            cmp, t_cmp, c_cmp = _median_time(lambda: compare_bvp(fast, theta, MU_S, sol, pb),
+            cmp, t_cmp, c_cmp = median_time(lambda: compare_bvp(fast, theta, MU_S, sol, pb),
                                              max(1, repeats // 2))
             rows.append(dict(common, method="compare (12)", tol=np.nan, status=cmp.status,
                              time_ms=1e3 * t_cmp, cpu_ms=1e3 * c_cmp, eta_bvp=cmp.eta, x=cmp.x, C=cmp.C,

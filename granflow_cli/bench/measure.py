@@ -1,6 +1,7 @@
 """What the benchmarks measure with: the peak memory of a process tree, and the median of
-repeated runs.  Below every bench module (sweep, memory and engine use it)."""
+repeated runs and calls.  Below every bench module."""
 
+import statistics
 import threading
 import time
 
@@ -67,3 +68,15 @@ def median_run(rows, key):
     row = dict(ranked[len(ranked) // 2])
     row["runs"] = len(rows)
     return row
+
+
+def median_time(fn, repeats):
+    """(result of the last call, median wall time [s], median CPU time of this thread [s])
+    of ``repeats`` calls of ``fn``."""
+    times, cpu, out = [], [], None
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.thread_time()
+        out = fn()
+        cpu.append(time.thread_time() - c0)
+        times.append(time.perf_counter() - t0)
+    return out, statistics.median(times), statistics.median(cpu)
