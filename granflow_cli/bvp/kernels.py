@@ -473,6 +473,21 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _hermite(ya, yb, fa, fb, h, u):
+    """The cubic Hermite through (ya, fa) and (yb, fb) on a step h, at fraction u: the C1
+    cubic of every solution and march here (solve_bvp's interpolant)."""
+    return ((1.0 + 2.0 * u) * (1.0 - u) ** 2 * ya + h * u * (1.0 - u) ** 2 * fa
+            + u * u * (3.0 - 2.0 * u) * yb + h * u * u * (u - 1.0) * fb)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _hermite_slope(ya, yb, fa, fb, h, u):
+    """The derivative of :func:`_hermite` at fraction u."""
+    return (6.0 * u * (u - 1.0) * (ya - yb) / h + (1.0 - u) * (1.0 - 3.0 * u) * fa
+            + u * (3.0 * u - 2.0) * fb)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def phi_slopes(t, Y, phi_max, l_star, ln_p, fn):
     """f at the nodes (the slopes of the C1 cubic through a solution), into ``fn``."""
     jac = np.zeros((4, 4))
@@ -501,20 +516,12 @@ def phi_residuals(t, Y, phi_max, l_star, ln_p, rms, fn):
         for point in range(3):
             u = 0.5 if point == 0 else (0.5 + LOBATTO if point == 1 else 0.5 - LOBATTO)
             weight = 32.0 / 45.0 if point == 0 else 49.0 / 90.0
-            h00 = (1.0 + 2.0 * u) * (1.0 - u) ** 2
-            h10 = u * (1.0 - u) ** 2
-            h01 = u * u * (3.0 - 2.0 * u)
-            h11 = u * u * (u - 1.0)
-            d00 = 6.0 * u * (u - 1.0)
-            d10 = (1.0 - u) * (1.0 - 3.0 * u)
-            d11 = u * (3.0 * u - 2.0)
             for k in range(4):
-                yy[k] = (h00 * Y[i, k] + h * h10 * fn[i, k] + h01 * Y[i + 1, k]
-                         + h * h11 * fn[i + 1, k])
+                yy[k] = _hermite(Y[i, k], Y[i + 1, k], fn[i, k], fn[i + 1, k], h, u)
             phi_rhs(t[i] + u * h, yy, f, jac, phi_max, l_star, ln_p, False)
             r2 = 0.0
             for k in range(3):
-                dy = (d00 * (Y[i, k] - Y[i + 1, k]) / h + d10 * fn[i, k] + d11 * fn[i + 1, k])
+                dy = _hermite_slope(Y[i, k], Y[i + 1, k], fn[i, k], fn[i + 1, k], h, u)
                 r = (dy - f[k]) / (1.0 + abs(f[k]))
                 r2 += r * r
             total += weight * r2
@@ -760,9 +767,7 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
                 hi = 1.0
                 for _ in range(60):
                     u = 0.5 * (lo + hi)
-                    val = ((1.0 + 2.0 * u) * (1.0 - u) ** 2 * y[0] + h * u * (1.0 - u) ** 2 * y[1]
-                           + u * u * (3.0 - 2.0 * u) * y1[0] + h * u * u * (u - 1.0) * y1[1])
-                    if val > 0.0:
+                    if _hermite(y[0], y1[0], y[1], y1[1], h, u) > 0.0:
                         lo = u
                     else:
                         hi = u
@@ -904,13 +909,6 @@ def half_value_t(c, knots):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _hermite(ya, yb, fa, fb, h, u):
-    """The cubic Hermite through (ya, fa) and (yb, fb) on a step h, at fraction u."""
-    return ((1.0 + 2.0 * u) * (1.0 - u) ** 2 * ya + h * u * (1.0 - u) ** 2 * fa
-            + u * u * (3.0 - 2.0 * u) * yb + h * u * u * (u - 1.0) * fb)
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
 def coarse_fine_phi_difference(tc, Yc, fnc, tf, Yf, fnf, phi_max):
     """max |phi_fine - phi_coarse| over the fine nodes and midpoints, each phi through the
     C1 cubic of its own xi; the coarse mesh is every other fine node."""
@@ -983,10 +981,7 @@ def march_states(t, y, logs, tq, log_scale, out):
         wb, vb, ub = y[i + 1, 0] * fb, y[i + 1, 1] * fb, y[i + 1, 2] * fb
         out[q, 0] = _hermite(wa, wb, va, vb, h, u)
         out[q, 2] = _hermite(ua, ub, math.exp(ta) * wa, math.exp(tb) * wb, h, u)
-        d00 = 6.0 * u * (u - 1.0)
-        d10 = (1.0 - u) * (1.0 - 3.0 * u)
-        d11 = u * (3.0 * u - 2.0)
-        out[q, 1] = (d00 * (wa - wb) / h + d10 * va + d11 * vb) / math.exp(x)
+        out[q, 1] = _hermite_slope(wa, wb, va, vb, h, u) / math.exp(x)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

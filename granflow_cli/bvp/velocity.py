@@ -532,7 +532,7 @@ def _substeps(coef, kh_max, min_substeps):
 
 
 def _collocation(coef, s0, kh_max=COLLOCATION_KH, min_substeps=COLLOCATION_SUBSTEPS):
-    """(states, zero, failure, stats, k2(1), t points): the compiled march of
+    """(states, zero, failure, stats, k2(1)): the compiled march of
     :func:`granflow_cli.bvp.kernels.velocity_march` on the phi mesh."""
     t0 = math.log(s0)
     k2 = float(coef.q(np.array([t0]), 1)[0]) / s0**2
