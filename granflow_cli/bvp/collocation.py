@@ -218,11 +218,14 @@ def _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p):
     quarter.  Returns (coarse, fine, iterations), coarse and fine as (t, Y, fn) on every
     other node and on t (fine None where a level failed)."""
     niter = 0
-    level_t = t[::4].copy()
-    level_Y = Y[::4].copy()
+    first = 8 if (t.size - 1) % 8 == 0 else 4
+    level_t = t[::first].copy()
+    level_Y = Y[::first].copy()
     coarse = None
-    for step in (4, 2, 1):
-        if step != 4:
+    for step in (8, 4, 2, 1):
+        if step > first:
+            continue
+        if step != first:
             fn = _node_slopes(level_t, level_Y, phi_max, l_star, ln_p)
             if step == 1:
                 coarse = (level_t, level_Y, fn)

@@ -700,6 +700,35 @@ def _hs_step(y0, y1, ta, h, qa, qm, qb):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def surface_sk2(c, knots, t, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, phi_max):
+    """``s^2 k^2`` of the w > 0 branch at t in the first phi interval (the truncation)."""
+    return _sk2(c, knots, 0, t, 1, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha,
+                phi_max)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def march_substeps(c, knots, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, phi_max,
+                   kh_max, min_substeps):
+    """Sub-steps of each phi interval for :func:`velocity_march`: at least
+    ``min_substeps``, and enough that ``sqrt(s^2 k^2)`` times the step in t stays below
+    ``kh_max`` on either branch at both ends (the larger coefficient decides)."""
+    m = knots.size - 1
+    out = np.empty(m, dtype=np.int64)
+    q_prev = 0.0
+    for k in range(m + 1):
+        j = min(k, m - 1)
+        q = max(_sk2(c, knots, j, knots[k], 1, ln_kappa, ln_kappa_minus, pressure_term,
+                     ln_alpha, phi_max),
+                _sk2(c, knots, j, knots[k], -1, ln_kappa, ln_kappa_minus, pressure_term,
+                     ln_alpha, phi_max))
+        if k > 0:
+            n = math.ceil(math.sqrt(max(q_prev, q)) * (knots[k] - knots[k - 1]) / kh_max)
+            out[k - 1] = max(min_substeps, n)
+        q_prev = q
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
                    ln_alpha, phi_max, s0, k2_surface, t_out, y_out, log_out, branch_out):
     """March (W, V, U) from the truncation s0 to the base on sub-steps of the phi mesh.
@@ -982,6 +1011,28 @@ def march_states(t, y, logs, tq, log_scale, out):
         out[q, 0] = _hermite(wa, wb, va, vb, h, u)
         out[q, 2] = _hermite(ua, ub, math.exp(ta) * wa, math.exp(tb) * wb, h, u)
         out[q, 1] = _hermite_slope(wa, wb, va, vb, h, u) / math.exp(x)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def march_states_y(t, y, logs, yq, log_scale, s0, k2_surface, out):
+    """:func:`march_states` at heights ``yq`` (s = 1 - y clipped to [0, 1]), with the
+    surface series ``w = s - k^2(1) s^3/6`` below the march's first point s0.  Into
+    ``out``."""
+    f = math.exp(-log_scale)
+    one = np.empty(1)
+    row = np.empty((1, 3))
+    for q in range(yq.size):
+        s = min(max(1.0 - yq[q], 0.0), 1.0)
+        if s < s0:
+            out[q, 0] = f * (s - k2_surface * s**3 / 6.0)
+            out[q, 1] = f * (1.0 - k2_surface * s**2 / 2.0)
+            out[q, 2] = f * (s**2 / 2.0 - k2_surface * s**4 / 24.0)
+        else:
+            one[0] = math.log(s)
+            march_states(t, y, logs, one, log_scale, row)
+            out[q, 0] = row[0, 0]
+            out[q, 1] = row[0, 1]
+            out[q, 2] = row[0, 2]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

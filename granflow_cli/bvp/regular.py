@@ -31,7 +31,7 @@ from . import collocation, kernels
 from .equations import ln_pi_closure, phi_from_xi, rhs, rhs_jacobian, surface_expansion
 from .guess import GuessError, blended_guess, guess_alpha, layer_thickness_estimate
 from .solution import DensePhi, PhiSolution, empty_solution
-from .validate import check_solution, half_value_depth, l2_relative_error
+from .validate import check_solution, half_value_depth, l2_relative_error, one_pass
 
 #: Largest truncation distance s0 = 1 - y of the surface end (docs/bvp.md section 3: [ln 1e-9, 0]).
 S0_MAX = 1e-9
@@ -176,13 +176,14 @@ def solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver="fast"):
                   **solver_fields(res, solver))
     if res.status != 0:
         return empty_solution(y, *unsolved(res, solver), start, **common)
+    quadrature = one_pass(dense, phi_max, phi_bar)
     mass_error, reasons = check_solution(dense, phi_max, phi_bar, tol,
-                                         residual_limit(res, solver))
+                                         residual_limit(res, solver), quadrature)
     if reasons:
         return empty_solution(y, Status.BVP_INVALID,
                               f"{MESSAGES[Status.BVP_INVALID]}: " + "; ".join(reasons), start,
                               mass_error=mass_error, **common)
-    l2 = l2_relative_error(dense, phi_max, phi_bar)
+    l2 = l2_relative_error(dense, phi_max, phi_bar, quadrature)
     message = f"valid: {res.message}"
     if not np.isfinite(l2):
         message += "; l2_error undefined: the asymptotic profile (7) needs 0 < y_m < 1"

@@ -60,7 +60,21 @@ def mass_integral(dense):
     return float(_quadrature(dense)[0] + _tail_mass(dense))
 
 
-def l2_relative_error(dense, phi_max, phi_bar):
+def one_pass(dense, phi_max, phi_bar):
+    """The quadrature pass :func:`check_solution` and :func:`l2_relative_error` share
+    (the mass and the checks do not depend on the L2 part): give it to both as
+    ``quadrature``, one pass of the kernel instead of two."""
+    y_m = matching_point(phi_max, phi_bar)
+    if not 0.0 < y_m < 1.0:
+        return _quadrature(dense)
+    return _quadrature(dense, 1.0 - y_m, _asymptotic_slope(phi_max, phi_bar))
+
+
+def _asymptotic_slope(phi_max, phi_bar):
+    return phi_max**2 / (2.0 * (phi_max - phi_bar))  # (7c): phi = slope (1 - y)
+
+
+def l2_relative_error(dense, phi_max, phi_bar, quadrature=None):
     r"""Relative L2 distance of the numerical phi to the asymptotic profile (7), on [0, 1].
 
     .. math:: E_2 = \frac{\left(\int_0^1 (\phi_{num} - \phi_{asym})^2\,dy\right)^{1/2}}
@@ -76,8 +90,8 @@ def l2_relative_error(dense, phi_max, phi_bar):
     if not 0.0 < y_m < 1.0:
         return np.nan
     length = 1.0 - y_m
-    slope = phi_max**2 / (2.0 * (phi_max - phi_bar))  # (7c): phi = slope (1 - y)
-    num = _quadrature(dense, length, slope)[1]
+    slope = _asymptotic_slope(phi_max, phi_bar)
+    num = (quadrature if quadrature is not None else _quadrature(dense, length, slope))[1]
     num += (dense.c1 - slope) ** 2 * dense.s0**3 / 3.0  # linear tail above the truncation
     den = phi_max**2 * (y_m + length / 3.0)
     return float(np.sqrt(num / den))
@@ -90,14 +104,15 @@ def half_value_depth(dense):
     return float(np.exp(t_half))
 
 
-def check_solution(dense, phi_max, phi_bar, tol, rms_residuals):
+def check_solution(dense, phi_max, phi_bar, tol, rms_residuals, quadrature=None):
     """Validate a converged solve; return (mass_error, list of failure reasons).
 
     ``rms_residuals``: the residuals to hold to tol (solve_bvp's), or None where the
     solver has held its own error bound to tol (the fast solver).  phi is checked at the
-    mesh nodes and 6 Gauss points per interval."""
+    mesh nodes and 6 Gauss points per interval.  ``quadrature``: :func:`one_pass`'s, if
+    already made."""
     reasons = []
-    mass, _, lo, hi, fall, finite = _quadrature(dense)
+    mass, _, lo, hi, fall, finite = quadrature if quadrature is not None else _quadrature(dense)
     if not finite:
         reasons.append("phi is not finite")
     elif not (lo > 0.0 and hi < phi_max):

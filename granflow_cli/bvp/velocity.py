@@ -476,11 +476,25 @@ class DenseVelocity:
         self.k2_surface = float(k2_surface)
         self.scale = float(scale)
         self.log_scale = float(log_scale)
-        #: y break points of the solve (its steps or panels and the phi solver's nodes)
-        self.mesh = np.asarray(mesh, float)
-        self.U_total_scaled = float(self._states(np.array([0.0]), self.log_scale)[0, 2])
+        self._mesh = mesh
+
+    @functools.cached_property
+    def mesh(self):
+        """y break points of the solve (its steps or panels and the phi solver's nodes),
+        for L2 norms: made on first use (a sweep that compares with (12) at few entries
+        does not pay for the others)."""
+        mesh = self._mesh() if callable(self._mesh) else self._mesh
+        return np.asarray(mesh, float)
+
+    @functools.cached_property
+    def U_total_scaled(self):
+        """U(1) e^{-log_scale}: the u/u(1) scale."""
+        return float(self._states(np.array([0.0]), self.log_scale)[0, 2])
 
     def _states(self, y, log_scale):
+        compiled = getattr(self._states_at_s, "states_y", None)
+        if compiled is not None:
+            return compiled(np.asarray(y, float), log_scale, self.s0, self.k2_surface)
         y = np.asarray(y, float)
         s = np.clip(1.0 - y, 0.0, 1.0)
         out = np.empty((s.size, 3))
@@ -515,38 +529,45 @@ class DenseVelocity:
         U = self._states(np.ravel(y), self.log_scale)[:, 2]
         return (self.U_total_scaled - U) / self.U_total_scaled
 
+    def on_grid(self, y):
+        """``(u, u/u(1), u', u(1), w(s = 1))`` on the heights y: the values of :meth:`u`,
+        :meth:`__call__`, :meth:`du_dy` and the base slope, bit for bit, from one
+        evaluation of the states per scale (six evaluations took ~0.3 ms a solve)."""
+        y = np.ravel(y)
+        with np.errstate(over="ignore", invalid="ignore"):
+            st = self._states(np.concatenate((y, [1.0, 0.0])), 0.0)
+            u_all = self._finite(self.scale * (st[-1, 2] - st[:-1, 2]))
+            du_dy = self._finite(self.scale * st[:-2, 0])
+        w_base = float(st[-1, 0])
+        if self.log_scale == 0.0:
+            scaled = st[np.r_[0:y.size, y.size + 1]]
+        else:
+            scaled = self._states(np.append(y, 0.0), self.log_scale)
+        self.__dict__["U_total_scaled"] = total = float(scaled[-1, 2])
+        normalized = (total - scaled[:-1, 2]) / total
+        return u_all[:-1], normalized, du_dy, float(u_all[-1]), w_base
+
 
 # --------------------------------------------------------------------------------------
 # Collocation method: Hermite-Simpson on sub-steps of the phi mesh (compiled)
 # --------------------------------------------------------------------------------------
 
-def _substeps(coef, kh_max, min_substeps):
-    """Sub-steps per phi interval: at least ``min_substeps``, and enough that the local
-    oscillation ``sqrt(s^2 k^2)`` times the step in t stays below ``kh_max`` on either
-    branch (the larger coefficient decides)."""
-    knots = coef.knots
-    q = np.maximum(coef.q(knots, 1), coef.q(knots, -1))
-    root = np.sqrt(np.maximum(q[:-1], q[1:]))
-    n = np.ceil(root * np.diff(knots) / kh_max)
-    return np.maximum(min_substeps, n).astype(np.int64)
-
-
 def _collocation(coef, s0, kh_max=COLLOCATION_KH, min_substeps=COLLOCATION_SUBSTEPS):
     """(states, zero, failure, stats, k2(1)): the compiled march of
     :func:`granflow_cli.bvp.kernels.velocity_march` on the phi mesh."""
-    t0 = math.log(s0)
-    k2 = float(coef.q(np.array([t0]), 1)[0]) / s0**2
-    substeps = _substeps(coef, kh_max, min_substeps)
+    c = np.ascontiguousarray(coef.dense.sol.c)
+    knots = np.ascontiguousarray(coef.knots)
+    args = (coef.ln_kappa, coef.ln_kappa_minus, coef.pressure_term, coef._ln_alpha,
+            coef.dense.phi_max)
+    k2 = kernels.surface_sk2(c, knots, math.log(s0), *args) / s0**2
+    substeps = kernels.march_substeps(c, knots, *args, kh_max, min_substeps)
     size = int(substeps.sum()) + 3
     t_out = np.empty(size)
     y_out = np.empty((size, 3))
     log_out = np.empty(size)
     branch_out = np.empty(size, dtype=np.int64)
-    c = np.ascontiguousarray(coef.dense.sol.c)
-    knots = np.ascontiguousarray(coef.knots)
     n_out, t_zero, status = kernels.velocity_march(
-        c, knots, substeps, coef.ln_kappa, coef.ln_kappa_minus, coef.pressure_term,
-        coef._ln_alpha, coef.dense.phi_max, s0, k2, t_out, y_out, log_out, branch_out)
+        c, knots, substeps, *args, s0, k2, t_out, y_out, log_out, branch_out)
     stats = dict(nfev=0, n_steps=int(n_out - 1), n_rejected=0)
     zero = None
     if math.isfinite(t_zero):
@@ -576,6 +597,14 @@ class _MarchStates:
         out = np.empty((s.size, 3))
         with np.errstate(over="ignore", invalid="ignore"):
             kernels.march_states(self.t, self.y, self.logs, np.log(s), float(log_scale), out)
+        return out
+
+    def states_y(self, y, log_scale, s0, k2_surface):
+        """The states at heights y, the surface series above s0 included, in one kernel
+        (:meth:`DenseVelocity._states` in numpy: ~50 us a call)."""
+        out = np.empty((y.size, 3))
+        kernels.march_states_y(self.t, self.y, self.logs, y, float(log_scale), float(s0),
+                               float(k2_surface), out)
         return out
 
 
@@ -911,7 +940,7 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
         states, zero, failure, stats, k2 = _collocation(coef, s0)
         # every MESH_EVERY-th march point (sqrt(s^2 k^2) dt <= 0.5 between them) and the
         # phi nodes: what an L2 norm on the profile needs of the sub-steps
-        mesh_s = np.concatenate((np.exp(states.t[::MESH_EVERY]), phi_s_nodes))
+        mesh_s = functools.partial(_march_mesh_s, states.t, dense.t_nodes)
         log_scale = states.log_scale
     elif method == "fast":
         segments, zero, failure, stats, k2 = _fast(coef, s0, rtol)
@@ -938,18 +967,17 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
         return _empty(y, Status.FLOW_REVERSAL, _reversal_message(
             first_zero, f"; the w < 0 branch did not converge ({failure}): u is NaN"), start,
             first_zero=first_zero, **base)
-    mesh = np.unique(np.clip(1.0 - mesh_s, 0.0, 1.0))
-    dv = DenseVelocity(states, s0, k2, -g, log_scale, np.concatenate(([0.0, 1.0], mesh)))
-    u = dv.u(y)
-    u_surface = float(dv.u(np.array([1.0]))[0])
-    w_base = float(states(np.array([1.0]), 0.0)[0, 0]) if log_scale < 700.0 else np.nan
+    dv = DenseVelocity(states, s0, k2, -g, log_scale, functools.partial(_y_mesh, mesh_s))
+    u, u_normalized, du_dy, u_surface, w_base = dv.on_grid(y)
+    if not log_scale < 700.0:
+        w_base = np.nan
     if zero is not None:
         extra = ""
         if not math.isfinite(u_surface):
             extra = (f"; u exceeds float64 (|u'(0)| ~ e^{log_scale:.0f}): u and u(1) are NaN, "
                      "u/u(1) is kept")
         return FullVelocitySolution(
-            u=u, u_normalized=dv(y), du_dy=dv.du_dy(y), ratio=np.nan, u_surface=u_surface,
+            u=u, u_normalized=u_normalized, du_dy=du_dy, ratio=np.nan, u_surface=u_surface,
             monotone=False, first_zero=first_zero, status=int(Status.FLOW_REVERSAL),
             message=_reversal_message(first_zero, extra), wall_time=time.perf_counter() - start,
             dense=dv, **base)
@@ -958,10 +986,22 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
             f"; surface: Q(1) = 0 with finite u''(1) = {g:g}, shear traction mu_s p_c(1) = "
             f"{traction:.6g}")
     return FullVelocitySolution(
-        u=u, u_normalized=dv(y), du_dy=dv.du_dy(y), ratio=ratio, u_surface=u_surface,
+        u=u, u_normalized=u_normalized, du_dy=du_dy, ratio=ratio, u_surface=u_surface,
         monotone=True, first_zero=np.nan, status=int(Status.VALID),
         message=f"valid: monotone, ratio u'(0)/u''(1) = {ratio:.10g}{cond}",
         wall_time=time.perf_counter() - start, dense=dv, **base)
+
+
+def _march_mesh_s(t_march, t_nodes):
+    """s of every MESH_EVERY-th march point and of the phi nodes."""
+    return np.concatenate((np.exp(t_march[::MESH_EVERY]), np.exp(t_nodes)))
+
+
+def _y_mesh(mesh_s):
+    """The y break points of a solve from its s ones (an array, or a callable making it),
+    with the ends 0 and 1."""
+    mesh_s = mesh_s() if callable(mesh_s) else mesh_s
+    return np.concatenate(([0.0, 1.0], np.unique(np.clip(1.0 - mesh_s, 0.0, 1.0))))
 
 
 def _reversal_message(first_zero, extra=""):

@@ -17,7 +17,8 @@ from . import kernels
 
 #: The kernels a sweep calls from Python (the others are compiled into these).
 ENTRY_POINTS = (kernels.phi_newton, kernels.phi_slopes, kernels.phi_residuals,
-                kernels.equidistributed_mesh, kernels.explicit_xi, kernels.velocity_march)
+                kernels.equidistributed_mesh, kernels.explicit_xi, kernels.velocity_march,
+                kernels.march_substeps, kernels.surface_sk2, kernels.march_states_y)
 
 
 def cached():

@@ -287,14 +287,14 @@ def _matmul_ordered(A, B):
 def _rows_per_group(counts):
     """Rows R of the groups that hold the y of a panel (ceil(c / R) groups of a panel with
     c points): the R of least work, ``G (2 n R + n)`` (the padded rows' 2n operations,
-    and the n node values a group gathers)."""
-    best, best_cost = 1, math.inf
-    for r in range(1, int(counts.max(initial=1)) + 1):
-        groups = int(np.sum(-(-counts // r)))
-        cost = groups * (2 * N_NODES * r + N_NODES)
-        if cost < best_cost:
-            best, best_cost = r, cost
-    return best
+    and the n node values a group gathers); the smallest such R on a tie."""
+    sizes, repeats = np.unique(np.asarray(counts, dtype=np.int64), return_counts=True)
+    r = np.arange(1, int(sizes.max(initial=1)) + 1)
+    # every candidate R at once, over the distinct panel sizes (a fine comparison grid
+    # has thousands of y per panel: one pass per R took 80 ms a layout)
+    groups = (-(-sizes[:, None] // r[None, :]) * repeats[:, None]).sum(axis=0)
+    cost = groups * (2 * N_NODES * r + N_NODES)
+    return int(r[np.argmin(cost)])
 
 
 class _Layout:
