@@ -57,6 +57,11 @@ FAILED = 1
 NOT_RESOLVED = 4
 
 
+#: The coarsest level of the first Newton iterations: every COARSEST-th node (where the
+#: node count allows it, every 4th otherwise).
+COARSEST = 8
+
+
 def node_count(tol):
     """Nodes of the first mesh for tolerance tol: 4k + 1, so that every other node and
     every fourth node are meshes too."""
@@ -218,7 +223,7 @@ def _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p):
     quarter.  Returns (coarse, fine, iterations), coarse and fine as (t, Y, fn) on every
     other node and on t (fine None where a level failed)."""
     niter = 0
-    first = 8 if (t.size - 1) % 8 == 0 else 4
+    first = COARSEST if (t.size - 1) % COARSEST == 0 else 4
     level_t = t[::first].copy()
     level_Y = Y[::first].copy()
     coarse = None
