@@ -68,6 +68,8 @@ STREAM_CHUNK_CACHE_BYTES = 0
 STREAM_METADATA_CACHE_BYTES = 1 << 17
 #: Bytes of a variable that :meth:`ResultWriter.write_range` holds before writing them.
 RANGE_BUFFER_BYTES = 1 << 18
+#: Bytes held of a variable beyond which its partly filled storage chunks are written too.
+PARTIAL_CHUNKS_BYTES = 1 << 23
 #: How long a reopen of the file being written waits for a lock another process holds.
 LOCK_WAIT_SECONDS = 30.0
 
@@ -214,6 +216,7 @@ class ResultWriter:
         self._closed = False
         self._ranges = {}  #: name -> [(start, stop, data), ...] held by write_range
         self._held = {}    #: name -> bytes held
+        self._flush_at = {}  #: name -> bytes held at which write_range flushes next
         targets = list(targets)
         for fmt, _ in targets:
             if fmt not in FORMATS:
@@ -294,27 +297,59 @@ class ResultWriter:
         data = np.array(data, copy=True)
         self._ranges.setdefault(name, []).append((start, stop, data))
         self._held[name] = self._held.get(name, 0) + data.nbytes
-        if self._held[name] >= RANGE_BUFFER_BYTES:
-            self._flush_ranges(name)
+        if self._held[name] >= self._flush_at.get(name, RANGE_BUFFER_BYTES):
+            self._flush_ranges(name, whole_chunks=self._held[name] < PARTIAL_CHUNKS_BYTES)
+            # what stays held (parts of chunks): the next try after as much again
+            self._flush_at[name] = self._held.get(name, 0) + RANGE_BUFFER_BYTES
 
-    def _flush_ranges(self, name=None):
+    def _flat_chunk(self, name):
+        """Entries of the index per storage chunk where each chunk is one flat range of
+        it (a chunk spans every index dim but the first), else None."""
+        spec = self.schema.variable(name)
+        shape = self.schema.shape(spec)
+        chunks = (spec.chunks or storage_chunks(shape, spec.itemsize)) if shape else None
+        n_index = len([d for d in spec.dims if d != "y"])
+        if not chunks or tuple(chunks[1:]) != shape[1:] or n_index < 1:
+            return None
+        return int(chunks[0] * np.prod(shape[1:n_index], dtype=np.int64))
+
+    def _flush_ranges(self, name=None, whole_chunks=False):
         """Write the held ranges of ``name`` (None: of every variable), merged where they
-        touch."""
+        touch.  ``whole_chunks``: write only the storage chunks the held ranges fill and
+        hold the rest (a partly written chunk is read, inflated, merged and deflated
+        again at every later write: four times a chunk, 11 ms a write, for the profiles
+        of a 60 x 60 (theta, l*) map written in ranges of RANGE_BUFFER_BYTES)."""
         for key in ([name] if name is not None else list(self._ranges)):
+            per_chunk = self._flat_chunk(key) if whole_chunks else None
             pieces = sorted(self._ranges.pop(key, ()), key=lambda piece: piece[0])
             self._held.pop(key, None)
             run = []
             for piece in pieces:
                 if run and piece[0] != run[-1][1]:
-                    self._write_run(key, run)
+                    self._write_run(key, run, per_chunk)
                     run = []
                 run.append(piece)
             if run:
-                self._write_run(key, run)
+                self._write_run(key, run, per_chunk)
 
-    def _write_run(self, name, run):
+    def _write_run(self, name, run, per_chunk=None):
         data = run[0][2] if len(run) == 1 else np.concatenate([piece[2] for piece in run])
-        self._write_range_now(name, run[0][0], run[-1][1], data)
+        start, stop = run[0][0], run[-1][1]
+        if per_chunk:
+            # the whole chunks inside [start, stop) now; the ends stay held
+            first = -(-start // per_chunk) * per_chunk
+            last = stop // per_chunk * per_chunk
+            for begin, end in ((start, min(first, stop)), (max(last, start), stop)):
+                if end > begin and not (first <= begin and end <= last):
+                    self._hold(name, begin, end, data[begin - start:end - start])
+            if last <= first:
+                return
+            data, start, stop = data[first - start:last - start], first, last
+        self._write_range_now(name, start, stop, data)
+
+    def _hold(self, name, start, stop, data):
+        self._ranges.setdefault(name, []).append((start, stop, data))
+        self._held[name] = self._held.get(name, 0) + data.nbytes
 
     def _write_range_now(self, name, start, stop, data):
         spec = self.schema.variable(name)

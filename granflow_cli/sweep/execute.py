@@ -395,7 +395,7 @@ def _handle(task, result, error, plan, cache, writer, stats, upstream):
             save_entry(cache, kind, cache_key, one)
             if kind.small:
                 stats.compute_time_bvp += float(one.get("compute_time", 0.0))
-                stats.bvp_solves += key == "phi_bvp"
+                stats.bvp_solves += (stop - start) if key == "phi_bvp" else 0
             else:
                 stats.compute_time_points += float(one.get("compute_time", 0.0))
                 if key == "points":

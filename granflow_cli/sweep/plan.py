@@ -106,7 +106,7 @@ class Plan:
     # -- per theta ------------------------------------------------------------------------
     @property
     def n_bvp_solves(self):
-        return len(self.ranges.get("phi_bvp", ()))
+        return sum(stop - start for start, stop in self.ranges.get("phi_bvp", ()))
 
     @property
     def output_bytes(self):

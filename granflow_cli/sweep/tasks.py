@@ -8,6 +8,7 @@ raises for one inclination flags that inclination only.  An exception escaping a
 task is turned into ``task_error`` points by the executor.
 """
 
+import math
 import time
 import traceback
 
@@ -230,6 +231,99 @@ def solve_phi_entry(inputs):
                 out["dense_" + name] = np.asarray(value)
     out["compute_time"] = float(solution.wall_time)
     return out
+
+
+#: Inputs of a block task that hold one value per entry (the rest are the block's).
+PHI_ENTRY_INPUTS = ("theta", "phi_max", "phi_bar", "l_star")
+VELOCITY_ENTRY_INPUTS = PHI_ENTRY_INPUTS + ("y_m",)
+#: The arrays of a DensePhi (:meth:`~granflow_cli.bvp.DensePhi.to_arrays`).
+DENSE_NAMES = ("c", "x", "axis", "t_nodes", "params")
+_MAX_NDIM = 3
+
+
+def entry_inputs(inputs, j, per_entry):
+    """The inputs of entry ``j`` of a block, as a task of that one entry has them."""
+    one = dict(inputs)
+    for name in per_entry:
+        one[name] = float(inputs[name][j])
+    one["start"] = inputs["start"] + j
+    one["stop"] = one["start"] + 1
+    return one
+
+
+def stacked(results):
+    """One result of a block from the results of its entries: every per-entry array
+    joined along the entries, the dense solutions packed (:func:`packed_dense`), the
+    compute times summed and the error texts joined with the entry they belong to."""
+    out = {}
+    for name, value in results[0].items():
+        if isinstance(value, np.ndarray) and not name.startswith("dense_"):
+            out[name] = np.concatenate([r[name] for r in results])
+    out.update(packed_dense(results))
+    out["compute_time"] = float(sum(r["compute_time"] for r in results))
+    errors = [f"entry {j}: {r['error']}" for j, r in enumerate(results) if "error" in r]
+    if errors:
+        out["error"] = "; ".join(errors)
+    return out
+
+
+def packed_dense(results):
+    """The ``dense_*`` arrays of several entries' results as ``dense_<name>`` (every
+    entry's array flattened, one after the other) and ``dense_shape_<name>`` (n, 4):
+    each entry's ndim and shape, ndim -1 where the entry has no dense solution."""
+    out = {}
+    for name in DENSE_NAMES:
+        key = "dense_" + name
+        shapes = np.full((len(results), _MAX_NDIM + 1), -1, dtype=np.int64)
+        parts = []
+        for j, result in enumerate(results):
+            if key in result:
+                array = np.asarray(result[key])
+                shapes[j, 0] = array.ndim
+                shapes[j, 1:1 + array.ndim] = array.shape
+                parts.append(array.ravel().astype(np.float64))
+        out[key] = np.concatenate(parts) if parts else np.empty(0)
+        out["dense_shape_" + name] = shapes
+    return out
+
+
+def unpacked_dense(result, n):
+    """The ``dense_*`` arrays of each of the ``n`` entries of a block's result (the
+    inverse of :func:`packed_dense`): a list of dicts, {} where an entry has none."""
+    out = [{} for _ in range(n)]
+    for name in DENSE_NAMES:
+        flat = np.asarray(result["dense_" + name])
+        offset = 0
+        for j, row in enumerate(np.asarray(result["dense_shape_" + name]).tolist()):
+            if row[0] < 0:
+                continue
+            shape = tuple(row[1:1 + row[0]])
+            size = math.prod(shape)
+            out[j]["dense_" + name] = flat[offset:offset + size].reshape(shape)
+            offset += size
+    return [entry if len(entry) == len(DENSE_NAMES) else {} for entry in out]
+
+
+def solve_phi_block(inputs):
+    """The numerical phi on each entry of a block of (theta, l*): the kind ``phi_bvp``'s
+    task, :func:`solve_phi_entry` entry by entry (each entry's bits do not depend on
+    the block it is solved in)."""
+    return stacked([solve_phi_entry(entry_inputs(inputs, j, PHI_ENTRY_INPUTS))
+                    for j in range(inputs["stop"] - inputs["start"])])
+
+
+def solve_full_velocity_block(inputs, host):
+    """The full velocity on each numerical phi of a block (``host``: the block's
+    ``phi_bvp`` result): :func:`solve_full_velocity_entry` entry by entry."""
+    out = []
+    n = inputs["stop"] - inputs["start"]
+    for j, dense in enumerate(unpacked_dense(host, n)):
+        one_host = {name: np.asarray(host[name])[j:j + 1]
+                    for name in ("phi_bvp_status", "alpha_star", "phi_bvp_message")}
+        one_host.update(dense)
+        out.append(solve_full_velocity_entry(entry_inputs(inputs, j, VELOCITY_ENTRY_INPUTS),
+                                             one_host))
+    return stacked(out)
 
 
 def solve_full_velocity_chunk(inputs):

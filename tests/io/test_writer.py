@@ -5,6 +5,7 @@ import os
 import shutil
 import subprocess
 import threading
+from dataclasses import replace
 
 import h5py
 import numpy as np
@@ -200,9 +201,11 @@ def test_held_ranges_are_written_whole_in_order_and_before_any_later_write(tmp_p
 
 
 def test_a_range_is_written_once_its_variable_holds_enough(tmp_path, monkeypatch):
+    # past PARTIAL_CHUNKS_BYTES, partly filled storage chunks are written too
     from granflow_cli.io import writer as writer_module
 
     monkeypatch.setattr(writer_module, "RANGE_BUFFER_BYTES", 8 * 10)
+    monkeypatch.setattr(writer_module, "PARTIAL_CHUNKS_BYTES", 8 * 10)
     writer = ResultWriter([("netcdf", tmp_path / "r.nc")], small_schema(),
                           point_dims=("theta", "eta", "ratio"))
     writer.write_range("C", 0, 6, np.arange(6.0))
@@ -210,6 +213,40 @@ def test_a_range_is_written_once_its_variable_holds_enough(tmp_path, monkeypatch
     writer.write_range("C", 6, 12, np.arange(6.0, 12.0))  # 96 bytes: written
     assert "C" not in writer._ranges
     writer.abort()
+
+
+def test_held_ranges_are_written_by_whole_storage_chunks(tmp_path, monkeypatch):
+    # A partly written chunk is inflated and deflated again at every later write: below
+    # PARTIAL_CHUNKS_BYTES, only the chunks the held ranges fill are written, and the
+    # rest waits (the file is the same).
+    import netCDF4
+
+    from granflow_cli.io import writer as writer_module
+
+    monkeypatch.setattr(writer_module, "RANGE_BUFFER_BYTES", 8 * 10)
+    schema = replace(small_schema(), variables=tuple(
+        replace(v, chunks=(1, 3, 4)) if v.name == "C" else v for v in small_schema().variables))
+    writer = ResultWriter([("netcdf", tmp_path / "r.nc")], schema,
+                          point_dims=("theta", "eta", "ratio"))
+    assert writer._flat_chunk("C") == 12
+    written = []
+    real = writer._write_range_now
+
+    def spy(name, start, stop, data):
+        written.append((name, start, stop))
+        real(name, start, stop, data)
+
+    monkeypatch.setattr(writer, "_write_range_now", spy)
+    values = np.arange(24.0)
+    writer.write_range("C", 0, 6, values[0:6])
+    writer.write_range("C", 6, 15, values[6:15])   # 120 bytes: chunk [0, 12) is full
+    assert written == [("C", 0, 12)]
+    assert [(a, b) for a, b, _ in writer._ranges["C"]] == [(12, 15)]
+    writer.write_range("C", 15, 24, values[15:24])
+    writer.publish()
+    assert written == [("C", 0, 12), ("C", 12, 24)]  # each chunk once, whole
+    with netCDF4.Dataset(tmp_path / "r.nc") as ds:
+        assert np.array_equal(np.asarray(ds["C"][:]).ravel(), values)
 
 
 @pytest.mark.parametrize("capped", [True, False])

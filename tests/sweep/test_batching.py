@@ -122,3 +122,63 @@ def test_batching_does_not_change_a_byte(tmp_path, monkeypatch):
     for name in alone.data_vars:
         assert np.asarray(batched[name].values).tobytes() == \
             np.asarray(alone[name].values).tobytes(), name
+
+
+MAP = """\
+[sweep]
+theta = { start = 21.0, stop = 35.0, num = 5 }
+l = [0.01, 0.1, 1.0, 10.0]
+[grid]
+n_y = 21
+[material]
+mu_s = 0.38
+[velocity]
+model = "full"
+[phi_bvp]
+[compute]
+scheduler = "synchronous"
+"""
+
+
+def test_blocks_of_numerical_solves_do_not_change_a_byte(tmp_path, monkeypatch):
+    # A task of the fast solver solves a block of (theta, l*) entries, each on its own:
+    # the file is the same, byte for byte, with one entry per task.
+    from granflow_cli.sweep.kinds import phi_bvp
+    from granflow_cli.sweep.plan import make_plan
+
+    config = parse_config(MAP, output_path=tmp_path / "blocks.nc")
+    plan = make_plan(config)
+    sizes = {stop - start for start, stop in plan.ranges["phi_bvp"]}
+    assert max(sizes) > 1 and plan.n_bvp_solves == 20
+    run_sweep(config)
+    monkeypatch.setattr(phi_bvp, "MAX_BLOCK", 1)
+    alone = with_overrides(config, output_path=tmp_path / "alone.nc")
+    assert {stop - start for start, stop in make_plan(alone).ranges["phi_bvp"]} == {1}
+    run_sweep(alone)
+    blocks, single = (data_of(tmp_path / n, without_wall_time=True)
+                      for n in ("blocks.nc", "alone.nc"))
+    assert set(blocks.data_vars) == set(single.data_vars)
+    for name in single.data_vars:
+        assert np.asarray(blocks[name].values).tobytes() == \
+            np.asarray(single[name].values).tobytes(), name
+        assert blocks[name].attrs.get("messages") == single[name].attrs.get("messages"), name
+
+
+def test_a_block_packs_each_entrys_dense_phi_and_unpacks_it_bit_for_bit():
+    from granflow_cli.sweep.tasks import packed_dense, unpacked_dense
+
+    rng = np.random.default_rng(3)
+
+    def dense(m):
+        return {"dense_c": rng.normal(size=(4, m, 3)), "dense_x": rng.normal(size=m + 1),
+                "dense_axis": np.asarray(1), "dense_t_nodes": rng.normal(size=m + 1),
+                "dense_params": rng.normal(size=8)}
+
+    entries = [dense(5), {}, dense(9), dense(2), {}]
+    back = unpacked_dense(packed_dense(entries), len(entries))
+    assert [bool(b) for b in back] == [bool(e) for e in entries]
+    for entry, again in zip(entries, back):
+        for name, value in entry.items():
+            assert again[name].shape == np.shape(value)
+            assert np.asarray(again[name], float).tobytes() == \
+                np.asarray(value, float).tobytes(), name

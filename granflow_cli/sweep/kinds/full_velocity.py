@@ -13,7 +13,7 @@ from granflow_cli import glossary
 from ..config import variables
 from .base import Kind
 from .chunks import point_layout
-from .phi_bvp import PhiBvp, runs_full_velocity, uses_scipy
+from .phi_bvp import PhiBvp, entry_arrays, runs_full_velocity, uses_scipy
 from .scene import ETA_BVP_DEPENDS_ON, SceneKind, scene_entries
 
 #: The kind this one runs inside (its index, its entries).
@@ -42,7 +42,7 @@ class FullVelocityBvp(Kind):
         """DOP853 in Python with solve_bvp's phi; the compiled march with the fast one."""
         return uses_scipy(config)
     code = ("granflow_cli.bvp", "granflow_cli.model", "granflow_cli.sweep.tasks")
-    solve = "solve_full_velocity_entry"  #: granflow_cli.sweep.tasks.solve_full_velocity_entry
+    solve = "solve_full_velocity_block"  #: granflow_cli.sweep.tasks.solve_full_velocity_block
 
     def groups(self, config):
         return variables.full_velocity_bvp_groups(config)
@@ -61,13 +61,13 @@ class FullVelocityBvp(Kind):
 
     def inputs(self, plan, start, stop, upstream):
         config = plan.config
-        i_theta, l_star = _PHI._entry(plan, start)
+        i_theta, l_star = entry_arrays(_PHI, plan, start, stop)
         return {
             "start": start, "stop": stop,
-            "theta": float(plan.first.values[i_theta]),
-            "phi_max": float(plan.first.phi_max[i_theta]),
-            "phi_bar": float(plan.first.phi_bar[i_theta]),
-            "y_m": float(plan.first.y_m[i_theta]),
+            "theta": plan.first.values[i_theta].astype(np.float64),
+            "phi_max": plan.first.phi_max[i_theta].astype(np.float64),
+            "phi_bar": plan.first.phi_bar[i_theta].astype(np.float64),
+            "y_m": plan.first.y_m[i_theta].astype(np.float64),
             "mu_s": float(config.material.mu_s), "l_star": l_star,
             "y": plan.y,
             "gamma_s_prime": _gamma_s_prime(config), "gamma_b": config.velocity.gamma_b,

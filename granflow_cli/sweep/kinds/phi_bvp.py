@@ -33,7 +33,7 @@ class PhiBvp(Kind):
     trailing = {"phi_bvp": ("y",)}
     code = ("granflow_cli.bvp", "granflow_cli.model.closures", "granflow_cli.model.phi",
             "granflow_cli.model.status", "granflow_cli.sweep.tasks")
-    solve = "solve_phi_entry"  #: granflow_cli.sweep.tasks.solve_phi_entry
+    solve = "solve_phi_block"  #: granflow_cli.sweep.tasks.solve_phi_block
 
     def holds_gil_in(self, config):
         """solve_bvp (and the paper's method) run in Python; the fast solver's kernels
@@ -56,11 +56,30 @@ class PhiBvp(Kind):
         return plan.spaces[self.key][1]
 
     def ranges(self, plan):
+        """Blocks of consecutive entries with a compressible solution, each of about
+        :data:`BLOCK_SECONDS` of solving (one entry per task for solve_bvp's solves)."""
         # eta_undefined concerns the velocity only: the numerical phi exists there.
         regime = closures.phi_regime(plan.first.phi_max, plan.first.phi_bar)
         n_l = len(plan.l_values) if len(self._shape(plan)) > 1 else 1
-        return tuple((i, i + 1) for i in range(len(regime) * n_l)
-                     if regime[i // n_l] == Status.VALID), None
+        valid = [i for i in range(len(regime) * n_l) if regime[i // n_l] == Status.VALID]
+        if not valid:
+            return (), None
+        size = self._block_size(plan, valid)
+        out = []
+        run_start = valid[0]
+        for previous, i in zip(valid, valid[1:] + [None]):
+            if i == previous + 1:
+                continue
+            out += [(s, min(s + size, previous + 1)) for s in range(run_start, previous + 1, size)]
+            run_start = i
+        return tuple(out), None
+
+    def _block_size(self, plan, valid):
+        """Entries per task: :data:`BLOCK_SECONDS` of estimated solving, at most
+        :data:`MAX_BLOCK`, and at least 8 tasks where there are that many entries (so
+        that every worker has several to take, and the progress bar moves)."""
+        cost = max(self.cost(plan, valid[0], valid[0] + 1), 1e-6)
+        return max(1, min(MAX_BLOCK, int(BLOCK_SECONDS / cost), len(valid) // 8))
 
     def _entry(self, plan, start):
         shape = self._shape(plan)
@@ -79,7 +98,10 @@ class PhiBvp(Kind):
         ~2 ms, its node count growing like tol^(-1/4), and ~1 ms for the velocity, more at
         small l* (its steps follow the oscillations).  fixed_alpha is a search over ~6
         solves (docs/bvp.md sections 7, 8, 10)."""
-        _, l_star = self._entry(plan, start)
+        return sum(self._entry_cost(plan, i) for i in range(start, stop))
+
+    def _entry_cost(self, plan, index):
+        _, l_star = self._entry(plan, index)
         settings = plan.config.phi_bvp
         small_l = max(1.0, (0.01 / l_star) ** 0.5)
         full = runs_full_velocity(plan.config)
@@ -93,12 +115,12 @@ class PhiBvp(Kind):
         config = plan.config
         settings = config.phi_bvp
         material = config.material
-        i_theta, l_star = self._entry(plan, start)
+        i_theta, l_star = entry_arrays(self, plan, start, stop)
         return {
             "start": start, "stop": stop,
-            "theta": float(plan.first.values[i_theta]),
-            "phi_max": float(plan.first.phi_max[i_theta]),
-            "phi_bar": float(plan.first.phi_bar[i_theta]),
+            "theta": plan.first.values[i_theta].astype(np.float64),
+            "phi_max": plan.first.phi_max[i_theta].astype(np.float64),
+            "phi_bar": plan.first.phi_bar[i_theta].astype(np.float64),
             "l_star": l_star, "mode": settings.mode, "alpha_star": settings.alpha,
             "tol": settings.tol, "method": settings.method, "solver": settings.solver,
             "y": plan.y,
@@ -149,6 +171,21 @@ class PhiBvp(Kind):
             f"granflow_cli.bvp.solve_phi mode = {b.mode}, l* = {l_text}, "
             + (f"alpha* = {b.alpha!r}, " if b.alpha is not None else "")
             + f"tol = {b.tol!r}, method = {b.method}, solver = {b.solver}")}
+
+
+#: Estimated seconds of solving per task of the fast solver (~2.5 ms an entry with the
+#: full velocity: a dozen entries a task), so that the single writer caches and writes
+#: once per block, not once per solve.
+BLOCK_SECONDS = 0.03
+#: Most entries per task.
+MAX_BLOCK = 16
+
+
+def entry_arrays(kind, plan, start, stop):
+    """(theta index, l*) of the entries ``[start, stop)`` of a block, as arrays."""
+    entries = [kind._entry(plan, i) for i in range(start, stop)]
+    return (np.array([i for i, _ in entries], dtype=np.int64),
+            np.array([l for _, l in entries], dtype=np.float64))
 
 
 def runs_full_velocity(config):
