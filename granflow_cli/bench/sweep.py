@@ -229,7 +229,7 @@ def _pool_solves(n_theta, workers, pool_kind="processes"):
     from granflow_cli.sweep.plan import make_plan, unit_inputs
 
     plan = make_plan(parse_config(_config(BVP, "synchronous", workers, n_theta=n_theta)))
-    inputs = [unit_inputs(plan, "phi_bvp", i) for i in range(plan.n_bvp_solves)]
+    inputs = [unit_inputs(plan, "phi_bvp", i) for i in range(len(plan.ranges["phi_bvp"]))]
     parts = [inputs[i::workers] for i in range(workers)]
     pool = get_context("spawn").Pool(workers) if pool_kind == "processes" \
         else ThreadPoolExecutor(workers)
@@ -245,10 +245,10 @@ def _pool_solves(n_theta, workers, pool_kind="processes"):
 
 
 def _solve_all(inputs):
-    from granflow_cli.sweep.tasks import solve_phi_entry
+    from granflow_cli.sweep.tasks import solve_phi_block
 
-    for entry in inputs:
-        solve_phi_entry(entry)
+    for block in inputs:
+        solve_phi_block(block)
 
 
 #: The rows of :func:`_pool_row`: the pool, and its name in the table.

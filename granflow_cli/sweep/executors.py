@@ -524,6 +524,13 @@ def runs_in_process(compute, n_tasks=None):
 PROCESSES_ABOVE_SECONDS = 2.0
 
 
+#: Estimated seconds of compiled numerical solves (the fast solver's, which release the
+#: GIL) below which a sweep of them alone runs in this process: the threads' cluster
+#: takes ~0.35 s to start and their Python shares the GIL (a 30 x 20 map, ~1.8 s by the
+#: cost model: 1.77 s of solving in this process, 1.56 + 0.34 s on two threads).
+SYNCHRONOUS_BELOW_SECONDS = 3.0
+
+
 def scheduler_for(compute, plan):
     """The scheduler the tasks of ``plan`` run on, and why, in words ("" when ``compute``
     chose it or it is the default for numpy-bound work, threads: numpy releases the GIL).
@@ -545,6 +552,11 @@ def scheduler_for(compute, plan):
         return "synchronous", (f"no scheduler chosen, and the numerical solves (~{gil:.1f} s) "
                                f"hold the GIL: threads would share it, processes take longer "
                                f"to start")
+    kinds = plan.task_kinds()
+    seconds = plan.seconds()
+    if kinds and all(k.small for k in kinds) and seconds < SYNCHRONOUS_BELOW_SECONDS:
+        return "synchronous", (f"no scheduler chosen, and the numerical solves (~{seconds:.1f} "
+                               f"s) are too few to pay back the threads' start-up")
     return compute.scheduler, ""
 
 

@@ -139,9 +139,13 @@ class Plan:
     def gil_seconds(self):
         """Estimated seconds of this shard's tasks that hold the GIL (:meth:`holds_gil`),
         by the kinds' cost models."""
+        return self.seconds(lambda k: self.holds_gil(k))
+
+    def seconds(self, which=lambda kind: True):
+        """Estimated seconds of this shard's tasks of the kinds ``which`` accepts."""
         total = 0.0
         for k in self.task_kinds():
-            if self.holds_gil(k):
+            if which(k):
                 ranges = self.ranges[k.key]
                 total += sum(k.cost(self, *ranges[index]) for index in self.own[k.key])
         return total

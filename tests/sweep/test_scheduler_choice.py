@@ -3,7 +3,8 @@ for numpy (which releases the GIL), processes or this process for the numerical 
 (which hold it)."""
 
 from granflow_cli.sweep.config import parse_config
-from granflow_cli.sweep.executors import PROCESSES_ABOVE_SECONDS, scheduler_for
+from granflow_cli.sweep.executors import (PROCESSES_ABOVE_SECONDS, SYNCHRONOUS_BELOW_SECONDS,
+                                          scheduler_for)
 from granflow_cli.sweep.plan import make_plan
 
 MAP = """
@@ -56,7 +57,17 @@ def test_a_chosen_scheduler_is_kept():
 def test_fast_numerical_solves_release_the_gil_and_stay_on_threads():
     # the compiled kernels release the GIL: no GIL-bound work, so the default (threads)
     # holds, whatever the cost
+    config = parse_config(MAP.replace('solver = "scipy"\n', "")
+                          .replace("num = 12", "num = 60").replace("num = 8", "num = 40"))
+    plan = make_plan(config)
+    assert plan.gil_seconds() == 0.0 and plan.seconds() > SYNCHRONOUS_BELOW_SECONDS
+    assert scheduler_for(config.compute, plan) == ("threads", "")
+
+
+def test_a_short_sweep_of_fast_numerical_solves_runs_in_this_process():
+    # a few seconds of compiled solves do not pay back the threads' start-up
     config = parse_config(MAP.replace('solver = "scipy"\n', ""))
     plan = make_plan(config)
-    assert plan.gil_seconds() == 0.0
-    assert scheduler_for(config.compute, plan) == ("threads", "")
+    assert 0 < plan.seconds() < SYNCHRONOUS_BELOW_SECONDS
+    scheduler, why = scheduler_for(config.compute, plan)
+    assert scheduler == "synchronous" and "start-up" in why
