@@ -204,6 +204,16 @@ FULL_VELOCITY_BVP = (
           "u(y) solved from (4b) on the numerical phi, u(0) = 0, u''(1) = gamma_s'."),
     Entry("u_full_bvp_normalized", "u/u(1)", "1", "full-model velocity, normalized",
           "u_full_bvp(y) / u_full_bvp(1)."),
+    Entry("eta_bvp_error_bound", "", "1", "relative error bound of eta_bvp",
+          "A-posteriori bound of |eta_bvp/exact - 1|: half alpha_star_error_bound (eta ~ "
+          "alpha*^(-1/2)) and rounding (docs/bvp.md section 11)."),
+    Entry("ratio_full_bvp_error_bound", "", "1", "relative error bound of ratio_full_bvp",
+          "A-posteriori bound of |ratio_full_bvp/exact - 1|: the difference from the same "
+          "solve on the phi solver's coarse solve with steps twice as long, over 4 "
+          "(docs/bvp.md section 11); NaN for a reversing flow."),
+    Entry("u_full_bvp_error_bound", "", "1", "error bound of u_full_bvp relative to u(1)",
+          "A-posteriori bound of max over y of |u_full_bvp - exact| / |u_full_bvp(1)|, "
+          "made as ratio_full_bvp_error_bound's (docs/bvp.md section 11)."),
     Entry("full_first_zero_bvp", "", "1", "height of the first zero of u' of the full model",
           "Where u' first vanishes inside (0, 1): a flow reversal; NaN for a monotone flow."),
     Entry("surface_traction_bvp", "", "1", "shear traction at the free surface",
@@ -214,6 +224,9 @@ FULL_VELOCITY_BVP = (
           "||u_full_bvp normalized||, integral norm on [0, 1]."),
     Entry("C_at_ratio_full_bvp", "C", "1", "C of (13) at the full model's ratio and eta_bvp",
           "Root of (13) at R = ratio_full_bvp, eta = eta_bvp and the y*_m of the fits."),
+    Entry("velocity_message_bvp", "", "", "message of the full-model velocity solve",
+          "Why the full-model velocity solve on the numerical phi stopped, and why an entry "
+          "is not_resolved (its bounds and accuracy.rtol).", "str", ""),
     _flag("velocity_status_bvp", "status of the full-model velocity on the numerical phi",
           "valid, flow_reversal, no_root_at_ratio_full, outer_not_monotone, not_resolved, ...",
           ("valid", "valid_ill_conditioned") + _CLOSURE_REGIMES

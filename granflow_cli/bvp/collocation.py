@@ -91,6 +91,12 @@ class CollocationResult:
     refined: bool = False
     phi_error_bound: float = np.nan
     alpha_star_error_bound: float = np.nan
+    #: the solve on every other node that the bounds compare with (x, y (3, n), p, sol),
+    #: None without one: the full velocity's bound solves on it too
+    coarse_x: np.ndarray = None
+    coarse_y: np.ndarray = None
+    coarse_p: np.ndarray = None
+    coarse_sol: PPoly = None
 
 
 def hermite_ppoly(t, states, slopes):
@@ -199,6 +205,7 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
             return _failed(t2, Y2, KERNEL_MESSAGES[status] + " after one refinement", niter)
         fn2 = _node_slopes(t2, Y2, phi_max, l_star, ln_p)
         bounds = error_bound(fine, (t2, Y2, fn2), phi_max)
+        coarse = fine
         t, Y, fn, refined = t2, Y2, fn2, True
     rms = _rms_residuals(t, Y, phi_max, l_star, ln_p)
     if max(bounds) <= tol:
@@ -211,10 +218,16 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
         message = ("error bounds phi {:.2g}, alpha* {:.2g} (relative) exceed tol {:g} after "
                    "one refinement ({} nodes)".format(bounds[0], bounds[1], tol, t.size))
     sol = hermite_ppoly(t, Y[:, :3].T, fn[:, :3].T)
+    coarse_fields = {}
+    if coarse is not None:
+        tc, Yc, fnc = coarse
+        coarse_fields = dict(coarse_x=tc, coarse_y=Yc[:, :3].T.copy(),
+                             coarse_p=np.array([Yc[0, 3]]),
+                             coarse_sol=hermite_ppoly(tc, Yc[:, :3].T, fnc[:, :3].T))
     return CollocationResult(x=t, y=Y[:, :3].T.copy(), p=np.array([Y[0, 3]]), sol=sol,
                              status=result_status, message=message, niter=niter,
                              rms_residuals=rms, refined=refined, phi_error_bound=bounds[0],
-                             alpha_star_error_bound=bounds[1])
+                             alpha_star_error_bound=bounds[1], **coarse_fields)
 
 
 def _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p):

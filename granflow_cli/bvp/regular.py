@@ -127,6 +127,18 @@ def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1
     return res, s0, [str(w.message) for w in recorded]
 
 
+def coarse_dense(res, phi_max, s0, l_star):
+    """The :class:`DensePhi` of the fast solver's solve on every other node (the one its
+    bounds compare with), or None (solve_bvp's results have none)."""
+    if getattr(res, "coarse_sol", None) is None:
+        return None
+    q = float(res.coarse_p[0])
+    phi0 = float(phi_from_xi(res.coarse_y[0, 0], phi_max)[0])
+    _, _, c1, c3 = surface_expansion(phi0, s0, q, phi_max, l_star)
+    return DensePhi(res.coarse_sol, res.coarse_x, phi_max, float(np.exp(q)), l_star, s0,
+                    c1, c3)
+
+
 def solver_fields(res, solver):
     """The PhiSolution fields a solver's result gives: its name and, for the fast solver,
     its a-posteriori error bounds (docs/bvp.md section 10)."""
@@ -167,6 +179,7 @@ def solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver="fast"):
     _, p0, c1, c3 = surface_expansion(phi0, s0, q, phi_max, l_star)
     dense = DensePhi(res.sol, res.x, phi_max, alpha, l_star, s0, c1, c3)
     phi_last = dense(y)
+    dense_coarse = coarse_dense(res, phi_max, s0, l_star)
     # p_c(1) = p_c(s0) - (mass above s0): the residual of the surface condition.
     p_c_surface = float(dense.states_t(np.array([np.log(s0)]))[2][0] - p0)
     max_res = float(np.max(res.rms_residuals)) if res.rms_residuals is not None else np.nan
@@ -191,4 +204,4 @@ def solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver="fast"):
                        surface_layer=half_value_depth(dense), surface_slope=c1,
                        l2_error=l2, status=int(Status.VALID), message=message,
                        wall_time=time.perf_counter() - start, mass_error=mass_error,
-                       dense=dense, **common)
+                       dense=dense, dense_coarse=dense_coarse, **common)

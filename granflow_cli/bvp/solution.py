@@ -126,6 +126,8 @@ class PhiSolution:
     phi_error_bound : float -- fast solver: a-posteriori bound of max |phi error| [1]
         (docs/bvp.md section 10); NaN for solve_bvp
     alpha_star_error_bound : float -- fast solver: bound of the relative error of alpha* [1]
+    dense_coarse : DensePhi or None -- fast solver: the solve on every other node that the
+        bounds compare with (the full velocity's bound solves on it too)
     """
 
     phi: np.ndarray
@@ -153,6 +155,7 @@ class PhiSolution:
     solver: str = "fast"
     phi_error_bound: float = np.nan
     alpha_star_error_bound: float = np.nan
+    dense_coarse: DensePhi = field(default=None, repr=False)
 
     @property
     def success(self):

@@ -873,7 +873,8 @@ def _empty(y, status, message, start, **kw):
 
 
 def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
-                        gamma_s_prime=-1.0, rtol=1e-12, method="collocation"):
+                        gamma_s_prime=-1.0, rtol=1e-12, method="collocation",
+                        kh_max=COLLOCATION_KH, min_substeps=COLLOCATION_SUBSTEPS):
     r"""Velocity u(y) of the full model (4b) on a numerical phi.
 
     .. math:: w'' + k^2(y)\,w = 0 \ (w > 0), \qquad
@@ -899,6 +900,8 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
     method : "collocation" (default), "fast" or "reference" -- the compiled
         Hermite-Simpson march on the phi mesh (docs/bvp.md section 10), DOP853 in Python,
         or the piecewise-Chebyshev reference
+    kh_max, min_substeps : the collocation march's steps: ``sqrt(s^2 k^2) dt <= kh_max``
+        and at least ``min_substeps`` per phi interval
 
     Returns
     -------
@@ -937,7 +940,7 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
     s0 = dense.s0
     phi_s_nodes = np.exp(dense.t_nodes)
     if method == "collocation":
-        states, zero, failure, stats, k2 = _collocation(coef, s0)
+        states, zero, failure, stats, k2 = _collocation(coef, s0, kh_max, min_substeps)
         # every MESH_EVERY-th march point (sqrt(s^2 k^2) dt <= 0.5 between them) and the
         # phi nodes: what an L2 norm on the profile needs of the sub-steps
         mesh_s = functools.partial(_march_mesh_s, states.t, dense.t_nodes)
@@ -1002,6 +1005,80 @@ def _y_mesh(mesh_s):
     with the ends 0 and 1."""
     mesh_s = mesh_s() if callable(mesh_s) else mesh_s
     return np.concatenate(([0.0, 1.0], np.unique(np.clip(1.0 - mesh_s, 0.0, 1.0))))
+
+
+def march_steps(rtol):
+    """``(kh_max, min_substeps)`` of the collocation march for a relative accuracy rtol
+    (None: the defaults, COLLOCATION_KH and COLLOCATION_SUBSTEPS).
+
+    Chosen so that the march's own error stays below rtol / 10 on the phi mesh the solver
+    uses at tol = rtol (measured over 25 (theta, l*) with l* 1e-3 to 10 and theta to 50
+    deg, against the march with 8 times the steps: at tol 1e-3 with (0.4, 2) the ratio's
+    error is 5e-5 and u's 5.4e-5; at 1e-6 and 1e-9 with the defaults, u's is 1.5e-8 and
+    8.8e-11; docs/bvp.md section 11).  Looser steps below rtol = 1e-6 are not taken: the
+    phi mesh refines with tol, and the defaults cost little there."""
+    if rtol is None or rtol <= 1e-6:
+        return COLLOCATION_KH, COLLOCATION_SUBSTEPS
+    decades = math.log10(rtol / 1e-6)
+    kh = min(0.4, COLLOCATION_KH * 10.0 ** (decades / 3.0))
+    return kh, max(2, round(COLLOCATION_SUBSTEPS - 4.0 * decades / 3.0))
+
+
+#: Bounds of the full velocity: the difference from the solve on the coarse phi (every
+#: other node) with steps twice as long, over this.  A 4th-order difference is ~15 times
+#: the finer error; measured on the velocity, where phi's error dominates it, 7.4-15
+#: (u at l* = 0.01: 7.4): 4 keeps the bound above the error there (docs/bvp.md
+#: section 11).
+BOUND_DIVISOR = 4.0
+
+
+@dataclass(frozen=True)
+class VelocityBounds:
+    """A-posteriori bounds of a full-velocity solve on a numerical phi (docs/bvp.md
+    section 11): ``ratio`` of the relative error of the ratio (NaN for a reversing
+    flow), ``u`` of max over y of |u error| / |u(1)|, and the coarse solve's verdict
+    (``same_verdict``: both monotone or both reversing)."""
+
+    ratio: float = np.nan
+    u: float = np.nan
+    same_verdict: bool = True
+
+
+def velocity_bounds(solution, full, theta, mu_s, *, y, gamma_s_prime=-1.0,
+                    kh_max=COLLOCATION_KH, min_substeps=COLLOCATION_SUBSTEPS):
+    """:class:`VelocityBounds` of ``full`` (a collocation solve on ``solution``): the same
+    solve on the fast phi solver's coarse solve (``solution.dense_coarse``) with
+    ``2 kh_max``, compared.  Both the phi's error and the march's are in the difference:
+    each halves its steps from the coarse solve to the fine one.  All NaN without a
+    coarse solve or a velocity."""
+    coarse_dense = getattr(solution, "dense_coarse", None)
+    if coarse_dense is None or full.method != "collocation" or \
+            full.status not in (Status.VALID, Status.FLOW_REVERSAL):
+        return VelocityBounds()
+    coarse_solution = _CoarseSolution(coarse_dense)
+    coarse = solve_full_velocity(coarse_solution, theta, mu_s, y=y,
+                                 gamma_s_prime=gamma_s_prime, method="collocation",
+                                 kh_max=2.0 * kh_max, min_substeps=min_substeps)
+    if coarse.status not in (Status.VALID, Status.FLOW_REVERSAL):
+        return VelocityBounds(np.inf, np.inf, False)
+    same = coarse.monotone == full.monotone
+    # rounding: a march of n steps loses ~n eps
+    floor = full.n_steps * np.finfo(float).eps
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = float(np.nanmax(np.abs(coarse.u_normalized - full.u_normalized),
+                            initial=0.0)) / BOUND_DIVISOR + floor
+        ratio = (abs(coarse.ratio / full.ratio - 1.0) / BOUND_DIVISOR + floor
+                 if full.monotone and coarse.monotone else (np.inf if full.monotone else np.nan))
+    return VelocityBounds(ratio, u if same else np.inf, same)
+
+
+@dataclass(frozen=True)
+class _CoarseSolution:
+    """What :func:`solve_full_velocity` reads of a PhiSolution, for a coarse solve."""
+
+    dense: object
+    status: int = int(Status.VALID)
+    message: str = "coarse solve"
 
 
 def _reversal_message(first_zero, extra=""):

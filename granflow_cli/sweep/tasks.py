@@ -226,9 +226,10 @@ def solve_phi_entry(inputs):
             d = inputs["depth"]
             out["depth"][0] = float(implied_depth(solution.alpha_star, d["alpha"], d["rho_s"],
                                                   d["g"], inputs["theta"]))
-        if solution.dense is not None:
-            for name, value in solution.dense.to_arrays().items():
-                out["dense_" + name] = np.asarray(value)
+        for prefix, dense in ((DENSE, solution.dense), (DENSE_COARSE, solution.dense_coarse)):
+            if dense is not None:
+                for name, value in dense.to_arrays().items():
+                    out[prefix + name] = np.asarray(value)
     out["compute_time"] = float(solution.wall_time)
     return out
 
@@ -236,8 +237,11 @@ def solve_phi_entry(inputs):
 #: Inputs of a block task that hold one value per entry (the rest are the block's).
 PHI_ENTRY_INPUTS = ("theta", "phi_max", "phi_bar", "l_star")
 VELOCITY_ENTRY_INPUTS = PHI_ENTRY_INPUTS + ("y_m",)
-#: The arrays of a DensePhi (:meth:`~granflow_cli.bvp.DensePhi.to_arrays`).
+#: The arrays of a DensePhi (:meth:`~granflow_cli.bvp.DensePhi.to_arrays`), and the
+#: prefixes of a result's names for the solution and for the coarse solve its bounds
+#: compare with.
 DENSE_NAMES = ("c", "x", "axis", "t_nodes", "params")
+DENSE, DENSE_COARSE = "dense_", "dense_coarse_"
 _MAX_NDIM = 3
 
 
@@ -257,9 +261,10 @@ def stacked(results):
     compute times summed and the error texts joined with the entry they belong to."""
     out = {}
     for name, value in results[0].items():
-        if isinstance(value, np.ndarray) and not name.startswith("dense_"):
+        if isinstance(value, np.ndarray) and not name.startswith(DENSE):
             out[name] = np.concatenate([r[name] for r in results])
-    out.update(packed_dense(results))
+    for prefix in (DENSE, DENSE_COARSE):
+        out.update(packed_dense(results, prefix))
     out["compute_time"] = float(sum(r["compute_time"] for r in results))
     errors = [f"entry {j}: {r['error']}" for j, r in enumerate(results) if "error" in r]
     if errors:
@@ -267,13 +272,13 @@ def stacked(results):
     return out
 
 
-def packed_dense(results):
-    """The ``dense_*`` arrays of several entries' results as ``dense_<name>`` (every
-    entry's array flattened, one after the other) and ``dense_shape_<name>`` (n, 4):
-    each entry's ndim and shape, ndim -1 where the entry has no dense solution."""
+def packed_dense(results, prefix=DENSE):
+    """The ``<prefix>*`` arrays of several entries' results as ``<prefix><name>`` (every
+    entry's array flattened, one after the other) and ``<prefix>shape_<name>`` (n, 4):
+    each entry's ndim and shape, ndim -1 where the entry has no such solution."""
     out = {}
     for name in DENSE_NAMES:
-        key = "dense_" + name
+        key = prefix + name
         shapes = np.full((len(results), _MAX_NDIM + 1), -1, dtype=np.int64)
         parts = []
         for j, result in enumerate(results):
@@ -283,23 +288,25 @@ def packed_dense(results):
                 shapes[j, 1:1 + array.ndim] = array.shape
                 parts.append(array.ravel().astype(np.float64))
         out[key] = np.concatenate(parts) if parts else np.empty(0)
-        out["dense_shape_" + name] = shapes
+        out[prefix + "shape_" + name] = shapes
     return out
 
 
-def unpacked_dense(result, n):
-    """The ``dense_*`` arrays of each of the ``n`` entries of a block's result (the
+def unpacked_dense(result, n, prefix=DENSE):
+    """The ``<prefix>*`` arrays of each of the ``n`` entries of a block's result (the
     inverse of :func:`packed_dense`): a list of dicts, {} where an entry has none."""
     out = [{} for _ in range(n)]
     for name in DENSE_NAMES:
-        flat = np.asarray(result["dense_" + name])
+        if prefix + name not in result:
+            return out
+        flat = np.asarray(result[prefix + name])
         offset = 0
-        for j, row in enumerate(np.asarray(result["dense_shape_" + name]).tolist()):
+        for j, row in enumerate(np.asarray(result[prefix + "shape_" + name]).tolist()):
             if row[0] < 0:
                 continue
             shape = tuple(row[1:1 + row[0]])
             size = math.prod(shape)
-            out[j]["dense_" + name] = flat[offset:offset + size].reshape(shape)
+            out[j][prefix + name] = flat[offset:offset + size].reshape(shape)
             offset += size
     return [entry if len(entry) == len(DENSE_NAMES) else {} for entry in out]
 
@@ -317,10 +324,14 @@ def solve_full_velocity_block(inputs, host):
     ``phi_bvp`` result): :func:`solve_full_velocity_entry` entry by entry."""
     out = []
     n = inputs["stop"] - inputs["start"]
-    for j, dense in enumerate(unpacked_dense(host, n)):
+    for j, (dense, coarse) in enumerate(zip(unpacked_dense(host, n),
+                                            unpacked_dense(host, n, DENSE_COARSE))):
         one_host = {name: np.asarray(host[name])[j:j + 1]
-                    for name in ("phi_bvp_status", "alpha_star", "phi_bvp_message")}
+                    for name in ("phi_bvp_status", "alpha_star", "phi_bvp_message",
+                                 "alpha_star_error_bound")
+                    if name in host}
         one_host.update(dense)
+        one_host.update(coarse)
         out.append(solve_full_velocity_entry(entry_inputs(inputs, j, VELOCITY_ENTRY_INPUTS),
                                              one_host))
     return stacked(out)
@@ -367,7 +378,8 @@ def solve_full_velocity_entry(inputs, host):
     and (12) at ``eta_bvp`` and the ratio it implies: kind ``full_velocity_bvp``."""
     from types import SimpleNamespace
 
-    from granflow_cli.bvp.velocity import compare_bvp, eta_bvp, solve_full_velocity
+    from granflow_cli.bvp.velocity import (COLLOCATION_KH, COLLOCATION_SUBSTEPS, compare_bvp,
+                                           eta_bvp, solve_full_velocity, velocity_bounds)
 
     from .kinds import BY_KEY
     from .kinds.base import fill_arrays
@@ -378,15 +390,35 @@ def solve_full_velocity_entry(inputs, host):
     phi_status = int(np.asarray(host["phi_bvp_status"]).ravel()[0])
     # what solve_full_velocity reads of a PhiSolution, rebuilt from the (cached) result
     solution = SimpleNamespace(status=phi_status, dense=dense_phi(host),
+                               dense_coarse=dense_phi(host, DENSE_COARSE),
                                alpha_star=float(np.asarray(host["alpha_star"]).ravel()[0]),
                                message=str(np.asarray(host["phi_bvp_message"]).ravel()[0]))
+    steps = dict(kh_max=inputs.get("kh_max", COLLOCATION_KH),
+                 min_substeps=inputs.get("min_substeps", COLLOCATION_SUBSTEPS))
     try:
         theta, mu_s = inputs["theta"], inputs["mu_s"]
-        out["eta_bvp"][0] = eta_bvp(theta, mu_s, solution, inputs["phi_bar"])[0]
+        out["eta_bvp"][0] = eta = eta_bvp(theta, mu_s, solution, inputs["phi_bar"])[0]
+        if np.isfinite(eta):
+            # eta ~ alpha*^(-1/2): half alpha*'s relative error, and its own rounding
+            alpha_bound = float(np.asarray(host.get("alpha_star_error_bound", np.nan)).ravel()[0])
+            out["eta_bvp_error_bound"][0] = 0.5 * alpha_bound + 4.0 * np.finfo(float).eps
         full = solve_full_velocity(solution, theta, mu_s, y=inputs["y"],
                                    gamma_s_prime=inputs["gamma_s_prime"],
-                                   method=inputs["velocity_method"])
+                                   method=inputs["velocity_method"], **steps)
+        bounds = velocity_bounds(solution, full, theta, mu_s, y=inputs["y"],
+                                 gamma_s_prime=inputs["gamma_s_prime"], **steps)
+        rtol = inputs.get("rtol")
+        unresolved = None
+        if rtol is not None and _exceeds(bounds, rtol, inputs):
+            solution, full, bounds = _escalated(inputs, solution, full, bounds, steps)
+            if _exceeds(bounds, rtol, inputs):
+                unresolved = (f"{MESSAGES[Status.NOT_RESOLVED]}: error bounds ratio "
+                              f"{bounds.ratio:.2g}, u {_u_bound(bounds, inputs):.2g} exceed "
+                              f"accuracy.rtol = {rtol:g} after one refinement (phi tol "
+                              f"{inputs['tol'] / ESCALATION_TOL_FACTOR:g}, steps halved)")
         status = int(full.status)
+        out["ratio_full_bvp_error_bound"][0] = bounds.ratio
+        out["u_full_bvp_error_bound"][0] = _u_bound(bounds, inputs)
         out["flow_regime_bvp"][0] = flow_regime(status, full.ratio)
         out["ratio_full_bvp"][0] = full.ratio
         out["u_full_bvp"][0] = rescaled(full.u[None, :], np.array([full.ratio]), inputs)[0]
@@ -398,12 +430,53 @@ def solve_full_velocity_entry(inputs, host):
             out["u_l2_error_bvp"][0] = comparison.u_l2_error
             out["C_at_ratio_full_bvp"][0] = comparison.C
             status = int(comparison.status)
+        if unresolved is not None:
+            status = int(Status.NOT_RESOLVED)
         out["velocity_status_bvp"][0] = status
+        out["velocity_message_bvp"][0] = unresolved or full.message
     except Exception as error:  # one bad solve must not sink the sweep
         out["velocity_status_bvp"][0] = Status.TASK_ERROR
-        out["error"] = located_error_text(error)
+        out["velocity_message_bvp"][0] = out["error"] = located_error_text(error)
     out["compute_time"] = time.perf_counter() - started
     return out
+
+
+#: An entry whose velocity bound exceeds ``[accuracy] rtol`` is solved once more with the
+#: phi at tol / ESCALATION_TOL_FACTOR (twice the nodes: the phi's error, which dominates
+#: the velocity's, falls ~16 times) and the march's steps halved.
+ESCALATION_TOL_FACTOR = 16.0
+
+
+def _u_bound(bounds, inputs):
+    # u'(0) = gamma_b fixes the scale by the ratio: its error is u's too
+    return bounds.u + (bounds.ratio if inputs.get("gamma_b") is not None else 0.0)
+
+
+def _exceeds(bounds, rtol, inputs):
+    """Whether a velocity's bounds exceed rtol (NaN: no bound to hold, as a reversing
+    flow's ratio)."""
+    return any(b > rtol for b in (bounds.ratio, _u_bound(bounds, inputs)) if not np.isnan(b))
+
+
+def _escalated(inputs, solution, full, bounds, steps):
+    """The entry solved again, phi and velocity, one step finer (ESCALATION_TOL_FACTOR);
+    the first solve's where the finer one fails."""
+    from granflow_cli.bvp import solve_phi
+    from granflow_cli.bvp.velocity import solve_full_velocity, velocity_bounds
+
+    finer = solve_phi(inputs["phi_max"], inputs["phi_bar"], inputs["l_star"], y=inputs["y"],
+                      tol=inputs["tol"] / ESCALATION_TOL_FACTOR)
+    if finer.status != Status.VALID:
+        return solution, full, bounds
+    half = dict(kh_max=0.5 * steps["kh_max"], min_substeps=steps["min_substeps"])
+    again = solve_full_velocity(finer, inputs["theta"], inputs["mu_s"], y=inputs["y"],
+                                gamma_s_prime=inputs["gamma_s_prime"],
+                                method=inputs["velocity_method"], **half)
+    if again.status not in (Status.VALID, Status.FLOW_REVERSAL):
+        return solution, full, bounds
+    return finer, again, velocity_bounds(finer, again, inputs["theta"], inputs["mu_s"],
+                                         y=inputs["y"], gamma_s_prime=inputs["gamma_s_prime"],
+                                         **half)
 
 
 def rescaled(u, ratio, inputs):
@@ -417,12 +490,13 @@ def rescaled(u, ratio, inputs):
     return u * factor[:, None]
 
 
-def dense_phi(result):
-    """The :class:`~granflow_cli.bvp.DensePhi` a ``phi_bvp`` result carries, or None."""
+def dense_phi(result, prefix=DENSE):
+    """The :class:`~granflow_cli.bvp.DensePhi` a ``phi_bvp`` result carries (``prefix``
+    DENSE_COARSE: its coarse solve), or None."""
     from granflow_cli.bvp import DensePhi
 
-    arrays = {k[len("dense_"):]: v for k, v in result.items() if k.startswith("dense_")}
-    return DensePhi.from_arrays(arrays) if arrays else None
+    arrays = {name: result[prefix + name] for name in DENSE_NAMES if prefix + name in result}
+    return DensePhi.from_arrays(arrays) if len(arrays) == len(DENSE_NAMES) else None
 
 
 def _float(value):

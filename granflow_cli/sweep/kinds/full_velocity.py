@@ -13,7 +13,8 @@ from granflow_cli import glossary
 from ..config import variables
 from .base import Kind
 from .chunks import point_layout
-from .phi_bvp import PhiBvp, entry_arrays, runs_full_velocity, uses_scipy
+from .phi_bvp import (PhiBvp, entry_arrays, phi_tol, requested_rtol, runs_full_velocity,
+                      uses_scipy)
 from .scene import ETA_BVP_DEPENDS_ON, SceneKind, scene_entries
 
 #: The kind this one runs inside (its index, its entries).
@@ -73,6 +74,7 @@ class FullVelocityBvp(Kind):
             "gamma_s_prime": _gamma_s_prime(config), "gamma_b": config.velocity.gamma_b,
             "compares": any(config.wants(n) for n in ("u_l2_error_bvp", "C_at_ratio_full_bvp")),
             "velocity_method": velocity_method(config),
+            **march_settings(config),
         }
 
     def initial(self, plan):
@@ -89,9 +91,14 @@ class FullVelocityBvp(Kind):
                  f"one per {per}, in the phi solve's task")]
 
     def attrs(self, config):
+        steps = march_settings(config)
+        rtol = requested_rtol(config)
         return {"full_velocity_bvp_solver": (
             "granflow_cli.bvp.velocity.solve_full_velocity: (4b) on the numerical phi "
-            f"(docs/model.md, the full model's velocity), method = {velocity_method(config)}")}
+            f"(docs/model.md, the full model's velocity), method = {velocity_method(config)}"
+            + (f", kh_max = {steps['kh_max']:.4g}, min_substeps = {steps['min_substeps']}"
+               if velocity_method(config) == "collocation" else "")
+            + ("" if rtol is None else f" (from accuracy.rtol = {rtol!r})"))}
 
 
 class FullVelocity(SceneKind):
@@ -137,6 +144,21 @@ class FullVelocity(SceneKind):
         return {"full_velocity_solver": (
             "granflow_cli.model.full_velocity: (4b) on the asymptotic phi (7), closed form "
             "in Bessel J of order +-1/7 (docs/model.md)")}
+
+
+def march_settings(config):
+    """The collocation march's steps for the config (``[accuracy] rtol``, or the defaults)
+    and what an entry whose bound exceeds rtol is solved again with: ``rtol`` (None: no
+    escalation) and the phi solve's settings."""
+    # start-up time only: the solver's module loads numba, which a plan does not need
+    from granflow_cli.bvp.velocity import march_steps
+
+    rtol = requested_rtol(config)
+    kh_max, min_substeps = march_steps(rtol)
+    settings = config.phi_bvp
+    escalates = rtol is not None and settings.mode == "regular" and not uses_scipy(config)
+    return {"kh_max": kh_max, "min_substeps": min_substeps,
+            "rtol": rtol if escalates else None, "tol": phi_tol(config)}
 
 
 def _gamma_s_prime(config):
