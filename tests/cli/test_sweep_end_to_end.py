@@ -78,9 +78,9 @@ def test_summary_of_a_sweep_over_theta_alone(tmp_path):
     result = CliRunner().invoke(main, ["sweep", str(config)], catch_exceptions=False)
     assert result.exit_code == 0, result.output
     first, second = result.stdout.splitlines()
-    # the fast solves run on threads (2 slots, named in the summary)
+    # two fast solves are too few for the threads' start-up: they run in this process
     assert re.fullmatch(r"wrote \S+t\.nc: per-theta results for 2 values in \d+\.\d\d s, "
-                        r"scheduler threads, 2 slots", first), first
+                        r"scheduler synchronous", first), first
     assert second == "2 tasks (2 numerical phi solves): 2 computed"
 
 
