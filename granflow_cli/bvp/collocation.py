@@ -8,7 +8,8 @@ solver (docs/bvp.md section 10):
   the layer estimate (:func:`initial_nodes`), with a node count set by tol;
 * ``q = ln alpha*`` is a fourth state, so each Newton step is one band LU
   (:mod:`granflow_cli.bvp.kernels`, compiled, the GIL released); Newton runs from the
-  guess on every fourth node, then every other, then all of them;
+  guess on every eighth node (every fourth where the node count does not allow it),
+  then every fourth, every other, then all of them;
 * the error is bounded a posteriori from the solution on every other node
   (:func:`error_bound`); where a bound exceeds tol, every interval is halved once and the
   solve repeated from the first solution; if a bound still exceeds tol the solve is not
@@ -231,9 +232,10 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
 
 
 def _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p):
-    """Newton from the guess ``Y`` on every fourth node of t, then on every other node from
-    that solution's cubics, then on all of t: the iterations far from the solution cost a
-    quarter.  Returns (coarse, fine, iterations), coarse and fine as (t, Y, fn) on every
+    """Newton from the guess ``Y`` on every COARSEST-th node of t (every fourth where the
+    node count does not allow it), then on every fourth and every other node from
+    that solution's cubics, then on all of t: the iterations far from the solution cost an
+    eighth.  Returns (coarse, fine, iterations), coarse and fine as (t, Y, fn) on every
     other node and on t (fine None where a level failed)."""
     niter = 0
     first = COARSEST if (t.size - 1) % COARSEST == 0 else 4
