@@ -1055,30 +1055,26 @@ def velocity_bounds(solution, full, theta, mu_s, *, y, gamma_s_prime=-1.0,
     if coarse_dense is None or full.method != "collocation" or \
             full.status not in (Status.VALID, Status.FLOW_REVERSAL):
         return VelocityBounds()
-    coarse_solution = _CoarseSolution(coarse_dense)
-    coarse = solve_full_velocity(coarse_solution, theta, mu_s, y=y,
-                                 gamma_s_prime=gamma_s_prime, method="collocation",
-                                 kh_max=2.0 * kh_max, min_substeps=min_substeps)
-    if coarse.status not in (Status.VALID, Status.FLOW_REVERSAL):
+    # the march alone (what solve_full_velocity adds, its checks and messages, is the
+    # fine solve's already: 0.45 -> 0.25 ms an entry)
+    coef = _Coefficient(coarse_dense, theta, mu_s)
+    states, zero, failure, _, k2 = _collocation(coef, coarse_dense.s0, 2.0 * kh_max,
+                                                 min_substeps)
+    if failure is not None:
         return VelocityBounds(np.inf, np.inf, False)
-    same = coarse.monotone == full.monotone
+    dense = DenseVelocity(states, coarse_dense.s0, k2, -float(gamma_s_prime),
+                          states.log_scale, ())
+    _, u_normalized, _, _, w_base = dense.on_grid(np.asarray(y, float))
+    monotone = zero is None
+    same = monotone == full.monotone
     # rounding: a march of n steps loses ~n eps
     floor = full.n_steps * np.finfo(float).eps
     with np.errstate(invalid="ignore", divide="ignore"):
-        u = float(np.nanmax(np.abs(coarse.u_normalized - full.u_normalized),
+        u = float(np.nanmax(np.abs(u_normalized - full.u_normalized),
                             initial=0.0)) / BOUND_DIVISOR + floor
-        ratio = (abs(coarse.ratio / full.ratio - 1.0) / BOUND_DIVISOR + floor
-                 if full.monotone and coarse.monotone else (np.inf if full.monotone else np.nan))
+        ratio = (abs(-w_base / full.ratio - 1.0) / BOUND_DIVISOR + floor
+                 if full.monotone and monotone else (np.inf if full.monotone else np.nan))
     return VelocityBounds(ratio, u if same else np.inf, same)
-
-
-@dataclass(frozen=True)
-class _CoarseSolution:
-    """What :func:`solve_full_velocity` reads of a PhiSolution, for a coarse solve."""
-
-    dense: object
-    status: int = int(Status.VALID)
-    message: str = "coarse solve"
 
 
 def _reversal_message(first_zero, extra=""):

@@ -378,8 +378,9 @@ def solve_full_velocity_entry(inputs, host):
     and (12) at ``eta_bvp`` and the ratio it implies: kind ``full_velocity_bvp``."""
     from types import SimpleNamespace
 
-    from granflow_cli.bvp.velocity import (COLLOCATION_KH, COLLOCATION_SUBSTEPS, compare_bvp,
-                                           eta_bvp, solve_full_velocity, velocity_bounds)
+    from granflow_cli.bvp.velocity import (COLLOCATION_KH, COLLOCATION_SUBSTEPS, VelocityBounds,
+                                           compare_bvp, eta_bvp, solve_full_velocity,
+                                           velocity_bounds)
 
     from .kinds import BY_KEY
     from .kinds.base import fill_arrays
@@ -405,8 +406,9 @@ def solve_full_velocity_entry(inputs, host):
         full = solve_full_velocity(solution, theta, mu_s, y=inputs["y"],
                                    gamma_s_prime=inputs["gamma_s_prime"],
                                    method=inputs["velocity_method"], **steps)
-        bounds = velocity_bounds(solution, full, theta, mu_s, y=inputs["y"],
-                                 gamma_s_prime=inputs["gamma_s_prime"], **steps)
+        bounds = (velocity_bounds(solution, full, theta, mu_s, y=inputs["y"],
+                                  gamma_s_prime=inputs["gamma_s_prime"], **steps)
+                  if inputs.get("bounds", True) else VelocityBounds())
         rtol = inputs.get("rtol")
         unresolved = None
         if rtol is not None and _exceeds(bounds, rtol, inputs):

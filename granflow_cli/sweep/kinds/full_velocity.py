@@ -63,7 +63,7 @@ class FullVelocityBvp(Kind):
     def inputs(self, plan, start, stop, upstream):
         config = plan.config
         i_theta, l_star = entry_arrays(_PHI, plan, start, stop)
-        return {
+        out = {
             "start": start, "stop": stop,
             "theta": plan.first.values[i_theta].astype(np.float64),
             "phi_max": plan.first.phi_max[i_theta].astype(np.float64),
@@ -76,6 +76,10 @@ class FullVelocityBvp(Kind):
             "velocity_method": velocity_method(config),
             **march_settings(config),
         }
+        # the bound's second march only where it is written or held to rtol
+        out["bounds"] = out["rtol"] is not None or any(
+            config.wants(n) for n in ("ratio_full_bvp_error_bound", "u_full_bvp_error_bound"))
+        return out
 
     def initial(self, plan):
         status = _PHI.initial_status(plan)
