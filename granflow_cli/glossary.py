@@ -209,7 +209,7 @@ FULL_VELOCITY_BVP = (
           "alpha*^(-1/2)) and rounding (docs/bvp.md section 11)."),
     Entry("ratio_full_bvp_error_bound", "", "1", "relative error bound of ratio_full_bvp",
           "A-posteriori bound of |ratio_full_bvp/exact - 1|: the difference from the same "
-          "solve on the phi solver's coarse solve with steps twice as long, over 4 "
+          "solve on the phi solver's coarse solve with steps twice as long, over 2 "
           "(docs/bvp.md section 11); NaN for a reversing flow."),
     Entry("u_full_bvp_error_bound", "", "1", "error bound of u_full_bvp relative to u(1)",
           "A-posteriori bound of max over y of |u_full_bvp - exact| / |u_full_bvp(1)|, "

@@ -33,7 +33,9 @@ from . import kernels
 #: like h^4 (docs/bvp.md section 10), so n ~ tol^(-1/4); rounded to 4k + 1 nodes.
 N_AT_1E6 = 241
 N_EXPONENT = 0.25
-N_MIN = 61
+#: At least this many: at 61 the three levels of the bound missed the base layer at l* =
+#: 3e-3 alike, and alpha*'s bound fell to 0.06-0.9 of its error (tol 1e-3).
+N_MIN = 121
 N_MAX = 20001
 #: The error bound is the coarse-fine difference over this (see :func:`error_bound`).
 BOUND_DIVISOR = 8.0
@@ -126,13 +128,17 @@ def _midpoints_added(t):
     return out
 
 
-def error_bound(coarse, fine, phi_max):
-    """A posteriori error of the ``fine`` solve from the ``coarse`` one on every other node.
+def error_bound(coarse, fine, phi_max, coarsest=None):
+    """A posteriori error of the ``fine`` solve from the ``coarse`` one on every other node
+    (and the ``coarsest``, on every fourth, where there is one).
 
-    Both are (t, Y, fn).  Hermite-Simpson is 4th order in h, so the coarse error is about
+    All are (t, Y, fn).  Hermite-Simpson is 4th order in h, so the coarse error is about
     16 times the fine one and their difference about 15 times; the bound is the
     difference over 8, twice the asymptotic estimate (measured: coarse - fine over the
-    fine error 13-17 for alpha*, 8-15 for phi, docs/bvp.md section 10).  phi is compared
+    fine error 13-17 for alpha*, 8-15 for phi, docs/bvp.md section 10).  On coarse meshes
+    the solves are not yet in that regime (at 61 nodes, tol 1e-3, the difference was down
+    to 1.9 times the error): the difference of the two coarser solves says so, and the
+    bound follows the convergence it shows (:func:`richardson_factor`).  phi is compared
     at every fine node and midpoint, through both interpolants, so the bound covers phi
     between the nodes too.
 
@@ -140,11 +146,35 @@ def error_bound(coarse, fine, phi_max):
     -------
     (phi bound [1, absolute], ln alpha* bound [1, = relative error of alpha*])
     """
+    d_phi, d_q = _differences(coarse, fine, phi_max)
+    if coarsest is None:
+        return d_phi / BOUND_DIVISOR, d_q / BOUND_DIVISOR
+    d2_phi, d2_q = _differences(coarsest, coarse, phi_max)
+    return (d_phi * richardson_factor(d_phi, d2_phi),
+            d_q * richardson_factor(d_q, d2_q))
+
+
+#: Differences below this are at the rounding of the solves: no rate is read from them.
+ROUNDING_DIFFERENCE = 1e-12
+
+
+def richardson_factor(d_fine, d_coarse):
+    """Bound of the finest error over ``d_fine`` (finest - middle) from ``d_coarse``
+    (middle - coarsest): the rate ``rho = d_coarse / d_fine`` (16 at 4th order) gives the
+    error ``d_fine / (rho - 1)``; the bound is twice it, and never below 1/BOUND_DIVISOR
+    (the asymptotic bound) nor taken from rounding-level differences.  A rate below 1.5 (no
+    convergence shown) gives 4."""
+    if not (d_fine > ROUNDING_DIFFERENCE and d_coarse > ROUNDING_DIFFERENCE):
+        return 1.0 / BOUND_DIVISOR
+    rho = d_coarse / d_fine
+    return max(1.0 / BOUND_DIVISOR, 2.0 / (max(rho, 1.5) - 1.0))
+
+
+def _differences(coarse, fine, phi_max):
     tc, Yc, fnc = coarse
     tf, Yf, fnf = fine
     d_phi = kernels.coarse_fine_phi_difference(tc, Yc, fnc, tf, Yf, fnf, phi_max)
-    d_q = abs(Yf[0, 3] - Yc[0, 3])
-    return d_phi / BOUND_DIVISOR, d_q / BOUND_DIVISOR
+    return d_phi, abs(Yf[0, 3] - Yc[0, 3])
 
 
 def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
@@ -174,7 +204,7 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
     Y = np.empty((t.size, 4))
     Y[:, :3] = guess.T
     Y[:, 3] = q_guess
-    coarse, fine, niter = _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p)
+    coarsest, coarse, fine, niter = _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p)
     if fine is None:
         # the coarse levels failed: Newton on the whole mesh from the guess, then its
         # every other node from the solution
@@ -195,7 +225,7 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
     refined = False
     bounds = (np.inf, np.inf)
     if coarse is not None:
-        bounds = error_bound(coarse, fine, phi_max)
+        bounds = error_bound(coarse, fine, phi_max, coarsest)
     if not max(bounds) <= tol:
         # one refinement, from the first solution: it becomes the coarse solve
         t2 = _midpoints_added(t)
@@ -205,7 +235,7 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
         if status != kernels.OK:
             return _failed(t2, Y2, KERNEL_MESSAGES[status] + " after one refinement", niter)
         fn2 = _node_slopes(t2, Y2, phi_max, l_star, ln_p)
-        bounds = error_bound(fine, (t2, Y2, fn2), phi_max)
+        bounds = error_bound(fine, (t2, Y2, fn2), phi_max, coarse)
         coarse = fine
         t, Y, fn, refined = t2, Y2, fn2, True
     rms = _rms_residuals(t, Y, phi_max, l_star, ln_p)
@@ -235,18 +265,20 @@ def _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p):
     """Newton from the guess ``Y`` on every COARSEST-th node of t (every fourth where the
     node count does not allow it), then on every fourth and every other node from
     that solution's cubics, then on all of t: the iterations far from the solution cost an
-    eighth.  Returns (coarse, fine, iterations), coarse and fine as (t, Y, fn) on every
-    other node and on t (fine None where a level failed)."""
+    eighth.  Returns (coarsest, coarse, fine, iterations), each (t, Y, fn), on every
+    fourth node, every other node and on t (fine None where a level failed)."""
     niter = 0
     first = COARSEST if (t.size - 1) % COARSEST == 0 else 4
     level_t = t[::first].copy()
     level_Y = Y[::first].copy()
-    coarse = None
+    coarse = coarsest = None
     for step in (8, 4, 2, 1):
         if step > first:
             continue
         if step != first:
             fn = _node_slopes(level_t, level_Y, phi_max, l_star, ln_p)
+            if step == 2:
+                coarsest = (level_t, level_Y, fn)
             if step == 1:
                 coarse = (level_t, level_Y, fn)
             new_t = t[::step].copy()
@@ -255,9 +287,9 @@ def _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p):
         status, more = _newton(level_t, level_Y, *args)
         niter += more
         if status != kernels.OK:
-            return None, None, niter
-    return coarse, (level_t, level_Y, _node_slopes(level_t, level_Y, phi_max, l_star,
-                                                   ln_p)), niter
+            return None, None, None, niter
+    return coarsest, coarse, (level_t, level_Y, _node_slopes(level_t, level_Y, phi_max,
+                                                             l_star, ln_p)), niter
 
 
 def _node_slopes(t, Y, phi_max, l_star, ln_p):

@@ -1013,23 +1013,25 @@ def march_steps(rtol):
 
     Chosen so that the march's own error stays below rtol / 10 on the phi mesh the solver
     uses at tol = rtol (measured over 25 (theta, l*) with l* 1e-3 to 10 and theta to 50
-    deg, against the march with 8 times the steps: at tol 1e-3 with (0.4, 2) the ratio's
-    error is 5e-5 and u's 5.4e-5; at 1e-6 and 1e-9 with the defaults, u's is 1.5e-8 and
+    deg, against the march with 8 times the steps: at tol 1e-3 with (0.2, 3) the ratio's
+    error is 9.8e-6 and u's 7e-6; at 1e-6 and 1e-9 with the defaults, u's is 1.5e-8 and
     8.8e-11; docs/bvp.md section 11).  Looser steps below rtol = 1e-6 are not taken: the
-    phi mesh refines with tol, and the defaults cost little there."""
+    phi mesh refines with tol, and the defaults cost little there; nor looser than (0.2,
+    3): with (0.4, 2) the bound's coarse march (steps of 0.8) is too far from the
+    asymptotic rate, and u's bound fell to 0.6 of its error at l* = 3e-3."""
     if rtol is None or rtol <= 1e-6:
         return COLLOCATION_KH, COLLOCATION_SUBSTEPS
     decades = math.log10(rtol / 1e-6)
-    kh = min(0.4, COLLOCATION_KH * 10.0 ** (decades / 3.0))
-    return kh, max(2, round(COLLOCATION_SUBSTEPS - 4.0 * decades / 3.0))
+    kh = min(0.2, COLLOCATION_KH * 10.0 ** (decades / 3.0))
+    return kh, max(3, round(COLLOCATION_SUBSTEPS - decades))
 
 
 #: Bounds of the full velocity: the difference from the solve on the coarse phi (every
 #: other node) with steps twice as long, over this.  A 4th-order difference is ~15 times
-#: the finer error; measured on the velocity, where phi's error dominates it, 7.4-15
-#: (u at l* = 0.01: 7.4): 4 keeps the bound above the error there (docs/bvp.md
-#: section 11).
-BOUND_DIVISOR = 4.0
+#: the finer error; measured on the velocity, where phi's error dominates it, 3.4-15 (u
+#: at l* = 3e-3 on the coarse meshes of rtol 1e-3: 3.4; at l* = 0.01, tol 1e-6: 7.4):
+#: 2 keeps the bound above the error there (docs/bvp.md section 11).
+BOUND_DIVISOR = 2.0
 
 
 @dataclass(frozen=True)

@@ -59,12 +59,14 @@ def test_phi_and_alpha_star_agree_with_solve_bvp_within_their_targets(pairs, the
 
 def test_bounds_fall_at_fourth_order_and_stay_below_tol():
     pm, pb = fits(25.0)
-    sols = [solve_phi(pm, pb, 0.01, y=Y_GRID, tol=tol) for tol in (1e-4, 1e-6, 1e-8)]
-    for sol, tol in zip(sols, (1e-4, 1e-6, 1e-8)):
+    tols = (1e-5, 1e-7, 1e-9)  # above the floor of N_MIN nodes
+    sols = [solve_phi(pm, pb, 0.01, y=Y_GRID, tol=tol) for tol in tols]
+    for sol, tol in zip(sols, tols):
         assert sol.status == Status.VALID
         assert max(sol.phi_error_bound, sol.alpha_star_error_bound) <= tol
     # nodes grow like tol^(-1/4): a 100x smaller tol, ~3.2x the nodes
     assert sols[1].n_nodes / sols[0].n_nodes == pytest.approx(10**0.5, rel=0.1)
+    assert sols[2].n_nodes / sols[1].n_nodes == pytest.approx(10**0.5, rel=0.1)
 
 
 def test_a_tolerance_beyond_one_refinement_is_not_resolved_with_the_reason():

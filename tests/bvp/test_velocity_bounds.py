@@ -27,12 +27,12 @@ def _reference(theta, l_star):
     return ref, solve_full_velocity(ref, theta, MU_S, y=Y, method="reference")
 
 
-@pytest.mark.parametrize("tol, kh", [(1e-6, COLLOCATION_KH), (1e-3, 0.4)])
+@pytest.mark.parametrize("tol, kh", [(1e-6, COLLOCATION_KH), (1e-3, 0.2)])
 @pytest.mark.parametrize("theta, l_star", CASES)
 def test_the_velocity_bounds_hold_and_are_within_100x(theta, l_star, tol, kh):
     ref, full_ref = _reference(theta, l_star)
     solution = solve_phi(float(phi_max(theta)), float(phi_bar(theta)), l_star, y=Y, tol=tol)
-    steps = dict(kh_max=kh, min_substeps=COLLOCATION_SUBSTEPS if kh == COLLOCATION_KH else 2)
+    steps = dict(kh_max=kh, min_substeps=COLLOCATION_SUBSTEPS if kh == COLLOCATION_KH else 3)
     full = solve_full_velocity(solution, theta, MU_S, y=Y, **steps)
     bounds = velocity_bounds(solution, full, theta, MU_S, y=Y, **steps)
     assert full.monotone == full_ref.monotone and bounds.same_verdict
@@ -60,4 +60,4 @@ def test_the_march_loosens_with_rtol_and_keeps_the_defaults_below_1e_6():
     assert march_steps(1e-9) == march_steps(1e-6) == (COLLOCATION_KH, COLLOCATION_SUBSTEPS)
     steps = [march_steps(r) for r in (1e-6, 1e-5, 1e-4, 1e-3, 1e-1)]
     assert all(a[0] <= b[0] and a[1] >= b[1] for a, b in zip(steps, steps[1:]))
-    assert march_steps(1e-3) == (0.4, 2)
+    assert march_steps(1e-3) == march_steps(1e-1) == (0.2, 3)
