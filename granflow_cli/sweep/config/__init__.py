@@ -10,6 +10,7 @@ The TOML layout (the names are the interface users script against)::
     [material] mu_s, l, alpha (dimensionless, (10b)); alpha_pa, rho_s, g (for the depth H)
     [velocity] gamma_s_prime | gamma_b, model = "asymptotic"|"full"|"both"
     [phi_bvp] mode, l, alpha, tol, method
+    [accuracy] rtol (the relative accuracy wanted; instead of phi_bvp.tol)
     [compute] scheduler, address, workers, chunk_size, cores, memory, walltime, queue,
               account, jobs
     [output]  path, formats, variables
@@ -36,7 +37,7 @@ from .schema import ConfigError, ConfigFileError, OptionError, build, check_keys
 from .tables import (BATCH_SCHEDULERS, BVP_METHODS, BVP_MODES, BVP_SOLVERS,
                      DEFAULT_SCHEDULER, FORMATS,
                      GRID_SPACINGS, MAX_N_Y, SCHEDULERS, SWEEP_KEYS, TABLES,
-                     TOP_LEVEL_KEYS, VELOCITY_MODELS, Closure, Compute, Grid, Material,
+                     TOP_LEVEL_KEYS, VELOCITY_MODELS, Accuracy, Closure, Compute, Grid, Material,
                      Output, PhiBvp, Velocity)
 from .variables import (ALWAYS_WITH_GROUP, BVP_VARIABLES, CLOSURE_VARIABLES, ETA_VARIABLES,
                         FULL_VELOCITY_BVP_VARIABLES, FULL_VELOCITY_VARIABLES, POINT_VARIABLES,
@@ -59,6 +60,8 @@ class Config:
     material: Material | None = None
     velocity: Velocity = field(default_factory=Velocity)
     phi_bvp: PhiBvp | None = None
+    #: [accuracy]; always a table, its rtol None when the config has none
+    accuracy: Accuracy = field(default_factory=Accuracy)
     compute: Compute = field(default_factory=Compute)
     #: where eta comes from: "axis", "material" ((10b) with [material]), "bvp" ((10b) with
     #: the solved alpha*), or None (no variable on eta is written)
@@ -198,6 +201,15 @@ def with_overrides(config, **options):
     return parse_config(**origin, sets=sets)
 
 
+def phi_tolerance(config):
+    """The tolerance of the numerical phi solves of ``config``: ``[accuracy] rtol`` when
+    given (then ``[phi_bvp] tol`` is refused, rule ``one_phi_tolerance``), else
+    ``phi_bvp.tol`` (a number or an :class:`Axis`); None without ``[phi_bvp]``."""
+    if config.phi_bvp is None:
+        return None
+    return config.accuracy.rtol if config.accuracy.rtol is not None else config.phi_bvp.tol
+
+
 def recorded_text(config):
     """The config text a result file records (its ``config`` attribute): ``config.text``,
     with the output this run wrote as ``[output] path`` (and ``formats``) when the text
@@ -271,7 +283,9 @@ def _validate(doc, *, text, source, path_from, origin, stem):
 
     config = Config(first=first, eta=eta, ratio=ratio, output=output, grid=grid, l=l_axis,
                     title=title, closure=build(Closure, raw.get("closure", {}), "closure"),
-                    material=material, velocity=velocity, phi_bvp=phi_bvp, compute=compute,
+                    material=material, velocity=velocity, phi_bvp=phi_bvp,
+                    accuracy=build(Accuracy, raw.get("accuracy", {}), "accuracy"),
+                    compute=compute,
                     eta_from=eta_from, text=text, source=source, origin=origin)
     for rule in RULES:
         rule(config, raw)
@@ -305,12 +319,12 @@ def _eta(sweep, material):
 
 
 __all__ = [
-    "ALWAYS_WITH_GROUP", "Axis", "BATCH_SCHEDULERS", "BVP_METHODS", "BVP_MODES", "BVP_SOLVERS",
+    "ALWAYS_WITH_GROUP", "Accuracy", "Axis", "BATCH_SCHEDULERS", "BVP_METHODS", "BVP_MODES", "BVP_SOLVERS",
     "BVP_VARIABLES", "CLOSURE_VARIABLES", "Closure", "Compute", "Config", "ConfigError",
     "ConfigFileError", "DEFAULT_SCHEDULER", "OptionError", "ETA_VARIABLES", "FORMATS",
     "FULL_VELOCITY_BVP_VARIABLES", "FULL_VELOCITY_VARIABLES", "GRID_SPACINGS", "Grid",
     "MAX_N_Y", "Material", "Output", "POINT_VARIABLES", "PhiBvp", "RENAMED", "SCHEDULERS",
     "SPACINGS", "VELOCITY_MODELS", "VELOCITY_VARIABLES", "Velocity", "apply_sets",
-    "available_variables", "load_config", "merge_options", "parse_config",
+    "available_variables", "load_config", "phi_tolerance", "merge_options", "parse_config",
     "recorded_text", "resolve_variables", "variable_groups", "with_overrides",
 ]

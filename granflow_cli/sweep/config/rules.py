@@ -46,6 +46,14 @@ def phi_bvp_alpha_only_in_fixed_alpha_mode(config, raw):
                           'only with mode = "fixed_alpha": in regular mode alpha* is solved for')
 
 
+def one_phi_tolerance(config, raw):
+    """``[accuracy] rtol`` sets the phi solve's tolerance: it cannot take phi_bvp.tol too."""
+    if "rtol" in raw.get("accuracy", {}) and "tol" in raw.get("phi_bvp", {}):
+        raise ConfigError("phi_bvp.tol", raw["phi_bvp"]["tol"],
+                          "given together with accuracy.rtol, which sets the phi solve's "
+                          "tolerance; give one of phi_bvp.tol and accuracy.rtol")
+
+
 def address_with_distributed_only(config, raw):
     table, compute = raw.get("compute", {}), config.compute
     if "address" in table and compute.scheduler != "distributed":
@@ -163,7 +171,8 @@ def hdf5_copy_has_its_own_name(config, raw):
 
 #: The rules on the tables, in the order they are applied.
 RULES = (depth_needs_alpha_pa_and_rho_s, one_velocity_scale,
-         phi_bvp_alpha_only_in_fixed_alpha_mode, address_with_distributed_only,
+         phi_bvp_alpha_only_in_fixed_alpha_mode, one_phi_tolerance,
+         address_with_distributed_only,
          no_workers_when_synchronous, job_keys_with_batch_schedulers_only, explicit_grid_alone,
          y_m_axis_has_no_closures, regular_mode_takes_no_material_alpha, one_l_star,
          eta_bvp_needs_theta_phi_bvp_and_mu_s, full_model_on_numerical_phi_needs_mu_s,

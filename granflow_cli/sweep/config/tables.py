@@ -162,6 +162,29 @@ class PhiBvp:
                       "bound (docs/bvp.md section 10); scipy: solve_bvp")
 
 
+#: The range of ``[accuracy] rtol``: below 1e-13 float64 cannot hold a bound (C and u are
+#: good to a few eps at best), above 1e-1 a number has no digit left.
+RTOL_RANGE = (1e-13, 1e-1)
+
+
+def _rtol(name, value):
+    """``[accuracy] rtol``: a float in :data:`RTOL_RANGE` (an int is never in it)."""
+    low, high = RTOL_RANGE
+    if not is_number(value) or not low <= float(value) <= high:
+        raise ConfigError(name, value, f"must be a float in [{low:g}, {high:g}], e.g. 1e-6")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Accuracy:
+    """[accuracy]: the relative accuracy wanted for every output (absent: each solver's
+    own settings, the values of a run without the table)."""
+
+    rtol: float | None = key(None, _rtol, "relative error wanted, in [1e-13, 1e-1]; each "
+                             "solve kind chooses its settings from it and flags the "
+                             "entries it cannot bring below it not_resolved")
+
+
 @dataclass(frozen=True)
 class Compute:
     """[compute]: where and how the solves run."""
@@ -305,5 +328,6 @@ def _compression(name, value):
 SWEEP_KEYS = ("theta", "y_m", "eta", "ratio", "l")
 #: The tables of a config, in the order the top-level "allowed" list names them.
 TABLES = {"sweep": None, "grid": Grid, "closure": Closure, "material": Material,
-          "velocity": Velocity, "phi_bvp": PhiBvp, "compute": Compute, "output": Output}
+          "velocity": Velocity, "phi_bvp": PhiBvp, "accuracy": Accuracy, "compute": Compute,
+          "output": Output}
 TOP_LEVEL_KEYS = ("title",) + tuple(TABLES)
