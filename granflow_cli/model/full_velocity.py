@@ -206,6 +206,47 @@ def ratio_closed_form(eta, y_m):
     return np.where(ok, -(L * B1 + np.where(ok, y_m, 0.5) * A1), np.nan)
 
 
+#: Factor on the rounding estimate of the ratio's series: Horner's rounding (one eps
+#: per term and step) and the coefficients' own rounding (Gamma of scipy, a few eps).
+RATIO_BOUND_SAFETY = 8.0
+_EPS = float(np.finfo(float).eps)
+#: |coefficients| times 1 + 2k: the series of |A1|, |B1| and of x d/dx (q = (x/7)^2),
+#: the scale of the rounding of the sum and of the rounding of x = eta L.
+_A_SIZE = np.abs(_A_COEF) * (1.0 + 2.0 * _K)
+_B_SIZE = np.abs(_B_COEF) * (1.0 + 2.0 * _K)
+
+
+def ratio_error_bound(x, y_m, R):
+    r"""Bound of ``|R / R_exact - 1|`` of :func:`ratio_closed_form`'s series (x <= X_SERIES).
+
+    .. math:: rac{\epsilon\,[8 (L \sum_k |b_k| (1 + 2k) q^k + y_m \sum_k |a_k| (1 + 2k)
+              q^k) + |R|]}{|R|}, \quad q = (x/7)^2
+
+    The alternating sums of A1 and B1 round to eps times the sum of their terms'
+    magnitudes; ``x d/dx`` of term k is 2k times it, so the same sums with (1 + 2k) also
+    carry the rounding of ``x = eta L``; the last ``|R|`` is the rounding of R itself.
+    The series is cut where the first omitted term is below 1e-19 (:data:`N_TERMS`).
+
+    Parameters
+    ----------
+    x, y_m, R : ndarray -- eta L, the matching point and the ratio [1]
+
+    Returns
+    -------
+    ndarray -- [1]; NaN above X_SERIES (no monotone flow there) or where R is NaN
+
+    References
+    ----------
+    docs/model.md section 7.4 (the closed form on (7)).
+    """
+    x, y_m, R = (np.asarray(v, float) for v in (x, y_m, R))
+    q = (x / 7.0) ** 2
+    size = (1.0 - y_m) * _horner(_B_SIZE, q) + y_m * _horner(_A_SIZE, q)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = _EPS * (RATIO_BOUND_SAFETY * size + np.abs(R)) / np.abs(R)
+    return np.where(x <= X_SERIES, bound, np.nan)
+
+
 def _outer_zero_series(x, A1, B1):
     """xi of the zero of ``B1 A(xi) - A1 B(xi)`` in (0, 1) (x <= X_SERIES, B1 < 0).
 
@@ -271,6 +312,8 @@ class FullVelocityAsymptotic:
     Attributes
     ----------
     ratio_full : ndarray (S) -- u'(0)/u''(1) of the full model [1]; NaN unless monotone
+    ratio_full_error_bound : ndarray (S) -- bound of ``|ratio_full / exact - 1|``
+        (:func:`ratio_error_bound`) [1]; NaN where ratio_full is
     u_full : ndarray (S + (n_y,)) -- u* on y at the given gamma_s' [1]; NaN unless monotone
     u_full_normalized : ndarray (S + (n_y,)) -- u/u(1) [1]
     u_surface : ndarray (S) -- u(1) [1]
@@ -302,6 +345,7 @@ class FullVelocityAsymptotic:
     C_sensitivity: np.ndarray
     u_l2_error: np.ndarray
     status: np.ndarray
+    ratio_full_error_bound: np.ndarray = None
 
     def message(self, index=()):
         """The explanation of the status at ``index`` (a tuple into S), with numbers."""
@@ -465,7 +509,9 @@ def full_velocity_asymptotic(y, eta, y_m, gamma_s_prime=-1.0, *, compare=True):
         first_zero=first_zero.reshape(shape), x=np.where(ok, x, np.nan).reshape(shape),
         C_at_ratio_full=C.reshape(shape), n_roots=n_roots.reshape(shape),
         C_sensitivity=sens.reshape(shape), u_l2_error=l2.reshape(shape),
-        status=status.reshape(shape))
+        status=status.reshape(shape),
+        ratio_full_error_bound=np.where(monotone, ratio_error_bound(x, ym, R),
+                                        np.nan).reshape(shape))
 
 
 def _comparison_status(c_status, x):

@@ -52,6 +52,23 @@ _EPS = np.finfo(float).eps
 _EPS_FLOAT = float(_EPS)
 
 _MAX_ITER = 200
+#: The Newton step below which C is converged to rounding (relative): the stopping rule
+#: without an accuracy target, and the error it leaves.
+_ROUNDING_STEP = 4.0 * _EPS_FLOAT
+#: Factor on the quadratic-convergence estimate of the error Newton leaves when it stops
+#: early (``|step|^3 / |previous step|^2`` is an estimate, not a bound; the rounding of
+#: the stop, ``_ROUNDING_STEP``, is the least it leaves).
+_NEWTON_SAFETY = 10.0
+#: Factor on the rounding estimate ``|kappa| (eps + noise)`` of C's error in its bound
+#: (the Bessel functions' own errors are a few eps, which the estimate counts once).
+C_BOUND_SAFETY = 4.0
+
+
+def newton_tolerance(rtol):
+    """The Newton error wanted for an accuracy target ``rtol`` (None: stop at rounding,
+    the rule without a target): a hundredth of rtol, so that C's error stays below rtol
+    after the conditioning's share."""
+    return None if rtol is None else 0.01 * float(rtol)
 
 
 def _conditioning(C, S, P, T, r0, d1):
@@ -74,7 +91,7 @@ def _conditioning(C, S, P, T, r0, d1):
 
 
 def _conditioning_scalar(C, S, P, T, r0, d1):
-    """:func:`_conditioning` for Python floats: ``(kappa, fmax(forward, backward))``, with
+    """:func:`_conditioning` for Python floats: ``(kappa, forward, fmax(forward, backward))``, with
     the array path's bits (numpy's exp, see :func:`~granflow_cli.model.special.exp_one`)."""
     eps = _EPS_FLOAT
     try:
@@ -86,7 +103,7 @@ def _conditioning_scalar(C, S, P, T, r0, d1):
     except ZeroDivisionError:  # the degenerate cases, with numpy's inf/NaN semantics
         kappa, forward, backward = (float(v) for v in _conditioning(
             *(np.float64(v) for v in (C, S, P, T, r0, d1))))
-    return kappa, float(np.fmax(forward, backward))
+    return kappa, forward, float(np.fmax(forward, backward))
 
 
 def _decay(y_m):
@@ -254,6 +271,9 @@ class CSolution:
     status : ndarray (S) of int8 -- :class:`~granflow_cli.model.status.Status` code
     sensitivity : ndarray (S) -- ``d ln C / d ln|R|`` at the reported root [1]
     ratio_limit : ndarray (S) -- the small-C limit R0 = Wg - y_m Dg [1]
+    error_bound : ndarray (S) -- a-posteriori bound of ``|C / C_exact - 1|`` [1]
+        (:func:`c_bound`: the conditioning times the rounding of (13), plus what the
+        Newton stopping rule leaves); NaN without a root
     """
 
     C: np.ndarray
@@ -262,6 +282,7 @@ class CSolution:
     status: np.ndarray
     sensitivity: np.ndarray
     ratio_limit: np.ndarray
+    error_bound: np.ndarray = None
 
 
 # Scan grid in C (per point): fixed small-C points where R(C) ~ R0, a dense log grid over
@@ -419,11 +440,14 @@ def _newton_start_scalar(lo, hi, v_lo, v_hi, use_log):
     return math.sqrt(lo * hi) if wide else 0.5 * (lo + hi)
 
 
-def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1, s_lo, s_hi):
-    """Safeguarded Newton (rtsafe) for one bracket; returns (C, converged, S, P, T).
+def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1, s_lo, s_hi,
+                             tau=None):
+    """Safeguarded Newton (rtsafe) for one bracket; returns (C, converged, S, P, T, err).
 
     The same iteration as :func:`_newton_bracketed`, operation for operation (numpy's exp
-    and log): a point solved alone gets the bits it gets in a batch.
+    and log): a point solved alone gets the bits it gets in a batch.  ``tau``: the
+    Newton error wanted (:func:`newton_tolerance`); ``err`` is the relative error of C
+    that the stopping rule leaves (:func:`_newton_stop`).
     """
     log_r = log_one(abs(R)) if use_log else 0.0
     if use_log:
@@ -433,6 +457,7 @@ def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1, s_lo, s_
         v_lo = s_lo - R * exp_one(-lo * d1)
         v_hi = s_hi - R * exp_one(-hi * d1)
     x = _newton_start_scalar(lo, hi, v_lo, v_hi, use_log)
+    prev = math.nan  # the last Newton step relative to x (NaN after a bisection)
     for _ in range(_MAX_ITER):
         S, P, T = _scaled_relation_scalar(x, Wg, Dg, a)
         if use_log:  # g = ln|S| + D - ln|R|, g' = P / S
@@ -442,35 +467,48 @@ def _newton_bracketed_scalar(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1, s_lo, s_
             v = S - R * exp_one(-x * d1)
             dv = P - d1 * v
         if v == 0.0:
-            return x, True, S, P, T
+            return x, True, S, P, T, _ROUNDING_STEP
         if (v > 0.0) == lo_pos:
             lo = x
         else:
             hi = x
         xn = x - v / dv if dv != 0.0 else math.nan
-        if abs(xn - x) <= 4.0 * _EPS_FLOAT * x:  # the step is below the rounding of x
-            return (xn if lo <= xn <= hi else x), True, S, P, T
-        if not (lo < xn < hi):
+        if abs(xn - x) <= _ROUNDING_STEP * x:  # the step is below the rounding of x
+            return (xn if lo <= xn <= hi else x), True, S, P, T, _ROUNDING_STEP
+        newton_ok = lo < xn < hi
+        if tau is not None:
+            rel = abs(xn - x) / x
+            est = rel * rel * rel / (prev * prev) if newton_ok else math.nan
+        if not newton_ok:
             xn = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
-        if hi - lo <= 4.0 * _EPS_FLOAT * hi:
-            return xn, True, S, P, T
+        if hi - lo <= _ROUNDING_STEP * hi:
+            return xn, True, S, P, T, _ROUNDING_STEP
+        if tau is not None:
+            if est <= tau:  # quadratic convergence puts xn this close (NaN: no)
+                return xn, True, S, P, T, max(_NEWTON_SAFETY * est, _ROUNDING_STEP)
+            if hi - lo <= tau * lo:  # the root is in [lo, hi]
+                return xn, True, S, P, T, (hi - lo) / lo
+            prev = rel if newton_ok else math.nan
         x = xn
-    return math.nan, False, math.nan, math.nan, math.nan
+    return math.nan, False, math.nan, math.nan, math.nan, math.nan
 
 
-def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1, s_lo, s_hi):
+def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1, s_lo, s_hi, tau=None):
     """Vectorised safeguarded Newton over many brackets at once (the sweep path).
 
     Each bracket's iterates depend on its own data only (element-wise operations): a root
     has the same bits whatever the batch.  Starts at the secant of the bracket
     (:func:`_newton_start`); stops when the Newton step falls below the rounding of C
-    (4 eps C), when the bracket is that narrow, or at an exact zero.  S, P and T are
-    those of the last evaluation (at most 4 eps C from the root), for the conditioning.
+    (4 eps C), when the bracket is that narrow, or at an exact zero; with ``tau``
+    (:func:`newton_tolerance`) also when quadratic convergence puts the next iterate
+    within ``tau`` of the root (``|step|^3 / |previous step|^2``, both relative to C) or
+    the bracket is ``tau`` wide.  S, P and T are those of the last evaluation, for the
+    conditioning; ``err`` the relative error of C that the stopping rule leaves.
     """
     nb = lo.size
     root = np.full(nb, np.nan)
     conv = np.zeros(nb, bool)
-    S_out, P_out, T_out = (np.full(nb, np.nan) for _ in range(3))
+    S_out, P_out, T_out, err_out = (np.full(nb, np.nan) for _ in range(4))
     with np.errstate(all="ignore"):
         log_r = np.where(use_log, np.log(np.abs(R)), 0.0)
         v_lo = np.where(use_log, np.log(np.abs(s_lo)) + lo * d1 - log_r,
@@ -479,6 +517,7 @@ def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1, s_lo, s_hi):
                         s_hi - R * np.exp(-hi * d1))
         x = _newton_start(lo, hi, v_lo, v_hi, use_log)
     act = np.arange(nb)
+    prev = np.full(nb, np.nan)
     with np.errstate(all="ignore"):
         for _ in range(_MAX_ITER):
             if act.size == 0:
@@ -493,24 +532,37 @@ def _newton_bracketed(lo, hi, lo_pos, use_log, R, Wg, Dg, a, d1, s_lo, s_hi):
             hi_a = np.where(same, hi[act], x)
             lo[act], hi[act] = lo_a, hi_a
             xn = x - v / dv
-            small = np.abs(xn - x) <= 4.0 * _EPS * x
+            small = np.abs(xn - x) <= _ROUNDING_STEP * x
             newton_ok = (xn > lo_a) & (xn < hi_a)
             mid = np.where(hi_a > 2.0 * lo_a, np.sqrt(lo_a * hi_a), 0.5 * (lo_a + hi_a))
-            done = (v == 0) | small | (hi_a - lo_a <= 4.0 * _EPS * hi_a)
+            done = (v == 0) | small | (hi_a - lo_a <= _ROUNDING_STEP * hi_a)
             inside = (xn >= lo_a) & (xn <= hi_a)
             final = np.where(v == 0, x, np.where(small, np.where(inside, xn, x),
                                                  np.where(newton_ok, xn, mid)))
+            err = np.full(act.size, _ROUNDING_STEP)
+            if tau is not None:
+                rel = np.abs(xn - x) / x
+                p_a = prev[act]
+                est = np.where(newton_ok, rel * rel * rel / (p_a * p_a), np.nan)
+                quick = ~done & (est <= tau)
+                narrow = ~done & ~quick & (hi_a - lo_a <= tau * lo_a)
+                err = np.where(quick, np.fmax(_NEWTON_SAFETY * est, _ROUNDING_STEP),
+                               np.where(narrow, (hi_a - lo_a) / lo_a, err))
+                done = done | quick | narrow
+                prev[act] = np.where(newton_ok, rel, np.nan)
             xn = np.where(newton_ok, xn, mid)
             d = act[done]
             root[d] = final[done]
             conv[d] = True
-            S_out[d], P_out[d], T_out[d] = S[done], P[done], T[done]
+            S_out[d], P_out[d], T_out[d], err_out[d] = S[done], P[done], T[done], err[done]
             act, x = act[~done], xn[~done]
-    return root, conv, S_out, P_out, T_out
+    return root, conv, S_out, P_out, T_out, err_out
 
 
-def _solve_valid(eta, y_m, R):
-    """All roots and the reported one for N valid points (1-D arrays)."""
+def _solve_valid(eta, y_m, R, tau=None):
+    """All roots and the reported one for N valid points (1-D arrays); ``tau``: the Newton
+    error wanted (None: to rounding).  Returns, per bracket, its owner, root, converged,
+    kappa, the larger of the forward and backward errors, and C's error bound."""
     n = R.size
     _, Wg, Dg = outer_factors(eta, y_m)
     a, d1 = _decay(y_m)
@@ -544,10 +596,17 @@ def _solve_valid(eta, y_m, R):
     use_log = (np.sign(s_lo) == sr) & (np.sign(s_hi) == sr) & (sr != 0)
     lo_pos = np.where(use_log, (f_lo > 0) == (Rb > 0), f_lo > 0)
     args = (Rb, Wg[owner], Dg[owner], a[owner], d1[owner])
-    root, conv, S, P, T = _newton_bracketed(lo.copy(), hi.copy(), lo_pos, use_log, *args,
-                                            s_lo, s_hi)
+    root, conv, S, P, T, err = _newton_bracketed(lo.copy(), hi.copy(), lo_pos, use_log,
+                                                 *args, s_lo, s_hi, tau)
     kappa, forward, backward = _conditioning(root, S, P, T, (Wg - y_m * Dg)[owner], d1[owner])
-    return owner, root, conv, kappa, np.fmax(forward, backward), n
+    return owner, root, conv, kappa, np.fmax(forward, backward), c_bound(forward, err)
+
+
+def c_bound(forward, newton_error):
+    """The bound of C's relative error: the rounding estimate ``|kappa| (eps + noise)``
+    (:func:`_conditioning`) times :data:`C_BOUND_SAFETY`, plus the error the Newton
+    stopping rule leaves.  Arrays or floats."""
+    return C_BOUND_SAFETY * forward + newton_error
 
 
 def _scan_one(R, Wg, Dg, a, d1):
@@ -577,11 +636,11 @@ def _scan_one(R, Wg, Dg, a, d1):
         return C, S, ED, S - R * ED
 
 
-def _solve_one(eta, y_m, R):
+def _solve_one(eta, y_m, R, tau=None):
     """:func:`_solve_valid` for one point, with Python floats where numpy overhead
     dominates, and the same operations (so the same bits as in a batch).
 
-    Returns lists (roots ascending, converged, kappa, backward) and R0.
+    Returns lists (roots ascending, converged, kappa, backward, bound) and R0.
     """
     Wg, Dg = outer_factors_scalar(eta, y_m)
     a = exp_one(-2.5 * y_m)
@@ -611,16 +670,17 @@ def _solve_one(eta, y_m, R):
     for lo, hi, slo, shi, flo in brackets:
         use_log = sr != 0 and ((slo > 0) - (slo < 0)) == sr and ((shi > 0) - (shi < 0)) == sr
         lo_pos = ((flo > 0) == (R > 0)) if use_log else bool(flo > 0)
-        C, conv, S, P, T = _newton_bracketed_scalar(float(lo), float(hi), lo_pos, use_log,
-                                                    R, Wg, Dg, a, d1, slo, shi)
-        kappa, backward = _conditioning_scalar(C, S, P, T, r0, d1)
-        out.append((C, conv, kappa, backward))
+        C, conv, S, P, T, err = _newton_bracketed_scalar(float(lo), float(hi), lo_pos,
+                                                         use_log, R, Wg, Dg, a, d1, slo, shi,
+                                                         tau)
+        kappa, forward, backward = _conditioning_scalar(C, S, P, T, r0, d1)
+        out.append((C, conv, kappa, backward, c_bound(forward, err)))
     # Ascending, unconverged (NaN) last, ties in bracket order: np.lexsort's order.
     out.sort(key=lambda r: (math.isnan(r[0]), 0.0 if math.isnan(r[0]) else r[0]))
     return out, r0
 
 
-def solve_c(eta, y_m, ratio):
+def solve_c(eta, y_m, ratio, rtol=None):
     r"""Every root C > 0 of the relation (13) ``R(C) = ratio``, vectorised.
 
     Method: for each point, the scaled residual ``F(C) = e^{-D}(R(C) - ratio)`` is scanned
@@ -643,6 +703,9 @@ def solve_c(eta, y_m, ratio):
     eta : float or ndarray -- outer parameter eta of (10a) [1], > 0
     y_m : float or ndarray -- matching point y*_m [1], in (0, 1)
     ratio : float or ndarray -- R = gamma_b / gamma_s' [1], finite
+    rtol : float, optional -- the accuracy wanted: Newton stops once its own error is
+        :func:`newton_tolerance` (quadratic-convergence estimate) or the bracket is that
+        narrow; None (default): Newton to rounding, the values of every earlier version
 
     Returns
     -------
@@ -671,7 +734,7 @@ def solve_c(eta, y_m, ratio):
     Eq. (13) of the paper in the form of docs/model.md 4.3; its section 5 (hard cases).
     """
     if is_scalar(eta) and is_scalar(y_m) and is_scalar(ratio):
-        single = _solve_c_scalar(float(eta), float(y_m), float(ratio))
+        single = _solve_c_scalar(float(eta), float(y_m), float(ratio), newton_tolerance(rtol))
         if single is not None:
             return single
     eta, y_m, ratio = np.broadcast_arrays(*(np.asarray(v, float) for v in (eta, y_m, ratio)))
@@ -694,13 +757,15 @@ def solve_c(eta, y_m, ratio):
     roots = np.full((n, MAX_ROOTS), np.nan)
     n_roots = np.zeros(n, np.int64)
     sensitivity = np.full(n, np.nan)
+    bound = np.full(n, np.nan)
     idx = np.flatnonzero(valid)
     if idx.size:
-        owner, root, conv, kappa, backward, _ = _solve_valid(eta[idx], y_m[idx], ratio[idx])
+        owner, root, conv, kappa, backward, err = _solve_valid(
+            eta[idx], y_m[idx], ratio[idx], newton_tolerance(rtol))
         # Sort brackets by (point, root) so that the last of each point is its largest root.
         order = np.lexsort((root, owner))
-        owner, root, conv, kappa, backward = (v[order] for v in
-                                              (owner, root, conv, kappa, backward))
+        owner, root, conv, kappa, backward, err = (v[order] for v in
+                                                   (owner, root, conv, kappa, backward, err))
         counts = np.bincount(owner, minlength=idx.size)
         n_roots[idx] = counts
         start = np.cumsum(counts) - counts
@@ -718,6 +783,7 @@ def solve_c(eta, y_m, ratio):
         ok = conv[last]
         C[pts] = np.where(ok, root[last], np.nan)
         sensitivity[pts] = np.where(ok, kappa[last], np.nan)
+        bound[pts] = np.where(ok, err[last], np.nan)
         ill = ~(backward[last] <= ILL_CONDITIONED_ERROR)
         status[pts] = np.where(ok, np.where(ill, Status.VALID_ILL_CONDITIONED, Status.VALID),
                                Status.ROOT_NOT_CONVERGED)
@@ -725,30 +791,30 @@ def solve_c(eta, y_m, ratio):
     return CSolution(C=C.reshape(shape), roots=roots.reshape(shape + (MAX_ROOTS,)),
                      n_roots=n_roots.reshape(shape), status=status.reshape(shape),
                      sensitivity=sensitivity.reshape(shape),
-                     ratio_limit=ratio_limit.reshape(shape))
+                     ratio_limit=ratio_limit.reshape(shape), error_bound=bound.reshape(shape))
 
 
-def _solve_c_scalar(eta, y_m, ratio):
+def _solve_c_scalar(eta, y_m, ratio, tau=None):
     """One valid point (0-d inputs): the low-overhead path of :func:`solve_c`.
 
     Returns None for invalid input, which the array path then classifies.
     """
     if not (0.0 < y_m < 1.0 and 0.0 < eta < math.inf and math.isfinite(ratio)):
         return None
-    out, r0 = _solve_one(eta, y_m, ratio)
+    out, r0 = _solve_one(eta, y_m, ratio, tau)
     roots = np.full(MAX_ROOTS, np.nan)
     kept = out[-MAX_ROOTS:]
-    roots[:len(kept)] = [c if ok else np.nan for c, ok, _, _ in kept]
+    roots[:len(kept)] = [c if ok else np.nan for c, ok, _, _, _ in kept]
     if not out:
-        C, kappa, status = np.nan, np.nan, Status.NO_ROOT
+        C, kappa, status, bound = np.nan, np.nan, Status.NO_ROOT, np.nan
     else:
-        C, ok, kappa, backward = out[-1]
+        C, ok, kappa, backward, bound = out[-1]
         if not ok:
-            C, kappa, status = np.nan, np.nan, Status.ROOT_NOT_CONVERGED
+            C, kappa, status, bound = np.nan, np.nan, Status.ROOT_NOT_CONVERGED, np.nan
         elif not backward <= ILL_CONDITIONED_ERROR:
             status = Status.VALID_ILL_CONDITIONED
         else:
             status = Status.VALID
     return CSolution(C=np.array(C), roots=roots, n_roots=np.array(len(out)),
                      status=np.array(status, np.int8), sensitivity=np.array(kappa),
-                     ratio_limit=np.array(r0))
+                     ratio_limit=np.array(r0), error_bound=np.array(bound))

@@ -211,7 +211,7 @@ def velocity_coefficients(C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
     return np.where(bad, nan, c1), np.where(bad, nan, c2), np.where(bad, nan, gamma_b)
 
 
-def _panel_level(C):
+def _panel_level(C, lam=PANEL_LAMBDA_H):
     """Panel level k of each C: the smallest k >= 1 with ``2.5 C + 5 <= PANEL_LAMBDA_H 2**k``.
 
     ``2.5 s + 5`` bounds the rate of change of the integrand (``I0(s)``, ``K0(s)`` vary
@@ -220,28 +220,29 @@ def _panel_level(C):
     :func:`_level_c`.  k is the exact ``ceil(log2(.))`` (from the binary exponent, no
     rounded logarithm); the single-point path computes the same.
     """
-    x = (2.5 * C + 5.0) / PANEL_LAMBDA_H
+    x = (2.5 * C + 5.0) / lam
     with np.errstate(invalid="ignore"):
         m, e = np.frexp(np.where(np.isfinite(x), x, 1.0))
     k = np.where(np.isfinite(x), e - (m == 0.5), 1 << 30)
     return np.where(np.isnan(x), 1, np.maximum(k, 1)).astype(np.int64)
 
 
-def _panel_level_one(C):
+def _panel_level_one(C, lam=PANEL_LAMBDA_H):
     """:func:`_panel_level` of one finite float."""
-    m, e = math.frexp((2.5 * C + 5.0) / PANEL_LAMBDA_H)
+    m, e = math.frexp((2.5 * C + 5.0) / lam)
     return max(e - (m == 0.5), 1)
 
 
-def _level_c(k):
-    """The largest C of panel level k: ``2.5 C + 5 = PANEL_LAMBDA_H 2**k``."""
-    return (PANEL_LAMBDA_H * 2.0 ** k - 5.0) / 2.5
+def _level_c(k, lam=PANEL_LAMBDA_H):
+    """The largest C of panel level k: ``2.5 C + 5 = lam 2**k`` (``lam``: the panel width
+    times the rate, :data:`PANEL_LAMBDA_H` unless an accuracy target chose another)."""
+    return (lam * 2.0 ** k - 5.0) / 2.5
 
 
 _EDGES = {}
 
 
-def _panel_edges(k):
+def _panel_edges(k, lam=PANEL_LAMBDA_H):
     """Panel edges of level k on [0, 1], graded: each panel as wide as the local scale of
     the integrand allows at its lower end (where s, and the rate, are largest) for the
     largest C of the level, ``h_p (2.5 C_k e^{-5 x_p/2} + 5) = PANEL_LAMBDA_H``.
@@ -250,19 +251,19 @@ def _panel_edges(k):
     with s = C); higher up s has decayed and the panels widen, about 2.5x fewer than the
     uniform mesh for large C.  The last panel ends at 1.  Python floats, cached per level.
     """
-    hit = _EDGES.get(k)
+    hit = _EDGES.get((k, lam))
     if hit is not None:
         return hit
-    c_k = _level_c(k)
+    c_k = _level_c(k, lam)
     edges = [0.0]
     while True:
-        x = edges[-1] + PANEL_LAMBDA_H / (2.5 * c_k * math.exp(-2.5 * edges[-1]) + 5.0)
+        x = edges[-1] + lam / (2.5 * c_k * math.exp(-2.5 * edges[-1]) + 5.0)
         if x >= 1.0:
             break
         edges.append(x)
     edges.append(1.0)
-    _EDGES[k] = np.array(edges)
-    return _EDGES[k]
+    _EDGES[k, lam] = np.array(edges)
+    return _EDGES[k, lam]
 
 
 _CACHE = {}
@@ -315,8 +316,8 @@ class _Layout:
     __slots__ = ("edges", "mid", "half", "e_nodes", "group_panel", "weights", "gather",
                  "panel", "panel_start", "weights_y")
 
-    def __init__(self, y, k):
-        edges = _panel_edges(k)
+    def __init__(self, y, k, lam=PANEL_LAMBDA_H):
+        edges = _panel_edges(k, lam)
         n_pan = edges.size - 1
         mid = 0.5 * (edges[:-1] + edges[1:])
         half = 0.5 * (edges[1:] - edges[:-1])
@@ -352,19 +353,19 @@ class _Layout:
                           self.half.size - 1)
 
 
-def _layout(y, k):
-    """The :class:`_Layout` of (y, k), cached.
+def _layout(y, k, lam=PANEL_LAMBDA_H):
+    """The :class:`_Layout` of (y, k, lam), cached.
 
-    Depends only on (y, k), so it is computed once per output grid and panel level and
-    reused for every point of a sweep.
+    Depends only on (y, k, lam), so it is computed once per output grid and panel level
+    and reused for every point of a sweep.
     """
-    key = (y.tobytes(), int(k))
+    key = (y.tobytes(), int(k), float(lam))
     hit = _CACHE.get(key)
     if hit is not None:
         return hit
     if len(_CACHE) > 64:
         _CACHE.clear()
-    _CACHE[key] = _Layout(y, k)
+    _CACHE[key] = _Layout(y, k, lam)
     return _CACHE[key]
 
 
@@ -405,18 +406,71 @@ def _barycentric_one(t):
 _NODES_LIST, _BARY_LIST = _NODES.tolist(), _BARY.tolist()
 
 
-def _node_values(lay, n_pan, C, Cs, g, sign1, log1, a2):
+def _node_values(lay, n_pan, C, Cs, g, sign1, log1, a2, magnitude=False):
     """The integrand ``w = c1 I0(s) + c2 K0(s)`` at the nodes of the first ``n_pan``
     panels, shape (n_pan, n, m): the m points last (contiguous).
 
     The per-point inputs have shape (m,).  The panels past a point's y_m are not needed
     (the outer form replaces u there), so only those up to the largest y_m are evaluated.
-    Element by element: a point's values do not depend on the others.
+    Element by element: a point's values do not depend on the others.  With
+    ``magnitude``: also ``|c1 I0(s)| + |c2 K0(s)|`` (the scale of w's rounding error).
     """
     s = C * lay.e_nodes[:n_pan]  # (P, n, m)
     with np.errstate(over="ignore", invalid="ignore"):
         # c1 I0(s) + c2 K0(s) with the exponentials combined: no overflow at C > 700.
-        return g * (sign1 * i0e(s) * np.exp(s - Cs + log1) + a2 * k0e(s) * np.exp(Cs - s))
+        t1 = sign1 * i0e(s) * np.exp(s - Cs + log1)
+        t2 = a2 * k0e(s) * np.exp(Cs - s)
+        w = g * (t1 + t2)
+        if magnitude:
+            return w, np.abs(g) * (np.abs(t1) + np.abs(t2))
+        return w
+
+
+def _tail_rows():
+    """Rows ``(2/N) T_n(t_j)`` (halved at the two end nodes, and once more for n = N) that
+    give the Chebyshev coefficients a_{N-2}, a_{N-1}, a_N of the degree-N interpolant
+    through the Lobatto nodes ``t_j = -cos(pi j / N)``: ``T_n(t_j) = (-1)^n cos(pi n j/N)``."""
+    N = N_NODES - 1
+    rows = []
+    for n in (N - 2, N - 1, N):
+        row = [(2.0 / N) * (0.5 if j in (0, N) else 1.0) * (-1.0) ** n
+               * math.cos(math.pi * n * j / N) for j in range(N + 1)]
+        rows.append([v * (0.5 if n == N else 1.0) for v in row])
+    return np.array(rows)
+
+
+_TAIL = _tail_rows()
+#: Factor on the tail estimate of a panel's quadrature error: ``int |f - p| <= 2 max|f - p|``
+#: and the first neglected coefficient aliases onto the interpolant once more.
+TAIL_SAFETY = 4.0
+#: Rounding of the integrand, relative to ``|c1 I0| + |c2 K0|``, per unit of the exponents'
+#: size (``exp(s - C* + ln|c1|)`` carries the rounding of an argument of size C) and for
+#: the Bessel functions, the coefficients and the sums (a few eps each).
+ROUNDING_EPS = 16.0
+_EPS = float(np.finfo(float).eps)
+
+
+def _panel_errors(w, mag, half, C, log1):
+    """Per panel, shape (P, m): the estimated error of its Clenshaw-Curtis integral, from
+    the decay of the last Chebyshev coefficients of w (``|a_N| min(1, |a_N| / max(|a_{N-2}|,
+    |a_{N-1}|))`` estimates the first one neglected), plus the rounding of its sum.
+
+    Sums over the nodes in node order (element-wise): a point's values do not depend on
+    the batch.
+    """
+    a = [_TAIL[i, 0] * w[:, 0] for i in range(3)]
+    size = _CC[0] * mag[:, 0]
+    for j in range(1, N_NODES):
+        for i in range(3):
+            a[i] = a[i] + _TAIL[i, j] * w[:, j]
+        size = size + _CC[j] * mag[:, j]
+    a_2, a_1, a_0 = (np.abs(v) for v in a)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        decay = np.fmin(1.0, a_0 / np.fmax(a_2, a_1))
+    decay = np.where(np.isfinite(decay), decay, 1.0)
+    tail = TAIL_SAFETY * a_0 * decay
+    rounding = _EPS * (ROUNDING_EPS + 2.0 * C + np.abs(log1)) * size
+    return half[:, None] * (tail + rounding), half[:, None] * size
 
 
 def _node_tree_sum(p):
@@ -525,18 +579,23 @@ def _integrate_one(lay, w, n_y, y_m, pm):
     return grid, float(below[pm] + lay.half[pm] * s)
 
 
-def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all):
+def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all, lam=PANEL_LAMBDA_H,
+                   bound=False):
     """u_i on the grid y for N points (shape (N, n_y)), and u_i(y_m) (shape (N,)).
 
     Only the columns up to the largest y_m of each panel level are filled; the caller
     replaces every column past a point's own y_m by the outer form, and the columns past
-    the largest y_m are left unset (``np.empty``) for it.
+    the largest y_m are left unset (``np.empty``) for it.  With ``bound``, also (N,) each:
+    the estimated error of u_i on [0, y_m] (:func:`_panel_errors`, summed over the panels
+    up to y_m's) and ``int_0^{y_m} |c1 I0| + |c2 K0|`` (the same panels).
     """
     n = C.size
     out = np.empty((n, y.size))
     u_ym = np.empty(n)
+    q_err = np.zeros(n) if bound else None
+    size = np.zeros(n) if bound else None
     for k in np.unique(k_all):
-        lay = _layout(y, k)
+        lay = _layout(y, k, lam)
         group = np.flatnonzero(k_all == k)
         n_pan = lay.half.size
         rows = max(1, _CHUNK // (n_pan * N_NODES + y.size))
@@ -546,10 +605,22 @@ def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all):
             pm = lay.panel_of(ym)
             n_in = int(np.searchsorted(y, float(ym.max()), side="right"))  # y <= max y_m
             w = _node_values(lay, int(pm.max()) + 1, C[pts], Cs[pts], g[pts], sign1[pts],
-                             log1[pts], a2[pts])
+                             log1[pts], a2[pts], magnitude=bound)
+            if bound:
+                w, mag = w
             with np.errstate(over="ignore", invalid="ignore"):  # inf w past a y_m
                 grid, u_ym[pts] = _integrate(lay, w, n_in, ym, pm)
+                if bound:
+                    e_p, m_p = _panel_errors(w, mag, lay.half[:w.shape[0]], C[pts],
+                                             log1[pts])
+                    # Panels past a point's own y_m are not part of its u: masked, then
+                    # summed in panel order.
+                    mine = np.arange(w.shape[0])[:, None] <= pm[None, :]
+                    q_err[pts] = np.cumsum(np.where(mine, e_p, 0.0), axis=0)[-1]
+                    size[pts] = np.cumsum(np.where(mine, m_p, 0.0), axis=0)[-1]
             out[pts, :n_in] = grid.T
+    if bound:
+        return out, u_ym, k_all, q_err, size
     return out, u_ym, k_all
 
 
@@ -620,6 +691,17 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
     (12a), (12b) of the paper as corrected in docs/model.md section 4; inner equation (9),
     outer (10a), matching (11).
     """
+    y = _checked_grid(y)
+    if (is_scalar(C) and is_scalar(eta) and is_scalar(y_m) and is_scalar(gamma_s_prime)
+            and (ratio is None or is_scalar(ratio))):
+        one = _u_profile_one(y, float(C), float(eta), float(y_m), float(gamma_s_prime),
+                             None if ratio is None else float(ratio))
+        if one is not None:
+            return one
+    return _profile_arrays(y, C, eta, y_m, gamma_s_prime, ratio)[0]
+
+
+def _checked_grid(y):
     y = np.asarray(y, float)
     if y.ndim != 1:
         raise ValueError(f"y must be one-dimensional, got shape {y.shape}")
@@ -627,18 +709,20 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
     # give silently wrong values, so it is refused.
     if y.size > 1 and not (y[1:] >= y[:-1]).all():
         raise ValueError("y must be ascending (base 0 to surface 1)")
-    if (is_scalar(C) and is_scalar(eta) and is_scalar(y_m) and is_scalar(gamma_s_prime)
-            and (ratio is None or is_scalar(ratio))):
-        one = _u_profile_one(y, float(C), float(eta), float(y_m), float(gamma_s_prime),
-                             None if ratio is None else float(ratio))
-        if one is not None:
-            return one
+    return y
+
+
+def _profile_arrays(y, C, eta, y_m, gamma_s_prime, ratio, lam=PANEL_LAMBDA_H, bound=False):
+    """The array path of :func:`u_profile` at panel width ``lam``: ``(u, None)``, or with
+    ``bound`` ``(u, parts)``, parts a dict of (S,) arrays: ``quadrature`` (the estimated
+    error of u on [0, 1], absolute), ``size`` (``int_0^{y_m} |c1 I0| + |c2 K0|``),
+    ``u_surface`` (u(1) from (12b)) and ``u_max`` (max |u| on the grid)."""
     C, eta, y_m, g, ratio, bad = _inputs(C, eta, y_m, gamma_s_prime, ratio)
     shape = C.shape
     C, eta, y_m, g = (v.ravel() for v in (C, eta, y_m, g))
     ratio = ratio.ravel() if ratio is not None else None
     bad = bad.ravel()
-    level = _panel_level(np.where(bad, 1.0, C) if bad.any() else C)
+    level = _panel_level(np.where(bad, 1.0, C) if bad.any() else C, lam)
     bad = bad | (level > MAX_LEVEL)
     if bad.any():  # computed with harmless stand-ins, set to NaN at the end
         C, eta, g = np.where(bad, 1.0, C), np.where(bad, 1.0, eta), np.where(bad, -1.0, g)
@@ -647,7 +731,8 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
         level = np.where(bad, 1, level)
     with np.errstate(all="ignore"):
         sign1, log1, a2, Cs, _, _ = _coefficients_scaled(C, eta, y_m, ratio)
-    u, u_ym, _ = _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, level)
+    inner = _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, level, lam, bound)
+    u, u_ym = inner[0], inner[1]
     # Outer region (columns past the smallest y_m).  Corrected (12b), with
     # cos(eta L) - cos(eta(1-y)) = -2 sin(eta(2-y_m-y)/2) sin(eta(y-y_m)/2).
     j0 = int(np.searchsorted(y, y_m.min(), side="right"))
@@ -670,7 +755,16 @@ def u_profile(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None):
         u[on, at[on]] = u_ym[on]
     if bad.any():
         u[bad] = np.nan
-    return u.reshape(shape + (y.size,))
+    parts = None
+    if bound:
+        half_l = 0.5 * eta * (1.0 - y_m)
+        with np.errstate(all="ignore"):
+            u_surface = u_ym - (2.0 * g / eta**2) * (np.sin(half_l) * np.sin(half_l))
+            u_max = np.max(np.abs(u), axis=1) if y.size else np.zeros(C.size)
+        parts = {"quadrature": inner[3], "size": inner[4], "u_surface": u_surface,
+                 "u_max": u_max}
+        parts = {k: np.where(bad, np.nan, v).reshape(shape) for k, v in parts.items()}
+    return u.reshape(shape + (y.size,)), parts
 
 
 def u_normalized(u):
@@ -687,3 +781,87 @@ def u_normalized(u):
     u = np.asarray(u, float)
     with np.errstate(divide="ignore", invalid="ignore"):
         return u / u[..., -1:]
+
+
+#: 17!: the Chebyshev coefficient a_17 of ``e^{a t}`` is about ``(a/2)^17 / 17!``.
+_FACT_17 = float(math.factorial(N_NODES))
+#: The widest panels an accuracy target may choose (``lam`` 16: ``e^{8 t}`` on a panel,
+#: a relative quadrature error of about 5e-5 there).
+PANEL_LAMBDA_MAX = 16.0
+
+
+def panel_lambda(rtol):
+    """The panel width times the integrand's rate, ``lam`` (:func:`_panel_edges`), for an
+    accuracy target: the widest whose worst panel, ``e^{(lam/2) t}`` on [-1, 1], has its
+    first neglected Chebyshev coefficient ``(lam/4)^17 / 17!`` below ``rtol / 100``, in
+    steps of 0.5 and within [PANEL_LAMBDA_H, PANEL_LAMBDA_MAX].  None: PANEL_LAMBDA_H,
+    the panels of every earlier version."""
+    if rtol is None:
+        return PANEL_LAMBDA_H
+    lam = 4.0 * (_FACT_17 * 0.01 * float(rtol)) ** (1.0 / N_NODES)
+    return min(max(math.floor(2.0 * lam) / 2.0, PANEL_LAMBDA_H), PANEL_LAMBDA_MAX)
+
+
+#: Without an accuracy target, C's error is propagated to u by the estimate
+#: ``2 (C + 2) int|w| / |u(1)|`` (``|d w / d ln C| <= (s + 1) (|c1 I0| + |c2 K0|)`` and as
+#: much again through c1, c2) unless that exceeds this; then by a second profile.
+PROPAGATION_ESTIMATE_MAX = 1e-12
+
+
+def u_profile_bounded(y, C, eta, y_m, gamma_s_prime=-1.0, ratio=None, c_error=0.0,
+                      rtol=None):
+    r"""u of (12), as :func:`u_profile`, and its error bound, per point.
+
+    .. math:: \max_y |u - u_{exact}| / |u(1)| \le
+              \frac{\sum_p e_p + 16\,\epsilon \max|u|}{|u(1)|} + \delta_u(C)
+
+    ``e_p``: each panel's quadrature error (the decay of its last Chebyshev coefficients)
+    and rounding (:func:`_panel_errors`), over the panels up to y_m (the outer form is
+    closed; it adds the rounding of u); ``delta_u(C)``: C's own error ``c_error``
+    propagated, by the estimate of :data:`PROPAGATION_ESTIMATE_MAX` or, above it (or
+    above rtol / 100), by the difference from a profile at ``C (1 + h)``,
+    ``h = max(c_error, 1e-7)``, scaled by ``c_error / h``.
+
+    Parameters
+    ----------
+    y, C, eta, y_m, gamma_s_prime, ratio : as :func:`u_profile` (C, eta, y_m, ratio of one
+        shape S)
+    c_error : float or ndarray (S) -- bound of C's relative error (``C_error_bound``)
+    rtol : float, optional -- the accuracy wanted: the panels are :func:`panel_lambda`'s;
+        None: those of :func:`u_profile` (the same bits)
+
+    Returns
+    -------
+    u : ndarray (S + (n_y,)) -- [1]
+    bound : ndarray (S) -- [1]; NaN where u is NaN or u(1) = 0
+
+    References
+    ----------
+    (12a), (12b) as corrected in docs/model.md section 4; the quadrature of section 5.
+    """
+    y = _checked_grid(y)
+    lam = panel_lambda(rtol)
+    u, parts = _profile_arrays(y, C, eta, y_m, gamma_s_prime, ratio, lam, bound=True)
+    shape = parts["size"].shape
+    C, c_error = (np.broadcast_to(np.asarray(v, float), shape) for v in (C, c_error))
+    with np.errstate(all="ignore"):
+        u1 = np.abs(parts["u_surface"])
+        own = (parts["quadrature"] + ROUNDING_EPS * _EPS * parts["u_max"]) / u1
+        spread = c_error * 2.0 * (C + 2.0) * parts["size"] / u1
+    limit = PROPAGATION_ESTIMATE_MAX if rtol is None else min(PROPAGATION_ESTIMATE_MAX,
+                                                             0.01 * float(rtol))
+    second = np.flatnonzero((spread > limit).ravel())
+    if second.size:
+        flat = [np.broadcast_to(np.asarray(v, float), shape).ravel()[second]
+                for v in (C, eta, y_m, gamma_s_prime)]
+        r = None if ratio is None else np.broadcast_to(
+            np.asarray(ratio, float), shape).ravel()[second]
+        h = np.fmax(c_error.ravel()[second], 1e-7)
+        u2, _ = _profile_arrays(y, flat[0] * (1.0 + h), flat[1], flat[2], flat[3], r, lam)
+        rows = u.reshape(-1, y.size)[second]
+        with np.errstate(all="ignore"):
+            moved = np.max(np.abs(u2 - rows), axis=1) / u1.ravel()[second]
+        spread = spread.copy().ravel()
+        spread[second] = c_error.ravel()[second] / h * moved
+        spread = spread.reshape(shape)
+    return u, own + spread
