@@ -30,6 +30,9 @@ class Entry(NamedTuple):
     #: a flag's meanings: the words of the :class:`~granflow_cli.model.Status` codes it can
     #: take, in code order; its ``flag_values``/``flag_meanings`` list these and no others
     meanings: tuple = ()
+    #: the variable that bounds this one's numerical error (CF ``ancillary_variables``,
+    #: written when both are); "" for none
+    bound: str = ""
 
     @property
     def is_flag(self):
@@ -39,6 +42,18 @@ class Entry(NamedTuple):
 
 def _flag(name, long_name, description, meanings, fill=0):
     return Entry(name, "", "", long_name, description, "i1", fill, True, tuple(meanings))
+
+
+def _bound(name, long_name, description):
+    """The row of an error bound: dimensionless, NaN where its variable is."""
+    return Entry(name, "", "1", long_name, description + " " + _NOT_A_MODEL_DIFFERENCE)
+
+
+#: What an error bound is, and what a ``*_l2_error`` is not.
+_NOT_A_MODEL_DIFFERENCE = ("A numerical error of this solve; the *_l2_error variables are "
+                           "differences between two models, not numerical errors.")
+_MODEL_DIFFERENCE = (" A difference between two models, not a numerical error (the "
+                     "*_error_bound variables are those).")
 
 
 # -- the meanings each flag can take (words of granflow_cli.model.status.Status) -----------
@@ -99,10 +114,10 @@ NUMERICAL_PHI = (
     # -- numerical phi: the results of one solve_phi call per (theta, l*) ----------------
     Entry("phi_bvp", "phi", "1", "volume fraction, numerical solution",
           "Solution of (4a)+(1b)+(2) by granflow_cli.bvp.solve_phi, interpolated to y; NaN "
-          "where the solve failed."),
+          "where the solve failed.", bound="phi_bvp_error_bound"),
     Entry("alpha_star", "alpha*", "1", "dimensionless pressure scale",
           "alpha* = alpha / (rho_s g H cos theta); the eigen-parameter in regular mode, the "
-          "input in fixed_alpha mode."),
+          "input in fixed_alpha mode.", bound="alpha_star_error_bound"),
     Entry("p_c_surface", "p_c*(1)", "1", "surface pressure p_c*(1) carried by the numerical phi",
           "Contact pressure at the free surface: about 0 in regular mode (the computed residual "
           "of the surface condition), the positive pressure of the solution in fixed_alpha mode "
@@ -114,7 +129,7 @@ NUMERICAL_PHI = (
           "Distance 1 - y* from the free surface at which phi_bvp = phi_max / 2; NaN where the "
           "solve failed."),
     Entry("phi_l2_error", "", "1", "relative L2 difference between numerical and asymptotic phi",
-          "||phi_bvp - phi|| / ||phi|| in the integral norm on [0, 1]."),
+          "||phi_bvp - phi|| / ||phi|| in the integral norm on [0, 1]." + _MODEL_DIFFERENCE),
     Entry("phi_bvp_n_nodes", "", "1", "mesh nodes of the numerical phi solve",
           "Number of nodes of the final mesh (solve_bvp's or the fast solver's); 0 where no "
           "solve was attempted.",
@@ -147,7 +162,12 @@ NUMERICAL_PHI = (
 POINTS = (
     # -- per point: C and the velocity of (12) --------------------------------------------
     Entry("C", "C", "1", "inner-region velocity constant",
-          "Root of the implicit relation (13) R(C; eta, y*_m) = gamma_b / gamma_s'."),
+          "Root of the implicit relation (13) R(C; eta, y*_m) = gamma_b / gamma_s'.",
+          bound="C_error_bound"),
+    _bound("C_error_bound", "relative error bound of C",
+           "A-posteriori bound of |C/C_exact - 1|: the conditioning |d ln C / d ln|R|| times "
+           "the rounding of (13) at the root, plus what Newton's stopping rule leaves "
+           "(docs/model.md section 5); after an mpmath redo, the rounding of C."),
     Entry("C_sensitivity", "", "1", "sensitivity of C to the ratio",
           "d ln C / d ln|R| at the root: large values mean C has few significant digits."),
     Entry("n_roots", "", "1", "number of real roots C of (13)",
@@ -156,7 +176,11 @@ POINTS = (
           "R0 = Wg - y*_m Dg: ratios beyond it have no real root C."),
     Entry("u", "u", "1", "downslope velocity",
           "Velocity profile (12) as corrected in docs/model.md, with u(0) = 0 and "
-          "u''(1) = gamma_s'."),
+          "u''(1) = gamma_s'.", bound="u_error_bound"),
+    _bound("u_error_bound", "error bound of u relative to |u(1)|",
+           "A-posteriori bound of max over y of |u - u_exact| / |u(1)|: each quadrature "
+           "panel's last Chebyshev coefficients and rounding, and C's error propagated "
+           "(docs/model.md section 5)."),
     Entry("u_normalized", "u/u(1)", "1", "velocity normalized by the surface velocity",
           "u(y) / u(1); written when output.variables names it (a reader divides u by "
           "u at y = 1 for free)."),
@@ -164,20 +188,24 @@ POINTS = (
           "Why a point has or has no value: valid, no_compressible_solution, no_root, "
           "task_error, ...",
           ("valid", "valid_ill_conditioned") + _CLOSURE_REGIMES
-          + ("no_root", "root_not_converged") + _TASK + ("u_not_resolved",)),
+          + ("no_root", "root_not_converged") + _TASK + ("u_not_resolved", "not_resolved")),
 )
 FULL_VELOCITY = (
     # -- the full model's velocity (4b) on the asymptotic phi (7), per (theta|y_m, eta) ----
     Entry("ratio_full", "gamma_b/gamma_s'", "1", "ratio implied by the full model on phi (7)",
           "u'(0) / u''(1) of the velocity solved from (4b) on the asymptotic phi; NaN for a "
-          "reversing flow."),
+          "reversing flow.", bound="ratio_full_error_bound"),
+    _bound("ratio_full_error_bound", "relative error bound of ratio_full",
+           "A-posteriori bound of |ratio_full / exact - 1|: the rounding of the closed "
+           "form's series (the magnitudes of its terms) and of eta L (docs/model.md section "
+           "7.4)."),
     Entry("u_full", "u", "1", "downslope velocity of the full model on phi (7)",
           "u(y) solved from (4b) on the asymptotic phi, u(0) = 0, u''(1) = gamma_s'."),
     Entry("u_full_normalized", "u/u(1)", "1", "full-model velocity on phi (7), normalized",
           "u_full(y) / u_full(1)."),
     Entry("u_l2_error", "", "1", "relative L2 difference of (12) from the full model on phi (7)",
           "||u/u(1) of (12) at ratio_full - u_full/u_full(1)|| / ||u_full/u_full(1)||, integral "
-          "norm on [0, 1]."),
+          "norm on [0, 1]." + _MODEL_DIFFERENCE),
     Entry("C_at_ratio_full", "C", "1", "C of (13) at the full model's ratio",
           "Root of (13) at R = ratio_full on the same (eta, y*_m)."),
     Entry("full_first_zero", "", "1", "height of the first zero of u' of the full model on phi (7)",
@@ -211,7 +239,7 @@ FULL_VELOCITY_BVP = (
           "surface pressure (fixed_alpha mode)."),
     Entry("u_l2_error_bvp", "", "1", "relative L2 difference of (12) from the full model",
           "||u/u(1) of (12) at eta_bvp and ratio_full_bvp - u_full_bvp normalized|| / "
-          "||u_full_bvp normalized||, integral norm on [0, 1]."),
+          "||u_full_bvp normalized||, integral norm on [0, 1]." + _MODEL_DIFFERENCE),
     Entry("C_at_ratio_full_bvp", "C", "1", "C of (13) at the full model's ratio and eta_bvp",
           "Root of (13) at R = ratio_full_bvp, eta = eta_bvp and the y*_m of the fits."),
     _flag("velocity_status_bvp", "status of the full-model velocity on the numerical phi",
@@ -273,6 +301,12 @@ REGIME_FLAGS = ("flow_regime", "flow_regime_bvp")
 STATUS_OF = {row.name: next(r.name for r in section if r.is_flag)
              for section in (CLOSURES, NUMERICAL_PHI, POINTS, FULL_VELOCITY, FULL_VELOCITY_BVP)
              for row in section}
+
+
+def bound_of(name):
+    """The name of the variable bounding ``name``'s numerical error (the row's
+    :attr:`~Entry.bound`), or None."""
+    return _BY_NAME[name].bound or None if name in _BY_NAME else None
 
 
 def status_of(name):

@@ -379,7 +379,8 @@ WARM_MODULES = ("granflow_cli.sweep.tasks", "granflow_cli.bvp", "granflow_cli.bv
                 # them: 30-50 ms of a worker's first 15 ms solve)
                 "granflow_cli.bvp.regular", "granflow_cli.bvp.fixed", "granflow_cli.bvp.paper",
                 "granflow_cli.model.ratio", "granflow_cli.model.velocity",
-                "granflow_cli.model.full_velocity", "granflow_cli.io.writer")
+                "granflow_cli.model.full_velocity", "granflow_cli.model.accuracy",
+                "granflow_cli.io.writer")
 
 
 def batch_target(cost_left, slots):

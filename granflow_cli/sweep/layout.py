@@ -54,6 +54,7 @@ def build_schema(config, draft, enabled, layouts):
                                          _compression(config, k, name))
     variables = tuple(by_name[name] for name in config.output.variables if name in by_name)
     variables = _with_auxiliary_coordinates(variables)
+    variables = _with_ancillary_bounds(variables)
     for spec in variables:
         for d in spec.dims:
             if d != "y":
@@ -82,6 +83,24 @@ def _with_auxiliary_coordinates(variables):
         names = [a.name for a in auxiliary if a is not spec and set(a.dims) <= set(spec.dims)]
         if names and spec.name not in AUXILIARY_COORDINATES:
             spec = replace(spec, attrs={**spec.attrs, "coordinates": " ".join(names)})
+        out.append(spec)
+    return tuple(out)
+
+
+def _with_ancillary_bounds(variables):
+    """Each variable whose glossary row names an error bound
+    (:func:`granflow_cli.glossary.bound_of`) with the CF ``ancillary_variables`` attribute
+    naming it, when the bound is written too."""
+    from dataclasses import replace
+
+    from granflow_cli import glossary
+
+    written = {spec.name for spec in variables}
+    out = []
+    for spec in variables:
+        bound = glossary.bound_of(spec.name)
+        if bound in written:
+            spec = replace(spec, attrs={**spec.attrs, "ancillary_variables": bound})
         out.append(spec)
     return tuple(out)
 

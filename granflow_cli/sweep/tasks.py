@@ -17,63 +17,65 @@ from granflow_cli.model.status import MESSAGES, Status, flow_regime, is_usable
 
 
 def solve_point_chunk(inputs):
-    """C from (13) and, if asked, u(y) from (12) for one contiguous block of points.
+    """C from (13) and, if asked, u(y) from (12) for one contiguous block of points, each
+    with its error bound, held to ``rtol`` where the config gives one
+    (:func:`granflow_cli.model.accuracy.resolve_points`: the entries above it redone in
+    mpmath, and flagged not_resolved if they stay above).
 
     Parameters
     ----------
     inputs : dict -- from :func:`granflow_cli.sweep.plan.point_chunk_inputs`: per-point
         ``y_m``, ``eta``, ``ratio`` and pre-set ``status`` (points not VALID are not
-        solved), the grid ``y``, the velocity scale ``gamma_s_prime`` or ``gamma_b``, and
-        ``computes_u``.
+        solved), the grid ``y``, the velocity scale ``gamma_s_prime`` or ``gamma_b``,
+        ``computes_u`` and ``rtol`` ([accuracy] rtol, or None).
 
     Returns
     -------
-    dict with ``C``, ``C_sensitivity``, ``ratio_limit`` (float64, NaN where unsolved),
-    ``n_roots``, ``status`` (int8), ``u`` (n_points, n_y; only if ``computes_u``),
-    ``u_normalized`` (u / u(1), only if ``computes_u_normalized``: computed here, in the
-    worker, not by the single writer), ``compute_time`` [s].
+    dict with ``C``, ``C_error_bound``, ``C_sensitivity``, ``ratio_limit`` (float64, NaN
+    where unsolved), ``n_roots``, ``status`` (int8), ``u`` (n_points, n_y) and
+    ``u_error_bound`` (only if ``computes_u``), ``u_normalized`` (u / u(1), only if
+    ``computes_u_normalized``: computed here, in the worker, not by the single writer),
+    ``compute_time`` [s].
     """
-    from granflow_cli.model.ratio import solve_c
+    from granflow_cli.model.accuracy import resolve_points
 
     started = time.perf_counter()
     y_m, eta, ratio = inputs["y_m"], inputs["eta"], inputs["ratio"]
     status = np.array(inputs["status"], dtype=np.int8)
     n = len(ratio)
-    C = np.full(n, np.nan)
+    y = inputs["y"]
+    computes_u = inputs["computes_u"]
+    C, bound = np.full(n, np.nan), np.full(n, np.nan)
     sensitivity = np.full(n, np.nan)
     ratio_limit = np.full(n, np.nan)
     n_roots = np.zeros(n, dtype=np.int8)
+    u, u_bound = np.full((n, len(y)), np.nan), np.full(n, np.nan)
     solve = status == Status.VALID
     if solve.any():
-        solution = solve_c(eta[solve], y_m[solve], ratio[solve])
-        C[solve] = solution.C
+        if inputs["gamma_b"] is not None:
+            gamma_s_prime = inputs["gamma_b"] / ratio[solve]  # R = gamma_b / gamma_s'
+        else:
+            gamma_s_prime = inputs["gamma_s_prime"]
+        # ratio goes to u: c1 from the base condition where the closed form of c1
+        # cancels (velocity_coefficients' docstring).
+        result = resolve_points(y, eta[solve], y_m[solve], ratio[solve], gamma_s_prime,
+                                inputs.get("rtol"), computes_u)
+        solution = result["solution"]
+        C[solve], bound[solve] = result["C"], result["C_error_bound"]
         sensitivity[solve] = solution.sensitivity
         ratio_limit[solve] = solution.ratio_limit
         n_roots[solve] = solution.n_roots
-        status[solve] = solution.status
-    out = {"C": C, "C_sensitivity": sensitivity, "ratio_limit": ratio_limit,
-           "n_roots": n_roots, "status": status}
-    if inputs["computes_u"]:
-        from granflow_cli.model.velocity import u_profile
-
-        y = inputs["y"]
-        u = np.full((n, len(y)), np.nan)
-        usable = is_usable(status)
-        if usable.any():
-            if inputs["gamma_b"] is not None:
-                gamma_s_prime = inputs["gamma_b"] / ratio[usable]  # R = gamma_b / gamma_s'
-            else:
-                gamma_s_prime = inputs["gamma_s_prime"]
-            # ratio: u_profile then takes c1 from the base condition where the closed
-            # form of c1 cancels (velocity_coefficients' docstring).
-            with np.errstate(invalid="ignore", over="ignore"):
-                u[usable] = u_profile(y, C[usable], eta[usable], y_m[usable],
-                                      gamma_s_prime=gamma_s_prime, ratio=ratio[usable])
-            # A usable C whose profile the quadrature cannot resolve (C above ~2e5, next to
-            # eta L = pi) must not stay flagged valid with NaN profiles.
-            unresolved = usable & ~np.isfinite(u).all(axis=1)
+        status[solve] = result["status"]
+        if computes_u:
+            u[solve], u_bound[solve] = result["u"], result["u_error_bound"]
+            # A usable C whose profile the quadrature cannot resolve (C above ~2e5, next
+            # to eta L = pi) must not stay flagged valid with NaN profiles.
+            unresolved = solve & is_usable(status) & ~np.isfinite(u).all(axis=1)
             status[unresolved] = Status.U_NOT_RESOLVED
-        out["u"] = u
+    out = {"C": C, "C_error_bound": bound, "C_sensitivity": sensitivity,
+           "ratio_limit": ratio_limit, "n_roots": n_roots, "status": status}
+    if computes_u:
+        out["u"], out["u_error_bound"] = u, u_bound
         if inputs.get("computes_u_normalized"):
             out["u_normalized"] = normalized_profiles(u)
     encode_result_chunks(inputs, out)
@@ -235,7 +237,10 @@ def solve_phi_entry(inputs):
 def solve_full_velocity_chunk(inputs):
     """The full model's velocity on phi (7) for a chunk of scene entries (kind
     ``full_velocity``): :func:`granflow_cli.model.full_velocity.full_velocity_asymptotic`,
-    and (12) at the ratio it implies where ``compares``."""
+    and (12) at the ratio it implies where ``compares``; ratio_full's error bound, and with
+    ``rtol`` the entries above it redone in mpmath
+    (:func:`granflow_cli.model.accuracy.resolve_ratio_full`)."""
+    from granflow_cli.model.accuracy import resolve_ratio_full
     from granflow_cli.model.full_velocity import full_velocity_asymptotic
 
     from .kinds import BY_KEY
@@ -256,6 +261,10 @@ def solve_full_velocity_chunk(inputs):
                             ("u_l2_error", "u_l2_error"), ("C_at_ratio_full", "C_at_ratio_full"),
                             ("full_first_zero", "first_zero")):
             out[name][solve] = getattr(result, field)
+        ratio, bound = result.ratio_full.copy(), result.ratio_full_error_bound.copy()
+        resolve_ratio_full(inputs["eta"][solve], inputs["y_m"][solve], ratio, bound,
+                           inputs.get("rtol"))
+        out["ratio_full"][solve], out["ratio_full_error_bound"][solve] = ratio, bound
         status[solve] = result.status
         # the full model's own outcome, before (12)'s comparison flags its status
         out["flow_regime"][solve] = flow_regime(

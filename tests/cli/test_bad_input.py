@@ -232,10 +232,10 @@ Y = "[sweep]\ny_m = 0.9\neta = 3.0\nratio = -1.0\n"      # a y_m axis
 FROZEN = [
     ("top-unknown", "foo = 1\n" + G, [],
      "foo = 1: unknown key in the top level; allowed: title, sweep, grid, closure, material,"
-     " velocity, phi_bvp, compute, output"),
+     " velocity, phi_bvp, accuracy, compute, output"),
     ("table-unknown", G + "[sweeps]\nx = 1\n", [],
      'sweeps = {x = 1}: unknown key in the top level; did you mean "sweep"? allowed: title, '
-     "sweep, grid, closure, material, velocity, phi_bvp, compute, output"),
+     "sweep, grid, closure, material, velocity, phi_bvp, accuracy, compute, output"),
     # changed: [sweep] has the key l (l* as an axis), so "allowed" names it
     ("key-unknown", P + "thetta = 3\n", [],
      'sweep.thetta = 3: unknown key in [sweep]; did you mean "theta"? allowed: theta, y_m, '
@@ -449,28 +449,28 @@ FROZEN = [
      'compute.interface = "lo": only with scheduler = "slurm" or "pbs" (a batch-job option)'),
     ("variables-not-list", P + '[output]\nvariables = "C"\n', [],
      'output.variables = "C": must be a non-empty list of names from: phi_max, phi_bar, y_m,'
-     " closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, u_normalized, status"),
+     " closure_status, phi, C, C_error_bound, C_sensitivity, n_roots, ratio_limit, u, u_error_bound, u_normalized, status"),
     ("variables-empty", P + '[output]\nvariables = []\n', [],
      "output.variables = []: must be a non-empty list of names from: phi_max, phi_bar, y_m, "
-     "closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, u_normalized, status"),
+     "closure_status, phi, C, C_error_bound, C_sensitivity, n_roots, ratio_limit, u, u_error_bound, u_normalized, status"),
     ("variable-needs-theta", Y + '[output]\nvariables = ["phi"]\n', [],
-     'output.variables = ["phi"]: "phi" needs sweep.theta; available: C, C_sensitivity, '
-     "n_roots, ratio_limit, u, u_normalized, status"),
+     'output.variables = ["phi"]: "phi" needs sweep.theta; available: C, C_error_bound, C_sensitivity, '
+     "n_roots, ratio_limit, u, u_error_bound, u_normalized, status"),
     ("variable-needs-bvp", P + '[output]\nvariables = ["phi_bvp"]\n', [],
      'output.variables = ["phi_bvp"]: "phi_bvp" needs a [phi_bvp] table; available: phi_max,'
-     " phi_bar, y_m, closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, "
+     " phi_bar, y_m, closure_status, phi, C, C_error_bound, C_sensitivity, n_roots, ratio_limit, u, u_error_bound, "
      "u_normalized, status"),
     ("variable-depth", P + '[output]\nvariables = ["depth"]\n', [],
      'output.variables = ["depth"]: "depth" needs material.alpha_pa and material.rho_s with '
-     "sweep.theta; available: phi_max, phi_bar, y_m, closure_status, phi, C, C_sensitivity, "
-     "n_roots, ratio_limit, u, u_normalized, status"),
+     "sweep.theta; available: phi_max, phi_bar, y_m, closure_status, phi, C, C_error_bound, C_sensitivity, "
+     "n_roots, ratio_limit, u, u_error_bound, u_normalized, status"),
     ("variable-eta", P + '[output]\nvariables = ["eta"]\n', [],
      'output.variables = ["eta"]: "eta" is a variable only when eta comes from [material]; '
-     "otherwise it is an axis; available: phi_max, phi_bar, y_m, closure_status, phi, C, "
-     "C_sensitivity, n_roots, ratio_limit, u, u_normalized, status"),
+     "otherwise it is an axis; available: phi_max, phi_bar, y_m, closure_status, phi, C, C_error_bound, "
+     "C_sensitivity, n_roots, ratio_limit, u, u_error_bound, u_normalized, status"),
     ("variable-unknown", P + '[output]\nvariables = ["U"]\n', [],
      'output.variables = ["U"]: unknown variable "U"; did you mean "u"? available: phi_max, '
-     "phi_bar, y_m, closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, "
+     "phi_bar, y_m, closure_status, phi, C, C_error_bound, C_sensitivity, n_roots, ratio_limit, u, u_error_bound, "
      "u_normalized, status"),
     ("variable-twice", P + '[output]\nvariables = ["C", "C"]\n', [],
      'output.variables = ["C", "C"]: lists a variable twice'),
@@ -565,12 +565,12 @@ NEW_KEYS = [
      " numerical phi of [phi_bvp] too, which needs mu_s"),
     ("variable-needs-full-model", P + '[output]\nvariables = ["u_full"]\n', [],
      'cfg.toml: output.variables = ["u_full"]: "u_full" needs velocity.model = "full" or '
-     '"both"; available: phi_max, phi_bar, y_m, closure_status, phi, C, C_sensitivity, '
-     "n_roots, ratio_limit, u, u_normalized, status"),
+     '"both"; available: phi_max, phi_bar, y_m, closure_status, phi, C, C_error_bound, C_sensitivity, '
+     "n_roots, ratio_limit, u, u_error_bound, u_normalized, status"),
     ("variable-needs-eta", T + '[velocity]\nmodel = "full"\n[output]\nvariables = ["u_full"]\n', [],
      'cfg.toml: output.variables = ["u_full"]: "u_full" needs an eta: sweep.eta, [material] '
      'mu_s, l and alpha, or sweep.eta = "bvp"; available: phi_max, phi_bar, y_m, '
-     "closure_status, phi, C, C_sensitivity, n_roots, ratio_limit, u, u_normalized, status"),
+     "closure_status, phi, C, C_error_bound, C_sensitivity, n_roots, ratio_limit, u, u_error_bound, u_normalized, status"),
     ("variable-bvp-needs-mu_s",
      T + '[velocity]\nmodel = "full"\n[phi_bvp]\nl = 0.01\n[output]\nvariables = ["u_full_bvp"]\n',
      [],
@@ -582,7 +582,7 @@ NEW_KEYS = [
      "alpha_star, p_c_surface, p_c_surface_condition, surface_layer, phi_l2_error, "
      "phi_bvp_n_nodes, phi_bvp_wall_time, phi_bvp_mass_error, phi_bvp_max_residual, "
      "phi_bvp_error_bound, alpha_star_error_bound, "
-     "phi_bvp_status, phi_bvp_message, C, C_sensitivity, n_roots, ratio_limit, u, "
+     "phi_bvp_status, phi_bvp_message, C, C_error_bound, C_sensitivity, n_roots, ratio_limit, u, u_error_bound, "
      "u_normalized, status"),
     ("grid-spacing-typo", P + '[grid]\nspacing = "surfac"\n', [],
      'cfg.toml: grid.spacing = "surfac": did you mean "surface"? allowed: uniform, surface'),
@@ -626,10 +626,10 @@ NEW_KEYS = [
      "mode, l, alpha, tol, method, solver"),
     ("set-unknown-table", P, ["--set", "phi_bvps.tol=1e-9"],
      '--set phi_bvps.tol = 1e-9: unknown key in the top level; did you mean "phi_bvp"? '
-     "allowed: title, sweep, grid, closure, material, velocity, phi_bvp, compute, output"),
+     "allowed: title, sweep, grid, closure, material, velocity, phi_bvp, accuracy, compute, output"),
     ("set-bare-key", P, ["--set", "theta=25"],
      '--set theta = 25: unknown key in the top level; did you mean "sweep.theta"? allowed: '
-     "title, sweep, grid, closure, material, velocity, phi_bvp, compute, output"),
+     "title, sweep, grid, closure, material, velocity, phi_bvp, accuracy, compute, output"),
     ("set-a-table", P, ["--set", "phi_bvp=1"],
      "--set phi_bvp = 1: [phi_bvp] is a table: set one of its keys, e.g. --set "
      "phi_bvp.mode=..."),

@@ -162,7 +162,8 @@ def test_schema_dims_coords_flags_and_global_attrs(small_run):
         np.testing.assert_array_equal(ds.closure_status.attrs["flag_values"], [0, 2, 3, 4])
         assert ds.status.attrs["flag_meanings"] == (
             "valid valid_ill_conditioned no_compressible_solution y_m_out_of_range "
-            "eta_undefined no_root root_not_converged task_error not_computed u_not_resolved")
+            "eta_undefined no_root root_not_converged task_error not_computed u_not_resolved "
+                "not_resolved")
         for name in ("status", "closure_status"):
             assert ds[name].dtype == np.int8
             values = ds[name].attrs["flag_values"]

@@ -53,7 +53,8 @@ def test_all_available_variables_by_default_theta_axis():
     config = parse_config(BASE)
     assert config.output.variables == (
         "phi_max", "phi_bar", "y_m", "closure_status", "phi",
-        "C", "C_sensitivity", "n_roots", "ratio_limit", "u", "status")
+        "C", "C_error_bound", "C_sensitivity", "n_roots", "ratio_limit", "u", "u_error_bound",
+        "status")
 
 
 def test_u_normalized_is_written_on_request_only():
@@ -67,7 +68,8 @@ def test_y_m_axis_has_no_phi_variables():
     assert not config.has_theta
 
 
-POINT_ONLY = ("C", "C_sensitivity", "n_roots", "ratio_limit", "u", "status")
+POINT_ONLY = ("C", "C_error_bound", "C_sensitivity", "n_roots", "ratio_limit", "u",
+              "u_error_bound", "status")
 
 
 def test_bvp_variables_come_with_phi_bvp_table():

@@ -125,7 +125,7 @@ class FullVelocity(SceneKind):
         config = plan.config
         return {"start": start, "stop": stop, "y_m": y_m, "eta": eta, "status": status,
                 "y": plan.y, "gamma_s_prime": _gamma_s_prime(config),
-                "gamma_b": config.velocity.gamma_b,
+                "gamma_b": config.velocity.gamma_b, "rtol": config.accuracy.rtol,
                 "compares": any(config.wants(n) for n in ("u_l2_error", "C_at_ratio_full"))}
 
     def solves(self, plan):
@@ -136,7 +136,17 @@ class FullVelocity(SceneKind):
     def attrs(self, config):
         return {"full_velocity_solver": (
             "granflow_cli.model.full_velocity: (4b) on the asymptotic phi (7), closed form "
-            "in Bessel J of order +-1/7 (docs/model.md)")}
+            "in Bessel J of order +-1/7 (docs/model.md)" + _ratio_settings(config))}
+
+
+def _ratio_settings(config):
+    """What ``[accuracy] rtol`` does to ratio_full (empty without it): the closed form has
+    no setting to loosen; an entry whose bound exceeds rtol is redone in mpmath."""
+    rtol = config.accuracy.rtol
+    if rtol is None:
+        return ""
+    return (f"; accuracy.rtol = {rtol!r}: a ratio_full whose bound exceeds it is redone by "
+            "the mpmath series (granflow_cli.model.accuracy.resolve_ratio_full)")
 
 
 def _gamma_s_prime(config):

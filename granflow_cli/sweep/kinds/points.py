@@ -8,6 +8,9 @@ from ..config import variables
 from .chunks import point_layout
 from .scene import SceneKind, scene_entries
 
+#: The outputs that need the profile u: the profile itself, u / u(1) and u's error bound.
+U_OUTPUTS = ("u", "u_normalized", "u_error_bound")
+
 
 class Points(SceneKind):
     key = "points"
@@ -26,14 +29,14 @@ class Points(SceneKind):
     def ranges(self, plan):
         shape = plan.spaces[self.key][1]
         n = int(np.prod(shape))
-        computes_u = any(plan.config.wants(v) for v in ("u", "u_normalized"))
+        computes_u = any(plan.config.wants(v) for v in U_OUTPUTS)
         size, storage = point_layout(shape, len(plan.y), computes_u,
                                      plan.config.compute.chunk_size)
         return tuple((s, min(s + size, n)) for s in range(0, n, size)), storage
 
     def cost(self, plan, start, stop):
         # ~0.1 ms per point for C and u (docs/report.md), a tenth of it for C alone
-        per_point = 1e-4 if any(plan.config.wants(v) for v in ("u", "u_normalized")) else 1e-5
+        per_point = 1e-4 if any(plan.config.wants(v) for v in U_OUTPUTS) else 1e-5
         return per_point * (stop - start)
 
     def inputs(self, plan, start, stop, upstream):
@@ -51,7 +54,8 @@ class Points(SceneKind):
             "y": plan.y,
             "gamma_s_prime": velocity.gamma_s_prime,
             "gamma_b": velocity.gamma_b,
-            "computes_u": self.computes(config, "u"),
+            "computes_u": any(self.computes(config, v) for v in U_OUTPUTS),
+            "rtol": config.accuracy.rtol,
             "computes_u_normalized": config.wants("u_normalized"),
         }
 
@@ -64,7 +68,36 @@ class Points(SceneKind):
         return {
             "velocity_scale": (f"gamma_s' = {v.gamma_s_prime!r}" if v.gamma_b is None
                                else f"gamma_b = {v.gamma_b!r} (gamma_s' = gamma_b / ratio)"),
-            "C_solver": "granflow_cli.model.ratio.solve_c (13)",
+            "C_solver": "granflow_cli.model.ratio.solve_c (13)" + c_settings(config),
             "velocity_solver": ("granflow_cli.model.velocity.u_profile (12), as corrected "
-                                "in docs/model.md"),
+                                "in docs/model.md" + u_settings(config)),
         }
+
+
+def _redo_text(rtol):
+    return (f"; an entry whose bound exceeds rtol = {rtol!r} is redone in mpmath "
+            "(granflow_cli.model.accuracy), and flagged not_resolved if it stays above")
+
+
+def c_settings(config):
+    """The settings C's solve chose from ``[accuracy] rtol`` (empty without it)."""
+    rtol = config.accuracy.rtol
+    if rtol is None:
+        return ""
+    from granflow_cli.model.ratio import newton_tolerance  # start-up time: scipy
+
+    return (f"; accuracy.rtol = {rtol!r}: Newton stops at an estimated error of "
+            f"{newton_tolerance(rtol)!r} (quadratic convergence) or a bracket that narrow"
+            + _redo_text(rtol))
+
+
+def u_settings(config):
+    """The settings u's quadrature chose from ``[accuracy] rtol`` (empty without it)."""
+    rtol = config.accuracy.rtol
+    if rtol is None:
+        return ""
+    from granflow_cli.model.velocity import N_NODES, PANEL_LAMBDA_H, panel_lambda  # scipy
+
+    return (f"; accuracy.rtol = {rtol!r}: panels of width x rate {panel_lambda(rtol)!r} "
+            f"(without it {PANEL_LAMBDA_H!r}), {N_NODES} Chebyshev-Lobatto nodes each"
+            + _redo_text(rtol))
