@@ -314,7 +314,7 @@ class _Layout:
     """
 
     __slots__ = ("edges", "mid", "half", "e_nodes", "group_panel", "weights", "gather",
-                 "panel", "panel_start", "weights_y")
+                 "panel", "panel_start", "weights_y", "holds_y")
 
     def __init__(self, y, k, lam=PANEL_LAMBDA_H):
         edges = _panel_edges(k, lam)
@@ -346,6 +346,10 @@ class _Layout:
         self.panel = panel
         self.panel_start = np.searchsorted(panel, np.arange(n_pan + 1))
         self.weights_y = np.ascontiguousarray(W.T)
+        #: (P,) bool: the panels with a y strictly inside (there the profile is the
+        #: interpolated cumulative integral; at an edge it is the sum of whole panels)
+        self.holds_y = np.zeros(n_pan, bool)
+        self.holds_y[panel[(y > edges[panel]) & (y < edges[panel + 1])]] = True
 
     def panel_of(self, y_m):
         """Panel of each y_m (array or float), as for the grid's y."""
@@ -429,6 +433,7 @@ def _node_values(lay, n_pan, C, Cs, g, sign1, log1, a2, magnitude=False):
 def _tail_rows():
     """Rows ``(2/N) T_n(t_j)`` (halved at the two end nodes, and once more for n = N) that
     give the Chebyshev coefficients a_{N-2}, a_{N-1}, a_N of the degree-N interpolant
+    (a_{N-1} is not used by the bounds; the row keeps the three in one pass)
     through the Lobatto nodes ``t_j = -cos(pi j / N)``: ``T_n(t_j) = (-1)^n cos(pi n j/N)``."""
     N = N_NODES - 1
     rows = []
@@ -440,9 +445,16 @@ def _tail_rows():
 
 
 _TAIL = _tail_rows()
-#: Factor on the tail estimate of a panel's quadrature error: ``int |f - p| <= 2 max|f - p|``
-#: and the first neglected coefficient aliases onto the interpolant once more.
+#: Factor on the tail estimates of a panel's quadrature error (:func:`_panel_errors`):
+#: they extrapolate the decay of the last coefficients, which is an estimate.
 TAIL_SAFETY = 4.0
+_N = N_NODES - 1
+#: A whole panel's rule integrates T_{N+2} as T_{N-2} (the Lobatto nodes alias it): its
+#: error is this times a_{N+2} (odd terms integrate to zero either way).
+_ALIAS_FULL = abs(2.0 / (1.0 - (_N + 2) ** 2) - 2.0 / (1.0 - (_N - 2) ** 2))
+#: Within a panel the interpolant's first error term is a_{N+1} (T_{N+1} - T_{N-1}), whose
+#: integral from -1 is at most 1/N + 1/(N - 2) (``int T_n = T_{n+1}/(2(n+1)) - T_{n-1}/(2(n-1))``).
+_ALIAS_PART = 1.0 / _N + 1.0 / (_N - 2)
 #: Rounding of the integrand, relative to ``|c1 I0| + |c2 K0|``, per unit of the exponents'
 #: size (``exp(s - C* + ln|c1|)`` carries the rounding of an argument of size C) and for
 #: the Bessel functions, the coefficients and the sums (a few eps each).
@@ -451,12 +463,16 @@ _EPS = float(np.finfo(float).eps)
 
 
 def _panel_errors(w, mag, half, C, log1):
-    """Per panel, shape (P, m): the estimated error of its Clenshaw-Curtis integral, from
-    the decay of the last Chebyshev coefficients of w (``|a_N| min(1, |a_N| / max(|a_{N-2}|,
-    |a_{N-1}|))`` estimates the first one neglected), plus the rounding of its sum.
+    """Per panel, shape (P, m) each: the estimated error of its whole Clenshaw-Curtis
+    integral (plus the rounding of its sum), the error of the cumulative integral within
+    it, and ``int |c1 I0| + |c2 K0|`` over it.
 
-    Sums over the nodes in node order (element-wise): a point's values do not depend on
-    the batch.
+    The last Chebyshev coefficients of w give the decay per degree,
+    ``r = min(1, sqrt(|a_N| / |a_{N-2}|))`` (same parity: a symmetric w has no odd
+    coefficients), so ``a_{N+k} ~ a_N r^k``: the whole
+    panel's error is ``_ALIAS_FULL a_N r^2``, the cumulative one within it
+    ``_ALIAS_PART a_N r``, each times TAIL_SAFETY and the half width.  Sums over the nodes
+    in node order (element-wise): a point's values do not depend on the batch.
     """
     a = [_TAIL[i, 0] * w[:, 0] for i in range(3)]
     size = _CC[0] * mag[:, 0]
@@ -464,13 +480,14 @@ def _panel_errors(w, mag, half, C, log1):
         for i in range(3):
             a[i] = a[i] + _TAIL[i, j] * w[:, j]
         size = size + _CC[j] * mag[:, j]
-    a_2, a_1, a_0 = (np.abs(v) for v in a)
+    a_2, _, a_0 = (np.abs(v) for v in a)
     with np.errstate(divide="ignore", invalid="ignore"):
-        decay = np.fmin(1.0, a_0 / np.fmax(a_2, a_1))
+        decay = np.fmin(1.0, np.sqrt(a_0 / a_2))
     decay = np.where(np.isfinite(decay), decay, 1.0)
     tail = TAIL_SAFETY * a_0 * decay
     rounding = _EPS * (ROUNDING_EPS + 2.0 * C + np.abs(log1)) * size
-    return half[:, None] * (tail + rounding), half[:, None] * size
+    h = half[:, None]
+    return h * (_ALIAS_FULL * tail * decay + rounding), h * (_ALIAS_PART * tail), h * size
 
 
 def _node_tree_sum(p):
@@ -586,8 +603,8 @@ def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all, lam=PANEL_LAMBDA_H,
     Only the columns up to the largest y_m of each panel level are filled; the caller
     replaces every column past a point's own y_m by the outer form, and the columns past
     the largest y_m are left unset (``np.empty``) for it.  With ``bound``, also (N,) each:
-    the estimated error of u_i on [0, y_m] (:func:`_panel_errors`, summed over the panels
-    up to y_m's) and ``int_0^{y_m} |c1 I0| + |c2 K0|`` (the same panels).
+    the estimated error of u_i on the grid's y up to y_m and at y_m (:func:`_panel_errors`:
+    the whole panels' errors summed, and the largest within a panel that holds a y) and ``int_0^{y_m} |c1 I0| + |c2 K0|`` (the same panels).
     """
     n = C.size
     out = np.empty((n, y.size))
@@ -611,12 +628,17 @@ def _inner_profile(y, C, y_m, g, sign1, log1, a2, Cs, k_all, lam=PANEL_LAMBDA_H,
             with np.errstate(over="ignore", invalid="ignore"):  # inf w past a y_m
                 grid, u_ym[pts] = _integrate(lay, w, n_in, ym, pm)
                 if bound:
-                    e_p, m_p = _panel_errors(w, mag, lay.half[:w.shape[0]], C[pts],
-                                             log1[pts])
+                    e_p, e_in, m_p = _panel_errors(w, mag, lay.half[:w.shape[0]], C[pts],
+                                                   log1[pts])
                     # Panels past a point's own y_m are not part of its u: masked, then
-                    # summed in panel order.
+                    # summed in panel order; the largest error within one panel on top.
+                    # The error within a panel counts where a y of the grid lies inside it,
+                    # and at y_m (the outer form starts from u_i(y_m)).
                     mine = np.arange(w.shape[0])[:, None] <= pm[None, :]
-                    q_err[pts] = np.cumsum(np.where(mine, e_p, 0.0), axis=0)[-1]
+                    inside = (lay.holds_y[:w.shape[0], None] & mine) | (
+                        np.arange(w.shape[0])[:, None] == pm[None, :])
+                    q_err[pts] = (np.cumsum(np.where(mine, e_p, 0.0), axis=0)[-1]
+                                  + np.max(np.where(inside, e_in, 0.0), axis=0))
                     size[pts] = np.cumsum(np.where(mine, m_p, 0.0), axis=0)[-1]
             out[pts, :n_in] = grid.T
     if bound:
