@@ -65,39 +65,31 @@ class Points(SceneKind):
 
     def attrs(self, config):
         v = config.velocity
+        c_text, u_text = solver_settings(config)
         return {
             "velocity_scale": (f"gamma_s' = {v.gamma_s_prime!r}" if v.gamma_b is None
                                else f"gamma_b = {v.gamma_b!r} (gamma_s' = gamma_b / ratio)"),
-            "C_solver": "granflow_cli.model.ratio.solve_c (13)" + c_settings(config),
+            "C_solver": "granflow_cli.model.ratio.solve_c (13)" + c_text,
             "velocity_solver": ("granflow_cli.model.velocity.u_profile (12), as corrected "
-                                "in docs/model.md" + u_settings(config)),
+                                "in docs/model.md" + u_text),
         }
 
 
-def _redo_text(rtol):
-    return (f"; an entry whose bound exceeds rtol = {rtol!r} is redone in mpmath "
-            "(granflow_cli.model.accuracy), and flagged not_resolved if it stays above")
-
-
-def c_settings(config):
-    """The settings C's solve chose from ``[accuracy] rtol`` (empty without it)."""
+def solver_settings(config):
+    """``(C's, u's)``: the settings the solves chose from ``[accuracy] rtol``, as text for
+    the ``C_solver`` and ``velocity_solver`` attributes (empty without it)."""
     rtol = config.accuracy.rtol
     if rtol is None:
-        return ""
-    from granflow_cli.model.ratio import newton_tolerance  # start-up time: scipy
+        return "", ""
+    # start-up time: the model imports scipy
+    from granflow_cli.model.ratio import newton_tolerance
+    from granflow_cli.model.velocity import N_NODES, PANEL_LAMBDA_H, panel_lambda
 
+    redo = (f"; an entry whose bound exceeds rtol = {rtol!r} is redone in mpmath "
+            "(granflow_cli.model.accuracy), and flagged not_resolved if it stays above")
     return (f"; accuracy.rtol = {rtol!r}: Newton stops at an estimated error of "
             f"{newton_tolerance(rtol)!r} (quadratic convergence) or a bracket that narrow"
-            + _redo_text(rtol))
-
-
-def u_settings(config):
-    """The settings u's quadrature chose from ``[accuracy] rtol`` (empty without it)."""
-    rtol = config.accuracy.rtol
-    if rtol is None:
-        return ""
-    from granflow_cli.model.velocity import N_NODES, PANEL_LAMBDA_H, panel_lambda  # scipy
-
-    return (f"; accuracy.rtol = {rtol!r}: panels of width x rate {panel_lambda(rtol)!r} "
+            + redo,
+            f"; accuracy.rtol = {rtol!r}: panels of width x rate {panel_lambda(rtol)!r} "
             f"(without it {PANEL_LAMBDA_H!r}), {N_NODES} Chebyshev-Lobatto nodes each"
-            + _redo_text(rtol))
+            + redo)
