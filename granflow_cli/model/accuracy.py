@@ -20,7 +20,7 @@ import numpy as np
 
 from .ratio import solve_c
 from .status import Status, is_usable
-from .velocity import u_profile_bounded
+from .velocity import u_profile, u_profile_bounded
 
 #: Digits of the mpmath redo, before those that C's conditioning costs.
 REFERENCE_DPS = 30
@@ -60,7 +60,8 @@ def u_reference(y, C_mp, eta, y_m, gamma_s_prime, ratio):
     return u, _ROUNDED * float(np.max(np.abs(u))) / abs(float(u[-1]))
 
 
-def resolve_points(y, eta, y_m, ratio, gamma_s_prime, rtol, computes_u=True):
+def resolve_points(y, eta, y_m, ratio, gamma_s_prime, rtol, computes_u=True,
+                   u_bound=True):
     """C (and u) of (13), (12) for N points with their bounds, held to ``rtol``.
 
     Parameters
@@ -71,6 +72,8 @@ def resolve_points(y, eta, y_m, ratio, gamma_s_prime, rtol, computes_u=True):
     rtol : float or None -- the accuracy wanted; None: today's settings and no redo, the
         bounds only
     computes_u : bool -- u and its bound too
+    u_bound : bool -- u's bound (with rtol always); False and rtol None: u is
+        :func:`~granflow_cli.model.velocity.u_profile`'s alone, and its bound NaN
 
     Returns
     -------
@@ -87,19 +90,23 @@ def resolve_points(y, eta, y_m, ratio, gamma_s_prime, rtol, computes_u=True):
     usable = is_usable(status)
     out = {"solution": sol, "C": C, "C_error_bound": c_bound, "status": status,
            "redone": np.zeros(ratio.shape, bool), "reasons": {}}
-    u = u_bound = None
     if computes_u:
         u = np.full(ratio.shape + (y.size,), np.nan)
-        u_bound = np.full(ratio.shape, np.nan)
-        if usable.any():
+        bound = np.full(ratio.shape, np.nan)
+        if usable.any() and (u_bound or rtol is not None):
             with np.errstate(all="ignore"):
-                u[usable], u_bound[usable] = u_profile_bounded(
+                u[usable], bound[usable] = u_profile_bounded(
                     y, C[usable], eta[usable], y_m[usable], g[usable], ratio[usable],
                     c_bound[usable], rtol)
-        out["u"], out["u_error_bound"] = u, u_bound
+        elif usable.any():
+            with np.errstate(all="ignore"):
+                u[usable] = u_profile(y, C[usable], eta[usable], y_m[usable], g[usable],
+                                      ratio=ratio[usable])
+        out["u"], out["u_error_bound"] = u, bound
     if rtol is None:
         return out
-    over = usable & ((c_bound > rtol) | ((u_bound > rtol) if computes_u else False))
+    over = usable & ((c_bound > rtol) | ((out["u_error_bound"] > rtol) if computes_u
+                                         else False))
     for i in np.flatnonzero(over):
         reason = _redo(i, y, eta, y_m, ratio, g, rtol, out, computes_u)
         if reason is not None:
@@ -109,18 +116,22 @@ def resolve_points(y, eta, y_m, ratio, gamma_s_prime, rtol, computes_u=True):
 
 
 def _redo(i, y, eta, y_m, ratio, g, rtol, out, computes_u):
-    """Entry ``i`` by mpmath, in place in ``out``; the reason it stays above rtol, or None."""
+    """Entry ``i`` by mpmath, in place in ``out``; the reason it stays above rtol, or None.
+
+    C is redone (cheap at any C); u only where its own bound is above rtol (its bound
+    already carries C's error), and not above REFERENCE_C_MAX."""
     C, c_bound = out["C"], out["C_error_bound"]
-    sens = out["solution"].sensitivity[i]
-    if computes_u and C[i] > REFERENCE_C_MAX:
-        return (f"error bound above rtol = {rtol:g} and C = {C[i]:.6g} is above "
-                f"{REFERENCE_C_MAX:g}, where the mpmath closed form of u is not tried")
-    C_mp, bound = c_reference(eta[i], y_m[i], ratio[i], C[i], sens)
+    redo_u = computes_u and not out["u_error_bound"][i] <= rtol
+    if redo_u and C[i] > REFERENCE_C_MAX:
+        return (f"u's error bound {out['u_error_bound'][i]:.3g} is above rtol = {rtol:g} "
+                f"and C = {C[i]:.6g} is above {REFERENCE_C_MAX:g}, where the mpmath closed "
+                "form of u is not tried")
+    C_mp, bound = c_reference(eta[i], y_m[i], ratio[i], C[i], out["solution"].sensitivity[i])
     if C_mp is None:
         return f"error bound above rtol = {rtol:g}; {bound}"
     out["redone"][i] = True
     C[i], c_bound[i] = float(C_mp), bound
-    if computes_u:
+    if redo_u:
         out["u"][i], out["u_error_bound"][i] = u_reference(y, C_mp, eta[i], y_m[i], g[i],
                                                            ratio[i])
         if not out["u_error_bound"][i] <= rtol:

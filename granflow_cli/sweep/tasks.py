@@ -27,7 +27,8 @@ def solve_point_chunk(inputs):
     inputs : dict -- from :func:`granflow_cli.sweep.plan.point_chunk_inputs`: per-point
         ``y_m``, ``eta``, ``ratio`` and pre-set ``status`` (points not VALID are not
         solved), the grid ``y``, the velocity scale ``gamma_s_prime`` or ``gamma_b``,
-        ``computes_u`` and ``rtol`` ([accuracy] rtol, or None).
+        ``computes_u``, ``computes_u_error_bound`` and ``rtol`` ([accuracy] rtol, or
+        None).
 
     Returns
     -------
@@ -59,7 +60,8 @@ def solve_point_chunk(inputs):
         # ratio goes to u: c1 from the base condition where the closed form of c1
         # cancels (velocity_coefficients' docstring).
         result = resolve_points(y, eta[solve], y_m[solve], ratio[solve], gamma_s_prime,
-                                inputs.get("rtol"), computes_u)
+                                inputs.get("rtol"), computes_u,
+                                inputs.get("computes_u_error_bound", True))
         solution = result["solution"]
         C[solve], bound[solve] = result["C"], result["C_error_bound"]
         sensitivity[solve] = solution.sensitivity

@@ -55,6 +55,7 @@ class Points(SceneKind):
             "gamma_s_prime": velocity.gamma_s_prime,
             "gamma_b": velocity.gamma_b,
             "computes_u": any(self.computes(config, v) for v in U_OUTPUTS),
+            "computes_u_error_bound": config.wants("u_error_bound"),
             "rtol": config.accuracy.rtol,
             "computes_u_normalized": config.wants("u_normalized"),
         }
