@@ -58,7 +58,7 @@ def point_grid(quick=False):
         for y_m in y_ms:
             r0 = float(ratio_limit_small_c(eta, y_m))
             pts += [(eta, y_m, r) for r in ratios] + [(eta, y_m, r0 * (1 + d)) for d in near]
-    for delta in ((3e-2,) if quick else (3e-2, 1e-2)):  # eta L just below pi
+    for delta in ((3e-2,) if quick else (3e-2, 6e-2)):  # eta L just below pi (C ~ 1e3)
         for y_m in (0.9, 0.93):
             pts += [(np.pi * (1 - delta) / (1 - y_m), y_m, r) for r in (-1.0, -10.0)]
     return tuple(np.array(v) for v in zip(*pts))
