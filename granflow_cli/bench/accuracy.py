@@ -4,7 +4,7 @@ For C of (13), u of (12) (:func:`granflow_cli.model.accuracy.resolve_points`) an
 ratio_full of the closed form on (7), at ``[accuracy] rtol`` in 1e-3, 1e-6, 1e-9, 1e-12
 and without it (``none``), on a grid of the hard cases of docs/model.md section 5:
 
-* points: eta in {3, 5, 7.3, 9, 12} x y_m in {0.85, 0.9, 0.93, 0.96} x ratios -0.1 to
+* points: eta in {3, 5, 7.3, 9, 12} x y_m in {0.8, 0.85, 0.9, 0.93, 0.96} x ratios -0.1 to
   -1e30 (large C), just past the small-C limit R0 (``R0 (1 + d)``, d = 1e-2, 1e-5, 1e-8:
   C loses digits), positive (the steep crossing at eta 12, y_m 0.85), and eta L just
   below pi (roots running to large C); those with a root, about 200 (quick: 40);
@@ -50,7 +50,7 @@ def point_grid(quick=False):
     """``(eta, y_m, ratio)`` of the points grid (1-D arrays), every root-less point
     included (solve_c flags them no_root; they are left out of the error columns)."""
     etas = (3.0, 12.0) if quick else (3.0, 5.0, 7.3, 9.0, 12.0)
-    y_ms = (0.85, 0.93) if quick else (0.85, 0.9, 0.93, 0.96)
+    y_ms = (0.85, 0.93) if quick else (0.8, 0.85, 0.9, 0.93, 0.96)
     ratios = (-1.0, -1e4, -1e30, 1e3) if quick else _RATIOS
     near = (1e-5, 1e-8) if quick else _NEAR_R0
     pts = []
