@@ -181,3 +181,18 @@ def test_a_missing_config_file_is_a_command_line_value(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     with pytest.raises(ConfigError, match=r"^CONFIG = 'nope\.toml': no such file$"):
         load_config("nope.toml")
+
+
+def test_accuracy_rtol_is_exposed_and_sets_the_phi_tolerance():
+    from granflow_cli.sweep.config import phi_tolerance
+
+    theta = "[sweep]\ntheta = 25.0\n"
+    assert parse_config(theta).accuracy.rtol is None
+    assert phi_tolerance(parse_config(theta)) is None  # no [phi_bvp]
+    assert phi_tolerance(parse_config(theta + "[phi_bvp]\ntol = 1e-8\n")) == 1e-8
+    given = parse_config(theta + "[phi_bvp]\n[accuracy]\nrtol = 1e-5\n")
+    assert given.accuracy.rtol == 1e-5 and phi_tolerance(given) == 1e-5
+    assert parse_config(theta, sets=["accuracy.rtol=1e-13"]).accuracy.rtol == 1e-13
+    assert parse_config(theta + "[accuracy]\nrtol = 0.1\n").accuracy.rtol == 0.1
+    with pytest.raises(ConfigError, match="accuracy.rtol"):
+        parse_config(theta, sets=["accuracy.rtol=9.9e-14"])
