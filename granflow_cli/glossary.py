@@ -153,7 +153,7 @@ NUMERICAL_PHI = (
     _flag("phi_bvp_status", "status of the numerical phi solve",
           "valid, bvp_not_converged, bvp_invalid, bvp_below_threshold, ... (flag values).",
           ("valid", "no_compressible_solution", "y_m_out_of_range", "bvp_not_converged",
-           "bvp_invalid", "bvp_below_threshold") + _TASK),
+           "bvp_invalid", "bvp_below_threshold") + _TASK + ("not_resolved",)),
     Entry("phi_bvp_message", "", "", "message of the numerical phi solve",
           "The solver's own explanation of its status, and any warnings.", "str", ""),
     Entry("depth", "H", "m", "implied layer depth",
@@ -224,24 +224,26 @@ FULL_VELOCITY = (
 FULL_VELOCITY_BVP = (
     # -- the full model's velocity (4b) on the numerical phi, per (theta, l*) --------------
     Entry("eta_bvp", "eta", "1", "eta of (10b) with the solved alpha*",
-          "eta from (10b) with material.mu_s, l* and the alpha* the numerical phi solved for."),
+          "eta from (10b) with material.mu_s, l* and the alpha* the numerical phi solved for.",
+          bound="eta_bvp_error_bound"),
     Entry("ratio_full_bvp", "gamma_b/gamma_s'", "1", "ratio implied by the full model",
           "u'(0) / u''(1) of the velocity solved from (4b) on the numerical phi; NaN for a "
-          "reversing flow."),
+          "reversing flow.", bound="ratio_full_bvp_error_bound"),
     Entry("u_full_bvp", "u", "1", "downslope velocity of the full model",
-          "u(y) solved from (4b) on the numerical phi, u(0) = 0, u''(1) = gamma_s'."),
+          "u(y) solved from (4b) on the numerical phi, u(0) = 0, u''(1) = gamma_s'.",
+          bound="u_full_bvp_error_bound"),
     Entry("u_full_bvp_normalized", "u/u(1)", "1", "full-model velocity, normalized",
           "u_full_bvp(y) / u_full_bvp(1)."),
-    Entry("eta_bvp_error_bound", "", "1", "relative error bound of eta_bvp",
-          "A-posteriori bound of |eta_bvp/exact - 1|: half alpha_star_error_bound (eta ~ "
-          "alpha*^(-1/2)) and rounding (docs/bvp.md section 11)."),
-    Entry("ratio_full_bvp_error_bound", "", "1", "relative error bound of ratio_full_bvp",
-          "A-posteriori bound of |ratio_full_bvp/exact - 1|: the difference from the same "
-          "solve on the phi solver's coarse solve with steps twice as long, over 2 "
-          "(docs/bvp.md section 11); NaN for a reversing flow."),
-    Entry("u_full_bvp_error_bound", "", "1", "error bound of u_full_bvp relative to u(1)",
-          "A-posteriori bound of max over y of |u_full_bvp - exact| / |u_full_bvp(1)|, "
-          "made as ratio_full_bvp_error_bound's (docs/bvp.md section 11)."),
+    _bound("eta_bvp_error_bound", "relative error bound of eta_bvp",
+           "A-posteriori bound of |eta_bvp/exact - 1|: half alpha_star_error_bound (eta ~ "
+           "alpha*^(-1/2)) and rounding (docs/bvp.md section 11)."),
+    _bound("ratio_full_bvp_error_bound", "relative error bound of ratio_full_bvp",
+           "A-posteriori bound of |ratio_full_bvp/exact - 1|: the difference from the same "
+           "solve on the phi solver's coarse solve with steps twice as long, over 2 "
+           "(docs/bvp.md section 11); NaN for a reversing flow."),
+    _bound("u_full_bvp_error_bound", "error bound of u_full_bvp relative to u(1)",
+           "A-posteriori bound of max over y of |u_full_bvp - exact| / |u_full_bvp(1)|, "
+           "made as ratio_full_bvp_error_bound's (docs/bvp.md section 11)."),
     Entry("full_first_zero_bvp", "", "1", "height of the first zero of u' of the full model",
           "Where u' first vanishes inside (0, 1): a flow reversal; NaN for a monotone flow."),
     Entry("surface_traction_bvp", "", "1", "shear traction at the free surface",

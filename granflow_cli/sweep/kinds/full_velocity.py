@@ -10,11 +10,10 @@ import numpy as np
 
 from granflow_cli import glossary
 
-from ..config import variables
+from ..config import phi_tolerance, variables
 from .base import Kind
 from .chunks import point_layout
-from .phi_bvp import (PhiBvp, entry_arrays, phi_tol, requested_rtol, runs_full_velocity,
-                      uses_scipy)
+from .phi_bvp import PhiBvp, entry_arrays, runs_full_velocity, uses_scipy
 from .scene import ETA_BVP_DEPENDS_ON, SceneKind, scene_entries
 
 #: The kind this one runs inside (its index, its entries).
@@ -96,7 +95,7 @@ class FullVelocityBvp(Kind):
 
     def attrs(self, config):
         steps = march_settings(config)
-        rtol = requested_rtol(config)
+        rtol = config.accuracy.rtol
         return {"full_velocity_bvp_solver": (
             "granflow_cli.bvp.velocity.solve_full_velocity: (4b) on the numerical phi "
             f"(docs/model.md, the full model's velocity), method = {velocity_method(config)}"
@@ -167,12 +166,12 @@ def march_settings(config):
     # start-up time only: the solver's module loads numba, which a plan does not need
     from granflow_cli.bvp.velocity import march_steps
 
-    rtol = requested_rtol(config)
+    rtol = config.accuracy.rtol
     kh_max, min_substeps = march_steps(rtol)
     settings = config.phi_bvp
     escalates = rtol is not None and settings.mode == "regular" and not uses_scipy(config)
     return {"kh_max": kh_max, "min_substeps": min_substeps,
-            "rtol": rtol if escalates else None, "tol": phi_tol(config)}
+            "rtol": rtol if escalates else None, "tol": phi_tolerance(config)}
 
 
 def _gamma_s_prime(config):

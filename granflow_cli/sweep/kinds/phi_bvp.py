@@ -13,21 +13,8 @@ from granflow_cli import glossary
 from granflow_cli.model import closures
 from granflow_cli.model.status import MESSAGES, Status
 
-from ..config import variables
+from ..config import phi_tolerance, variables
 from .base import Kind
-
-
-def requested_rtol(config):
-    """``[accuracy] rtol``, or None without it."""
-    accuracy = getattr(config, "accuracy", None)
-    return getattr(accuracy, "rtol", None)
-
-
-def phi_tol(config):
-    """The phi solver's tolerance: ``[accuracy] rtol`` where given (its bounds then hold
-    phi and alpha* to it), else ``[phi_bvp] tol``."""
-    rtol = requested_rtol(config)
-    return config.phi_bvp.tol if rtol is None else float(rtol)
 
 
 def uses_scipy(config):
@@ -121,7 +108,7 @@ class PhiBvp(Kind):
         if uses_scipy(plan.config):
             cost = 0.02 * small_l * (1e-6 / settings.tol) ** 0.1 * (2.0 if full else 1.0)
         else:
-            tol = phi_tol(plan.config)
+            tol = phi_tolerance(plan.config)
             cost = 0.002 * (1e-6 / tol) ** 0.25 + (0.0015 * small_l if full else 0.0)
         return cost * (6.0 if settings.mode == "fixed_alpha" else 1.0)
 
@@ -136,7 +123,7 @@ class PhiBvp(Kind):
             "phi_max": plan.first.phi_max[i_theta].astype(np.float64),
             "phi_bar": plan.first.phi_bar[i_theta].astype(np.float64),
             "l_star": l_star, "mode": settings.mode, "alpha_star": settings.alpha,
-            "tol": phi_tol(config), "method": settings.method, "solver": settings.solver,
+            "tol": phi_tolerance(config), "method": settings.method, "solver": settings.solver,
             "y": plan.y,
             "depth": ({"alpha": material.alpha_pa, "rho_s": material.rho_s, "g": material.g}
                       if material is not None and material.gives_depth else None),
@@ -184,9 +171,9 @@ class PhiBvp(Kind):
         return {"phi_bvp_solver": (
             f"granflow_cli.bvp.solve_phi mode = {b.mode}, l* = {l_text}, "
             + (f"alpha* = {b.alpha!r}, " if b.alpha is not None else "")
-            + f"tol = {phi_tol(config)!r}, method = {b.method}, solver = {b.solver}"
-            + ("" if requested_rtol(config) is None else
-               f" (tol from accuracy.rtol = {requested_rtol(config)!r})"))}
+            + f"tol = {phi_tolerance(config)!r}, method = {b.method}, solver = {b.solver}"
+            + ("" if config.accuracy.rtol is None else
+               f" (tol from accuracy.rtol = {config.accuracy.rtol!r})"))}
 
 
 #: Estimated seconds of solving per task of the fast solver (~2.5 ms an entry with the
