@@ -38,6 +38,11 @@ PARTS = {
     "fast": "the fast solver against its second methods: phi at tol 1e-3/1e-6/1e-9 against "
             "solve_bvp at 1e-9, the compiled velocity march against the Chebyshev reference, "
             "phi + velocity per (theta, l*) against solve_bvp + DOP853",
+    "accuracy": "error bounds of C (13), u (12) and ratio_full against mpmath per [accuracy] "
+                "rtol (1e-3/1e-6/1e-9/1e-12) on the hard cases, and the bounds' cost",
+    "bounds": "error bounds of the numerical outputs (phi, alpha*, eta_bvp, ratio_full_bvp, "
+              "u_full_bvp) against solve_bvp at 1e-10 and the Chebyshev velocity per "
+              "[accuracy] rtol, 200 (theta, l*) entries",
     "sweep": "whole sweeps: points per second against the I0/K0 floor, threads and processes, "
              "dask overhead, a (theta, l*) map with the full velocity, memory",
     "engine": "the sweep engine: a resume at half time against a whole run, and the "
@@ -389,6 +394,9 @@ def markdown(result, plot_name="bench.png"):
            f"{'--quick' if result.quick else 'default (full)'}.", ""]
     if plot_name:
         out += [f"![error against time per solve]({plot_name})", ""]
+    held = bounds_held(result)
+    if held:
+        out += [held, ""]
     for part in result.parts:
         out.append(f"#### {part.name}: {PARTS.get(part.name, '')}")
         out.append("")
@@ -397,6 +405,32 @@ def markdown(result, plot_name="bench.png"):
         if part.rows:
             out += [markdown_table(part.rows), "", f"({part.seconds:.1f} s)", ""]
     return "\n".join(out)
+
+
+#: Below this rtol the second methods' own error (solve_bvp at 1e-10: ~1e-11) is what the
+#: bounds part measures: its rows there are not counted in :func:`bounds_held`.
+REFERENCE_RTOL_FLOOR = 1e-10
+
+
+def bounds_held(result):
+    """One line: how often the error bounds held (bound >= measured error) over the rows of
+    the parts ``accuracy`` and ``bounds``, and the lowest share; "" without them."""
+    shares = []
+    for part in result.parts:
+        for row in part.rows:
+            if part.name == "accuracy" and _is_number(row.get("held")):
+                shares.append((100.0 * row["held"], f"{row['kind']} at rtol {row['rtol']}"))
+            elif part.name == "bounds" and _is_number(row.get("held_pct")):
+                rtol = row["rtol"]
+                if rtol == "default" or float(rtol) >= REFERENCE_RTOL_FLOOR:
+                    shares.append((row["held_pct"], f"{row['output']} at rtol {rtol}"))
+    if not shares:
+        return ""
+    full = sum(share == 100.0 for share, _ in shares)
+    lowest, where = min(shares)
+    return (f"**Error bounds held** (bound at least the measured error) for every entry in "
+            f"{full} of {len(shares)} (output, rtol) rows of the parts accuracy and bounds; "
+            f"the lowest share is {lowest:.1f} % ({where}).")
 
 
 def text_table(rows):

@@ -338,3 +338,19 @@ def test_readme_shows_the_plot_options():
     assert "granflow plot outputs/large.nc --figure C --sel theta=25 --sel eta=3,7.3" in line
     assert "--sel ratio=-10:-0.1" in line
     assert any("granflow plot" in text and ".svg" in text for text in readme.splitlines())
+
+
+def test_the_report_says_how_often_the_bounds_held():
+    from granflow_cli.bench.suite import Part, SuiteResult, bounds_held, markdown
+
+    result = SuiteResult(quick=False, started="now", machine="m", parts=[
+        Part("accuracy", rows=[{"rtol": "1e-06", "kind": "C", "held": 1.0},
+                               {"rtol": "1e-09", "kind": "u", "held": 0.98}]),
+        Part("bounds", rows=[{"rtol": "0.001", "output": "phi_bvp", "held_pct": 100.0},
+                             # below the second methods' own accuracy: not counted
+                             {"rtol": "1e-12", "output": "alpha_star", "held_pct": 11.0}])])
+    line = bounds_held(result)
+    assert "in 2 of 3 (output, rtol) rows" in line
+    assert "the lowest share is 98.0 % (u at rtol 1e-09)" in line
+    assert line in markdown(result, plot_name="")
+    assert bounds_held(SuiteResult(quick=False, started="", machine="", parts=[])) == ""
