@@ -26,3 +26,11 @@ def data_of(path, without_wall_time=False):
     if without_wall_time and "phi_bvp_wall_time" in ds:
         ds = ds.drop_vars("phi_bvp_wall_time")
     return ds
+
+
+def map_config(theta, l_star, n_y=21):
+    """The TOML of a small (theta, l*) map with the full velocity on the fast solver, in
+    this process: ``theta`` and ``l_star`` as TOML values (a list or a range table)."""
+    return (f"[sweep]\ntheta = {theta}\nl = {l_star}\n[grid]\nn_y = {n_y}\n"
+            "[material]\nmu_s = 0.38\n[velocity]\nmodel = \"full\"\n[phi_bvp]\n"
+            "[compute]\nscheduler = \"synchronous\"\n")

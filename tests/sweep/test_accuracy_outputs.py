@@ -10,6 +10,8 @@ from granflow_cli.model.full_velocity import full_velocity_asymptotic
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import run_sweep
 
+from ..results import map_config
+
 TEXT = """
 [sweep]
 y_m = [0.85, 0.93]
@@ -74,20 +76,7 @@ def test_u_error_bound_alone_computes_u_for_it(tmp_path):
     assert "u" not in ds and np.all(np.isfinite(ds.u_error_bound.values))
 
 
-MAP = """
-[sweep]
-theta = [25.0, 31.0]
-l = [0.01, 1.0]
-[grid]
-n_y = 21
-[material]
-mu_s = 0.38
-[velocity]
-model = "full"
-[phi_bvp]
-[compute]
-scheduler = "synchronous"
-"""
+MAP = map_config("[25.0, 31.0]", "[0.01, 1.0]")
 
 
 def test_the_numerical_outputs_are_held_to_rtol_against_the_second_methods(tmp_path):

@@ -15,7 +15,7 @@ from granflow_cli.sweep.execute import run_sweep
 from granflow_cli.sweep.executors import BATCH_SECONDS, DaskExecutor, batch_target
 from granflow_cli.sweep.tasks import run_batch
 
-from ..results import data_of
+from ..results import data_of, map_config
 
 
 @dataclass
@@ -124,20 +124,7 @@ def test_batching_does_not_change_a_byte(tmp_path, monkeypatch):
             np.asarray(alone[name].values).tobytes(), name
 
 
-MAP = """\
-[sweep]
-theta = { start = 21.0, stop = 35.0, num = 5 }
-l = [0.01, 0.1, 1.0, 10.0]
-[grid]
-n_y = 21
-[material]
-mu_s = 0.38
-[velocity]
-model = "full"
-[phi_bvp]
-[compute]
-scheduler = "synchronous"
-"""
+MAP = map_config("{ start = 21.0, stop = 35.0, num = 5 }", "[0.01, 0.1, 1.0, 10.0]")
 
 
 def test_blocks_of_numerical_solves_do_not_change_a_byte(tmp_path, monkeypatch):
