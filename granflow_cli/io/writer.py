@@ -339,11 +339,12 @@ class ResultWriter:
             # the whole chunks inside [start, stop) now; the ends stay held
             first = -(-start // per_chunk) * per_chunk
             last = stop // per_chunk * per_chunk
-            for begin, end in ((start, min(first, stop)), (max(last, start), stop)):
-                if end > begin and not (first <= begin and end <= last):
-                    self._hold(name, begin, end, data[begin - start:end - start])
-            if last <= first:
+            if last <= first:  # no whole chunk: all of it waits
+                self._hold(name, start, stop, data)
                 return
+            for begin, end in ((start, first), (last, stop)):
+                if end > begin:
+                    self._hold(name, begin, end, data[begin - start:end - start].copy())
             data, start, stop = data[first - start:last - start], first, last
         self._write_range_now(name, start, stop, data)
 

@@ -278,3 +278,18 @@ def test_the_streaming_phase_does_not_keep_every_chunk_index(tmp_path, monkeypat
         assert held > 1 << 17
     with xr.open_dataset(partial_path(tmp_path / "o.nc")) as ds:  # the writes all landed
         assert np.array_equal(ds["v3"].values[-block.size:], block)
+
+
+def test_a_run_inside_one_chunk_is_held_once(tmp_path, monkeypatch):
+    # a run that fills no chunk waits whole, once (held twice, it was written twice)
+    from granflow_cli.io import writer as writer_module
+
+    monkeypatch.setattr(writer_module, "RANGE_BUFFER_BYTES", 8 * 4)
+    schema = replace(small_schema(), variables=tuple(
+        replace(v, chunks=(1, 3, 4)) if v.name == "C" else v for v in small_schema().variables))
+    writer = ResultWriter([("netcdf", tmp_path / "r.nc")], schema,
+                          point_dims=("theta", "eta", "ratio"))
+    writer.write_range("C", 13, 18, np.arange(13.0, 18.0))  # inside chunk [12, 24)
+    assert [(a, b) for a, b, _ in writer._ranges["C"]] == [(13, 18)]
+    assert writer._held["C"] == 40
+    writer.abort()
