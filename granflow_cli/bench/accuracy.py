@@ -109,12 +109,14 @@ def measure_points(eta, y_m, ratio, refs, rtol, y=Y):
         c_err = np.abs(out["C"] / C_ref - 1.0)
         u_err = np.max(np.abs(out["u"] - u_ref), axis=1) / np.abs(u_ref[:, -1])
     valid = is_usable(out["status"])
-    common = {"rtol": "none" if rtol is None else f"{rtol:g}",
+    common = {"rtol": "none" if rtol is None else f"{rtol:g}", "rtol_value": rtol,
               "time_per_point_ms": 1e3 * elapsed / eta.size,
               "not_resolved": int(np.sum(out["status"] == Status.NOT_RESOLVED)),
               "redone": int(out["redone"].sum())}
-    return [dict(common, kind="C (13)", **_stats(c_err, out["C_error_bound"], valid)),
-            dict(common, kind="u (12)", **_stats(u_err, out["u_error_bound"], valid))]
+    return [dict(common, kind="C (13)", method="C (13)",
+                 **_stats(c_err, out["C_error_bound"], valid)),
+            dict(common, kind="u (12)", method="u (12)",
+                 **_stats(u_err, out["u_error_bound"], valid))]
 
 
 def ratio_grid(quick=False):

@@ -137,7 +137,8 @@ def _row(rtol, name, records, seconds):
     big = defined & (err > 1e-14)
     over = bound[big] / err[big]
     limit = np.inf if rtol is None else rtol
-    return dict(rtol="default" if rtol is None else f"{rtol:g}", output=name,
+    return dict(rtol="default" if rtol is None else f"{rtol:g}", rtol_value=rtol,
+                output=name, method=name,
                 entries=len(records), valid=int(valid.sum()), ms_per_entry=1e3 * seconds,
                 max_error=float(np.max(err[defined], initial=0.0)),
                 above_rtol=int(np.sum(err[defined] > limit)),

@@ -51,7 +51,8 @@ PARTS = {
 
 #: Columns that hold a time, with their factor to seconds, in order of preference.
 TIME_KEYS = (("time_per_solve_s", 1.0), ("time_s", 1.0), ("seconds", 1.0),
-             ("time_ms", 1e-3), ("time_per_solve_ms", 1e-3), ("time_us", 1e-6))
+             ("time_ms", 1e-3), ("time_per_solve_ms", 1e-3), ("time_us", 1e-6),
+             ("time_per_point_ms", 1e-3), ("ms_per_entry", 1e-3))
 #: Long free-text columns left out of the Markdown table (they stay in the CSV).
 TEXT_KEYS = ("message",)
 
@@ -195,6 +196,15 @@ BENCH_PANELS = [
     BenchPanel("full velocity (4b) on a numerical phi", "full_velocity", "rel_error_u_surface",
                "relative error of $u(1)$ against the reference [-]", setting="tol",
                setting_label="rtol ", include=lambda row: row.get("method") == "fast"),
+    # speed against requested accuracy: a line per output through [accuracy] rtol
+    BenchPanel("[accuracy] rtol: C (13) and u (12) against mpmath", "accuracy",
+               "max_error_valid", "largest error where the flag is valid [-]",
+               include=lambda row: row.get("rtol_value") is not None, setting="rtol_value",
+               setting_label="rtol "),
+    BenchPanel("[accuracy] rtol: the numerical outputs against the second methods", "bounds",
+               "max_error", "largest error where the flag is valid [-]",
+               include=lambda row: row.get("rtol_value") is not None and row.get("valid"),
+               setting="rtol_value", setting_label="rtol "),
 ]
 
 #: Errors above this are drawn at it (open marker): a method that did not converge.
