@@ -149,10 +149,17 @@ def entry_result(kind, entry):
     out = dict(arrays)
     if chunks:
         out["chunks"] = chunks
+    per_entry = {n for n in kind.outputs if _is_text(n)}
     for name, text in texts.items():
         out[name] = np.array(text.split("\x1e") if text else [""], dtype=object) \
-            if name.endswith("message") else text
+            if name in per_entry or name.endswith("message") else text
     return out
+
+
+def _is_text(name):
+    from granflow_cli import glossary
+
+    return glossary.entry(name).dtype == "str"
 
 
 #: Names in a cache entry of a variable cached as the storage chunks its task encoded.

@@ -137,7 +137,10 @@ def test_blocks_of_numerical_solves_do_not_change_a_byte(tmp_path, monkeypatch):
     plan = make_plan(config)
     sizes = {stop - start for start, stop in plan.ranges["phi_bvp"]}
     assert max(sizes) > 1 and plan.n_bvp_solves == 20
-    run_sweep(config)
+    run_sweep(config, keep_cache=True)
+    # and again from the cache: every block's entries, their messages included
+    stats = run_sweep(config, overwrite=True)
+    assert stats.tasks_from_cache == len(plan.ranges["phi_bvp"]) and not stats.tasks_computed
     monkeypatch.setattr(phi_bvp, "MAX_BLOCK", 1)
     alone = with_overrides(config, output_path=tmp_path / "alone.nc")
     assert {stop - start for start, stop in make_plan(alone).ranges["phi_bvp"]} == {1}
