@@ -21,7 +21,10 @@ pytestmark = [pytest.mark.slurm, pytest.mark.usefixtures("slurm_cluster")]
 SCRIPT = Path(__file__).resolve().parents[2] / "configs" / "batch" / "slurm_array.sh"
 N = 3
 #: LONG on one machine (no [compute]): 96 numerical phi solves, 32 a shard.
-ARRAY = LONG.split("[compute]")[0].replace("num = 15}", "num = 24}")
+ARRAY = LONG.split("[compute]")[0].replace("num = 15}", "num = 36}")
+#: Cache entries of a finished task: its numerical phi and its full velocity (a block of
+#: (theta, l*) entries, each kind cached on its own).
+PER_TASK = 2
 
 
 def commands(first_line):
@@ -82,11 +85,13 @@ def test_the_array_with_its_merge_a_killed_shard_and_the_reruns(tmp_path):
 
     # the array and its merge; shard 2 (task id 1) killed part-way
     array, merge = submit(tmp_path, SUBMIT)
-    wait_for(lambda: cached(out / "part_2.nc.cache") >= 2, 180, "shard 2 was part-way")
+    wait_for(lambda: cached(out / "part_2.nc.cache") >= 2 * PER_TASK, 180,
+             "shard 2 was part-way")
     subprocess.run(["scancel", f"{array}_1"], check=True, timeout=20)
     wait_gone(array, merge)
     assert (out / "part_1.nc").is_file() and (out / "part_3.nc").is_file()
-    assert not (out / "part_2.nc").exists() and cached(out / "part_2.nc.cache") >= 2
+    assert not (out / "part_2.nc").exists() and \
+        cached(out / "part_2.nc.cache") >= 2 * PER_TASK
     assert not (out / "a.nc").exists()  # the merge job was cancelled, not left waiting
 
     # only the failed task id again, with the same commands: it resumes, then the merge
