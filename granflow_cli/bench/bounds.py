@@ -93,8 +93,14 @@ def _errors(host, out, ref, full_ref, theta):
         "eta_bvp": abs(float(out["eta_bvp"][0]) / eta_ref - 1.0),
         "ratio_full_bvp": (abs(ratio / full_ref.ratio - 1.0)
                            if full_ref.monotone and np.isfinite(ratio) else np.nan),
-        "u_full_bvp": float(np.nanmax(np.abs(u - full_ref.u_normalized))),
+        "u_full_bvp": _max_abs(u - full_ref.u_normalized),
     }
+
+
+def _max_abs(d):
+    """max |d| over its finite values; NaN where there are none (no flow solved)."""
+    d = np.abs(d[np.isfinite(d)])
+    return float(d.max()) if d.size else np.nan
 
 
 def _valid(host, out, name):

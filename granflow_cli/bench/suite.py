@@ -207,6 +207,8 @@ BENCH_PANELS = [
                setting="rtol_value", setting_label="rtol "),
 ]
 
+#: Panels of bench.png in a row (more go to the next row).
+PANELS_PER_ROW = 3
 #: Errors above this are drawn at it (open marker): a method that did not converge.
 ERROR_CAP = 1.0
 
@@ -324,9 +326,13 @@ def figure_error_vs_time(result, panels=None):
     markers = "osD^v<>pP*Xh"
     with mpl.rc_context(RC):
         longest = max((len(lines) for _, lines in drawn), default=0)
-        fig, axes = new_figure(ncols=max(1, len(drawn)), width=TEXT_WIDTH,
-                               height=3.3 + 0.22 * longest)
-        axes = np.atleast_1d(axes)
+        ncols = max(1, min(len(drawn), PANELS_PER_ROW))
+        nrows = max(1, -(-len(drawn) // ncols))
+        fig, axes = new_figure(ncols=ncols, nrows=nrows, width=TEXT_WIDTH,
+                               height=(3.3 + 0.22 * longest) * nrows)
+        axes = np.atleast_1d(axes).ravel()
+        for ax in axes[len(drawn):]:
+            ax.set_visible(False)
         if not drawn:
             axes[0].text(0.5, 0.5, "no part reported both a time and an error",
                          ha="center", transform=axes[0].transAxes)
@@ -361,7 +367,7 @@ def figure_error_vs_time(result, panels=None):
             ax.set_ylim(low / 3.0, high * 3.0)
             low, high = ax.get_xlim()  # and right of the last one, for its setting
             ax.set_xlim(low / 1.3, high * (2.0 if panel.setting else 1.3))
-            ax.set_title(_wrap(panel.title, 66 // len(drawn)), fontsize=8.5)
+            ax.set_title(_wrap(panel.title, 66 // ncols), fontsize=8.5)
             ax.set_xlabel("time per solve [s]")
             ax.set_ylabel(panel.error_label)
             low, high = ax.get_xlim()
@@ -438,9 +444,12 @@ def bounds_held(result):
         return ""
     full = sum(share == 100.0 for share, _ in shares)
     lowest, where = min(shares)
+    rest = ("" if full == len(shares) else
+            f"; the lowest share is {lowest:.1f} % ({where})")
     return (f"**Error bounds held** (bound at least the measured error) for every entry in "
-            f"{full} of {len(shares)} (output, rtol) rows of the parts accuracy and bounds; "
-            f"the lowest share is {lowest:.1f} % ({where}).")
+            f"{full} of {len(shares)} (output, rtol) rows of the parts accuracy and bounds"
+            f"{rest} (rows below rtol {REFERENCE_RTOL_FLOOR:g}, where the second methods' "
+            f"own error is what is measured, not counted).")
 
 
 def text_table(rows):

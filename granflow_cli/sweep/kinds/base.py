@@ -47,7 +47,7 @@ class Kind:
     code = ()
     #: True: its solver spends its time in Python (scipy's solve_bvp, an ODE integrator's
     #: steps), which holds the GIL, so such solves go to processes (a 30 x 20 map of
-    #: solve_bvp and DOP853 solves: 26.7 s in one process, 19.9 s on processes;
+    #: solve_bvp and DOP853 solves: 35 s in one process, 28 s on processes;
     #: docs/report.md, benchmark rows `map 30x20 full, scipy`)
     holds_gil = False
 
