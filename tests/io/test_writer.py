@@ -215,6 +215,14 @@ def test_a_range_is_written_once_its_variable_holds_enough(tmp_path, monkeypatch
     writer.abort()
 
 
+def _writer_with_chunks_of_12(tmp_path):
+    """A writer of small_schema() with C stored in chunks of 12 entries (one theta)."""
+    schema = replace(small_schema(), variables=tuple(
+        replace(v, chunks=(1, 3, 4)) if v.name == "C" else v for v in small_schema().variables))
+    return ResultWriter([("netcdf", tmp_path / "r.nc")], schema,
+                        point_dims=("theta", "eta", "ratio"))
+
+
 def test_held_ranges_are_written_by_whole_storage_chunks(tmp_path, monkeypatch):
     # A partly written chunk is inflated and deflated again at every later write: below
     # PARTIAL_CHUNKS_BYTES, only the chunks the held ranges fill are written, and the
@@ -224,10 +232,7 @@ def test_held_ranges_are_written_by_whole_storage_chunks(tmp_path, monkeypatch):
     from granflow_cli.io import writer as writer_module
 
     monkeypatch.setattr(writer_module, "RANGE_BUFFER_BYTES", 8 * 10)
-    schema = replace(small_schema(), variables=tuple(
-        replace(v, chunks=(1, 3, 4)) if v.name == "C" else v for v in small_schema().variables))
-    writer = ResultWriter([("netcdf", tmp_path / "r.nc")], schema,
-                          point_dims=("theta", "eta", "ratio"))
+    writer = _writer_with_chunks_of_12(tmp_path)
     assert writer._flat_chunk("C") == 12
     written = []
     real = writer._write_range_now
@@ -285,10 +290,7 @@ def test_a_run_inside_one_chunk_is_held_once(tmp_path, monkeypatch):
     from granflow_cli.io import writer as writer_module
 
     monkeypatch.setattr(writer_module, "RANGE_BUFFER_BYTES", 8 * 4)
-    schema = replace(small_schema(), variables=tuple(
-        replace(v, chunks=(1, 3, 4)) if v.name == "C" else v for v in small_schema().variables))
-    writer = ResultWriter([("netcdf", tmp_path / "r.nc")], schema,
-                          point_dims=("theta", "eta", "ratio"))
+    writer = _writer_with_chunks_of_12(tmp_path)
     writer.write_range("C", 13, 18, np.arange(13.0, 18.0))  # inside chunk [12, 24)
     assert [(a, b) for a, b, _ in writer._ranges["C"]] == [(13, 18)]
     assert writer._held["C"] == 40
