@@ -73,6 +73,12 @@ class FileSchema:
     def shape(self, spec):
         return tuple(self.dims[d] for d in spec.dims)
 
+    def chunks(self, spec):
+        """The HDF5 storage chunk shape of ``spec``: its own, or :func:`storage_chunks`'s;
+        None for a scalar."""
+        shape = self.shape(spec)
+        return (spec.chunks or storage_chunks(shape, spec.itemsize)) if shape else None
+
     def nbytes(self):
         """Uncompressed size of all coordinates and variables [bytes]."""
         total = sum(np.asarray(v).nbytes for v in self.coords.values())

@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .schema import COMPRESSIONS, DEFAULT_COMPRESSION, DTYPES, flag_attrs, storage_chunks
+from .schema import COMPRESSIONS, DEFAULT_COMPRESSION, DTYPES, flag_attrs
 from .slabs import flat_slabs
 
 FORMATS = ("netcdf", "hdf5")
@@ -242,9 +242,7 @@ class ResultWriter:
             for key, value in glossary.attrs(name).items():
                 var.setncattr(key, value)
         for spec in self.schema.variables:
-            shape = self.schema.shape(spec)
-            chunks = (spec.chunks or storage_chunks(shape, spec.itemsize)) if shape else None
-            var = sink.create(spec.name, spec.dtype, spec.dims, chunks=chunks,
+            var = sink.create(spec.name, spec.dtype, spec.dims, chunks=self.schema.chunks(spec),
                               compression=spec.compression or compression)
             for key, value in spec.all_attrs().items():
                 var.setncattr(key, value)
@@ -307,7 +305,7 @@ class ResultWriter:
         it (a chunk spans every index dim but the first), else None."""
         spec = self.schema.variable(name)
         shape = self.schema.shape(spec)
-        chunks = (spec.chunks or storage_chunks(shape, spec.itemsize)) if shape else None
+        chunks = self.schema.chunks(spec)
         n_index = len([d for d in spec.dims if d != "y"])
         if not chunks or tuple(chunks[1:]) != shape[1:] or n_index < 1:
             return None
