@@ -580,8 +580,10 @@ def _collocation(coef, s0, kh_max=COLLOCATION_KH, min_substeps=COLLOCATION_SUBST
 
 
 class _MarchStates:
-    """``states(s, log_scale) -> (w, dw/ds, U) e^{-log_scale}`` of the collocation method:
-    the C1 cubics of W (slope V) and U (slope s W) through the march's points in t."""
+    """The states of the collocation method, ``(w, dw/ds, U) e^{-log_scale}`` at heights
+    (:meth:`states_y`, which :class:`DenseVelocity` calls in place of a ``states(s,
+    log_scale)``): the C1 cubics of W (slope V) and U (slope s W) through the march's
+    points in t."""
 
     def __init__(self, t, y, logs, positive):
         self.t = t
@@ -593,14 +595,8 @@ class _MarchStates:
         self.log_scale = (float(math.log(abs(end)) + logs[-1])
                           if not positive[-1] and end != 0.0 else float(logs[-1]))
 
-    def __call__(self, s, log_scale=0.0):
-        out = np.empty((s.size, 3))
-        with np.errstate(over="ignore", invalid="ignore"):
-            kernels.march_states(self.t, self.y, self.logs, np.log(s), float(log_scale), out)
-        return out
-
     def states_y(self, y, log_scale, s0, k2_surface):
-        """The states at heights y, the surface series above s0 included, in one kernel
+        """The states at heights y, the surface series below s0 included, in one kernel
         (:meth:`DenseVelocity._states` in numpy: ~50 us a call)."""
         out = np.empty((y.size, 3))
         kernels.march_states_y(self.t, self.y, self.logs, y, float(log_scale), float(s0),
