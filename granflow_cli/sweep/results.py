@@ -152,7 +152,7 @@ def entry_result(kind, entry):
     per_entry = {n for n in kind.outputs if _is_text(n)}
     for name, text in texts.items():
         out[name] = np.array(text.split("\x1e") if text else [""], dtype=object) \
-            if name in per_entry or name.endswith("message") else text
+            if name in per_entry else text
     return out
 
 
