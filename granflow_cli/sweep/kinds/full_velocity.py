@@ -100,8 +100,8 @@ class FullVelocityBvp(Kind):
             "granflow_cli.bvp.velocity.solve_full_velocity: (4b) on the numerical phi "
             f"(docs/model.md, the full model's velocity), method = {velocity_method(config)}"
             + (f", kh_max = {steps['kh_max']:.4g}, min_substeps = {steps['min_substeps']}"
-               if velocity_method(config) == "collocation" else "")
-            + ("" if rtol is None else f" (from accuracy.rtol = {rtol!r})"))}
+               f" (from accuracy.rtol = {rtol!r})"
+               if rtol is not None and velocity_method(config) == "collocation" else ""))}
 
 
 class FullVelocity(SceneKind):
@@ -160,18 +160,20 @@ def _ratio_settings(config):
 
 
 def march_settings(config):
-    """The collocation march's steps for the config (``[accuracy] rtol``, or the defaults)
-    and what an entry whose bound exceeds rtol is solved again with: ``rtol`` (None: no
-    escalation) and the phi solve's settings."""
-    # start-up time only: the solver's module loads numba, which a plan does not need
-    from granflow_cli.bvp.velocity import march_steps
-
+    """The collocation march's steps that ``[accuracy] rtol`` chooses (none without it:
+    the task's defaults), and what an entry whose bound exceeds rtol is solved again
+    with: ``rtol`` (None: no escalation) and the phi solve's tolerance."""
     rtol = config.accuracy.rtol
-    kh_max, min_substeps = march_steps(rtol)
     settings = config.phi_bvp
     escalates = rtol is not None and settings.mode == "regular" and not uses_scipy(config)
-    return {"kh_max": kh_max, "min_substeps": min_substeps,
-            "rtol": rtol if escalates else None, "tol": phi_tolerance(config)}
+    out = {"rtol": rtol if escalates else None, "tol": phi_tolerance(config)}
+    if rtol is not None:
+        # start-up time only: the solver's module loads numba, which a plan without an
+        # accuracy target does not need (0.6 s of `granflow plan`)
+        from granflow_cli.bvp.velocity import march_steps
+
+        out["kh_max"], out["min_substeps"] = march_steps(rtol)
+    return out
 
 
 def _gamma_s_prime(config):
