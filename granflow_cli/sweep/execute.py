@@ -140,7 +140,8 @@ def run_sweep(config, *, shard=None, overwrite=False, resume=True, keep_cache=Fa
             upstream = {}
             try:
                 with executor_for(compute, stats.n_tasks,
-                                  log_directory=logs_dir_for(config.output.path)) as executor:
+                                  log_directory=logs_dir_for(config.output.path),
+                                  kernels=uses_kernels(plan)) as executor:
                     stats.setup_time = time.perf_counter() - setup
                     stats.slots = executor.slots
                     phase = time.perf_counter()
@@ -408,11 +409,16 @@ def _handle(task, result, error, plan, cache, writer, stats, upstream):
 
 
 
+def uses_kernels(plan):
+    """Whether the tasks of ``plan`` call the fast solver's compiled kernels."""
+    config = plan.config
+    return config.phi_bvp is not None and not uses_scipy(config) and bool(plan.n_bvp_solves)
+
+
 def prepare_kernels(plan):
     """Compile (or load) the fast solver's kernels here, before any task, where the plan
     has fast numerical solves: once after an install that takes ~20 s, and says so."""
-    config = plan.config
-    if config.phi_bvp is None or uses_scipy(config) or not plan.n_bvp_solves:
+    if not uses_kernels(plan):
         return
     # imported here for start-up time: numba loads in ~0.4 s, which a sweep without
     # numerical phi solves need not pay

@@ -396,10 +396,20 @@ def _import_all(modules):
         importlib.import_module(module)
 
 
-def _warm_up(client):
-    """Import :data:`WARM_MODULES` in every worker now (batch jobs may have none yet)."""
+def _warm_kernels():
+    from granflow_cli.bvp import warm
+
+    warm.compile_kernels()
+
+
+def _warm_up(client, kernels=False):
+    """Import :data:`WARM_MODULES` in every worker now (batch jobs may have none yet), and
+    with ``kernels`` load the fast solver's compiled kernels there too: 0.4-0.5 s of a
+    worker's first task otherwise, while the other worker was already solving."""
     try:
         client.run(_import_all, WARM_MODULES)
+        if kernels:
+            client.run(_warm_kernels)
     except Exception:  # a worker that cannot import fails its tasks visibly later
         pass
 
@@ -516,12 +526,16 @@ def runs_in_process(compute, n_tasks=None):
         not compute.scheduler_given and n_tasks is not None and n_tasks <= 1)
 
 
-#: Estimated seconds of GIL-bound solves (:meth:`~granflow_cli.sweep.plan.Plan.gil_seconds`:
-#: solve_bvp and DOP853, ``[phi_bvp] solver = "scipy"``) above which a sweep without a
-#: chosen scheduler runs on processes: their start-up (1.5-4.5 s on the project's 2-core
-#: machine, docs/report.md's ``setup_s`` column) is then paid back, as on the map of the
-#: benchmark rows ``map 30x20 full, scipy``.  Below it, a sweep of GIL-bound solves alone
-#: runs in this process: two threads sharing the GIL took longer than one after the other.
+#: Estimated seconds of solving that hold the GIL (:meth:`~granflow_cli.sweep.plan.Plan.gil_seconds`:
+#: all of solve_bvp's and DOP853's, ``[phi_bvp] solver = "scipy"``, and the share of the
+#: fast solver's in Python, :data:`~granflow_cli.sweep.kinds.phi_bvp.FAST_GIL_SHARE`) above
+#: which a sweep without a chosen scheduler runs on processes: their start-up (1.5-4.5 s
+#: on the project's 2-core machine, docs/report.md's ``setup_s`` column) is then paid
+#: back, as on the maps of the benchmark rows ``map 30x20 full, scipy`` and ``map 60x60
+#: full`` (~12 s of fast solves: 10.1-10.5 s end to end on processes, 11.1-13.6 s on
+#: threads, 12.8-13.2 s in one process).  Below it, a sweep of solves that hold the GIL
+#: all the time runs in this process: two threads sharing it took longer than one after
+#: the other.
 PROCESSES_ABOVE_SECONDS = 2.0
 
 
@@ -536,10 +550,11 @@ def scheduler_for(compute, plan):
     """The scheduler the tasks of ``plan`` run on, and why, in words ("" when ``compute``
     chose it or it is the default for numpy-bound work, threads: numpy releases the GIL).
 
-    ``synchronous`` where :func:`runs_in_process`.  Without a chosen scheduler, solves that
-    hold the GIL (:meth:`~granflow_cli.sweep.plan.Plan.gil_seconds`) run on processes when
-    they are worth more than :data:`PROCESSES_ABOVE_SECONDS`, and in this process when
-    they are all the sweep has and are worth less.
+    ``synchronous`` where :func:`runs_in_process`.  Without a chosen scheduler, solves
+    whose time holds the GIL (:meth:`~granflow_cli.sweep.plan.Plan.gil_seconds`) for more
+    than :data:`PROCESSES_ABOVE_SECONDS` run on processes; solves that hold it all the time
+    (solve_bvp's) run in this process when they are all the sweep has and are worth less,
+    and so do the fast solver's below :data:`SYNCHRONOUS_BELOW_SECONDS`.
     """
     if runs_in_process(compute, plan.n_tasks()):
         return "synchronous", ""
@@ -547,9 +562,9 @@ def scheduler_for(compute, plan):
         return compute.scheduler, ""
     gil = plan.gil_seconds()
     if gil > PROCESSES_ABOVE_SECONDS:
-        return "processes", (f"no scheduler chosen, and ~{gil:.0f} s of numerical solves "
-                             f"hold the GIL, which threads share")
-    if gil and all(plan.holds_gil(k) for k in plan.task_kinds()):
+        return "processes", (f"no scheduler chosen, and ~{gil:.0f} s of the numerical "
+                             f"solves' time holds the GIL, which threads share")
+    if gil and all(plan.gil_share(k) == 1.0 for k in plan.task_kinds()):
         return "synchronous", (f"no scheduler chosen, and the numerical solves (~{gil:.1f} s) "
                                f"hold the GIL: threads would share it, processes take longer "
                                f"to start")
@@ -599,10 +614,11 @@ def _dask_executor(compute, log_directory=None):
 
 
 @contextmanager
-def executor_for(compute, n_tasks=None, log_directory=None):
+def executor_for(compute, n_tasks=None, log_directory=None, kernels=False):
     """The executor of ``compute.scheduler`` (see :func:`runs_in_process`), closed (cluster
     and batch jobs included) on exit.  ``log_directory``: where batch jobs write their
-    logs, unless [compute] log_directory says."""
+    logs, unless [compute] log_directory says.  ``kernels``: the tasks call the fast
+    solver's kernels, loaded in every worker process before the first task."""
     if runs_in_process(compute, n_tasks):
         executor = SynchronousExecutor()
     else:
@@ -618,7 +634,7 @@ def executor_for(compute, n_tasks=None, log_directory=None):
         # instead of leaving its scheduler to log "broadcast to ... failed" once the
         # workers are killed
         if not isinstance(executor, SynchronousExecutor) and compute.scheduler != "threads":
-            _warm_up(executor.client)
+            _warm_up(executor.client, kernels)
         yield executor
     except BaseException:
         executor.close(interrupted=True)

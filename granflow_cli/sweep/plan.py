@@ -129,25 +129,26 @@ class Plan:
     def n_tasks(self, own=True):
         return sum(n for _, n in self.task_counts(own))
 
-    def holds_gil(self, kind):
-        """Whether the tasks of ``kind`` hold the GIL: its ``holds_gil``, or that of a kind
-        running inside it."""
+    def gil_share(self, kind):
+        """Share of the time of ``kind``'s tasks that holds the GIL: the largest of its own
+        ``gil_share_in`` and that of a kind running inside it."""
         config = self.config
-        return kind.holds_gil_in(config) or any(i.holds_gil_in(config) and i.inside == kind.key
-                                                for i in self.kinds)
+        return max([kind.gil_share_in(config)] + [i.gil_share_in(config) for i in self.kinds
+                                                  if i.inside == kind.key])
 
     def gil_seconds(self):
-        """Estimated seconds of this shard's tasks that hold the GIL (:meth:`holds_gil`),
-        by the kinds' cost models."""
-        return self.seconds(lambda k: self.holds_gil(k))
+        """Estimated seconds of this shard's tasks that hold the GIL (their time times
+        :meth:`gil_share`), by the kinds' cost models."""
+        return self.seconds(self.gil_share)
 
-    def seconds(self, which=lambda kind: True):
-        """Estimated seconds of this shard's tasks of the kinds ``which`` accepts."""
+    def seconds(self, weight=lambda kind: 1.0):
+        """Estimated seconds of this shard's tasks, each kind's times ``weight(kind)``."""
         total = 0.0
         for k in self.task_kinds():
-            if which(k):
+            share = weight(k)
+            if share:
                 ranges = self.ranges[k.key]
-                total += sum(k.cost(self, *ranges[index]) for index in self.own[k.key])
+                total += share * sum(k.cost(self, *ranges[index]) for index in self.own[k.key])
         return total
 
 

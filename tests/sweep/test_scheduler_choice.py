@@ -32,7 +32,7 @@ def test_many_numerical_solves_run_on_processes():
     plan = make_plan(parse_config(MAP))
     assert plan.gil_seconds() > PROCESSES_ABOVE_SECONDS
     scheduler, why = _choice(MAP)
-    assert scheduler == "processes" and "hold the GIL" in why
+    assert scheduler == "processes" and "holds the GIL" in why
 
 
 def test_a_few_numerical_solves_alone_run_in_this_process():
@@ -54,13 +54,25 @@ def test_a_chosen_scheduler_is_kept():
         assert _choice(MAP + f'[compute]\nscheduler = "{scheduler}"\n') == (scheduler, "")
 
 
-def test_fast_numerical_solves_release_the_gil_and_stay_on_threads():
-    # the compiled kernels release the GIL: no GIL-bound work, so the default (threads)
-    # holds, whatever the cost
+def test_a_large_map_of_fast_solves_runs_on_processes():
+    # the compiled kernels release the GIL, but the Python around them holds it for a
+    # share of each solve: a map of ~20 s of them runs on processes
     config = parse_config(MAP.replace('solver = "scipy"\n', "")
-                          .replace("num = 12", "num = 60").replace("num = 8", "num = 40"))
+                          .replace("num = 12", "num = 60").replace("num = 8", "num = 100"))
     plan = make_plan(config)
-    assert plan.gil_seconds() == 0.0 and plan.seconds() > SYNCHRONOUS_BELOW_SECONDS
+    assert 0 < plan.gil_seconds() < 0.5 * plan.seconds()
+    assert plan.gil_seconds() > PROCESSES_ABOVE_SECONDS
+    scheduler, why = scheduler_for(config.compute, plan)
+    assert scheduler == "processes" and "holds the GIL" in why
+
+
+def test_a_middling_map_of_fast_solves_stays_on_threads():
+    # more than the synchronous threshold, too little GIL-bound time for processes
+    config = parse_config(MAP.replace('solver = "scipy"\n', "")
+                          .replace("num = 12", "num = 30").replace("num = 8", "num = 40"))
+    plan = make_plan(config)
+    assert plan.seconds() > SYNCHRONOUS_BELOW_SECONDS
+    assert plan.gil_seconds() < PROCESSES_ABOVE_SECONDS
     assert scheduler_for(config.compute, plan) == ("threads", "")
 
 

@@ -45,15 +45,16 @@ class Kind:
     #: for free (u_normalized is u / u(1)), and per point they double the bytes to write
     on_request = ()
     code = ()
-    #: True: its solver spends its time in Python (scipy's solve_bvp, an ODE integrator's
-    #: steps), which holds the GIL, so such solves go to processes (a 30 x 20 map of
-    #: solve_bvp and DOP853 solves: 35 s in one process, 28 s on processes;
-    #: docs/report.md, benchmark rows `map 30x20 full, scipy`)
-    holds_gil = False
+    #: Share of its solves' time that holds the GIL: 1 where the solver runs in Python
+    #: (scipy's solve_bvp, an ODE integrator's steps), so that such solves go to processes
+    #: (a 30 x 20 map of solve_bvp and DOP853 solves: 35 s in one process, 28 s on
+    #: processes; docs/report.md, benchmark rows `map 30x20 full, scipy`); 0 for numpy work.
+    gil_share = 0.0
 
-    def holds_gil_in(self, config):
-        """Whether this kind's solves hold the GIL under ``config`` (default: ``holds_gil``)."""
-        return self.holds_gil
+    def gil_share_in(self, config):
+        """Share of this kind's solve time that holds the GIL under ``config`` (default:
+        ``gil_share``)."""
+        return self.gil_share
     #: True: the kind's index is small (per theta, per (theta, l)): its initial values are
     #: written over the whole index at once; False: range by range (the points).
     small = True

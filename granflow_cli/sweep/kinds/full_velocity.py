@@ -13,7 +13,7 @@ from granflow_cli import glossary
 from ..config import phi_tolerance, variables
 from .base import Kind
 from .chunks import point_layout
-from .phi_bvp import PhiBvp, entry_arrays, runs_full_velocity, uses_scipy
+from .phi_bvp import FAST_GIL_SHARE, PhiBvp, entry_arrays, runs_full_velocity, uses_scipy
 from .scene import ETA_BVP_DEPENDS_ON, SceneKind, scene_entries
 
 #: The kind this one runs inside (its index, its entries).
@@ -35,12 +35,13 @@ class FullVelocityBvp(Kind):
     # not derived from u_full_bvp: a reversing flow at small l* overflows u (NaN) while
     # the solver keeps u/u(1)
     inside = "phi_bvp"
-    holds_gil = True
+    gil_share = 1.0
     shared = ("eta_bvp",)
 
-    def holds_gil_in(self, config):
-        """DOP853 in Python with solve_bvp's phi; the compiled march with the fast one."""
-        return uses_scipy(config)
+    def gil_share_in(self, config):
+        """DOP853 in Python with solve_bvp's phi; the compiled march with the fast one,
+        and the Python around it (:data:`~.phi_bvp.FAST_GIL_SHARE`)."""
+        return 1.0 if uses_scipy(config) else FAST_GIL_SHARE
     code = ("granflow_cli.bvp", "granflow_cli.model", "granflow_cli.sweep.tasks")
     solve = "solve_full_velocity_block"  #: granflow_cli.sweep.tasks.solve_full_velocity_block
 

@@ -29,16 +29,16 @@ class PhiBvp(Kind):
     noun = "numerical phi solve"
     section = glossary.NUMERICAL_PHI
     status = "phi_bvp_status"
-    holds_gil = True
+    gil_share = 1.0
     trailing = {"phi_bvp": ("y",)}
     code = ("granflow_cli.bvp", "granflow_cli.model.closures", "granflow_cli.model.phi",
             "granflow_cli.model.status", "granflow_cli.sweep.tasks")
     solve = "solve_phi_block"  #: granflow_cli.sweep.tasks.solve_phi_block
 
-    def holds_gil_in(self, config):
+    def gil_share_in(self, config):
         """solve_bvp (and the paper's method) run in Python; the fast solver's kernels
-        release the GIL."""
-        return uses_scipy(config)
+        release the GIL, the Python around them does not (:data:`FAST_GIL_SHARE`)."""
+        return 1.0 if uses_scipy(config) else FAST_GIL_SHARE
 
     def groups(self, config):
         return variables.phi_bvp_groups(config)
@@ -176,12 +176,18 @@ class PhiBvp(Kind):
                f" (tol from accuracy.rtol = {config.accuracy.rtol!r})"))}
 
 
+#: Share of a fast solve's time (the phi and its full velocity) in the Python around the
+#: compiled kernels, which holds the GIL: ~1.2 of 2.9 ms an entry on a 60 x 60 map (the
+#: kernels' own time by cProfile of a 30 x 20 map: ~1.7 ms an entry).  Two threads then
+#: reached 50-61 % of two cores, two processes 83-87 % (docs/report.md, `map 60x60 full`).
+FAST_GIL_SHARE = 0.4
+
 #: Estimated seconds of solving per task of the fast solver (~2.5 ms an entry with the
 #: full velocity: a dozen entries a task), so that the single writer caches and writes
 #: once per block, not once per solve.
-BLOCK_SECONDS = 0.03
+BLOCK_SECONDS = 0.15
 #: Most entries per task.
-MAX_BLOCK = 16
+MAX_BLOCK = 64
 
 
 def entry_arrays(kind, plan, start, stop):
