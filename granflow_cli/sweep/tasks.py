@@ -261,14 +261,16 @@ def entry_inputs(inputs, j, per_entry):
 
 def stacked(results):
     """One result of a block from the results of its entries: every per-entry array
-    joined along the entries, the dense solutions packed (:func:`packed_dense`), the
-    compute times summed and the error texts joined with the entry they belong to."""
+    joined along the entries, the dense solutions packed (:func:`packed_dense`, where an
+    entry has one), the compute times summed and the error texts joined with the entry
+    they belong to."""
     out = {}
     for name, value in results[0].items():
         if isinstance(value, np.ndarray) and not name.startswith(DENSE):
             out[name] = np.concatenate([r[name] for r in results])
     for prefix in (DENSE, DENSE_COARSE):
-        out.update(packed_dense(results, prefix))
+        if any(prefix + DENSE_NAMES[0] in r for r in results):
+            out.update(packed_dense(results, prefix))
     out["compute_time"] = float(sum(r["compute_time"] for r in results))
     errors = [f"entry {j}: {r['error']}" for j, r in enumerate(results) if "error" in r]
     if errors:
@@ -277,42 +279,42 @@ def stacked(results):
 
 
 def packed_dense(results, prefix=DENSE):
-    """The ``<prefix>*`` arrays of several entries' results as ``<prefix><name>`` (every
-    entry's array flattened, one after the other) and ``<prefix>shape_<name>`` (n, 4):
-    each entry's ndim and shape, ndim -1 where the entry has no such solution."""
-    out = {}
-    for name in DENSE_NAMES:
-        key = prefix + name
-        shapes = np.full((len(results), _MAX_NDIM + 1), -1, dtype=np.int64)
-        parts = []
-        for j, result in enumerate(results):
-            if key in result:
-                array = np.asarray(result[key])
-                shapes[j, 0] = array.ndim
-                shapes[j, 1:1 + array.ndim] = array.shape
-                parts.append(array.ravel().astype(np.float64))
-        out[key] = np.concatenate(parts) if parts else np.empty(0)
-        out[prefix + "shape_" + name] = shapes
-    return out
+    """The ``<prefix>*`` arrays of several entries' results as two arrays (each one more
+    to cache and to send costs the single writer ~0.1 ms): ``<prefix>values``, every
+    entry's arrays flattened one after the other, and ``<prefix>shapes`` (n,
+    len(DENSE_NAMES), 4): each array's ndim and shape, ndim -1 where the entry has no
+    such solution."""
+    shapes = np.full((len(results), len(DENSE_NAMES), _MAX_NDIM + 1), -1, dtype=np.int64)
+    parts = []
+    for j, result in enumerate(results):
+        if prefix + DENSE_NAMES[0] not in result:
+            continue
+        for k, name in enumerate(DENSE_NAMES):
+            array = np.asarray(result[prefix + name])
+            shapes[j, k, 0] = array.ndim
+            shapes[j, k, 1:1 + array.ndim] = array.shape
+            parts.append(array.ravel().astype(np.float64))
+    return {prefix + "values": np.concatenate(parts) if parts else np.empty(0),
+            prefix + "shapes": shapes}
 
 
 def unpacked_dense(result, n, prefix=DENSE):
     """The ``<prefix>*`` arrays of each of the ``n`` entries of a block's result (the
     inverse of :func:`packed_dense`): a list of dicts, {} where an entry has none."""
     out = [{} for _ in range(n)]
-    for name in DENSE_NAMES:
-        if prefix + name not in result:
-            return out
-        flat = np.asarray(result[prefix + name])
-        offset = 0
-        for j, row in enumerate(np.asarray(result[prefix + "shape_" + name]).tolist()):
+    if prefix + "values" not in result:
+        return out
+    flat = np.asarray(result[prefix + "values"])
+    offset = 0
+    for j, rows in enumerate(np.asarray(result[prefix + "shapes"]).tolist()):
+        for name, row in zip(DENSE_NAMES, rows):
             if row[0] < 0:
-                continue
+                break
             shape = tuple(row[1:1 + row[0]])
             size = math.prod(shape)
             out[j][prefix + name] = flat[offset:offset + size].reshape(shape)
             offset += size
-    return [entry if len(entry) == len(DENSE_NAMES) else {} for entry in out]
+    return out
 
 
 def solve_phi_block(inputs):
