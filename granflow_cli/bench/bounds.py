@@ -5,7 +5,9 @@ For each rtol of ``[accuracy] rtol`` (1e-3, 1e-6, 1e-9, 1e-12) and without it (t
 defaults), every entry of a (theta, l*) grid is solved as a sweep's task solves it (the
 phi, then the full velocity with its bounds and, with rtol, the escalation of an entry
 above it) and compared with the second methods: solve_bvp at tol 1e-10 for phi, alpha*
-and eta_bvp, and the piecewise-Chebyshev velocity on that phi for ratio_full_bvp and u.
+and eta_bvp (where it runs away, at l* = 1e-3, the fast solver refined to tol 1e-13 and
+checked against solve_bvp at 1e-9: :func:`reference_phi`; column ``fast_refs``), and the
+piecewise-Chebyshev velocity on that phi for ratio_full_bvp and u.
 
 One row per (rtol, output): the entries, those valid (their flag), the time per entry
 (phi and velocity, bounds included), the largest error where valid, how many valid
@@ -41,23 +43,44 @@ QUICK_THETAS = (22.0, 30.0, 45.0)
 QUICK_L_STARS = (1e-3, 0.03, 1.0)
 RTOLS = (None, 1e-3, 1e-6, 1e-9, 1e-12)
 REFERENCE_TOL = 1e-10
+#: The fast solver's tolerance where it is the reference (:func:`reference_phi`): its own
+#: bound on alpha* is then ~3e-15.
+FALLBACK_TOL = 1e-13
 OUTPUTS = ("phi_bvp", "alpha_star", "eta_bvp", "ratio_full_bvp", "u_full_bvp")
 
 
 def references(thetas, l_stars):
-    """{(theta, l*): (phi solve, Chebyshev velocity)} of the second methods."""
+    """{(theta, l*): (phi solve, Chebyshev velocity, whether the phi is the fast
+    solver's)} of the second methods (the phi: :func:`reference_phi`)."""
     out = {}
     for theta in thetas:
         pm, pb = float(phi_max(theta)), float(phi_bar(theta))
         for l_star in l_stars:
-            ref = solve_phi(pm, pb, l_star, y=Y, tol=REFERENCE_TOL, solver="scipy")
-            if ref.status != Status.VALID:  # solve_bvp's 1e-10 runs away at l* = 1e-3
-                ref = solve_phi(pm, pb, l_star, y=Y, tol=1e-9, solver="scipy")
-            if ref.status != Status.VALID:
+            ref, fast = reference_phi(pm, pb, l_star)
+            if ref is None:
                 continue
             full = solve_full_velocity(ref, theta, MU_S, y=Y, method="reference")
-            out[(theta, l_star)] = (ref, full)
+            out[(theta, l_star)] = (ref, full, fast)
     return out
+
+
+def reference_phi(pm, pb, l_star):
+    """The phi the errors are measured against: solve_bvp at REFERENCE_TOL; where that
+    runs away (l* = 1e-3: its mesh grows past 1e5 nodes at its rounding floor), the fast
+    solver refined to FALLBACK_TOL, taken only where it agrees with solve_bvp at 1e-9 to
+    1e-9 in alpha*.  solve_bvp at 1e-9 itself is no reference at rtol 1e-9: on the same
+    Hermite-Simpson scheme, it shares the fast solver's discretization error (theta 42.24
+    deg, l* 1e-3: both 1.6e-11 from the refined alpha*, 2.5e-13 from each other).
+    Returns (solution or None where neither holds, whether it is the fast solver's)."""
+    ref = solve_phi(pm, pb, l_star, y=Y, tol=REFERENCE_TOL, solver="scipy")
+    if ref.status == Status.VALID:
+        return ref, False
+    coarse = solve_phi(pm, pb, l_star, y=Y, tol=1e-9, solver="scipy")
+    fine = solve_phi(pm, pb, l_star, y=Y, tol=FALLBACK_TOL)
+    if (coarse.status == Status.VALID and fine.status == Status.VALID
+            and abs(fine.alpha_star / coarse.alpha_star - 1.0) <= 1e-9):
+        return fine, True
+    return None, False
 
 
 def entry_inputs(theta, l_star, rtol):
@@ -117,7 +140,7 @@ def run(quick=False):
     for rtol in RTOLS:
         records = {name: [] for name in OUTPUTS}
         seconds = 0.0
-        for (theta, l_star), (ref, full_ref) in refs.items():
+        for (theta, l_star), (ref, full_ref, fast_ref) in refs.items():
             phi_in, velocity_in = entry_inputs(theta, l_star, rtol)
             started = time.perf_counter()
             host = tasks.solve_phi_entry(phi_in)
@@ -131,21 +154,23 @@ def run(quick=False):
                       "u_full_bvp": out["u_full_bvp_error_bound"][0]}
             for name in OUTPUTS:
                 records[name].append((errors[name], float(bounds[name]),
-                                      _valid(host, out, name)))
+                                      _valid(host, out, name),
+                                      fast_ref))
         for name in OUTPUTS:
             rows.append(_row(rtol, name, records[name], seconds / max(len(refs), 1)))
     return rows
 
 
 def _row(rtol, name, records, seconds):
-    err, bound, valid = (np.array(column) for column in zip(*records))
+    err, bound, valid, fast_ref = (np.array(column) for column in zip(*records))
     defined = valid & np.isfinite(err) & np.isfinite(bound)
     big = defined & (err > 1e-14)
     over = bound[big] / err[big]
     limit = np.inf if rtol is None else rtol
     return dict(rtol="default" if rtol is None else f"{rtol:g}", rtol_value=rtol,
                 output=name, method=name,
-                entries=len(records), valid=int(valid.sum()), ms_per_entry=1e3 * seconds,
+                entries=len(records), fast_refs=int(fast_ref.sum()), valid=int(valid.sum()),
+                ms_per_entry=1e3 * seconds,
                 max_error=float(np.max(err[defined], initial=0.0)),
                 above_rtol=int(np.sum(err[defined] > limit)),
                 held_pct=100.0 * float(np.mean(bound[defined] >= err[defined]))
