@@ -23,6 +23,7 @@ from granflow_cli.wording import plural
 
 from .errors import UserError, dump_toml
 from .schema import COMPRESSIONS, FileSchema, VariableSpec
+from .messages import entry_lines
 from .slabs import flat_slabs
 from .reader import task_errors
 from .writer import ResultWriter
@@ -251,22 +252,32 @@ def _merge_into(writer, parts, schema, point_dims=None):
                         merged[mask] = np.asarray(part[spec.name].isel(index).values)[mask]
                 writer.write(spec.name, merged, index=slices)
     for spec in schema.variables:  # a flag's messages: each entry's from its shard
-        if "messages" in first[spec.name].attrs:
+        if any("messages" in part[spec.name].attrs for part in parts):
             writer.set_variable_attrs(spec.name, {"messages": _merged_messages(parts, spec.name)})
 
 
 def _merged_messages(parts, flag):
-    """The ``messages`` attribute of ``flag``: line i from the shard that computed entry i."""
+    """The ``messages`` attribute of ``flag``: each entry's line from the shard that
+    computed it (the first shard's where the flag is the same in every shard), in C order;
+    a line for every entry or only for those that have one, as the shards wrote them
+    (:mod:`granflow_cli.io.messages`)."""
     not_computed = _not_computed_value(parts[0][flag])
-    lines = [str(p[flag].attrs["messages"]).split("\n") for p in parts]
-    values = [np.asarray(p[flag].values).ravel() for p in parts]
-    out = list(lines[0])
-    if not_computed is None:
-        return "\n".join(out)
-    for part_lines, part_values in zip(lines[1:], values[1:]):
-        for i in np.flatnonzero(part_values != not_computed):
-            out[i] = part_lines[i]
-    return "\n".join(out)
+    dims = parts[0][flag].dims
+    coords = [np.asarray(parts[0][d].values) if d in parts[0].coords
+              else np.arange(parts[0].sizes[d]) for d in dims]
+    lines = None
+    for part in parts:
+        if "messages" not in part[flag].attrs:  # no entry of this shard has a text
+            continue
+        own = entry_lines(part[flag].attrs["messages"], dims, coords)
+        if lines is None:  # the first shard's, every line
+            lines = dict(own)
+            if not_computed is None:  # the same in every shard
+                break
+            continue
+        computed = np.asarray(part[flag].values).ravel() != not_computed
+        lines.update((i, line) for i, line in own if computed[i])
+    return "\n".join(lines[i] for i in sorted(lines))
 
 
 def _block_points(chunks, n_point_dims):

@@ -13,6 +13,7 @@ from granflow_cli.glossary import NUMERIC_ATTRS, REGIME_FLAGS, RENAMED
 from granflow_cli.wording import plural
 
 from .errors import UserError
+from .messages import entry_lines, text_of
 
 def _flag_variables(ds):
     """The CF flag variables of a file (any version's names), in file order."""
@@ -253,10 +254,16 @@ def task_errors(ds):
 
 
 def messages(ds, flag):
-    """The per-entry messages of the flag variable ``flag`` (its ``messages`` attribute, one
-    line per entry in C order) as a string array of its shape; None without them."""
+    """The per-entry messages of the flag variable ``flag`` (its ``messages`` attribute:
+    a line per entry, or per entry that has one, :mod:`granflow_cli.io.messages`) as a
+    string array of its shape, "" for an entry without one; None without the attribute."""
     text = ds[flag].attrs.get("messages")
     if text is None:
         return None
-    lines = [line.split(": ", 1)[1] if ": " in line else line for line in str(text).split("\n")]
-    return np.array(lines, dtype=object).reshape(ds[flag].shape)
+    variable = ds[flag]
+    coords = [np.asarray(ds[d].values) if d in ds.coords else np.arange(ds.sizes[d])
+              for d in variable.dims]
+    out = np.full(int(np.prod(variable.shape)), "", dtype=object)
+    for flat, line in entry_lines(text, variable.dims, coords):
+        out[flat] = text_of(line)
+    return out.reshape(variable.shape)

@@ -10,6 +10,7 @@
 
 import numpy as np
 
+from granflow_cli.io.messages import dense_lines
 from granflow_cli.model.status import Status
 
 from . import kinds as registry
@@ -82,21 +83,15 @@ class SmallKindsBuffer:
     def flush(self):
         for name, values in self.arrays.items():
             if name in self.texts:
+                dims = self.index_dims[name]
                 self._writer.set_variable_attrs(self.texts[name], {
-                    "messages": message_lines(self._plan, self.index_dims[name], values)})
+                    "messages": dense_lines(dims, self._coords(dims), values)})
             else:
                 self._writer.write(name, values)
         self.arrays = {}
 
-
-def message_lines(plan, dims, values):
-    """The ``messages`` attribute: ``"theta = 22, l = 0.01: <text>"``, one line per entry."""
-    coords = [plan.schema.coords[d] for d in dims]
-    lines = []
-    for index in np.ndindex(values.shape):
-        where = ", ".join(f"{d} = {float(c[i]):.10g}" for d, c, i in zip(dims, coords, index))
-        lines.append(f"{where}: {' '.join(str(values[index]).split())}")
-    return "\n".join(lines)
+    def _coords(self, dims):
+        return [self._plan.schema.coords[d] for d in dims]
 
 
 def write_initial(writer, plan):
