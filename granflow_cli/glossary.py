@@ -186,7 +186,8 @@ POINTS = (
           "u at y = 1 for free)."),
     _flag("status", "status of the sweep point",
           "Why a point has or has no value: valid, no_compressible_solution, no_root, "
-          "task_error, ...",
+          "task_error, ...; why a point is not_resolved is its line of the messages "
+          "attribute (a line per such point only).",
           ("valid", "valid_ill_conditioned") + _CLOSURE_REGIMES
           + ("no_root", "root_not_converged") + _TASK + ("u_not_resolved", "not_resolved")),
 )

@@ -1,7 +1,8 @@
 """How results reach the cache and the file: one kind's range at a time, any kind alike.
 
 * :func:`write_initial` -- what no task computes (closed forms, flags of unsolved entries);
-* :class:`SmallKindsBuffer` -- small kinds' values gathered, written once;
+* :class:`SmallKindsBuffer` -- small kinds' values gathered, written once (and so are the
+  reasons of a range kind's entries);
 * :func:`write_result` -- a task's (or a cache entry's) result over its range;
 * :func:`save_entry` / :func:`entry_result` -- a result as a cache entry and back (encoded
   profiles as their bytes);
@@ -10,7 +11,7 @@
 
 import numpy as np
 
-from granflow_cli.io.messages import dense_lines
+from granflow_cli.io.messages import dense_lines, sparse_lines
 from granflow_cli.model.status import Status
 
 from . import kinds as registry
@@ -35,6 +36,13 @@ class SmallKindsBuffer:
     become the ``messages`` attribute of the kind's flag variable, one line per entry in
     C order of its index, each ``theta = 22, l = 0.01: <message>``
     (:func:`granflow_cli.io.reader.messages` reads them back as an array).
+
+    A range kind (the points) has a text for a few of its entries only: why a point is
+    not_resolved.  Its tasks return those (:data:`~.tasks.REASON_INDEX`,
+    :data:`~.tasks.REASON_TEXT`), held here (as many as there are reasons, whatever the
+    size of the sweep) and written at :meth:`flush` as its flag's ``messages``, a line per
+    entry that has one (:func:`granflow_cli.io.messages.sparse_lines`); no attribute
+    without any.
     """
 
     def __init__(self, writer, plan):
@@ -47,6 +55,8 @@ class SmallKindsBuffer:
         self.arrays = {}
         self.index_dims = {}
         self.texts = {}   #: text output -> the flag variable it annotates
+        #: range kind -> [(flat indices, texts), ...] of its entries' reasons
+        self.reasons = {}
         for kind in plan.kinds:
             if not kind.small:
                 continue
@@ -80,6 +90,13 @@ class SmallKindsBuffer:
         flat = target.reshape((-1,) + target.shape[n_index:])
         flat[start:stop] = np.asarray(data).reshape((stop - start,) + flat.shape[1:])
 
+    def hold_reasons(self, kind, start, result):
+        """Keep the reasons of a range kind's result over ``[start, ...)``, if it has any."""
+        index = result.get(tasks.REASON_INDEX)
+        if index is not None and len(index) and kind.status in kind.wanted(self._plan.config):
+            self.reasons.setdefault(kind.key, []).append(
+                (start + np.asarray(index, dtype=np.int64), np.asarray(result[tasks.REASON_TEXT])))
+
     def flush(self):
         for name, values in self.arrays.items():
             if name in self.texts:
@@ -89,6 +106,12 @@ class SmallKindsBuffer:
             else:
                 self._writer.write(name, values)
         self.arrays = {}
+        for key, held in self.reasons.items():
+            dims = self._plan.spaces[key][0]
+            flat, texts = (np.concatenate(parts) for parts in zip(*held))
+            self._writer.set_variable_attrs(self._plan.kind(key).status, {
+                "messages": sparse_lines(dims, self._coords(dims), flat, texts)})
+        self.reasons = {}
 
     def _coords(self, dims):
         return [self._plan.schema.coords[d] for d in dims]
@@ -185,6 +208,8 @@ def save_entry(cache, kind, key, result):
 def write_result(writer, plan, kind, start, stop, result):
     """Write a kind's result over the flat range ``[start, stop)`` of its index."""
     encoded = result.get("chunks", {})  # compressed by the task: written as they are
+    if not kind.small:
+        writer.hold_reasons(kind, start, result)
     for name in kind.wanted(plan.config):
         if name in encoded:
             writer.write_chunks(name, encoded[name])

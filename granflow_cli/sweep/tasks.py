@@ -37,7 +37,9 @@ def solve_point_chunk(inputs):
     where unsolved), ``n_roots``, ``status`` (int8), ``u`` (n_points, n_y) and
     ``u_error_bound`` (only if ``computes_u``), ``u_normalized`` (u / u(1), only if
     ``computes_u_normalized``: computed here, in the worker, not by the single writer),
-    ``compute_time`` [s].
+    ``compute_time`` [s]; why points are not_resolved, compactly (a few among possibly
+    millions): ``reason_index`` (int64, into the chunk) and ``reason_text`` (str, one per
+    index).
     """
     from granflow_cli.model.accuracy import resolve_points
 
@@ -53,6 +55,7 @@ def solve_point_chunk(inputs):
     n_roots = np.zeros(n, dtype=np.int8)
     u, u_bound = np.full((n, len(y)), np.nan), np.full(n, np.nan)
     solve = status == Status.VALID
+    reasons = {}
     if solve.any():
         if inputs["gamma_b"] is not None:
             gamma_s_prime = inputs["gamma_b"] / ratio[solve]  # R = gamma_b / gamma_s'
@@ -69,6 +72,7 @@ def solve_point_chunk(inputs):
         ratio_limit[solve] = solution.ratio_limit
         n_roots[solve] = solution.n_roots
         status[solve] = result["status"]
+        reasons = result["reasons"]
         if computes_u:
             u[solve], u_bound[solve] = result["u"], result["u_error_bound"]
             # A usable C whose profile the quadrature cannot resolve (C above ~2e5, next
@@ -77,6 +81,7 @@ def solve_point_chunk(inputs):
             status[unresolved] = Status.U_NOT_RESOLVED
     out = {"C": C, "C_error_bound": bound, "C_sensitivity": sensitivity,
            "ratio_limit": ratio_limit, "n_roots": n_roots, "status": status}
+    out.update(reason_arrays(np.flatnonzero(solve), reasons))
     if computes_u:
         out["u"], out["u_error_bound"] = u, u_bound
         if inputs.get("computes_u_normalized"):
@@ -84,6 +89,21 @@ def solve_point_chunk(inputs):
     encode_result_chunks(inputs, out)
     out["compute_time"] = time.perf_counter() - started
     return out
+
+
+#: A range kind's result: the entries with a reason for their flag (indices into the task's
+#: range) and those reasons, one each (:func:`reason_arrays`).
+REASON_INDEX, REASON_TEXT = "reason_index", "reason_text"
+
+
+def reason_arrays(solved, reasons):
+    """``{REASON_INDEX: int64, REASON_TEXT: str}`` of ``reasons`` ({index among the solved
+    entries: text}), the solved entries being at ``solved`` in the task's range.  The texts
+    are a str array, which the cache stores as it stores numbers (an object array of a
+    result is a text output, a text per entry of the range)."""
+    among = np.array(sorted(reasons), dtype=np.int64)
+    return {REASON_INDEX: np.asarray(solved, dtype=np.int64)[among],
+            REASON_TEXT: np.array([reasons[i] for i in among.tolist()], dtype=str)}
 
 
 def encode_result_chunks(inputs, out):
