@@ -5,9 +5,9 @@ For each rtol of ``[accuracy] rtol`` (1e-3, 1e-6, 1e-9, 1e-12) and without it (t
 defaults), every entry of a (theta, l*) grid is solved as a sweep's task solves it (the
 phi, then the full velocity with its bounds and, with rtol, the escalation of an entry
 above it) and compared with the second methods: solve_bvp at tol 1e-10 for phi, alpha*
-and eta_bvp (where it runs away, at l* = 1e-3, the fast solver refined to tol 1e-13 and
-checked against solve_bvp at 1e-9: :func:`reference_phi`; column ``fast_refs``), and the
-piecewise-Chebyshev velocity on that phi for ratio_full_bvp and u.
+and eta_bvp (where it runs away, at l* = 1e-3, the fast solver refined to tol 1e-13 or
+1e-12 and checked against solve_bvp at 1e-9: :func:`reference_phi`; column
+``fast_refs``), and the piecewise-Chebyshev velocity on that phi for ratio_full_bvp and u.
 
 One row per (rtol, output): the entries, those valid (their flag), the time per entry
 (phi and velocity, bounds included), the largest error where valid, how many valid
@@ -43,9 +43,10 @@ QUICK_THETAS = (22.0, 30.0, 45.0)
 QUICK_L_STARS = (1e-3, 0.03, 1.0)
 RTOLS = (None, 1e-3, 1e-6, 1e-9, 1e-12)
 REFERENCE_TOL = 1e-10
-#: The fast solver's tolerance where it is the reference (:func:`reference_phi`): its own
-#: bound on alpha* is then ~3e-15.
-FALLBACK_TOL = 1e-13
+#: The fast solver's tolerances where it is the reference (:func:`reference_phi`), the
+#: first its own check accepts: its bound on alpha* is then ~3e-15 (1e-13), ~3e-14 (1e-12,
+#: where 1e-13 is below its rounding floor: theta 20.5 deg at l* 2.8e-3, 23.6 deg at 1e-3).
+FALLBACK_TOLS = (1e-13, 1e-12)
 OUTPUTS = ("phi_bvp", "alpha_star", "eta_bvp", "ratio_full_bvp", "u_full_bvp")
 
 
@@ -67,7 +68,7 @@ def references(thetas, l_stars):
 def reference_phi(pm, pb, l_star):
     """The phi the errors are measured against: solve_bvp at REFERENCE_TOL; where that
     runs away (l* = 1e-3: its mesh grows past 1e5 nodes at its rounding floor), the fast
-    solver refined to FALLBACK_TOL, taken only where it agrees with solve_bvp at 1e-9 to
+    solver refined to FALLBACK_TOLS, taken only where it agrees with solve_bvp at 1e-9 to
     1e-9 in alpha*.  solve_bvp at 1e-9 itself is no reference at rtol 1e-9: on the same
     Hermite-Simpson scheme, it shares the fast solver's discretization error (theta 42.24
     deg, l* 1e-3: both 1.6e-11 from the refined alpha*, 2.5e-13 from each other).
@@ -76,10 +77,13 @@ def reference_phi(pm, pb, l_star):
     if ref.status == Status.VALID:
         return ref, False
     coarse = solve_phi(pm, pb, l_star, y=Y, tol=1e-9, solver="scipy")
-    fine = solve_phi(pm, pb, l_star, y=Y, tol=FALLBACK_TOL)
-    if (coarse.status == Status.VALID and fine.status == Status.VALID
-            and abs(fine.alpha_star / coarse.alpha_star - 1.0) <= 1e-9):
-        return fine, True
+    if coarse.status != Status.VALID:
+        return None, False
+    for tol in FALLBACK_TOLS:
+        fine = solve_phi(pm, pb, l_star, y=Y, tol=tol)
+        if fine.status == Status.VALID:
+            agrees = abs(fine.alpha_star / coarse.alpha_star - 1.0) <= 1e-9
+            return (fine, True) if agrees else (None, False)
     return None, False
 
 
