@@ -182,11 +182,14 @@ class PhiBvp(Kind):
 #: reached 50-61 % of two cores, two processes 83-87 % (docs/report.md, `map 60x60 full`).
 FAST_GIL_SHARE = 0.4
 
-#: Estimated seconds of solving per task of the fast solver (~2.5 ms an entry with the
-#: full velocity: a dozen entries a task), so that the single writer caches and writes
-#: once per block, not once per solve.
+#: Estimated seconds of solving per task of the fast solver (~3.5 ms an entry by the cost
+#: model with the full velocity: about 40 entries a task), so that the single writer
+#: caches and writes once per block, not once per solve: each task's dask round trip and
+#: cache file cost the main process ~10 ms, which two worker processes on two cores
+#: share the cores with (at 0.03 s a task, 64 % of two cores on a 60 x 60 map; at 0.15 s,
+#: 83-87 %, docs/bvp.md section 10).
 BLOCK_SECONDS = 0.15
-#: Most entries per task.
+#: Most entries per task (and at least 8 tasks where there are that many entries).
 MAX_BLOCK = 64
 
 
