@@ -107,12 +107,15 @@ def hermite_ppoly(t, states, slopes):
     interpolant solve_bvp returns (``create_spline``), as a PPoly with axis 1."""
     h = np.diff(t)
     slope = np.diff(states, axis=1) / h
-    c = np.empty((states.shape[0], 4, t.size - 1))
-    c[:, 0] = (slopes[:, :-1] + slopes[:, 1:] - 2.0 * slope) / h**2
-    c[:, 1] = (3.0 * slope - 2.0 * slopes[:, :-1] - slopes[:, 1:]) / h
-    c[:, 2] = slopes[:, :-1]
-    c[:, 3] = states[:, :-1]
-    return PPoly(c, t, extrapolate=True, axis=1)
+    # c in PPoly's own layout (4, m, k), as its constructor would store it for axis 1:
+    # construct_fast skips the constructor's checks, which cost more than building c
+    # (~60 us of an entry's two), c and t being valid by construction
+    c = np.empty((4, t.size - 1, states.shape[0]))
+    c[0] = ((slopes[:, :-1] + slopes[:, 1:] - 2.0 * slope) / h**2).T
+    c[1] = ((3.0 * slope - 2.0 * slopes[:, :-1] - slopes[:, 1:]) / h).T
+    c[2] = slopes[:, :-1].T
+    c[3] = states[:, :-1].T
+    return PPoly.construct_fast(c, t, extrapolate=True, axis=1)
 
 
 def _newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
