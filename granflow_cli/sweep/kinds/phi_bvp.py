@@ -179,7 +179,8 @@ class PhiBvp(Kind):
 #: Share of a fast solve's time (the phi and its full velocity) in the Python around the
 #: compiled kernels, which holds the GIL: ~1.2 of 2.9 ms an entry on a 60 x 60 map (the
 #: kernels' own time by cProfile of a 30 x 20 map: ~1.7 ms an entry).  Two threads then
-#: reached 50-61 % of two cores, two processes 83-87 % (docs/report.md, `map 60x60 full`).
+#: reached 50-64 % of two cores, two processes 80-87 % (docs/report.md, `map 60x60 full`;
+#: docs/bvp.md section 10).
 FAST_GIL_SHARE = 0.4
 
 #: Estimated seconds of solving per task of the fast solver (~3.5 ms an entry by the cost
@@ -187,7 +188,7 @@ FAST_GIL_SHARE = 0.4
 #: caches and writes once per block, not once per solve: each task's dask round trip and
 #: cache file cost the main process ~10 ms, which two worker processes on two cores
 #: share the cores with (at 0.03 s a task, 64 % of two cores on a 60 x 60 map; at 0.15 s,
-#: 83-87 %, docs/bvp.md section 10).
+#: 80-87 %, docs/bvp.md section 10).
 BLOCK_SECONDS = 0.15
 #: Most entries per task (and at least 8 tasks where there are that many entries).
 MAX_BLOCK = 64
