@@ -275,7 +275,7 @@ def _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p):
     level_t = t[::first].copy()
     level_Y = Y[::first].copy()
     coarse = coarsest = None
-    for step in (8, 4, 2, 1):
+    for step in (COARSEST, 4, 2, 1):
         if step > first:
             continue
         if step != first:
