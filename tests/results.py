@@ -2,6 +2,7 @@
 
 import tomllib
 
+import numpy as np
 import xarray as xr
 
 from granflow_cli.io.errors import dump_toml
@@ -26,6 +27,14 @@ def data_of(path, without_wall_time=False):
     if without_wall_time and "phi_bvp_wall_time" in ds:
         ds = ds.drop_vars("phi_bvp_wall_time")
     return ds
+
+
+def assert_same_bytes(reference, other, label=""):
+    """The two Datasets have the same data variables, each of the same dtype and bytes."""
+    assert set(other.data_vars) == set(reference.data_vars), label
+    for name in reference.data_vars:
+        a, b = np.asarray(reference[name].values), np.asarray(other[name].values)
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), (label, name)
 
 
 def map_config(theta, l_star, n_y=21):

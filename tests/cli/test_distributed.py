@@ -20,7 +20,7 @@ from granflow_cli.sweep import executors, tasks
 from granflow_cli.sweep.config import parse_config, with_overrides
 from granflow_cli.sweep.execute import run_sweep
 
-from ..results import data_of
+from ..results import assert_same_bytes, data_of
 from .frozen import frozen
 
 
@@ -94,8 +94,7 @@ def test_the_full_model_on_a_distributed_cluster_equals_a_local_run(cli, tmp_pat
                  "distributed", "--address", two_workers.scheduler_address)
     assert remote.exit_code == 0, remote.output
     local, far = (data_of(tmp_path / n, without_wall_time=True) for n in ("local.nc", "remote.nc"))
-    for name in local.data_vars:
-        assert local[name].values.tobytes() == far[name].values.tobytes(), name
+    assert_same_bytes(local, far)
 
 
 def _kill_a_busy_worker(client, process, cache, min_entries, timeout=60):

@@ -14,7 +14,7 @@ from granflow_cli.sweep import batch
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.executors import default_workers, executor_for, make_cluster
 
-from ..results import data_of
+from ..results import assert_same_bytes, data_of
 from .conftest import cached, job_ids, wait_for
 
 pytestmark = [pytest.mark.slurm, pytest.mark.usefixtures("slurm_cluster")]
@@ -51,9 +51,7 @@ def same_data(a, b, *, same_config=True):
     x, y = data_of(a, without_wall_time=True), data_of(b, without_wall_time=True)
     if not same_config:
         del x.attrs["config"], y.attrs["config"]
-    assert sorted(x.data_vars) == sorted(y.data_vars)
-    for name in x.data_vars:
-        assert x[name].values.tobytes() == y[name].values.tobytes(), name
+    assert_same_bytes(x, y)
     xr.testing.assert_identical(x, y)
 
 

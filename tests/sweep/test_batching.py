@@ -15,7 +15,7 @@ from granflow_cli.sweep.execute import run_sweep
 from granflow_cli.sweep.executors import BATCH_SECONDS, DaskExecutor, batch_target
 from granflow_cli.sweep.tasks import run_batch
 
-from ..results import data_of, map_config
+from ..results import assert_same_bytes, data_of, map_config
 
 
 @dataclass
@@ -119,9 +119,7 @@ def test_batching_does_not_change_a_byte(tmp_path, monkeypatch):
     assert sizes == [1] * 24
     batched, alone = (data_of(tmp_path / n, without_wall_time=True)
                       for n in ("batched.nc", "alone.nc"))
-    for name in alone.data_vars:
-        assert np.asarray(batched[name].values).tobytes() == \
-            np.asarray(alone[name].values).tobytes(), name
+    assert_same_bytes(alone, batched)
 
 
 MAP = map_config("{ start = 21.0, stop = 35.0, num = 5 }", "[0.01, 0.1, 1.0, 10.0]")
@@ -147,10 +145,8 @@ def test_blocks_of_numerical_solves_do_not_change_a_byte(tmp_path, monkeypatch):
     run_sweep(alone)
     blocks, single = (data_of(tmp_path / n, without_wall_time=True)
                       for n in ("blocks.nc", "alone.nc"))
-    assert set(blocks.data_vars) == set(single.data_vars)
+    assert_same_bytes(single, blocks)
     for name in single.data_vars:
-        assert np.asarray(blocks[name].values).tobytes() == \
-            np.asarray(single[name].values).tobytes(), name
         assert blocks[name].attrs.get("messages") == single[name].attrs.get("messages"), name
 
 

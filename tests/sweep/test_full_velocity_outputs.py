@@ -14,7 +14,7 @@ from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import run_sweep
 from granflow_cli.sweep.plan import make_plan
 
-from ..results import data_of
+from ..results import assert_same_bytes, data_of
 
 BOTH = """
 [sweep]
@@ -107,9 +107,7 @@ def test_schedulers_give_identical_files(tmp_path):
     _, reference = run(tmp_path, both(True, "synchronous"), "sync.nc")
     for scheduler in ("threads", "processes"):
         _, other = run(tmp_path, both(True, scheduler), f"{scheduler}.nc")
-        for name in reference.data_vars:
-            a, b = reference[name].values, other[name].values
-            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), (scheduler, name)
+        assert_same_bytes(reference, other, scheduler)
 
 
 def test_a_resume_finds_the_phi_and_solves_only_the_velocity(tmp_path):
@@ -144,8 +142,7 @@ def test_chunk_size_and_shards_do_not_change_a_bit(tmp_path):
     merge_parts([tmp_path / f"p{k}.nc" for k in (1, 2, 3)], [("netcdf", tmp_path / "m.nc")])
     merged = data_of(tmp_path / "m.nc", without_wall_time=True)
     for other in (small, merged):
-        for name in reference.data_vars:
-            assert reference[name].values.tobytes() == other[name].values.tobytes(), name
+        assert_same_bytes(reference, other)
 
 
 def test_gamma_b_sets_the_full_models_scale():

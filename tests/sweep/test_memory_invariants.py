@@ -155,11 +155,9 @@ def test_large_float_variables_of_small_kinds_are_not_held_and_read_the_same(
     # The asymptotic phi (theta, y) grows with the inclinations: held until the end it was
     # 4.6 MiB of a 3e6-point sweep's peak.  Not held, it goes to the writer range by range;
     # a shard's file still reads NaN where another shard computes.
-    import numpy as np
-
     from granflow_cli.sweep import results
 
-    from ..results import data_of
+    from ..results import assert_same_bytes, data_of
 
     text = sweep_text(6, n_eta=2, n_ratio=3, n_y=21) + "[phi_bvp]\nl = 1.0\n"
     held = []
@@ -176,7 +174,4 @@ def test_large_float_variables_of_small_kinds_are_not_held_and_read_the_same(
     assert {"phi", "phi_bvp"} <= held[0] - held[1]
     held_ds, through = (data_of(tmp_path / n, without_wall_time=True)
                         for n in ("held.nc", "through.nc"))
-    assert set(held_ds.data_vars) == set(through.data_vars)
-    for name in through.data_vars:
-        assert np.asarray(held_ds[name].values).tobytes() == \
-            np.asarray(through[name].values).tobytes(), name
+    assert_same_bytes(through, held_ds)

@@ -19,7 +19,7 @@ from granflow_cli.sweep import tasks
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import SweepInterrupted, run_sweep
 
-from ..results import data_of
+from ..results import assert_same_bytes, data_of
 
 #: eta L just below pi at y_m = 0.9: C ~ 1257, above REFERENCE_C_MAX, where u is not
 #: redone in mpmath; at rtol 1e-13 the float64 u's bound (its rounding) is above rtol.
@@ -154,6 +154,4 @@ def test_schedulers_write_the_same_lines_and_values(tmp_path):
                        workers=2)
         assert other.attrs["run_scheduler"] == scheduler
         assert lines(other) == lines(reference), scheduler
-        for name in reference.data_vars:
-            a, b = reference[name].values, other[name].values
-            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), (scheduler, name)
+        assert_same_bytes(reference, other, scheduler)
