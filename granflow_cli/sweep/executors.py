@@ -526,16 +526,16 @@ def runs_in_process(compute, n_tasks=None):
         not compute.scheduler_given and n_tasks is not None and n_tasks <= 1)
 
 
-#: Estimated seconds of solving that hold the GIL (:meth:`~granflow_cli.sweep.plan.Plan.gil_seconds`:
-#: all of solve_bvp's and DOP853's, ``[phi_bvp] solver = "scipy"``, and the share of the
-#: fast solver's in Python, :data:`~granflow_cli.sweep.kinds.phi_bvp.FAST_GIL_SHARE`) above
-#: which a sweep without a chosen scheduler runs on processes: their start-up (1.5-4.5 s
-#: on the project's 2-core machine, docs/report.md's ``setup_s`` column) is then paid
-#: back, as on the maps of the benchmark rows ``map 30x20 full, scipy`` and ``map 60x60
-#: full`` (~12 s of fast solves: 10.1-10.5 s end to end on processes, 11.1-13.6 s on
-#: threads, 12.8-13.2 s in one process, two rounds by hand).  Below it, a sweep of solves that hold the GIL
-#: all the time runs in this process: two threads sharing it took longer than one after
-#: the other.
+#: Estimated seconds of solving that hold the GIL
+#: (:meth:`~granflow_cli.sweep.plan.Plan.gil_seconds`: all of solve_bvp's and DOP853's,
+#: ``[phi_bvp] solver = "scipy"``, and the share of the fast solver's in Python,
+#: :data:`~granflow_cli.sweep.kinds.phi_bvp.FAST_GIL_SHARE`) above which a sweep without a
+#: chosen scheduler runs on processes: their start-up (1.5-4.5 s on the project's 2-core
+#: machine, docs/report.md's ``setup_s`` column) is then paid back, as on the maps of the
+#: benchmark rows ``map 30x20 full, scipy`` and ``map 60x60 full`` (~12 s of fast solves:
+#: 10.1-10.5 s end to end on processes, 11.1-13.6 s on threads, 12.8-13.2 s in one
+#: process, two rounds by hand).  Below it, a sweep of solves that hold the GIL all the
+#: time runs in this process: two threads sharing it took longer than one after the other.
 PROCESSES_ABOVE_SECONDS = 2.0
 
 
