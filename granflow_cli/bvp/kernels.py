@@ -413,8 +413,11 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
             for i in range(n):
                 for k in range(4):
                     trial[i, k] = Y[i, k] + alpha * step[4 * i + k]
+            # a full step below CHORD_BELOW, if accepted, goes on with chord steps (or
+            # stops): its Jacobian would never be used
+            chord_next = alpha == 1.0 and full < CHORD_BELOW
             _residual(t, trial, F_trial, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p,
-                      ln_phi_bar, ab_trial, True)
+                      ln_phi_bar, ab_dummy if chord_next else ab_trial, not chord_next)
             finite = _all_finite(F_trial)
             if finite:
                 for k in range(size):
@@ -445,16 +448,20 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
         previous = last
         if alpha == 1.0 and last < CHORD_BELOW:
             # chord steps with the factors just used while they still contract: a
-            # residual and a solve each, no assembly of the Jacobian and no LU
+            # residual and a solve each, no assembly of the Jacobian and no LU; the
+            # first is the trial's own (its residual at Y, by the same factors)
+            first = True
             while iteration < NEWTON_MAX_ITER:
                 iteration += 1
-                _residual(t, Y, F_trial, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p,
-                          ln_phi_bar, ab_dummy, False)
-                if not _all_finite(F_trial):
-                    return NOT_FINITE, iteration, last
-                for k in range(size):
-                    trial_step[k] = -F_trial[k]
-                band_solve(ab_trial, KL, KU, ipiv, trial_step)
+                if not first:
+                    _residual(t, Y, F_trial, fn, fm, ym, bc_kind, s0, phi_max, l_star,
+                              ln_p, ln_phi_bar, ab_dummy, False)
+                    if not _all_finite(F_trial):
+                        return NOT_FINITE, iteration, last
+                    for k in range(size):
+                        trial_step[k] = -F_trial[k]
+                    band_solve(ab_trial, KL, KU, ipiv, trial_step)
+                first = False
                 chord = 0.0
                 for k in range(size):
                     chord = max(chord, abs(trial_step[k]))
@@ -875,6 +882,10 @@ def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
     finite = True
     kink = math.log(length) if length > 0.0 else np.nan
     previous = _phi_of_xi(_ppoly_value(c, knots, 0, 0, knots[0]), phi_max)
+    # phi and s at the GL points of the interval: the L2 pass reuses them where the
+    # interval holds no kink
+    phi_g = np.empty(gl_x.size)
+    s_g = np.empty(gl_x.size)
     for k in range(m):
         a = knots[k]
         b = knots[k + 1]
@@ -883,7 +894,9 @@ def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
         for g in range(gl_x.size):
             t = a + half * (1.0 + gl_x[g])
             phi = _phi_of_xi(_ppoly_value(c, knots, k, 0, t), phi_max)
-            mass += half * gl_w[g] * phi * math.exp(t)
+            s_g[g] = math.exp(t)
+            phi_g[g] = phi
+            mass += half * gl_w[g] * phi * s_g[g]
             if not math.isfinite(phi):
                 finite = False
             lo = min(lo, phi)
@@ -897,11 +910,15 @@ def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
         previous = phi
         if not math.isfinite(phi):
             finite = False
-        if length > 0.0:
-            pieces = 2 if a < kink < b else 1
-            for piece in range(pieces):
+        if length > 0.0 and not a < kink < b:
+            for g in range(gl_x.size):
+                asym = phi_max if s_g[g] >= length else slope * s_g[g]
+                l2 += half * gl_w[g] * (phi_g[g] - asym) ** 2 * s_g[g]
+        elif length > 0.0:
+            # the interval split at the kink
+            for piece in range(2):
                 pa = a if piece == 0 else kink
-                pb = b if (pieces == 1 or piece == 1) else kink
+                pb = kink if piece == 0 else b
                 ph = 0.5 * (pb - pa)
                 for g in range(gl_x.size):
                     t = pa + ph * (1.0 + gl_x[g])
