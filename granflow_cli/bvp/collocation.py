@@ -182,7 +182,7 @@ def _differences(coarse, fine, phi_max):
 
 def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
           ln_p=-np.inf):
-    """One collocation solve on the mesh t from the states ``guess`` (3, n) and ``q_guess``,
+    """One collocation solve on the mesh t from the states ``guess(t)`` and ``q_guess``,
     with its error bound.
 
     The bound (:func:`error_bound`) compares the solve with one on every other node, from
@@ -193,7 +193,8 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
     Parameters
     ----------
     t : ndarray (n,) -- ascending mesh in t = ln(1 - y), t[0] = ln s0, t[-1] = 0; n odd
-    guess : ndarray (3, n) -- xi, z, w at the nodes
+    guess : callable -- ascending t (m,) -> xi, z, w (3, m): called on the first Newton
+        level's nodes only, unless that level fails
     q_guess : float -- ln alpha*
     bc_kind : kernels.BC_REGULAR or kernels.BC_PRESSURE
     ln_p : float -- ln p_c(1) (BC_PRESSURE; -inf for the regular problem)
@@ -204,15 +205,12 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
     """
     args = (bc_kind, float(s0), float(phi_max), float(l_star), float(ln_p),
             math.log(phi_bar))
-    Y = np.empty((t.size, 4))
-    Y[:, :3] = guess.T
-    Y[:, 3] = q_guess
-    coarsest, coarse, fine, niter = _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p)
+    coarsest, coarse, fine, niter = _coarse_to_fine(t, guess, q_guess, args, phi_max,
+                                                    l_star, ln_p)
     if fine is None:
         # the coarse levels failed: Newton on the whole mesh from the guess, then its
         # every other node from the solution
-        Y[:, :3] = guess.T
-        Y[:, 3] = q_guess
+        Y = _states(t, guess, q_guess)
         status, more = _newton(t, Y, *args)
         niter += more
         if status != kernels.OK:
@@ -264,8 +262,16 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
                              alpha_star_error_bound=bounds[1], **coarse_fields)
 
 
-def _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p):
-    """Newton from the guess ``Y`` on every COARSEST-th node of t (every fourth where the
+def _states(t, guess, q_guess):
+    """The Newton unknowns (n, 4) at the nodes t from the guess: xi, z, w and q."""
+    Y = np.empty((t.size, 4))
+    Y[:, :3] = np.asarray(guess(t)).T
+    Y[:, 3] = q_guess
+    return Y
+
+
+def _coarse_to_fine(t, guess, q_guess, args, phi_max, l_star, ln_p):
+    """Newton from the guess on every COARSEST-th node of t (every fourth where the
     node count does not allow it), then on every fourth and every other node from
     that solution's cubics, then on all of t: the iterations far from the solution cost an
     eighth.  Returns (coarsest, coarse, fine, iterations), each (t, Y, fn), on every
@@ -273,7 +279,7 @@ def _coarse_to_fine(t, Y, args, phi_max, l_star, ln_p):
     niter = 0
     first = COARSEST if (t.size - 1) % COARSEST == 0 else 4
     level_t = t[::first].copy()
-    level_Y = Y[::first].copy()
+    level_Y = _states(level_t, guess, q_guess)
     coarse = coarsest = None
     for step in (COARSEST, 4, 2, 1):
         if step > first:

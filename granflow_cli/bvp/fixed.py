@@ -109,7 +109,7 @@ def solve_given_pressure(phi_max, phi_bar, l_star, p_surface, guess, q_guess, la
     if solver == "fast":
         t = collocation.initial_nodes(s0, layer, l_star, collocation.node_count(tol))
         with np.errstate(all="ignore"):
-            res = collocation.solve(t, guess(t), q_guess, bc_kind=kernels.BC_PRESSURE, s0=s0,
+            res = collocation.solve(t, guess, q_guess, bc_kind=kernels.BC_PRESSURE, s0=s0,
                                     phi_max=phi_max, phi_bar=phi_bar, l_star=l_star,
                                     tol=tol, ln_p=ln_p)
         return res, s0, []

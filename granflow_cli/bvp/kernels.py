@@ -581,10 +581,16 @@ def equidistributed_mesh(t0, n, ln_delta, l_star, w_uniform, w_gauss, gauss_widt
     out[0] = t0
     out[n - 1] = 0.0
     x = t0
+    d = 0.0
     for i in range(1, n - 1):
         target = total * i / (n - 1)
         lo = out[i - 1]
         hi = 0.0
+        if d > 0.0:
+            # predicted from the last node's density: one evaluation fewer a node
+            x = lo + total / (n - 1) / d
+            if not x < hi:
+                x = 0.5 * (lo + hi)
         for _ in range(100):
             c, d = _mesh_cdf(x, t0, ln_delta, l_star, w_uniform, w_gauss, gauss_width, w_y,
                              w_base, base, g_lo, g_hi, b_lo)
@@ -593,11 +599,13 @@ def equidistributed_mesh(t0, n, ln_delta, l_star, w_uniform, w_gauss, gauss_widt
             else:
                 hi = x
             x_new = x - (c - target) / d
-            if not lo < x_new < hi:
-                x_new = 0.5 * (lo + hi)
+            # converged on the Newton step itself: a step below the rounding of x
+            # leaves x_new == x at a bracket end, which is no reason to bisect
             if abs(x_new - x) <= MESH_XTOL * (1.0 + abs(x)):
                 x = x_new
                 break
+            if not lo < x_new < hi:
+                x_new = 0.5 * (lo + hi)
             x = x_new
         out[i] = x
     return out
@@ -635,11 +643,12 @@ def explicit_xi(s, alpha_star, phi_max):
             else:
                 lo = x
             x_new = x - (value - target) / slope
-            if not lo < x_new < hi:
-                x_new = 0.5 * (lo + hi)
+            # converged on the Newton step (see equidistributed_mesh)
             if abs(x_new - x) <= 1e-12:
                 x = x_new
                 break
+            if not lo < x_new < hi:
+                x_new = 0.5 * (lo + hi)
             x = x_new
         out[i] = x
     return out

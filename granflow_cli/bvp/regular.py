@@ -91,7 +91,9 @@ def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1
     s0 = min(S0_MAX, S0_LAYER_FRACTION * delta)
     if solver == "fast":
         t = collocation.initial_nodes(s0, delta, l_star, collocation.node_count(tol))
-        guess = kernels.blended_guess(t, alpha0, phi_max, layer_scale * delta)
+        def guess(t):
+            return kernels.blended_guess(t, alpha0, phi_max, layer_scale * delta)
+
         with np.errstate(all="ignore"):
             res = collocation.solve(t, guess, q0, bc_kind=kernels.BC_REGULAR, s0=s0,
                                     phi_max=phi_max, phi_bar=phi_bar, l_star=l_star, tol=tol)
