@@ -102,19 +102,13 @@ class CollocationResult:
     coarse_sol: PPoly = None
 
 
-def hermite_ppoly(t, states, slopes):
-    """The C1 cubic through ``states`` (k, n) with ``slopes`` (k, n) at the nodes t: the
-    interpolant solve_bvp returns (``create_spline``), as a PPoly with axis 1."""
-    h = np.diff(t)
-    slope = np.diff(states, axis=1) / h
-    # c in PPoly's own layout (4, m, k), as its constructor would store it for axis 1:
-    # construct_fast skips the constructor's checks, which cost more than building c
-    # (~60 us of an entry's two), c and t being valid by construction
-    c = np.empty((4, t.size - 1, states.shape[0]))
-    c[0] = ((slopes[:, :-1] + slopes[:, 1:] - 2.0 * slope) / h**2).T
-    c[1] = ((3.0 * slope - 2.0 * slopes[:, :-1] - slopes[:, 1:]) / h).T
-    c[2] = slopes[:, :-1].T
-    c[3] = states[:, :-1].T
+def hermite_ppoly(t, Y, fn):
+    """The C1 cubic through the first three states of ``Y`` (n, 4) with slopes ``fn``
+    (n, 4) at the nodes t: the interpolant solve_bvp returns (``create_spline``), as a
+    PPoly with axis 1.  Its coefficients come from a kernel in PPoly's own layout, and
+    construct_fast skips the constructor's checks (they cost more than building c), c
+    and t being valid by construction."""
+    c = kernels.hermite_coefficients(t, Y, fn, 3)
     return PPoly.construct_fast(c, t, extrapolate=True, axis=1)
 
 
@@ -249,13 +243,13 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
         result_status = NOT_RESOLVED
         message = ("error bounds phi {:.2g}, alpha* {:.2g} (relative) exceed tol {:g} after "
                    "one refinement ({} nodes)".format(bounds[0], bounds[1], tol, t.size))
-    sol = hermite_ppoly(t, Y[:, :3].T, fn[:, :3].T)
+    sol = hermite_ppoly(t, Y, fn)
     coarse_fields = {}
     if coarse is not None:
         tc, Yc, fnc = coarse
         coarse_fields = dict(coarse_x=tc, coarse_y=Yc[:, :3].T.copy(),
                              coarse_p=np.array([Yc[0, 3]]),
-                             coarse_sol=hermite_ppoly(tc, Yc[:, :3].T, fnc[:, :3].T))
+                             coarse_sol=hermite_ppoly(tc, Yc, fnc))
     return CollocationResult(x=t, y=Y[:, :3].T.copy(), p=np.array([Y[0, 3]]), sol=sol,
                              status=result_status, message=message, niter=niter,
                              rms_residuals=rms, refined=refined, phi_error_bound=bounds[0],
@@ -316,6 +310,6 @@ def _rms_residuals(t, Y, phi_max, l_star, ln_p):
 
 def _failed(t, Y, message, niter):
     nan = np.full(t.size - 1, np.nan)
-    sol = hermite_ppoly(t, Y[:, :3].T, np.zeros((3, t.size)))
+    sol = hermite_ppoly(t, Y, np.zeros_like(Y))
     return CollocationResult(x=t, y=Y[:, :3].T.copy(), p=np.array([Y[0, 3]]), sol=sol,
                              status=FAILED, message=message, niter=niter, rms_residuals=nan)

@@ -13,6 +13,8 @@ surface.  With ``l* > 0`` the fall is spread over the layer
 ``1 - exp(-s/delta)`` and picks alpha* so that the blended profile carries the mass.
 """
 
+import math
+
 import numpy as np
 from scipy.optimize import brentq
 
@@ -86,13 +88,15 @@ def guess_alpha(phi_max, phi_bar, l_star):
     Mass deficit = deficit of the l* = 0 plateau + ``phi_max * delta`` lost in the layer;
     both grow with alpha*, so one bracketed root in ln e_b.
     """
+    phi_max, phi_bar, l_star = float(phi_max), float(phi_bar), float(l_star)
     deficit = phi_max - phi_bar
 
     def mismatch(ln_eb):
-        alpha, d0 = _explicit_deficit(np.exp(ln_eb), phi_max)
+        # scalars: math, not numpy (brentq calls it ~16 times a solve)
+        alpha, d0 = _explicit_deficit(math.exp(ln_eb), phi_max)
         return d0 + phi_max * layer_thickness_estimate(alpha, l_star, phi_max) - deficit
 
-    lo, hi = np.log(1e-14), np.log(0.5 * phi_max)
+    lo, hi = math.log(1e-14), math.log(0.5 * phi_max)
     if mismatch(lo) > 0.0:
         # The layer alone holds more than the deficit (very large l*): the plateau is at
         # phi_max to float64 precision; take alpha* from the layer term alone.
@@ -101,12 +105,12 @@ def guess_alpha(phi_max, phi_bar, l_star):
     if mismatch(hi) < 0.0:
         # Very dilute layers (phi_bar well below phi_max / 2, theta above ~59 deg with the
         # fits): the base deficit e_b must approach phi_max itself to hold the mass.
-        hi = np.log(phi_max * (1.0 - 1e-12))
+        hi = math.log(phi_max * (1.0 - 1e-12))
         if mismatch(hi) < 0.0:
             raise GuessError(f"no first guess holds the mass phi_bar = {phi_bar:.6g} "
                              f"below phi_max = {phi_max:.6g} (layer too dilute)")
     ln_eb = brentq(mismatch, lo, hi, xtol=1e-10)
-    return float(_explicit_deficit(np.exp(ln_eb), phi_max)[0])
+    return float(_explicit_deficit(math.exp(ln_eb), phi_max)[0])
 
 
 def blended_guess(t, alpha_star, phi_max, l_star, layer_scale=1.0):

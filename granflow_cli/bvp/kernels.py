@@ -941,6 +941,49 @@ def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _dense_phi_at_t(c, knots, t, phi_max, ln_alpha, p_surface, out, q):
+    """phi, d phi/dy and p_c at t = ln s of the C1 cubics ``c`` (4, m, 3) (PPoly's
+    layout, extrapolated past its ends) into out[:, q]."""
+    k = np.searchsorted(knots, t, side="right") - 1
+    k = min(max(k, 0), knots.size - 2)
+    xi = _ppoly_value(c, knots, k, 0, t)
+    z = _ppoly_value(c, knots, k, 1, t)
+    w = _ppoly_value(c, knots, k, 2, t)
+    ln_m = math.log(phi_max)
+    ln_phi = ln_m + log_sigmoid(xi)
+    ln_e = ln_m + log_sigmoid(-xi)
+    phi = math.exp(ln_phi)
+    e = math.exp(ln_e)
+    out[0, q] = phi
+    # d phi/dy = -d phi/ds = -(phi e / phi_max) z / s
+    out[1, q] = -(phi * e / phi_max) * z / math.exp(t)
+    out[2, q] = p_surface + math.exp(ln_alpha + 2.0 * ln_phi - 5.0 * ln_e + w)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def dense_phi_states(c, knots, y, phi_max, ln_alpha, s0, c1, c3, p_surface, out):
+    """phi, d phi/dy and p_c at heights y of a continuous solution, into ``out`` (3, n):
+    its cubics (:func:`_dense_phi_at_t`) for ``s = 1 - y >= s0``, the surface expansion
+    ``c1 s + c3 s^3`` below (:meth:`granflow_cli.bvp.solution.DensePhi.evaluate`)."""
+    for q in range(y.size):
+        s = 1.0 - y[q]
+        if s >= s0:
+            _dense_phi_at_t(c, knots, math.log(s), phi_max, ln_alpha, p_surface, out, q)
+        else:
+            st = max(s, 0.0)
+            out[0, q] = c1 * st + c3 * st**3
+            out[1, q] = -(c1 + 3.0 * c3 * st**2)
+            out[2, q] = p_surface + c1 * st**2 / 2.0 + c3 * st**4 / 4.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def dense_phi_states_t(c, knots, t, phi_max, ln_alpha, p_surface, out):
+    """:func:`dense_phi_states` at t = ln(1 - y) >= ln s0 given directly."""
+    for q in range(t.size):
+        _dense_phi_at_t(c, knots, t[q], phi_max, ln_alpha, p_surface, out, q)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def half_value_t(c, knots):
     """t where xi = 0 (phi = phi_max/2) on an increasing xi, by bisection on the interval
     that brackets it; NaN when no interval does."""
@@ -1059,6 +1102,24 @@ def march_states_y(t, y, logs, yq, log_scale, s0, k2_surface, out):
             out[q, 0] = row[0, 0]
             out[q, 1] = row[0, 1]
             out[q, 2] = row[0, 2]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def hermite_coefficients(t, Y, fn, k):
+    """The coefficients (4, n - 1, k), in scipy PPoly's layout for axis 1, of the C1
+    cubics through the first k states of a solution (t, Y, fn) (solve_bvp's
+    ``create_spline``, the same operations in the same order)."""
+    m = t.size - 1
+    c = np.empty((4, m, k))
+    for i in range(m):
+        h = t[i + 1] - t[i]
+        for j in range(k):
+            slope = (Y[i + 1, j] - Y[i, j]) / h
+            c[0, i, j] = (fn[i, j] + fn[i + 1, j] - 2.0 * slope) / h**2
+            c[1, i, j] = (3.0 * slope - 2.0 * fn[i, j] - fn[i + 1, j]) / h
+            c[2, i, j] = fn[i, j]
+            c[3, i, j] = Y[i, j]
+    return c
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

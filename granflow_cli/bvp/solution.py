@@ -1,11 +1,12 @@
 """The result of one phi solve, its continuous form, and the implied layer depth."""
 
+import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .equations import phi_from_xi
+from . import kernels
 
 
 class DensePhi:
@@ -29,6 +30,10 @@ class DensePhi:
 
     def __init__(self, sol, t_nodes, phi_max, alpha_star, l_star, s0, c1, c3, p_surface=0.0):
         self.sol = sol
+        # the PPoly's arrays, read once: its c and x properties convert on every access
+        # (~4 us each, and the kernels read them ~10 times a solve)
+        self.c = np.ascontiguousarray(sol.c, dtype=float)
+        self.knots = np.ascontiguousarray(sol.x, dtype=float)
         self.t_nodes = np.asarray(t_nodes, float)
         self.phi_max = float(phi_max)
         self.alpha_star = float(alpha_star)
@@ -43,8 +48,7 @@ class DensePhi:
     def to_arrays(self):
         """The solution as plain arrays (for a cache entry or a transfer): the PPoly's
         coefficients and breakpoints, the mesh and the scalars; :meth:`from_arrays` inverts."""
-        return {"c": np.asarray(self.sol.c), "x": np.asarray(self.sol.x),
-                "axis": np.asarray(self.sol.axis),
+        return {"c": self.c, "x": self.knots, "axis": np.asarray(self.sol.axis),
                 "t_nodes": self.t_nodes,
                 "params": np.array([getattr(self, name) for name in self._PARAMS])}
 
@@ -60,35 +64,26 @@ class DensePhi:
 
     def states_t(self, t):
         """phi, d phi/dy and p_c at t = ln(1 - y) >= ln s0 (arrays)."""
-        xi, z, w = self.sol(np.asarray(t, float))
-        phi, e, ln_phi, ln_e = phi_from_xi(xi, self.phi_max)
-        s = np.exp(t)
-        # d phi/dy = -d phi/ds = -(phi e / phi_max) z / s
-        dphi_dy = -(phi * e / self.phi_max) * z / s
-        mass_above = np.exp(np.log(self.alpha_star) + 2.0 * ln_phi - 5.0 * ln_e + w)
-        return phi, dphi_dy, self.p_surface + mass_above
+        t = np.asarray(t, float)
+        out = np.empty((3, t.size))
+        kernels.dense_phi_states_t(self.c, self.knots, np.ascontiguousarray(t.ravel()),
+                                   self.phi_max, math.log(self.alpha_star), self.p_surface,
+                                   out)
+        return tuple(row.reshape(t.shape) for row in out)
 
     def __call__(self, y):
         """phi at heights y in [0, 1] (array)."""
         return self.evaluate(y)[0]
 
     def evaluate(self, y):
-        """phi, d phi/dy and p_c at heights y in [0, 1] (arrays of the shape of y)."""
+        """phi, d phi/dy and p_c at heights y in [0, 1] (arrays of the shape of y), in
+        one kernel (:func:`granflow_cli.bvp.kernels.dense_phi_states`)."""
         y = np.asarray(y, float)
-        s = 1.0 - y
-        inner = s >= self.s0
-        phi = np.empty_like(y)
-        dphi = np.empty_like(y)
-        p_c = np.empty_like(y)
-        if np.any(inner):
-            phi[inner], dphi[inner], p_c[inner] = self.states_t(np.log(s[inner]))
-        tail = ~inner
-        if np.any(tail):
-            st = np.clip(s[tail], 0.0, None)
-            phi[tail] = self.c1 * st + self.c3 * st**3
-            dphi[tail] = -(self.c1 + 3.0 * self.c3 * st**2)
-            p_c[tail] = self.p_surface + self.c1 * st**2 / 2.0 + self.c3 * st**4 / 4.0
-        return phi, dphi, p_c
+        out = np.empty((3, y.size))
+        kernels.dense_phi_states(self.c, self.knots, np.ascontiguousarray(y.ravel()),
+                                 self.phi_max, math.log(self.alpha_star), self.s0, self.c1,
+                                 self.c3, self.p_surface, out)
+        return tuple(row.reshape(y.shape) for row in out)
 
 
 @dataclass(frozen=True, eq=False)

@@ -42,9 +42,7 @@ def gauss_points_t(t_nodes, breaks=()):
 
 
 def _quadrature(dense, length=0.0, slope=0.0):
-    c = np.ascontiguousarray(dense.sol.c, dtype=float)
-    knots = np.ascontiguousarray(dense.sol.x, dtype=float)
-    return kernels.phi_quadrature(c, knots, dense.phi_max, _GL_X, _GL_W, float(length),
+    return kernels.phi_quadrature(dense.c, dense.knots, dense.phi_max, _GL_X, _GL_W, float(length),
                                   float(slope))
 
 
@@ -99,8 +97,7 @@ def l2_relative_error(dense, phi_max, phi_bar, quadrature=None):
 
 def half_value_depth(dense):
     """Surface-layer thickness: 1 - y at which phi = phi_max / 2 (xi = 0), or NaN."""
-    t_half = kernels.half_value_t(np.ascontiguousarray(dense.sol.c, dtype=float),
-                                  np.ascontiguousarray(dense.sol.x, dtype=float))
+    t_half = kernels.half_value_t(dense.c, dense.knots)
     return float(np.exp(t_half))
 
 

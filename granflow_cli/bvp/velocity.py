@@ -109,10 +109,9 @@ class _Coefficient:
         self.kappa_minus = (tan + mu_s) / (mu_s * l2)
         self.pressure_term = 2.0 * dense.p_surface / l2      # 2P/l*^2, times 1/Pi
         self.dense = dense
-        pp = dense.sol
-        self.knots = np.asarray(pp.x, float)
-        self.c_w = np.asarray(pp.c[:, :, 2], float)            # ln(M/Pi): (4, m)
-        self.c_xi = np.asarray(pp.c[:, :, 0], float)
+        self.knots = dense.knots
+        self.c_w = dense.c[:, :, 2]                              # ln(M/Pi): (4, m)
+        self.c_xi = dense.c[:, :, 0]
         self._ln_phi_max = math.log(dense.phi_max)
         self._ln_alpha = math.log(dense.alpha_star)
         self._last = self.knots.size - 2
@@ -555,8 +554,8 @@ class DenseVelocity:
 def _collocation(coef, s0, kh_max=COLLOCATION_KH, min_substeps=COLLOCATION_SUBSTEPS):
     """(states, zero, failure, stats, k2(1)): the compiled march of
     :func:`granflow_cli.bvp.kernels.velocity_march` on the phi mesh."""
-    c = np.ascontiguousarray(coef.dense.sol.c)
-    knots = np.ascontiguousarray(coef.knots)
+    c = coef.dense.c
+    knots = coef.knots
     args = (coef.ln_kappa, coef.ln_kappa_minus, coef.pressure_term, coef._ln_alpha,
             coef.dense.phi_max)
     k2 = kernels.surface_sk2(c, knots, math.log(s0), *args) / s0**2
