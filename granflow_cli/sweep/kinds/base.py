@@ -22,6 +22,8 @@ plan, the run loop, the cache, the writer and the merge treat every kind alike. 
 here runs a solver or touches a file.
 """
 
+import functools
+
 import numpy as np
 
 from granflow_cli import glossary
@@ -137,11 +139,32 @@ class Kind:
 
 
 def fill_arrays(names, n, n_y, trailing):
-    """``{name: array}`` of ``n`` unsolved entries: each output's glossary fill value."""
+    """``{name: array}`` of ``n`` unsolved entries: each output's glossary fill value
+    (fresh arrays; for a few entries, copies of one set made per layout: a task fills
+    one per entry, and the glossary lookups cost 10 times the copies)."""
+    key = (tuple(names), n, n_y, tuple((name, len(dims)) for name, dims in trailing.items()))
+    if n * max(n_y, 1) > _TEMPLATE_VALUES:
+        return _filled(key)
+    return {name: value.copy() for name, value in _filled_template(key).items()}
+
+
+#: Up to this many values a profile (n entries x n_y), fill_arrays copies a kept template
+#: (kept small in memory: 160 kB a profile).
+_TEMPLATE_VALUES = 20000
+
+
+@functools.lru_cache(maxsize=32)
+def _filled_template(key):
+    return _filled(key)
+
+
+def _filled(key):
+    names, n, n_y, trailing = key
+    trailing = dict(trailing)
     out = {}
     for name in names:
         row = glossary.entry(name)
-        shape = (n,) + (n_y,) * len(trailing.get(name, ()))
+        shape = (n,) + (n_y,) * trailing.get(name, 0)
         dtype = object if row.dtype == "str" else np.dtype(_NUMPY[row.dtype])
         out[name] = np.full(shape, row.fill, dtype=dtype)
     return out
