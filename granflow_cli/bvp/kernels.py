@@ -862,6 +862,31 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
     return n_out, t_zero, OK
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def velocity_collocation(c, knots, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha,
+                         phi_max, s0, kh_max, min_substeps):
+    """:func:`velocity_march` on the sub-steps of :func:`march_substeps`, from the surface
+    series with the ``k^2(1)`` of :func:`surface_sk2`, in one call.
+
+    Returns (t, (W, V, U), log scale, branch) at the points used, t of the first zero or
+    NaN, status, and ``k^2(1)``.
+    """
+    k2 = surface_sk2(c, knots, math.log(s0), ln_kappa, ln_kappa_minus, pressure_term,
+                     ln_alpha, phi_max) / s0**2
+    substeps = march_substeps(c, knots, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha,
+                              phi_max, kh_max, min_substeps)
+    size = substeps.sum() + 3
+    t_out = np.empty(size)
+    y_out = np.empty((size, 3))
+    log_out = np.empty(size)
+    branch_out = np.empty(size, dtype=np.int64)
+    n_out, t_zero, status = velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus,
+                                           pressure_term, ln_alpha, phi_max, s0, k2, t_out,
+                                           y_out, log_out, branch_out)
+    return (t_out[:n_out], y_out[:n_out], log_out[:n_out], branch_out[:n_out], t_zero,
+            status, k2)
+
+
 # --------------------------------------------------------------------------------------
 # Quadrature and checks of a continuous phi (validate.py)
 # --------------------------------------------------------------------------------------

@@ -553,29 +553,17 @@ class DenseVelocity:
 
 def _collocation(coef, s0, kh_max=COLLOCATION_KH, min_substeps=COLLOCATION_SUBSTEPS):
     """(states, zero, failure, stats, k2(1)): the compiled march of
-    :func:`granflow_cli.bvp.kernels.velocity_march` on the phi mesh."""
-    c = coef.dense.c
-    knots = coef.knots
-    args = (coef.ln_kappa, coef.ln_kappa_minus, coef.pressure_term, coef._ln_alpha,
-            coef.dense.phi_max)
-    k2 = kernels.surface_sk2(c, knots, math.log(s0), *args) / s0**2
-    substeps = kernels.march_substeps(c, knots, *args, kh_max, min_substeps)
-    size = int(substeps.sum()) + 3
-    t_out = np.empty(size)
-    y_out = np.empty((size, 3))
-    log_out = np.empty(size)
-    branch_out = np.empty(size, dtype=np.int64)
-    n_out, t_zero, status = kernels.velocity_march(
-        c, knots, substeps, *args, s0, k2, t_out, y_out, log_out, branch_out)
-    stats = dict(nfev=0, n_steps=int(n_out - 1), n_rejected=0)
+    :func:`granflow_cli.bvp.kernels.velocity_collocation` on the phi mesh."""
+    t, y, logs, branch, t_zero, status, k2 = kernels.velocity_collocation(
+        coef.dense.c, coef.knots, coef.ln_kappa, coef.ln_kappa_minus, coef.pressure_term,
+        coef._ln_alpha, coef.dense.phi_max, float(s0), float(kh_max), int(min_substeps))
+    stats = dict(nfev=0, n_steps=int(t.size - 1), n_rejected=0)
     zero = None
     if math.isfinite(t_zero):
-        k = int(np.flatnonzero(branch_out[:n_out] == -2)[0])
-        zero = (t_zero, tuple(y_out[k] * math.exp(log_out[k])))
+        k = int(np.flatnonzero(branch == -2)[0])
+        zero = (t_zero, tuple(y[k] * math.exp(logs[k])))
     failure = None if status == kernels.OK else "a collocation step is not finite"
-    states = _MarchStates(t_out[:n_out], y_out[:n_out], log_out[:n_out],
-                          branch_out[:n_out] == 1)
-    return states, zero, failure, stats, k2
+    return _MarchStates(t, y, logs, branch == 1), zero, failure, stats, float(k2)
 
 
 class _MarchStates:

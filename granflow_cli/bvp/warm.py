@@ -17,8 +17,11 @@ from . import kernels
 
 #: The kernels a sweep calls from Python (the others are compiled into these).
 ENTRY_POINTS = (kernels.phi_newton, kernels.phi_slopes, kernels.phi_residuals,
-                kernels.equidistributed_mesh, kernels.explicit_xi, kernels.velocity_march,
-                kernels.march_substeps, kernels.surface_sk2, kernels.march_states_y)
+                kernels.equidistributed_mesh, kernels.blended_guess, kernels.hermite_states,
+                kernels.hermite_coefficients, kernels.coarse_fine_phi_difference,
+                kernels.phi_quadrature, kernels.half_value_t, kernels.dense_phi_states,
+                kernels.dense_phi_states_t, kernels.velocity_collocation,
+                kernels.march_states_y)
 
 
 def cached():
