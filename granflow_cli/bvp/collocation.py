@@ -11,9 +11,13 @@ solver (docs/bvp.md section 10):
   guess on every eighth node (every fourth where the node count does not allow it),
   then every fourth, every other, then all of them;
 * the error is bounded a posteriori from the solution on every other node
-  (:func:`error_bound`); where a bound exceeds tol, every interval is halved once and the
-  solve repeated from the first solution; if a bound still exceeds tol the solve is not
-  resolved, with both bounds in the message.
+  (:func:`granflow_cli.bvp.kernels.phi_error_bound`); where a bound exceeds tol, every
+  interval is halved once and the solve repeated from the first solution; if a bound
+  still exceeds tol the solve is not resolved, with both bounds in the message.
+
+The levels, the bound and the refinement are one kernel call
+(:func:`granflow_cli.bvp.kernels.phi_collocation`): this module makes its mesh and first
+guess, and its result's messages and interpolants.
 
 :func:`solve` returns a :class:`CollocationResult` with the attributes of a solve_bvp
 result that the rest of the package reads (``x, y, p, sol, status, message, niter,
@@ -37,8 +41,6 @@ N_EXPONENT = 0.25
 #: 3e-3 alike, and alpha*'s bound fell to 0.06-0.9 of its error (tol 1e-3).
 N_MIN = 121
 N_MAX = 20001
-#: The error bound is the coarse-fine difference over this (see :func:`error_bound`).
-BOUND_DIVISOR = 8.0
 #: Mesh density terms (docs/bvp.md section 10), each a weight (its share of the nodes):
 #: uniform in t, a Gaussian in t of width GAUSS_WIDTH around the layer estimate, uniform in
 #: y, and below l* = BASE_LAYER_BELOW the base layer (1/(y + l*) in y).
@@ -59,10 +61,11 @@ CONVERGED = 0
 FAILED = 1
 NOT_RESOLVED = 4
 
-
 #: The coarsest level of the first Newton iterations: every COARSEST-th node (where the
-#: node count allows it, every 4th otherwise).
-COARSEST = 8
+#: node count allows it, every 4th otherwise); the bound's divisor (docs/bvp.md section
+#: 10): both live with the solve's kernel, :func:`granflow_cli.bvp.kernels.phi_collocation`.
+COARSEST = kernels.COARSEST
+BOUND_DIVISOR = kernels.BOUND_DIVISOR
 
 
 def node_count(tol):
@@ -112,77 +115,15 @@ def hermite_ppoly(t, Y, fn):
     return PPoly.construct_fast(c, t, extrapolate=True, axis=1)
 
 
-def _newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
-    status, niter, _ = kernels.phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar)
-    return int(status), int(niter)
-
-
-def _midpoints_added(t):
-    """The mesh with every interval halved (2n - 1 nodes)."""
-    out = np.empty(2 * t.size - 1)
-    out[::2] = t
-    out[1::2] = 0.5 * (t[:-1] + t[1:])
-    return out
-
-
-def error_bound(coarse, fine, phi_max, coarsest=None):
-    """A posteriori error of the ``fine`` solve from the ``coarse`` one on every other node
-    (and the ``coarsest``, on every fourth, where there is one).
-
-    All are (t, Y, fn).  Hermite-Simpson is 4th order in h, so the coarse error is about
-    16 times the fine one and their difference about 15 times; the bound is the
-    difference over 8, twice the asymptotic estimate (measured: coarse - fine over the
-    fine error 13-17 for alpha*, 8-15 for phi, docs/bvp.md section 10).  On coarse meshes
-    the solves are not yet in that regime (at 61 nodes, tol 1e-3, the difference was down
-    to 1.9 times the error): the difference of the two coarser solves says so, and the
-    bound follows the convergence it shows (:func:`richardson_factor`).  phi is compared
-    at every fine node and midpoint, through both interpolants, so the bound covers phi
-    between the nodes too.
-
-    Returns
-    -------
-    (phi bound [1, absolute], ln alpha* bound [1, = relative error of alpha*])
-    """
-    d_phi, d_q = _differences(coarse, fine, phi_max)
-    if coarsest is None:
-        return d_phi / BOUND_DIVISOR, d_q / BOUND_DIVISOR
-    d2_phi, d2_q = _differences(coarsest, coarse, phi_max)
-    return (d_phi * richardson_factor(d_phi, d2_phi),
-            d_q * richardson_factor(d_q, d2_q))
-
-
-#: Differences below this are at the rounding of the solves: no rate is read from them.
-ROUNDING_DIFFERENCE = 1e-12
-
-
-def richardson_factor(d_fine, d_coarse):
-    """Bound of the finest error over ``d_fine`` (finest - middle) from ``d_coarse``
-    (middle - coarsest): the rate ``rho = d_coarse / d_fine`` (16 at 4th order) gives the
-    error ``d_fine / (rho - 1)``; the bound is twice it, and never below 1/BOUND_DIVISOR
-    (the asymptotic bound) nor taken from rounding-level differences.  A rate below 1.5 (no
-    convergence shown) gives 4."""
-    if not (d_fine > ROUNDING_DIFFERENCE and d_coarse > ROUNDING_DIFFERENCE):
-        return 1.0 / BOUND_DIVISOR
-    rho = d_coarse / d_fine
-    return max(1.0 / BOUND_DIVISOR, 2.0 / (max(rho, 1.5) - 1.0))
-
-
-def _differences(coarse, fine, phi_max):
-    tc, Yc, fnc = coarse
-    tf, Yf, fnf = fine
-    d_phi = kernels.coarse_fine_phi_difference(tc, Yc, fnc, tf, Yf, fnf, phi_max)
-    return d_phi, abs(Yf[0, 3] - Yc[0, 3])
-
-
 def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
           ln_p=-np.inf):
     """One collocation solve on the mesh t from the states ``guess(t)`` and ``q_guess``,
-    with its error bound.
-
-    The bound (:func:`error_bound`) compares the solve with one on every other node, from
-    the solution itself (2 Newton iterations).  Where it exceeds tol, the mesh is halved
-    everywhere once and solved again, the first solution becoming the coarse one of the
-    new bound; where that fails too, the result is not resolved.
+    with its error bound: :func:`granflow_cli.bvp.kernels.phi_collocation`, which runs
+    Newton from the guess on every COARSEST-th node up to all of t, bounds the error
+    from the last levels (:func:`granflow_cli.bvp.kernels.phi_error_bound`) and, where
+    the bound exceeds tol, halves every interval once and solves again from the first
+    solution; where that fails too, the result is not resolved.  If the coarse levels
+    fail, Newton runs on the whole mesh from the guess, then on its every other node.
 
     Parameters
     ----------
@@ -197,63 +138,39 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
     -------
     CollocationResult -- status 0 when Newton converged and both bounds are at most tol.
     """
-    args = (bc_kind, float(s0), float(phi_max), float(l_star), float(ln_p),
+    args = (float(tol), bc_kind, float(s0), float(phi_max), float(l_star), float(ln_p),
             math.log(phi_bar))
-    coarsest, coarse, fine, niter = _coarse_to_fine(t, guess, q_guess, args, phi_max,
-                                                    l_star, ln_p)
-    if fine is None:
-        # the coarse levels failed: Newton on the whole mesh from the guess, then its
-        # every other node from the solution
-        Y = _states(t, guess, q_guess)
-        status, more = _newton(t, Y, *args)
-        niter += more
-        if status != kernels.OK:
-            return _failed(t, Y, KERNEL_MESSAGES[status], niter)
-        fine = (t, Y, _node_slopes(t, Y, phi_max, l_star, ln_p))
-        tc = t[::2].copy()
-        Yc = Y[::2].copy()
-        status_c, more = _newton(tc, Yc, *args)
-        niter += more
-        coarse = ((tc, Yc, _node_slopes(tc, Yc, phi_max, l_star, ln_p))
-                  if status_c == kernels.OK else None)
-    t, Y, fn = fine
-    refined = False
-    bounds = (np.inf, np.inf)
-    if coarse is not None:
-        bounds = error_bound(coarse, fine, phi_max, coarsest)
-    if not max(bounds) <= tol:
-        # one refinement, from the first solution: it becomes the coarse solve
-        t2 = _midpoints_added(t)
-        Y2 = kernels.hermite_states(t, Y, fn, t2)
-        status, niter_2 = _newton(t2, Y2, *args)
-        niter += niter_2
-        if status != kernels.OK:
-            return _failed(t2, Y2, KERNEL_MESSAGES[status] + " after one refinement", niter)
-        fn2 = _node_slopes(t2, Y2, phi_max, l_star, ln_p)
-        bounds = error_bound(fine, (t2, Y2, fn2), phi_max, coarse)
-        coarse = fine
-        t, Y, fn, refined = t2, Y2, fn2, True
-    rms = _rms_residuals(t, Y, phi_max, l_star, ln_p)
-    if max(bounds) <= tol:
+    first = COARSEST if (t.size - 1) % COARSEST == 0 else 4
+    out = kernels.phi_collocation(t, _states(t[::first], guess, q_guess), first, *args)
+    niter = out[2]
+    if out[0] == kernels.LEVELS_FAILED:
+        out = kernels.phi_collocation(t, _states(t, guess, q_guess), 1, *args)
+        niter += out[2]
+    (outcome, newton_status, _, refined, bound_phi, bound_q, t, Y, fn, tc, Yc, fnc,
+     rms) = out
+    if outcome == kernels.NEWTON_FAILED:
+        message = KERNEL_MESSAGES[newton_status] + (" after one refinement" if refined
+                                                    else "")
+        return _failed(t, Y, message, niter)
+    if outcome == kernels.OK:
         result_status = CONVERGED
         message = ("converged: error bounds phi {:.2g}, alpha* {:.2g} (relative) within tol "
-                   "{:g}, {} nodes{}".format(bounds[0], bounds[1], tol, t.size,
+                   "{:g}, {} nodes{}".format(bound_phi, bound_q, tol, t.size,
                                              ", after one refinement" if refined else ""))
     else:
         result_status = NOT_RESOLVED
         message = ("error bounds phi {:.2g}, alpha* {:.2g} (relative) exceed tol {:g} after "
-                   "one refinement ({} nodes)".format(bounds[0], bounds[1], tol, t.size))
-    sol = hermite_ppoly(t, Y, fn)
+                   "one refinement ({} nodes)".format(bound_phi, bound_q, tol, t.size))
     coarse_fields = {}
-    if coarse is not None:
-        tc, Yc, fnc = coarse
+    if tc.size:
         coarse_fields = dict(coarse_x=tc, coarse_y=Yc[:, :3].T.copy(),
                              coarse_p=np.array([Yc[0, 3]]),
                              coarse_sol=hermite_ppoly(tc, Yc, fnc))
-    return CollocationResult(x=t, y=Y[:, :3].T.copy(), p=np.array([Y[0, 3]]), sol=sol,
-                             status=result_status, message=message, niter=niter,
-                             rms_residuals=rms, refined=refined, phi_error_bound=bounds[0],
-                             alpha_star_error_bound=bounds[1], **coarse_fields)
+    return CollocationResult(x=t, y=Y[:, :3].T.copy(), p=np.array([Y[0, 3]]),
+                             sol=hermite_ppoly(t, Y, fn), status=result_status,
+                             message=message, niter=int(niter), rms_residuals=rms,
+                             refined=bool(refined), phi_error_bound=float(bound_phi),
+                             alpha_star_error_bound=float(bound_q), **coarse_fields)
 
 
 def _states(t, guess, q_guess):
@@ -262,50 +179,6 @@ def _states(t, guess, q_guess):
     Y[:, :3] = np.asarray(guess(t)).T
     Y[:, 3] = q_guess
     return Y
-
-
-def _coarse_to_fine(t, guess, q_guess, args, phi_max, l_star, ln_p):
-    """Newton from the guess on every COARSEST-th node of t (every fourth where the
-    node count does not allow it), then on every fourth and every other node from
-    that solution's cubics, then on all of t: the iterations far from the solution cost an
-    eighth.  Returns (coarsest, coarse, fine, iterations), each (t, Y, fn), on every
-    fourth node, every other node and on t (fine None where a level failed)."""
-    niter = 0
-    first = COARSEST if (t.size - 1) % COARSEST == 0 else 4
-    level_t = t[::first].copy()
-    level_Y = _states(level_t, guess, q_guess)
-    coarse = coarsest = None
-    for step in (COARSEST, 4, 2, 1):
-        if step > first:
-            continue
-        if step != first:
-            fn = _node_slopes(level_t, level_Y, phi_max, l_star, ln_p)
-            if step == 2:
-                coarsest = (level_t, level_Y, fn)
-            if step == 1:
-                coarse = (level_t, level_Y, fn)
-            new_t = t[::step].copy()
-            level_Y = kernels.hermite_states(level_t, level_Y, fn, new_t)
-            level_t = new_t
-        status, more = _newton(level_t, level_Y, *args)
-        niter += more
-        if status != kernels.OK:
-            return None, None, None, niter
-    return coarsest, coarse, (level_t, level_Y, _node_slopes(level_t, level_Y, phi_max,
-                                                             l_star, ln_p)), niter
-
-
-def _node_slopes(t, Y, phi_max, l_star, ln_p):
-    fn = np.empty_like(Y)
-    kernels.phi_slopes(t, Y, phi_max, l_star, ln_p, fn)
-    return fn
-
-
-def _rms_residuals(t, Y, phi_max, l_star, ln_p):
-    rms = np.empty(t.size - 1)
-    fn = np.empty_like(Y)
-    kernels.phi_residuals(t, Y, phi_max, l_star, ln_p, rms, fn)
-    return rms
 
 
 def _failed(t, Y, message, niter):

@@ -1049,6 +1049,166 @@ def coarse_fine_phi_difference(tc, Yc, fnc, tf, Yf, fnf, phi_max):
     return worst
 
 
+# --------------------------------------------------------------------------------------
+# The fast phi solve: Newton levels, error bound, one refinement (collocation.py)
+# --------------------------------------------------------------------------------------
+
+#: The coarsest Newton level: every COARSEST-th node (every 4th where the node count does
+#: not allow it).
+COARSEST = 8
+#: The error bound is the coarse-fine difference over this (see :func:`phi_error_bound`).
+BOUND_DIVISOR = 8.0
+#: Differences below this are at the rounding of the solves: no rate is read from them.
+ROUNDING_DIFFERENCE = 1e-12
+#: :func:`phi_collocation`'s outcomes beside OK: a bound above tol after the refinement,
+#: a Newton that failed (its kernel status returned too), the coarse levels failed.
+BOUND_ABOVE_TOL = 4
+NEWTON_FAILED = 1
+LEVELS_FAILED = 5
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def richardson_factor(d_fine, d_coarse):
+    """Bound of the finest error over ``d_fine`` (finest - middle) from ``d_coarse``
+    (middle - coarsest): the rate ``rho = d_coarse / d_fine`` (16 at 4th order) gives the
+    error ``d_fine / (rho - 1)``; the bound is twice it, and never below 1/BOUND_DIVISOR
+    (the asymptotic bound) nor taken from rounding-level differences.  A rate below 1.5 (no
+    convergence shown) gives 4."""
+    if not (d_fine > ROUNDING_DIFFERENCE and d_coarse > ROUNDING_DIFFERENCE):
+        return 1.0 / BOUND_DIVISOR
+    rho = d_coarse / d_fine
+    return max(1.0 / BOUND_DIVISOR, 2.0 / (max(rho, 1.5) - 1.0))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def phi_error_bound(tc, Yc, fnc, tf, Yf, fnf, t2, Y2, fn2, phi_max, three):
+    """A posteriori error of the solve (tf, Yf, fnf) from the one on every other node
+    (tc, ...), and where ``three``, from the one on every fourth too (t2, ...).
+
+    Hermite-Simpson is 4th order in h, so the coarse error is about 16 times the fine
+    one and their difference about 15 times; the bound is the difference over 8, twice
+    the asymptotic estimate (measured: coarse - fine over the fine error 13-17 for
+    alpha*, 8-15 for phi, docs/bvp.md section 10).  On coarse meshes the solves are not
+    yet in that regime (at 61 nodes, tol 1e-3, the difference was down to 1.9 times the
+    error): the difference of the two coarser solves says so, and the bound follows the
+    convergence it shows (:func:`richardson_factor`).  phi is compared at every fine node
+    and midpoint, through both interpolants, so the bound covers phi between the nodes.
+
+    Returns (phi bound [1, absolute], ln alpha* bound [1, = relative error of alpha*]).
+    """
+    d_phi = coarse_fine_phi_difference(tc, Yc, fnc, tf, Yf, fnf, phi_max)
+    d_q = abs(Yf[0, 3] - Yc[0, 3])
+    if not three:
+        return d_phi / BOUND_DIVISOR, d_q / BOUND_DIVISOR
+    d2_phi = coarse_fine_phi_difference(t2, Y2, fn2, tc, Yc, fnc, phi_max)
+    d2_q = abs(Yc[0, 3] - Y2[0, 3])
+    return d_phi * richardson_factor(d_phi, d2_phi), d_q * richardson_factor(d_q, d2_q)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _slopes_of(t, Y, phi_max, l_star, ln_p):
+    fn = np.empty_like(Y)
+    phi_slopes(t, Y, phi_max, l_star, ln_p, fn)
+    return fn
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def phi_collocation(t, Y_start, first, tol, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
+    """The fast phi solve on the mesh t (docs/bvp.md section 10), from ``Y_start`` (the
+    guess on every ``first``-th node of t).
+
+    ``first`` > 1: Newton on every ``first``-th node (COARSEST or 4), then on every
+    fourth and every other node from that solution's cubics, then on all of t: the
+    iterations far from the solution cost an eighth.  ``first`` = 1 (when those levels
+    failed): Newton on all of t from the guess, then on every other node from the
+    solution.  The bound (:func:`phi_error_bound`) compares the last two levels (three
+    where there are); where it exceeds tol, every interval is halved once and solved again
+    from the solution, which becomes the coarse solve of the new bound.
+
+    Returns (outcome, Newton status, iterations, refined, phi bound, ln alpha* bound,
+    (t, Y, fn) of the solution, (t, Y, fn) of its coarse solve (empty without one), rms
+    residuals): outcome OK, BOUND_ABOVE_TOL, NEWTON_FAILED (the solution is the failed
+    iterate) or LEVELS_FAILED (call again with the guess on all of t, ``first`` = 1).
+    """
+    niter = 0
+    empty_t = np.empty(0)
+    empty_y = np.empty((0, 4))
+    have_coarse = False
+    three = False
+    tc, Yc, fnc = empty_t, empty_y, empty_y
+    t2, Y2, fn2 = empty_t, empty_y, empty_y
+    if first > 1:
+        level_t = t[::first].copy()
+        level_Y = Y_start.copy()
+        step = first
+        while True:
+            status, more, _ = phi_newton(level_t, level_Y, bc_kind, s0, phi_max, l_star, ln_p,
+                                         ln_phi_bar)
+            niter += more
+            if status != OK:
+                return (LEVELS_FAILED, status, niter, False, np.inf, np.inf, level_t,
+                        level_Y, empty_y, tc, Yc, fnc, empty_t)
+            if step == 1:
+                break
+            fn = _slopes_of(level_t, level_Y, phi_max, l_star, ln_p)
+            if step == 4:
+                t2, Y2, fn2 = level_t, level_Y, fn
+                three = True
+            if step == 2:
+                tc, Yc, fnc = level_t, level_Y, fn
+                have_coarse = True
+            step //= 2
+            new_t = t[::step].copy()
+            level_Y = hermite_states(level_t, level_Y, fn, new_t)
+            level_t = new_t
+        tf, Yf = level_t, level_Y
+    else:
+        tf, Yf = t, Y_start.copy()
+        status, more, _ = phi_newton(tf, Yf, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar)
+        niter += more
+        if status != OK:
+            return (NEWTON_FAILED, status, niter, False, np.inf, np.inf, tf, Yf, empty_y, tc,
+                    Yc, fnc, empty_t)
+        t_half = t[::2].copy()
+        Y_half = Yf[::2].copy()
+        status_c, more, _ = phi_newton(t_half, Y_half, bc_kind, s0, phi_max, l_star, ln_p,
+                                       ln_phi_bar)
+        niter += more
+        if status_c == OK:
+            tc, Yc = t_half, Y_half
+            fnc = _slopes_of(tc, Yc, phi_max, l_star, ln_p)
+            have_coarse = True
+    fnf = _slopes_of(tf, Yf, phi_max, l_star, ln_p)
+    bound_phi = np.inf
+    bound_q = np.inf
+    if have_coarse:
+        bound_phi, bound_q = phi_error_bound(tc, Yc, fnc, tf, Yf, fnf, t2, Y2, fn2, phi_max,
+                                             three)
+    refined = False
+    if not max(bound_phi, bound_q) <= tol:
+        # one refinement, from the first solution: it becomes the coarse solve
+        tr = np.empty(2 * tf.size - 1)
+        tr[::2] = tf
+        tr[1::2] = 0.5 * (tf[:-1] + tf[1:])
+        Yr = hermite_states(tf, Yf, fnf, tr)
+        status, more, _ = phi_newton(tr, Yr, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar)
+        niter += more
+        if status != OK:
+            return (NEWTON_FAILED, status, niter, True, np.inf, np.inf, tr, Yr, empty_y, tc,
+                    Yc, fnc, empty_t)
+        fnr = _slopes_of(tr, Yr, phi_max, l_star, ln_p)
+        bound_phi, bound_q = phi_error_bound(tf, Yf, fnf, tr, Yr, fnr, tc, Yc, fnc, phi_max,
+                                             have_coarse)
+        tc, Yc, fnc = tf, Yf, fnf
+        tf, Yf, fnf = tr, Yr, fnr
+        refined = True
+    rms = np.empty(tf.size - 1)
+    scratch = np.empty_like(Yf)
+    phi_residuals(tf, Yf, phi_max, l_star, ln_p, rms, scratch)
+    outcome = OK if max(bound_phi, bound_q) <= tol else BOUND_ABOVE_TOL
+    return (outcome, OK, niter, refined, bound_phi, bound_q, tf, Yf, fnf, tc, Yc, fnc, rms)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def blended_guess(t, alpha_star, phi_max, delta):
     """The first guess [xi, z, w] (3, n) on the mesh t: the compiled twin of
