@@ -98,8 +98,13 @@ def erfcx(x):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def phi_rhs(t, y, f, jac, phi_max, l_star, ln_p, want_jac):
-    """f = dY/dt of the phi system at one t, Y = (xi, z, w, q); jac = df/dY if asked.
+def phi_rhs(t, y, f, jac, phi_max, l_star, ln_p):
+    """f = dY/dt of the phi system at one t, Y = (xi, z, w, q); and jac = df/dY, unless
+    jac is empty (a (0, 0) array).
+
+    Whether to fill jac is read from its size, not from a bool argument: numba compiles a
+    function once per literal True or False it is called with, and this one (with
+    :func:`_residual` around it) took 1-2 s to compile each time.
 
     ``ln_p = -inf`` is the regular problem; a finite ``ln_p`` adds the surface pressure
     term ``e^{2t} P/Pi`` (fixed_alpha family members).  Transcribes
@@ -139,7 +144,7 @@ def phi_rhs(t, y, f, jac, phi_max, l_star, ln_p, want_jac):
     f[1] = z - (e - phi) / m * z * z + forcing * m / den
     f[2] = big_e - (2.0 * e + 5.0 * phi) / m * z
     f[3] = 0.0
-    if want_jac:
+    if jac.shape[0] > 0:
         pe = phi * e / m
         for i in range(4):
             for j in range(4):
@@ -277,9 +282,9 @@ def band_solve(ab, kl, ku, ipiv, b):
 # --------------------------------------------------------------------------------------
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar,
-              ab, want_jac):
-    """Collocation residual F (4n) and, if asked, its band Jacobian ``ab``.
+def _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar, ab):
+    """Collocation residual F (4n) and its band Jacobian ``ab``, unless ab is empty (a
+    (0, 0) array; see :func:`phi_rhs`).
 
     Row order: 2 surface rows, 4 rows per interval (Hermite-Simpson), 2 base rows; unknowns
     node by node (xi, z, w, q).  ``fn``/``fm``: f at the nodes and midpoints (outputs),
@@ -287,11 +292,12 @@ def _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_ba
     """
     n = t.size
     kv = KL + KU
-    jn = np.empty((n, 4, 4))
-    jm = np.empty((4, 4))
+    want_jac = ab.shape[0] > 0
+    jn = np.empty((n, 4, 4)) if want_jac else np.empty((n, 0, 0))
+    jm = np.empty((4, 4)) if want_jac else np.empty((0, 0))
     tmp = np.empty(4)
     for i in range(n):
-        phi_rhs(t[i], Y[i], fn[i], jn[i], phi_max, l_star, ln_p, want_jac)
+        phi_rhs(t[i], Y[i], fn[i], jn[i], phi_max, l_star, ln_p)
     if want_jac:
         ab[:, :] = 0.0
     # surface rows (0, 1): analytic in z0 and w0 would do, but one finite-difference
@@ -313,7 +319,7 @@ def _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_ba
         h = t[i + 1] - t[i]
         for k in range(4):
             ym[i, k] = 0.5 * (Y[i, k] + Y[i + 1, k]) - 0.125 * h * (fn[i + 1, k] - fn[i, k])
-        phi_rhs(t[i] + 0.5 * h, ym[i], fm[i], jm, phi_max, l_star, ln_p, want_jac)
+        phi_rhs(t[i] + 0.5 * h, ym[i], fm[i], jm, phi_max, l_star, ln_p)
         row = 2 + 4 * i
         for k in range(4):
             F[row + k] = Y[i + 1, k] - Y[i, k] - h / 6.0 * (fn[i, k] + 4.0 * fm[i, k]
@@ -381,13 +387,19 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
     ym = np.empty((n - 1, 4))
     ab = np.zeros((2 * KL + KU + 1, size))
     ab_trial = np.zeros((2 * KL + KU + 1, size))
-    ab_dummy = np.zeros((1, 1))
+    no_jac = np.empty((0, 0))
     ipiv = np.empty(size, dtype=np.int64)
     trial = np.empty_like(Y)
     previous = np.inf
     last = np.inf
-    _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar, ab, True)
+    # each call of _residual is compiled in full: one for the assemblies (the first, and
+    # after chord steps), one for the trials, one for the chord steps
+    assemble = True
     for iteration in range(1, NEWTON_MAX_ITER + 1):
+        if assemble:
+            _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar,
+                      ab)
+            assemble = False
         if not (_all_finite(F) and _all_finite(ab)):
             return NOT_FINITE, iteration, last
         if band_lu(ab, KL, KU, ipiv) != 0:
@@ -417,7 +429,7 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
             # stops): its Jacobian would never be used
             chord_next = alpha == 1.0 and full < CHORD_BELOW
             _residual(t, trial, F_trial, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p,
-                      ln_phi_bar, ab_dummy if chord_next else ab_trial, not chord_next)
+                      ln_phi_bar, no_jac if chord_next else ab_trial)
             finite = _all_finite(F_trial)
             if finite:
                 for k in range(size):
@@ -455,7 +467,7 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
                 iteration += 1
                 if not first:
                     _residual(t, Y, F_trial, fn, fm, ym, bc_kind, s0, phi_max, l_star,
-                              ln_p, ln_phi_bar, ab_dummy, False)
+                              ln_p, ln_phi_bar, no_jac)
                     if not _all_finite(F_trial):
                         return NOT_FINITE, iteration, last
                     for k in range(size):
@@ -474,8 +486,7 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
                 last = chord
                 if last <= NEWTON_STEP_TOL:
                     return OK, iteration, last
-            _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar,
-                      ab, True)
+            assemble = True
     return NOT_CONVERGED, NEWTON_MAX_ITER, last
 
 
@@ -497,9 +508,9 @@ def _hermite_slope(ya, yb, fa, fb, h, u):
 @njit(cache=True, nogil=True, error_model="numpy")
 def phi_slopes(t, Y, phi_max, l_star, ln_p, fn):
     """f at the nodes (the slopes of the C1 cubic through a solution), into ``fn``."""
-    jac = np.zeros((4, 4))
+    jac = np.empty((0, 0))
     for i in range(t.size):
-        phi_rhs(t[i], Y[i], fn[i], jac, phi_max, l_star, ln_p, False)
+        phi_rhs(t[i], Y[i], fn[i], jac, phi_max, l_star, ln_p)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -512,11 +523,11 @@ def phi_residuals(t, Y, phi_max, l_star, ln_p, rms, fn):
     Lobatto weights: ``sqrt(0.5 (32/45 r_m^2 + 49/90 (r_1^2 + r_2^2)))``.
     """
     n = t.size
-    jac = np.zeros((4, 4))
+    jac = np.empty((0, 0))
     f = np.empty(4)
     yy = np.empty(4)
     for i in range(n):
-        phi_rhs(t[i], Y[i], fn[i], jac, phi_max, l_star, ln_p, False)
+        phi_rhs(t[i], Y[i], fn[i], jac, phi_max, l_star, ln_p)
     for i in range(n - 1):
         h = t[i + 1] - t[i]
         total = 0.0
@@ -525,7 +536,7 @@ def phi_residuals(t, Y, phi_max, l_star, ln_p, rms, fn):
             weight = 32.0 / 45.0 if point == 0 else 49.0 / 90.0
             for k in range(4):
                 yy[k] = _hermite(Y[i, k], Y[i + 1, k], fn[i, k], fn[i + 1, k], h, u)
-            phi_rhs(t[i] + u * h, yy, f, jac, phi_max, l_star, ln_p, False)
+            phi_rhs(t[i] + u * h, yy, f, jac, phi_max, l_star, ln_p)
             r2 = 0.0
             for k in range(3):
                 dy = _hermite_slope(Y[i, k], Y[i + 1, k], fn[i, k], fn[i + 1, k], h, u)
@@ -1112,6 +1123,13 @@ def _slopes_of(t, Y, phi_max, l_star, ln_p):
     return fn
 
 
+#: The stages of :func:`phi_collocation`'s Newton solves.
+_LEVELS = 0
+_WHOLE = 1
+_HALF = 2
+_REFINE = 3
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def phi_collocation(t, Y_start, first, tol, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
     """The fast phi solve on the mesh t (docs/bvp.md section 10), from ``Y_start`` (the
@@ -1130,78 +1148,85 @@ def phi_collocation(t, Y_start, first, tol, bc_kind, s0, phi_max, l_star, ln_p, 
     residuals): outcome OK, BOUND_ABOVE_TOL, NEWTON_FAILED (the solution is the failed
     iterate) or LEVELS_FAILED (call again with the guess on all of t, ``first`` = 1).
     """
+    # one call of phi_newton in a loop over the stages: each call site is compiled in
+    # full (four took 18 s to compile, a third of it this one)
     niter = 0
     empty_t = np.empty(0)
     empty_y = np.empty((0, 4))
     have_coarse = False
     three = False
+    refined = False
     tc, Yc, fnc = empty_t, empty_y, empty_y
     t2, Y2, fn2 = empty_t, empty_y, empty_y
-    if first > 1:
-        level_t = t[::first].copy()
-        level_Y = Y_start.copy()
-        step = first
-        while True:
-            status, more, _ = phi_newton(level_t, level_Y, bc_kind, s0, phi_max, l_star, ln_p,
-                                         ln_phi_bar)
-            niter += more
-            if status != OK:
-                return (LEVELS_FAILED, status, niter, False, np.inf, np.inf, level_t,
-                        level_Y, empty_y, tc, Yc, fnc, empty_t)
-            if step == 1:
-                break
-            fn = _slopes_of(level_t, level_Y, phi_max, l_star, ln_p)
-            if step == 4:
-                t2, Y2, fn2 = level_t, level_Y, fn
-                three = True
-            if step == 2:
-                tc, Yc, fnc = level_t, level_Y, fn
-                have_coarse = True
-            step //= 2
-            new_t = t[::step].copy()
-            level_Y = hermite_states(level_t, level_Y, fn, new_t)
-            level_t = new_t
-        tf, Yf = level_t, level_Y
-    else:
-        tf, Yf = t, Y_start.copy()
-        status, more, _ = phi_newton(tf, Yf, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar)
-        niter += more
-        if status != OK:
-            return (NEWTON_FAILED, status, niter, False, np.inf, np.inf, tf, Yf, empty_y, tc,
-                    Yc, fnc, empty_t)
-        t_half = t[::2].copy()
-        Y_half = Yf[::2].copy()
-        status_c, more, _ = phi_newton(t_half, Y_half, bc_kind, s0, phi_max, l_star, ln_p,
-                                       ln_phi_bar)
-        niter += more
-        if status_c == OK:
-            tc, Yc = t_half, Y_half
-            fnc = _slopes_of(tc, Yc, phi_max, l_star, ln_p)
-            have_coarse = True
-    fnf = _slopes_of(tf, Yf, phi_max, l_star, ln_p)
+    tf, Yf, fnf = empty_t, empty_y, empty_y
+    stage = _LEVELS if first > 1 else _WHOLE
+    step = first
+    cur_t = t[::first].copy() if first > 1 else t.copy()
+    cur_Y = Y_start.copy()
     bound_phi = np.inf
     bound_q = np.inf
-    if have_coarse:
-        bound_phi, bound_q = phi_error_bound(tc, Yc, fnc, tf, Yf, fnf, t2, Y2, fn2, phi_max,
-                                             three)
-    refined = False
-    if not max(bound_phi, bound_q) <= tol:
-        # one refinement, from the first solution: it becomes the coarse solve
-        tr = np.empty(2 * tf.size - 1)
-        tr[::2] = tf
-        tr[1::2] = 0.5 * (tf[:-1] + tf[1:])
-        Yr = hermite_states(tf, Yf, fnf, tr)
-        status, more, _ = phi_newton(tr, Yr, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar)
+    while True:
+        status, more, _ = phi_newton(cur_t, cur_Y, bc_kind, s0, phi_max, l_star, ln_p,
+                                     ln_phi_bar)
         niter += more
-        if status != OK:
-            return (NEWTON_FAILED, status, niter, True, np.inf, np.inf, tr, Yr, empty_y, tc,
-                    Yc, fnc, empty_t)
-        fnr = _slopes_of(tr, Yr, phi_max, l_star, ln_p)
-        bound_phi, bound_q = phi_error_bound(tf, Yf, fnf, tr, Yr, fnr, tc, Yc, fnc, phi_max,
-                                             have_coarse)
-        tc, Yc, fnc = tf, Yf, fnf
-        tf, Yf, fnf = tr, Yr, fnr
-        refined = True
+        if stage == _LEVELS:
+            if status != OK:
+                return (LEVELS_FAILED, status, niter, False, np.inf, np.inf, cur_t, cur_Y,
+                        empty_y, tc, Yc, fnc, empty_t)
+            if step > 1:
+                fn = _slopes_of(cur_t, cur_Y, phi_max, l_star, ln_p)
+                if step == 4:
+                    t2, Y2, fn2 = cur_t, cur_Y, fn
+                    three = True
+                if step == 2:
+                    tc, Yc, fnc = cur_t, cur_Y, fn
+                    have_coarse = True
+                step //= 2
+                new_t = t[::step].copy()
+                cur_Y = hermite_states(cur_t, cur_Y, fn, new_t)
+                cur_t = new_t
+                continue
+            tf, Yf = cur_t, cur_Y
+            fnf = _slopes_of(tf, Yf, phi_max, l_star, ln_p)
+        elif stage == _WHOLE:
+            if status != OK:
+                return (NEWTON_FAILED, status, niter, False, np.inf, np.inf, cur_t, cur_Y,
+                        empty_y, tc, Yc, fnc, empty_t)
+            tf, Yf = cur_t, cur_Y
+            fnf = _slopes_of(tf, Yf, phi_max, l_star, ln_p)
+            stage = _HALF
+            cur_t = tf[::2].copy()
+            cur_Y = Yf[::2].copy()
+            continue
+        elif stage == _HALF:
+            if status == OK:
+                tc, Yc = cur_t, cur_Y
+                fnc = _slopes_of(tc, Yc, phi_max, l_star, ln_p)
+                have_coarse = True
+        else:  # _REFINE
+            if status != OK:
+                return (NEWTON_FAILED, status, niter, True, np.inf, np.inf, cur_t, cur_Y,
+                        empty_y, tc, Yc, fnc, empty_t)
+            fnr = _slopes_of(cur_t, cur_Y, phi_max, l_star, ln_p)
+            bound_phi, bound_q = phi_error_bound(tf, Yf, fnf, cur_t, cur_Y, fnr, tc, Yc,
+                                                 fnc, phi_max, have_coarse)
+            tc, Yc, fnc = tf, Yf, fnf
+            tf, Yf, fnf = cur_t, cur_Y, fnr
+            refined = True
+            break
+        if have_coarse:
+            bound_phi, bound_q = phi_error_bound(tc, Yc, fnc, tf, Yf, fnf, t2, Y2, fn2,
+                                                 phi_max, three)
+        if max(bound_phi, bound_q) <= tol:
+            break
+        # one refinement, from the first solution: it becomes the coarse solve
+        stage = _REFINE
+        cur_t = np.empty(2 * tf.size - 1)
+        for i in range(tf.size - 1):
+            cur_t[2 * i] = tf[i]
+            cur_t[2 * i + 1] = 0.5 * (tf[i] + tf[i + 1])
+        cur_t[-1] = tf[-1]
+        cur_Y = hermite_states(tf, Yf, fnf, cur_t)
     rms = np.empty(tf.size - 1)
     scratch = np.empty_like(Yf)
     phi_residuals(tf, Yf, phi_max, l_star, ln_p, rms, scratch)
