@@ -977,11 +977,26 @@ def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _interval(knots, x):
+    """The interval k of the ascending ``knots`` that holds x, ``knots[k] <= x <
+    knots[k + 1]``, clipped to [0, knots.size - 2] (extrapolation): np.searchsorted(knots,
+    x, "right") - 1 by bisection, whose numba overload took 1 s to compile."""
+    lo = 0
+    hi = knots.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if knots[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return min(max(lo - 1, 0), knots.size - 2)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _dense_phi_at_t(c, knots, t, phi_max, ln_alpha, p_surface, out, q):
     """phi, d phi/dy and p_c at t = ln s of the C1 cubics ``c`` (4, m, 3) (PPoly's
     layout, extrapolated past its ends) into out[:, q]."""
-    k = np.searchsorted(knots, t, side="right") - 1
-    k = min(max(k, 0), knots.size - 2)
+    k = _interval(knots, t)
     xi = _ppoly_value(c, knots, k, 0, t)
     z = _ppoly_value(c, knots, k, 1, t)
     w = _ppoly_value(c, knots, k, 2, t)
@@ -1277,8 +1292,7 @@ def march_states(t, y, logs, tq, log_scale, out):
     n = t.size
     for q in range(tq.size):
         x = tq[q]
-        i = np.searchsorted(t, x, side="right") - 1
-        i = min(max(i, 0), n - 2)
+        i = _interval(t, x)
         ta = t[i]
         tb = t[i + 1]
         h = tb - ta
