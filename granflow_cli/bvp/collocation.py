@@ -29,8 +29,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PPoly
-
 from . import kernels
 
 #: Nodes of the first mesh at tol 1e-6, and how the count scales with tol: the error falls
@@ -84,12 +82,13 @@ def initial_nodes(s0, delta, l_star, n):
 
 @dataclass
 class CollocationResult:
-    """What the package reads of a solve: solve_bvp's names (``p = [ln alpha*]``)."""
+    """What the package reads of a solve: solve_bvp's names (``p = [ln alpha*]``), and
+    the solution's C1 cubics as ``cubics`` = (c, x), PPoly's arrays (:func:`cubics`)."""
 
     x: np.ndarray
     y: np.ndarray
     p: np.ndarray
-    sol: PPoly
+    cubics: tuple
     status: int
     message: str
     niter: int
@@ -97,22 +96,35 @@ class CollocationResult:
     refined: bool = False
     phi_error_bound: float = np.nan
     alpha_star_error_bound: float = np.nan
-    #: the solve on every other node that the bounds compare with (x, y (3, n), p, sol),
-    #: None without one: the full velocity's bound solves on it too
+    #: the solve on every other node that the bounds compare with (x, y (3, n), p,
+    #: cubics), None without one: the full velocity's bound solves on it too
     coarse_x: np.ndarray = None
     coarse_y: np.ndarray = None
     coarse_p: np.ndarray = None
-    coarse_sol: PPoly = None
+    coarse_cubics: tuple = None
+
+    @property
+    def sol(self):
+        """The cubics as a scipy PPoly (the callable of a solve_bvp result), made when asked:
+        the fast path itself never imports scipy.interpolate (~0.25 s of start-up)."""
+        from scipy.interpolate import PPoly
+
+        c, x = self.cubics
+        return PPoly.construct_fast(c, x, extrapolate=True, axis=1)
 
 
-def hermite_ppoly(t, Y, fn):
+def hermite_cubics(t, Y, fn):
     """The C1 cubic through the first three states of ``Y`` (n, 4) with slopes ``fn``
-    (n, 4) at the nodes t: the interpolant solve_bvp returns (``create_spline``), as a
-    PPoly with axis 1.  Its coefficients come from a kernel in PPoly's own layout, and
-    construct_fast skips the constructor's checks (they cost more than building c), c
-    and t being valid by construction."""
-    c = kernels.hermite_coefficients(t, Y, fn, 3)
-    return PPoly.construct_fast(c, t, extrapolate=True, axis=1)
+    (n, 4) at the nodes t, the interpolant solve_bvp returns (``create_spline``): (c, t),
+    c (4, n - 1, 3) in scipy PPoly's layout for axis 1."""
+    return kernels.hermite_coefficients(t, Y, fn, 3), t
+
+
+def cubics(res):
+    """(c, x) of a solve's C1 cubics: the fast solver's own, or the PPoly of a solve_bvp
+    result."""
+    own = getattr(res, "cubics", None)
+    return own if own is not None else (res.sol.c, res.sol.x)
 
 
 def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
@@ -165,9 +177,9 @@ def solve(t, guess, q_guess, *, bc_kind, s0, phi_max, phi_bar, l_star, tol,
     if tc.size:
         coarse_fields = dict(coarse_x=tc, coarse_y=Yc[:, :3].T.copy(),
                              coarse_p=np.array([Yc[0, 3]]),
-                             coarse_sol=hermite_ppoly(tc, Yc, fnc))
+                             coarse_cubics=hermite_cubics(tc, Yc, fnc))
     return CollocationResult(x=t, y=Y[:, :3].T.copy(), p=np.array([Y[0, 3]]),
-                             sol=hermite_ppoly(t, Y, fn), status=result_status,
+                             cubics=hermite_cubics(t, Y, fn), status=result_status,
                              message=message, niter=int(niter), rms_residuals=rms,
                              refined=bool(refined), phi_error_bound=float(bound_phi),
                              alpha_star_error_bound=float(bound_q), **coarse_fields)
@@ -183,6 +195,6 @@ def _states(t, guess, q_guess):
 
 def _failed(t, Y, message, niter):
     nan = np.full(t.size - 1, np.nan)
-    sol = hermite_ppoly(t, Y, np.zeros_like(Y))
-    return CollocationResult(x=t, y=Y[:, :3].T.copy(), p=np.array([Y[0, 3]]), sol=sol,
+    return CollocationResult(x=t, y=Y[:, :3].T.copy(), p=np.array([Y[0, 3]]),
+                             cubics=hermite_cubics(t, Y, np.zeros_like(Y)),
                              status=FAILED, message=message, niter=niter, rms_residuals=nan)

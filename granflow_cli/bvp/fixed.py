@@ -44,7 +44,6 @@ import time
 import warnings
 
 import numpy as np
-from scipy.integrate import solve_bvp
 from scipy.special import erfcx
 
 from granflow_cli.model.status import MESSAGES, Status
@@ -137,6 +136,8 @@ def solve_given_pressure(phi_max, phi_bar, l_star, p_surface, guess, q_guess, la
             yb[1],                                                   # phi'(0) = 0
             yb[2] - (ln_phi_bar - ln_pi_closure(ln_phib, ln_eb, q)),     # mass = phi_bar
         ])
+
+    from scipy.integrate import solve_bvp   # the scipy solver's only (start-up time)
 
     with warnings.catch_warnings(record=True) as recorded:
         warnings.simplefilter("always")
@@ -292,8 +293,8 @@ def _solve_above_threshold(phi_max, phi_bar, l_star, y, alpha, reg, tol, start, 
                               niter=search.niter, **base)
     res, s0, big_p = found.res, found.s0, float(np.exp(found.ln_p))
     phi0 = float(phi_from_xi(res.y[0, 0], phi_max)[0])
-    dense = DensePhi(res.sol, res.x, phi_max, np.exp(found.q), l_star, s0, phi0 / s0, 0.0,
-                     p_surface=big_p)
+    dense = DensePhi(collocation.cubics(res), res.x, phi_max, np.exp(found.q), l_star, s0,
+                     phi0 / s0, 0.0, p_surface=big_p)
     phi_last = dense(y)
     condition = _condition_number(found, search.members)
     common = dict(base, n_nodes=int(res.x.size), max_residual=float(np.max(res.rms_residuals)),

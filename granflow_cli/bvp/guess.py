@@ -13,16 +13,14 @@ surface.  With ``l* > 0`` the fall is spread over the layer
 ``1 - exp(-s/delta)`` and picks alpha* so that the blended profile carries the mass.
 """
 
-import math
-
 import numpy as np
-from scipy.optimize import brentq
 
+from . import kernels
 from .equations import ln_pi_closure, log_sigmoid
 
 #: Prefactor of the surface-layer thickness estimate delta = (112 alpha* l*^2/phi_max^4)^(1/3)
 #: (docs/bvp.md section 3; from balancing l*^2 Pi' phi'' against p_c near the surface).
-LAYER_COEFF = 112.0
+LAYER_COEFF = kernels.LAYER_COEFF
 
 
 
@@ -85,32 +83,23 @@ def _explicit_deficit(e_b, phi_max):
 def guess_alpha(phi_max, phi_bar, l_star):
     """alpha* for which the blended guess carries the mass phi_bar (approximately).
 
-    Mass deficit = deficit of the l* = 0 plateau + ``phi_max * delta`` lost in the layer;
-    both grow with alpha*, so one bracketed root in ln e_b.
+    Mass deficit = deficit of the l* = 0 plateau (:func:`_explicit_deficit`) + ``phi_max *
+    delta`` lost in the layer; both grow with alpha*, so one bracketed root in ln e_b:
+    :func:`granflow_cli.bvp.kernels.guess_alpha`, compiled (Brent's method as scipy's
+    brentq; in Python with scipy's brentq it took ~50 us a solve and scipy.optimize's
+    import).  Where the layer alone holds more than the deficit (very large l*), alpha*
+    comes from the layer term alone.
+
+    Raises
+    ------
+    GuessError -- very dilute layers (phi_bar well below phi_max / 2, theta above ~59 deg
+    with the fits): no base deficit e_b below phi_max holds the mass.
     """
-    phi_max, phi_bar, l_star = float(phi_max), float(phi_bar), float(l_star)
-    deficit = phi_max - phi_bar
-
-    def mismatch(ln_eb):
-        # scalars: math, not numpy (brentq calls it ~16 times a solve)
-        alpha, d0 = _explicit_deficit(math.exp(ln_eb), phi_max)
-        return d0 + phi_max * layer_thickness_estimate(alpha, l_star, phi_max) - deficit
-
-    lo, hi = math.log(1e-14), math.log(0.5 * phi_max)
-    if mismatch(lo) > 0.0:
-        # The layer alone holds more than the deficit (very large l*): the plateau is at
-        # phi_max to float64 precision; take alpha* from the layer term alone.
-        alpha = (deficit / phi_max) ** 3 * phi_max**4 / (LAYER_COEFF * l_star**2)
-        return float(alpha)
-    if mismatch(hi) < 0.0:
-        # Very dilute layers (phi_bar well below phi_max / 2, theta above ~59 deg with the
-        # fits): the base deficit e_b must approach phi_max itself to hold the mass.
-        hi = math.log(phi_max * (1.0 - 1e-12))
-        if mismatch(hi) < 0.0:
-            raise GuessError(f"no first guess holds the mass phi_bar = {phi_bar:.6g} "
-                             f"below phi_max = {phi_max:.6g} (layer too dilute)")
-    ln_eb = brentq(mismatch, lo, hi, xtol=1e-10)
-    return float(_explicit_deficit(math.exp(ln_eb), phi_max)[0])
+    alpha, status = kernels.guess_alpha(float(phi_max), float(phi_bar), float(l_star))
+    if status != kernels.OK:
+        raise GuessError(f"no first guess holds the mass phi_bar = {phi_bar:.6g} "
+                         f"below phi_max = {phi_max:.6g} (layer too dilute)")
+    return float(alpha)
 
 
 def blended_guess(t, alpha_star, phi_max, l_star, layer_scale=1.0):

@@ -1249,6 +1249,111 @@ def phi_collocation(t, Y_start, first, tol, bc_kind, s0, phi_max, l_star, ln_p, 
     return (outcome, OK, niter, refined, bound_phi, bound_q, tf, Yf, fnf, tc, Yc, fnc, rms)
 
 
+# --------------------------------------------------------------------------------------
+# The first guess of alpha* (guess.py)
+# --------------------------------------------------------------------------------------
+
+#: Prefactor of the surface-layer thickness estimate (guess.LAYER_COEFF).
+LAYER_COEFF = 112.0
+#: :func:`guess_alpha`'s status where no guess holds the mass (a layer too dilute).
+NO_GUESS = 1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _guess_mismatch(ln_eb, phi_max, l_star, deficit):
+    """Mass deficit of the blended guess with base deficit e^ln_eb, minus the wanted
+    one (:func:`granflow_cli.bvp.guess.guess_alpha`), and its alpha*."""
+    m = phi_max
+    e_b = math.exp(ln_eb)
+    f_b = m / e_b**5 - 0.75 / e_b**4 - 0.25 / m**4
+    alpha = 1.0 / f_b
+    big_f_m = -m / (4.0 * m**4) + 1.0 / (4.0 * m**3) - m / (4.0 * m**4)
+    big_f_b = -m / (4.0 * e_b**4) + 1.0 / (4.0 * e_b**3) - e_b / (4.0 * m**4)
+    d0 = e_b + alpha * (big_f_m - big_f_b)
+    delta = (LAYER_COEFF * alpha * l_star**2 / m**4) ** (1.0 / 3.0)
+    return d0 + m * delta - deficit, alpha
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _brent_mismatch(lo, hi, xtol, phi_max, l_star, deficit):
+    """The root of :func:`_guess_mismatch` in [lo, hi] (a bracket), by Brent's method as
+    scipy's brentq (its C source, the same steps, rtol 4 eps, 100 iterations)."""
+    rtol = 4.0 * 2.220446049250313e-16
+    xpre = lo
+    xcur = hi
+    xblk = 0.0
+    fblk = 0.0
+    spre = 0.0
+    scur = 0.0
+    fpre = _guess_mismatch(xpre, phi_max, l_star, deficit)[0]
+    fcur = _guess_mismatch(xcur, phi_max, l_star, deficit)[0]
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    for _ in range(100):
+        if fpre != 0.0 and fcur != 0.0 and (fpre < 0.0) != (fcur < 0.0):
+            xblk = xpre
+            fblk = fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre = xcur
+            xcur = xblk
+            xblk = xpre
+            fpre = fcur
+            fcur = fblk
+            fblk = fpre
+        delta = (xtol + rtol * abs(xcur)) / 2.0
+        sbis = (xblk - xcur) / 2.0
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)        # interpolate
+            else:
+                dpre = (fpre - fcur) / (xpre - xcur)                # extrapolate
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+                spre = scur                                         # good short step
+                scur = stry
+            else:
+                spre = sbis                                         # bisect
+                scur = sbis
+        else:
+            spre = sbis
+            scur = sbis
+        xpre = xcur
+        fpre = fcur
+        if abs(scur) > delta:
+            xcur += scur
+        else:
+            xcur += delta if sbis > 0.0 else -delta
+        fcur = _guess_mismatch(xcur, phi_max, l_star, deficit)[0]
+    return xcur
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def guess_alpha(phi_max, phi_bar, l_star):
+    """(alpha*, status) of :func:`granflow_cli.bvp.guess.guess_alpha`, compiled: the root
+    in ln e_b by Brent's method (:func:`_brent_mismatch`); status NO_GUESS where no base
+    deficit holds the mass."""
+    deficit = phi_max - phi_bar
+    lo = math.log(1e-14)
+    hi = math.log(0.5 * phi_max)
+    if _guess_mismatch(lo, phi_max, l_star, deficit)[0] > 0.0:
+        # the layer alone holds more than the deficit (very large l*): the plateau is at
+        # phi_max to float64 precision; alpha* from the layer term alone
+        return (deficit / phi_max) ** 3 * phi_max**4 / (LAYER_COEFF * l_star**2), OK
+    if _guess_mismatch(hi, phi_max, l_star, deficit)[0] < 0.0:
+        # very dilute layers: the base deficit e_b must approach phi_max itself
+        hi = math.log(phi_max * (1.0 - 1e-12))
+        if _guess_mismatch(hi, phi_max, l_star, deficit)[0] < 0.0:
+            return np.nan, NO_GUESS
+    ln_eb = _brent_mismatch(lo, hi, 1e-10, phi_max, l_star, deficit)
+    return _guess_mismatch(ln_eb, phi_max, l_star, deficit)[1], OK
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def blended_guess(t, alpha_star, phi_max, delta):
     """The first guess [xi, z, w] (3, n) on the mesh t: the compiled twin of

@@ -23,7 +23,6 @@ import time
 import warnings
 
 import numpy as np
-from scipy.integrate import solve_bvp
 
 from granflow_cli.model.status import MESSAGES, Status
 
@@ -98,6 +97,9 @@ def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1
             res = collocation.solve(t, guess, q0, bc_kind=kernels.BC_REGULAR, s0=s0,
                                     phi_max=phi_max, phi_bar=phi_bar, l_star=l_star, tol=tol)
         return res, s0, []
+    # imported here: the fast path needs no scipy.integrate (start-up time)
+    from scipy.integrate import solve_bvp
+
     t = initial_mesh(s0, l_star)
     y0 = blended_guess(t, alpha0, phi_max, l_star, layer_scale=layer_scale)
     ln_phi_bar = np.log(phi_bar)
@@ -132,12 +134,12 @@ def solve_regular(phi_max, phi_bar, l_star, tol, alpha_guess=None, layer_scale=1
 def coarse_dense(res, phi_max, s0, l_star):
     """The :class:`DensePhi` of the fast solver's solve on every other node (the one its
     bounds compare with), or None (solve_bvp's results have none)."""
-    if getattr(res, "coarse_sol", None) is None:
+    if getattr(res, "coarse_cubics", None) is None:
         return None
     q = float(res.coarse_p[0])
     phi0 = float(phi_from_xi(res.coarse_y[0, 0], phi_max)[0])
     _, _, c1, c3 = surface_expansion(phi0, s0, q, phi_max, l_star)
-    return DensePhi(res.coarse_sol, res.coarse_x, phi_max, float(np.exp(q)), l_star, s0,
+    return DensePhi(res.coarse_cubics, res.coarse_x, phi_max, float(np.exp(q)), l_star, s0,
                     c1, c3)
 
 
@@ -179,7 +181,7 @@ def solve_regular_mode(phi_max, phi_bar, l_star, y, tol, start, solver="fast"):
     alpha = float(np.exp(q))
     phi0 = float(phi_from_xi(res.y[0, 0], phi_max)[0])
     _, p0, c1, c3 = surface_expansion(phi0, s0, q, phi_max, l_star)
-    dense = DensePhi(res.sol, res.x, phi_max, alpha, l_star, s0, c1, c3)
+    dense = DensePhi(collocation.cubics(res), res.x, phi_max, alpha, l_star, s0, c1, c3)
     phi_last = dense(y)
     dense_coarse = coarse_dense(res, phi_max, s0, l_star)
     # p_c(1) = p_c(s0) - (mass above s0): the residual of the surface condition.

@@ -12,16 +12,18 @@ from . import kernels
 class DensePhi:
     """Continuous phi(y), phi'(y) and p_c(y) of a converged solve.
 
-    Wraps solve_bvp's C1 cubic interpolant of the states (a scipy ``PPoly`` in
-    ``t = ln(1 - y)``, picklable) and the solver's surface treatment below the truncation
-    ``s0 = 1 - y``: there phi is the regular expansion ``c1 s + c3 s^3`` (regular mode) or
-    the straight line to ``phi(1) = 0`` (fixed_alpha mode; ``s0 <= 1e-9``, so this only
-    affects evaluations within 1e-9 of the surface).
+    Holds the C1 cubic interpolant of the states in ``t = ln(1 - y)`` (solve_bvp's, or the
+    fast solver's, the same construction) and the solver's surface treatment below the
+    truncation ``s0 = 1 - y``: there phi is the regular expansion ``c1 s + c3 s^3``
+    (regular mode) or the straight line to ``phi(1) = 0`` (fixed_alpha mode; ``s0 <=
+    1e-9``, so this only affects evaluations within 1e-9 of the surface).
 
     Attributes
     ----------
-    sol : scipy.interpolate.PPoly -- states [xi, dxi/dt, ln(M/Pi)] against t, where
-        ``M = p_c - p_surface`` is the mass above
+    c, knots : ndarray -- the cubics of the states [xi, dxi/dt, ln(M/Pi)] against t, where
+        ``M = p_c - p_surface`` is the mass above: scipy PPoly's coefficients (4, m, 3)
+        and breakpoints (m + 1,)
+    sol : scipy.interpolate.PPoly -- the same cubics as a callable (made on first use)
     t_nodes : ndarray -- final mesh in t
     phi_max, alpha_star, l_star, s0 : float
     c1, c3 : float -- surface expansion below s0
@@ -29,11 +31,18 @@ class DensePhi:
     """
 
     def __init__(self, sol, t_nodes, phi_max, alpha_star, l_star, s0, c1, c3, p_surface=0.0):
-        self.sol = sol
-        # the PPoly's arrays, read once: its c and x properties convert on every access
+        """``sol``: the cubics, a scipy PPoly with axis 1 (solve_bvp's) or its arrays
+        ``(c, x)`` (the fast solver's)."""
+        if isinstance(sol, tuple):
+            c, x = sol
+            self._sol = None
+        else:
+            c, x = sol.c, sol.x
+            self._sol = sol
+        # the arrays, read once: a PPoly's c and x properties convert on every access
         # (~4 us each, and the kernels read them ~10 times a solve)
-        self.c = np.ascontiguousarray(sol.c, dtype=float)
-        self.knots = np.ascontiguousarray(sol.x, dtype=float)
+        self.c = np.ascontiguousarray(c, dtype=float)
+        self.knots = np.ascontiguousarray(x, dtype=float)
         self.t_nodes = np.asarray(t_nodes, float)
         self.phi_max = float(phi_max)
         self.alpha_star = float(alpha_star)
@@ -45,22 +54,33 @@ class DensePhi:
 
     _PARAMS = ("phi_max", "alpha_star", "l_star", "s0", "c1", "c3", "p_surface")
 
+    @property
+    def sol(self):
+        """The cubics as a scipy PPoly: made when asked, so that a sweep of fast solves
+        never imports scipy.interpolate (~0.25 s of start-up)."""
+        if self._sol is None:
+            from scipy.interpolate import PPoly
+
+            self._sol = PPoly.construct_fast(self.c, self.knots, extrapolate=True, axis=1)
+        return self._sol
+
     def to_arrays(self):
-        """The solution as plain arrays (for a cache entry or a transfer): the PPoly's
-        coefficients and breakpoints, the mesh and the scalars; :meth:`from_arrays` inverts."""
-        return {"c": self.c, "x": self.knots, "axis": np.asarray(self.sol.axis),
+        """The solution as plain arrays (for a cache entry or a transfer): the cubics'
+        coefficients and breakpoints, the mesh and the scalars; :meth:`from_arrays`
+        inverts."""
+        return {"c": self.c, "x": self.knots, "axis": np.asarray(1),
                 "t_nodes": self.t_nodes,
                 "params": np.array([getattr(self, name) for name in self._PARAMS])}
 
     @classmethod
     def from_arrays(cls, arrays):
         """The :class:`DensePhi` of :meth:`to_arrays`' output, bit for bit."""
-        from scipy.interpolate import PPoly
-
-        sol = PPoly.construct_fast(np.asarray(arrays["c"]), np.asarray(arrays["x"]),
-                                 extrapolate=True, axis=int(arrays.get("axis", 1)))
+        if int(arrays.get("axis", 1)) != 1:
+            raise ValueError(f"cubics with axis {int(arrays['axis'])}: the states must be "
+                             "axis 1")
         params = dict(zip(cls._PARAMS, (float(v) for v in arrays["params"])))
-        return cls(sol, arrays["t_nodes"], **params)
+        return cls((np.asarray(arrays["c"]), np.asarray(arrays["x"])), arrays["t_nodes"],
+                   **params)
 
     def states_t(self, t):
         """phi, d phi/dy and p_c at t = ln(1 - y) >= ln s0 (arrays)."""

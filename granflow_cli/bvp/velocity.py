@@ -57,8 +57,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dop
-from scipy.optimize import brentq
 
 from granflow_cli.model.closures import eta_from_material, matching_point
 from granflow_cli.model.full_velocity import AnalyticComparison, compare_with_analytic
@@ -191,15 +189,23 @@ class _Coefficient:
 # Fast method: DOP853 in t = ln s
 # --------------------------------------------------------------------------------------
 
-_NS = _dop.N_STAGES
-_A = [row[:i].tolist() for i, row in enumerate(_dop.A[:_NS, :_NS])]
-_B = _dop.B.tolist()
-_C = _dop.C[:_NS].tolist()
-_E3 = _dop.E3.tolist()
-_E5 = _dop.E5.tolist()
-_A_EXTRA = _dop.A[_NS + 1:]
-_C_EXTRA = _dop.C[_NS + 1:]
-_D = _dop.D
+@functools.cache
+def _tableau():
+    """DOP853's coefficients (scipy's), as the stepper reads them: imported on the first
+    DOP853 solve, since scipy.integrate costs start-up time that the default (compiled)
+    method does not need."""
+    from types import SimpleNamespace
+
+    from scipy.integrate._ivp import dop853_coefficients as dop
+
+    ns = dop.N_STAGES
+    return SimpleNamespace(
+        NS=ns, A=[row[:i].tolist() for i, row in enumerate(dop.A[:ns, :ns])],
+        B=dop.B.tolist(), C=dop.C[:ns].tolist(), E3=dop.E3.tolist(), E5=dop.E5.tolist(),
+        A_EXTRA=dop.A[ns + 1:], C_EXTRA=dop.C[ns + 1:], D=dop.D,
+        N_STAGES_EXTENDED=dop.N_STAGES_EXTENDED, INTERPOLATOR_POWER=dop.INTERPOLATOR_POWER)
+
+
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 _EXPONENT = -1.0 / 8.0
 #: Steps of the linear form after a first zero before the w < 0 branch switches to its
@@ -278,19 +284,20 @@ class _Segment:
         t = np.asarray(self.t_old)
         h = np.asarray(self.h)
         y = np.asarray(self.y_old)                                 # (n, 3)
-        K = np.zeros((t.size, _dop.N_STAGES_EXTENDED, 3))
-        K[:, :_NS + 1] = np.asarray(self.k).transpose(0, 2, 1)     # stored as (3, 13)
-        for s, (a, c) in enumerate(zip(_A_EXTRA, _C_EXTRA), start=_NS + 1):
+        tab = _tableau()
+        K = np.zeros((t.size, tab.N_STAGES_EXTENDED, 3))
+        K[:, :tab.NS + 1] = np.asarray(self.k).transpose(0, 2, 1)     # stored as (3, 13)
+        for s, (a, c) in enumerate(zip(tab.A_EXTRA, tab.C_EXTRA), start=tab.NS + 1):
             dy = np.einsum("nsk,s->nk", K[:, :s], a[:s]) * h[:, None]
             K[:, s] = self.rhs_vec(t + c * h, y + dy)
-        f_old, f_new = K[:, 0], K[:, _NS]
-        y_new = y + h[:, None] * np.einsum("nsk,s->nk", K[:, :_NS], np.asarray(_B))
+        f_old, f_new = K[:, 0], K[:, tab.NS]
+        y_new = y + h[:, None] * np.einsum("nsk,s->nk", K[:, :tab.NS], np.asarray(tab.B))
         delta = y_new - y
-        F = np.empty((t.size, _dop.INTERPOLATOR_POWER, 3))
+        F = np.empty((t.size, tab.INTERPOLATOR_POWER, 3))
         F[:, 0] = delta
         F[:, 1] = h[:, None] * f_old - delta
         F[:, 2] = 2.0 * delta - h[:, None] * (f_new + f_old)
-        F[:, 3:] = h[:, None, None] * np.einsum("ds,nsk->ndk", _D, K)
+        F[:, 3:] = h[:, None, None] * np.einsum("ds,nsk->ndk", tab.D, K)
         self._F = F
         return F
 
@@ -304,9 +311,10 @@ class _Segment:
         x = ((t - t_old[j]) / h[j])[:, None]
         y = np.zeros((t.size, 3))
         Fj = F[j]
-        for i in range(_dop.INTERPOLATOR_POWER - 1, -1, -1):
+        power = _tableau().INTERPOLATOR_POWER
+        for i in range(power - 1, -1, -1):
             y += Fj[:, i]
-            if (_dop.INTERPOLATOR_POWER - 1 - i) % 2 == 0:
+            if (power - 1 - i) % 2 == 0:
                 y *= x
             else:
                 y *= 1.0 - x
@@ -343,7 +351,8 @@ def _dop853_segment(seg, t0, y0, t_end, rtol, h0, stats, stop_at_zero=False,
     stats["nfev"] += 1
     run = [abs(a), abs(b), abs(c)]
     h_abs = h0
-    A, B, C, E3, E5 = _A, _B, _C, _E3, _E5
+    tab = _tableau()
+    A, B, C, E3, E5, n_stages = tab.A, tab.B, tab.C, tab.E3, tab.E5, tab.NS
     n = 0
     while t < t_end:
         if n >= max_steps:
@@ -354,7 +363,7 @@ def _dop853_segment(seg, t0, y0, t_end, rtol, h0, stats, stop_at_zero=False,
             if h <= 10.0 * abs(math.nextafter(t, math.inf) - t):
                 return None, f"step size underflow at t = {t:.6g}"
             K0, K1, K2 = [f[0]], [f[1]], [f[2]]
-            for s in range(1, _NS):
+            for s in range(1, n_stages):
                 co = A[s]
                 d0, d1, d2 = rhs(t + C[s] * h, a + h * _dot(co, K0), b + h * _dot(co, K1),
                                  c + h * _dot(co, K2))
@@ -365,7 +374,7 @@ def _dop853_segment(seg, t0, y0, t_end, rtol, h0, stats, stop_at_zero=False,
             bn = b + h * _dot(B, K1)
             cn = c + h * _dot(B, K2)
             fn = rhs(t + h, an, bn, cn)
-            stats["nfev"] += _NS
+            stats["nfev"] += n_stages
             K0.append(fn[0])
             K1.append(fn[1])
             K2.append(fn[2])
@@ -390,6 +399,8 @@ def _dop853_segment(seg, t0, y0, t_end, rtol, h0, stats, stop_at_zero=False,
         n += 1
         stats["n_steps"] += 1
         if stop_at_zero and an <= 0.0 < a:
+            from scipy.optimize import brentq   # DOP853's only (start-up time)
+
             tz = brentq(lambda tt: seg.evaluate(np.array([tt]))[0, 0], t, t + h,
                         xtol=1e-15, rtol=1e-15)
             return ("zero", tz, tuple(seg.evaluate(np.array([tz]))[0])), None
@@ -722,6 +733,8 @@ def _reference(coef, s0, s_nodes):
     lo_s = a[p] + 0.5 * (b[p] - a[p]) * (1.0 + _CHEB[j - 1]) if j > 0 else a[p]
     hi_s = a[p] + 0.5 * (b[p] - a[p]) * (1.0 + _CHEB[j])
     one = _ChebPanels(a[p:p + 1], b[p:p + 1], vals[p:p + 1], logs[p:p + 1])
+    from scipy.optimize import brentq   # the reference's only (start-up time)
+
     sz = brentq(lambda ss: one.evaluate(np.array([ss]))[0, 0], lo_s, hi_s,
                 xtol=1e-16 * max(1.0, hi_s), rtol=1e-15)
     zstate = one.evaluate(np.array([sz]))[0]
