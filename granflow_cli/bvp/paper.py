@@ -22,7 +22,6 @@ import time
 import warnings
 
 import numpy as np
-from scipy.integrate import solve_bvp
 
 from granflow_cli.model.status import MESSAGES, Status
 
@@ -54,6 +53,8 @@ def _solve_once(phi0, phi_max, alpha_star, l_star, tol, y_mesh, guess):
 
     def bc(ya, yb):
         return np.array([ya[1], ya[0] - phi0, yb[0]])
+
+    from scipy.integrate import solve_bvp   # here: start-up time of the other methods
 
     with np.errstate(all="ignore"):
         return solve_bvp(fun, bc, y_mesh, guess, tol=tol, max_nodes=PAPER_NODES)

@@ -373,10 +373,11 @@ class DaskExecutor:
 
 #: What every task imports: loaded in each worker process before the first task (part of
 #: the set-up time, not of the tasks'), so that a short solve does not wait 0.5-1 s for
-#: scipy and the solvers to import in a fresh process.
+#: scipy and the solvers to import in a fresh process.  The second methods' scipy
+#: modules (solve_bvp, DOP853, brentq, PPoly) are not among them: they import where those
+#: methods run, and a sweep of fast solves never loads them.
 WARM_MODULES = ("granflow_cli.sweep.tasks", "granflow_cli.bvp", "granflow_cli.bvp.velocity",
-                # the phi solvers, imported by mode on first use (scipy.interpolate with
-                # them: 30-50 ms of a worker's first 15 ms solve)
+                # the phi solvers of the other modes, imported by mode on first use
                 "granflow_cli.bvp.regular", "granflow_cli.bvp.fixed", "granflow_cli.bvp.paper",
                 "granflow_cli.model.ratio", "granflow_cli.model.velocity",
                 "granflow_cli.model.full_velocity", "granflow_cli.model.accuracy",
