@@ -12,7 +12,7 @@ Cases:
 * ``bvp``: the numerical phi at many inclinations and no points (40 thetas; ``quick``: 12);
 * ``map``: a 30 x 20 (theta, l*) map with the full velocity on the fast solver;
   ``map_scipy``: the same on solve_bvp and DOP853 (synchronous and processes);
-  ``map_large``: 60 x 60, over 10 s of solving on one worker (the parallel efficiency of
+  ``map_large``: 80 x 80, over 10 s of solving on one worker (the parallel efficiency of
   short solves);
 * each with the ``threads`` and the ``processes`` local scheduler, two workers, and once
   ``synchronous`` (one task after the other in the command's own process), the reference
@@ -324,8 +324,8 @@ def run(quick=False, workers=2, sizes=None, memory=True, repeat=3, cases=CASES):
                             n_l=n_map[1], solver="scipy")
     if "map_large" in cases:
         # enough solves for >= 10 s on one worker, so that start-up does not decide the
-        # parallel efficiency of the fast solves
-        n_large = (20, 10) if quick else (60, 60)
+        # parallel efficiency of the fast solves (60 x 60 took 7.5 s at 2.1 ms an entry)
+        n_large = (20, 10) if quick else (80, 80)
         rows += _solve_case(f"map {n_large[0]}x{n_large[1]} full", MAP, schedulers, workers,
                             solve_repeat, n_theta=n_large[0], n_l=n_large[1], solver="fast")
     if memory and "memory" in cases:

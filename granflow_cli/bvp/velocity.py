@@ -1062,8 +1062,13 @@ def velocity_bounds(solution, full, theta, mu_s, *, y, gamma_s_prime=-1.0,
         return VelocityBounds(np.inf, np.inf, False)
     dense = DenseVelocity(states, coarse_dense.s0, k2, -float(gamma_s_prime),
                           states.log_scale, ())
-    _, u_normalized, _, _, w_base = dense.on_grid(np.asarray(y, float))
     monotone = zero is None
+    if monotone:
+        _, u_normalized, _, _, w_base = dense.on_grid(np.asarray(y, float))
+    else:
+        # no ratio to bound: u/u(1) alone, the same bits as on_grid's without its
+        # evaluation of u and u' at the solve's own scale (~30 us)
+        u_normalized, w_base = dense(np.asarray(y, float)), np.nan
     same = monotone == full.monotone
     # rounding: a march of n steps loses ~n eps
     floor = full.n_steps * np.finfo(float).eps
