@@ -69,7 +69,7 @@ def test_a_large_map_of_fast_solves_runs_on_processes():
 def test_a_middling_map_of_fast_solves_stays_on_threads():
     # more than the synchronous threshold, too little GIL-bound time for processes
     config = parse_config(MAP.replace('solver = "scipy"\n', "")
-                          .replace("num = 12", "num = 30").replace("num = 8", "num = 40"))
+                          .replace("num = 12", "num = 40").replace("num = 8", "num = 50"))
     plan = make_plan(config)
     assert plan.seconds() > SYNCHRONOUS_BELOW_SECONDS
     assert plan.gil_seconds() < PROCESSES_ABOVE_SECONDS
