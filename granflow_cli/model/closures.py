@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .status import Status
+from .status import CODE, Status
 
 #: Coefficients (slope, intercept) of the paper's linear fits in tan(theta).
 PHI_MAX_FIT = (-0.3929, 0.9356)  # (8a)
@@ -94,11 +94,11 @@ def phi_regime(phi_max, phi_bar):
         ``2 phi_bar <= phi_max`` (y_m <= 0).
     """
     phi_max, phi_bar = np.broadcast_arrays(np.asarray(phi_max, float), np.asarray(phi_bar, float))
-    status = np.full(phi_max.shape, Status.VALID, dtype=np.int8)
-    status[2.0 * phi_bar <= phi_max] = Status.Y_M_OUT_OF_RANGE
-    status[phi_bar >= phi_max] = Status.NO_COMPRESSIBLE_SOLUTION
+    status = np.full(phi_max.shape, CODE.VALID, dtype=np.int8)
+    status[2.0 * phi_bar <= phi_max] = CODE.Y_M_OUT_OF_RANGE
+    status[phi_bar >= phi_max] = CODE.NO_COMPRESSIBLE_SOLUTION
     # NaN inputs fail both comparisons; they must not pass as valid.
-    status[~(np.isfinite(phi_max) & np.isfinite(phi_bar))] = Status.NO_COMPRESSIBLE_SOLUTION
+    status[~(np.isfinite(phi_max) & np.isfinite(phi_bar))] = CODE.NO_COMPRESSIBLE_SOLUTION
     return status
 
 
@@ -144,7 +144,7 @@ def eta_from_material(theta, mu_s, l_star, alpha_star, phi_max, phi_bar):
     radicand = np.asarray(eta_radicand(theta, mu_s, l_star, alpha_star, phi_max, phi_bar), float)
     ok = np.isfinite(radicand) & (radicand > 0) & (np.tan(np.deg2rad(theta)) > mu_s)
     eta = np.where(ok, np.sqrt(np.where(ok, radicand, 1.0)), np.nan)
-    status = np.where(ok, Status.VALID, Status.ETA_UNDEFINED).astype(np.int8)
+    status = np.where(ok, CODE.VALID, CODE.ETA_UNDEFINED).astype(np.int8)
     return eta, status
 
 

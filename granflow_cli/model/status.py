@@ -7,6 +7,7 @@ without a solution is a status with a message, never an exception (the
 """
 
 from enum import IntEnum
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -88,6 +89,11 @@ MESSAGES = {
     Status.MONOTONE: "full model: u' > 0 in (0, 1), a monotone flow",
 }
 
+#: Each status's code as a plain int, for numpy: an IntEnum member in an array operation
+#: costs ~3 us (numpy converts it as an object), an int ~0.3 us (the helpers below and
+#: closures' were ~50 us of each numerical (theta, l*) entry of a sweep).
+CODE = SimpleNamespace(**{status.name: int(status) for status in Status})
+
 #: The meanings of the flow-regime flags (``flow_regime``, ``flow_regime_bvp``): the full
 #: model's own outcome, whatever (12) makes of it.
 REGIMES = (Status.NOT_COMPUTED, Status.FLOW_REVERSAL, Status.NOT_RESOLVED,
@@ -102,11 +108,11 @@ def flow_regime(full_status, ratio):
     status says why).  Arrays of the shape of ``full_status``, int8."""
     full_status = np.asarray(full_status)
     finite = np.isfinite(np.asarray(ratio, dtype=np.float64))
-    out = np.full(full_status.shape, Status.NOT_COMPUTED, dtype=np.int8)
-    solved = full_status == Status.VALID
-    out[solved & finite] = Status.MONOTONE
-    out[solved & ~finite] = Status.NOT_RESOLVED
-    for kept in (Status.FLOW_REVERSAL, Status.NOT_CONVERGED, Status.NOT_RESOLVED):
+    out = np.full(full_status.shape, CODE.NOT_COMPUTED, dtype=np.int8)
+    solved = full_status == CODE.VALID
+    out[solved & finite] = CODE.MONOTONE
+    out[solved & ~finite] = CODE.NOT_RESOLVED
+    for kept in (CODE.FLOW_REVERSAL, CODE.NOT_CONVERGED, CODE.NOT_RESOLVED):
         out[full_status == kept] = kept
     return out
 
@@ -114,4 +120,4 @@ def flow_regime(full_status, ratio):
 def is_usable(status):
     """True where a status carries a number (valid or valid but ill-conditioned)."""
     status = np.asarray(status)
-    return (status == Status.VALID) | (status == Status.VALID_ILL_CONDITIONED)
+    return (status == CODE.VALID) | (status == CODE.VALID_ILL_CONDITIONED)
