@@ -1,7 +1,7 @@
 """Compile the fast solver's kernels, or load them from numba's on-disk cache.
 
 numba compiles :mod:`granflow_cli.bvp.kernels` on first use and caches the machine code
-beside the source (``__pycache__``): about 20 s once after an install (``make setup``
+beside the source (``__pycache__``): about 25 s once after an install (``make setup``
 does it), then well under a second for every later process.  :func:`compile_kernels`
 runs one small phi solve and one velocity solve, so that every kernel and every type
 signature a sweep uses is compiled (or loaded) before the first task.
