@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from . import kernels
 
 #: Nodes of the first mesh at tol 1e-6, and how the count scales with tol: the error falls
@@ -60,10 +61,9 @@ FAILED = 1
 NOT_RESOLVED = 4
 
 #: The coarsest level of the first Newton iterations: every COARSEST-th node (where the
-#: node count allows it, every 4th otherwise); the bound's divisor (docs/bvp.md section
-#: 10): both live with the solve's kernel, :func:`granflow_cli.bvp.kernels.phi_collocation`.
+#: node count allows it, every 4th otherwise); it lives with the solve's kernel,
+#: :func:`granflow_cli.bvp.kernels.phi_collocation`, as the bound's divisor does.
 COARSEST = kernels.COARSEST
-BOUND_DIVISOR = kernels.BOUND_DIVISOR
 
 
 def node_count(tol):
