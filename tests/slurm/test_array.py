@@ -21,7 +21,7 @@ pytestmark = [pytest.mark.slurm, pytest.mark.usefixtures("slurm_cluster")]
 SCRIPT = Path(__file__).resolve().parents[2] / "configs" / "batch" / "slurm_array.sh"
 N = 3
 #: LONG on one machine (no [compute]): 96 numerical phi solves, 32 a shard.
-ARRAY = LONG.split("[compute]")[0].replace("num = 15}", "num = 36}")
+ARRAY = LONG.split("[compute]")[0].replace("num = 30}", "num = 36}")
 #: Cache entries of a finished task: its numerical phi and its full velocity (a block of
 #: (theta, l*) entries, each kind cached on its own).
 PER_TASK = 2

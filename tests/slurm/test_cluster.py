@@ -19,17 +19,20 @@ from .conftest import cached, job_ids, wait_for
 
 pytestmark = [pytest.mark.slurm, pytest.mark.usefixtures("slurm_cluster")]
 
-#: Two worker jobs of one core: the numerical phi solves (and the full model on each) as
-#: 60 tasks of ~70 ms, long enough to cancel a job part-way.
+#: Two worker jobs of one core: 120 numerical phi solves (and the full model on each) at
+#: tol 1e-9, in 8 tasks of ~0.1 s, long enough to cancel a job part-way.  At tol 1e-6
+#: and 60 solves (9 tasks of ~15 ms, once the solves got faster) the cancelled job's
+#: worker could be idle by then, with no task to rerun (a CI run, 2026-12-24).
 LONG = """\
 [sweep]
-theta = {start = 21.0, stop = 30.0, num = 15}
+theta = {start = 21.0, stop = 30.0, num = 30}
 l = [0.005, 0.01, 0.02, 0.04]
 ratio = -1.0
 eta = 3.0
 [grid]
 n_y = 101
 [phi_bvp]
+tol = 1e-9
 [material]
 mu_s = 0.38
 [velocity]
