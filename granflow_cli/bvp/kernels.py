@@ -392,14 +392,8 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
     trial = np.empty_like(Y)
     previous = np.inf
     last = np.inf
-    # each call of _residual is compiled in full: one for the assemblies (the first, and
-    # after chord steps), one for the trials, one for the chord steps
-    assemble = True
+    _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar, ab)
     for iteration in range(1, NEWTON_MAX_ITER + 1):
-        if assemble:
-            _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar,
-                      ab)
-            assemble = False
         if not (_all_finite(F) and _all_finite(ab)):
             return NOT_FINITE, iteration, last
         if band_lu(ab, KL, KU, ipiv) != 0:
@@ -486,7 +480,8 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
                 last = chord
                 if last <= NEWTON_STEP_TOL:
                     return OK, iteration, last
-            assemble = True
+            _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar,
+                      ab)
     return NOT_CONVERGED, NEWTON_MAX_ITER, last
 
 
@@ -1138,13 +1133,6 @@ def _slopes_of(t, Y, phi_max, l_star, ln_p):
     return fn
 
 
-#: The stages of :func:`phi_collocation`'s Newton solves.
-_LEVELS = 0
-_WHOLE = 1
-_HALF = 2
-_REFINE = 3
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
 def phi_collocation(t, Y_start, first, tol, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
     """The fast phi solve on the mesh t (docs/bvp.md section 10), from ``Y_start`` (the
@@ -1163,85 +1151,78 @@ def phi_collocation(t, Y_start, first, tol, bc_kind, s0, phi_max, l_star, ln_p, 
     residuals): outcome OK, BOUND_ABOVE_TOL, NEWTON_FAILED (the solution is the failed
     iterate) or LEVELS_FAILED (call again with the guess on all of t, ``first`` = 1).
     """
-    # one call of phi_newton in a loop over the stages: each call site is compiled in
-    # full (four took 18 s to compile, a third of it this one)
     niter = 0
     empty_t = np.empty(0)
     empty_y = np.empty((0, 4))
     have_coarse = False
     three = False
-    refined = False
     tc, Yc, fnc = empty_t, empty_y, empty_y
     t2, Y2, fn2 = empty_t, empty_y, empty_y
-    tf, Yf, fnf = empty_t, empty_y, empty_y
-    stage = _LEVELS if first > 1 else _WHOLE
-    step = first
-    cur_t = t[::first].copy() if first > 1 else t.copy()
-    cur_Y = Y_start.copy()
+    if first > 1:
+        level_t = t[::first].copy()
+        level_Y = Y_start.copy()
+        step = first
+        while True:
+            status, more, _ = phi_newton(level_t, level_Y, bc_kind, s0, phi_max, l_star, ln_p,
+                                         ln_phi_bar)
+            niter += more
+            if status != OK:
+                return (LEVELS_FAILED, status, niter, False, np.inf, np.inf, level_t,
+                        level_Y, empty_y, tc, Yc, fnc, empty_t)
+            if step == 1:
+                break
+            fn = _slopes_of(level_t, level_Y, phi_max, l_star, ln_p)
+            if step == 4:
+                t2, Y2, fn2 = level_t, level_Y, fn
+                three = True
+            if step == 2:
+                tc, Yc, fnc = level_t, level_Y, fn
+                have_coarse = True
+            step //= 2
+            new_t = t[::step].copy()
+            level_Y = hermite_states(level_t, level_Y, fn, new_t)
+            level_t = new_t
+        tf, Yf = level_t, level_Y
+    else:
+        tf, Yf = t, Y_start.copy()
+        status, more, _ = phi_newton(tf, Yf, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar)
+        niter += more
+        if status != OK:
+            return (NEWTON_FAILED, status, niter, False, np.inf, np.inf, tf, Yf, empty_y, tc,
+                    Yc, fnc, empty_t)
+        t_half = t[::2].copy()
+        Y_half = Yf[::2].copy()
+        status_c, more, _ = phi_newton(t_half, Y_half, bc_kind, s0, phi_max, l_star, ln_p,
+                                       ln_phi_bar)
+        niter += more
+        if status_c == OK:
+            tc, Yc = t_half, Y_half
+            fnc = _slopes_of(tc, Yc, phi_max, l_star, ln_p)
+            have_coarse = True
+    fnf = _slopes_of(tf, Yf, phi_max, l_star, ln_p)
     bound_phi = np.inf
     bound_q = np.inf
-    while True:
-        status, more, _ = phi_newton(cur_t, cur_Y, bc_kind, s0, phi_max, l_star, ln_p,
-                                     ln_phi_bar)
-        niter += more
-        if stage == _LEVELS:
-            if status != OK:
-                return (LEVELS_FAILED, status, niter, False, np.inf, np.inf, cur_t, cur_Y,
-                        empty_y, tc, Yc, fnc, empty_t)
-            if step > 1:
-                fn = _slopes_of(cur_t, cur_Y, phi_max, l_star, ln_p)
-                if step == 4:
-                    t2, Y2, fn2 = cur_t, cur_Y, fn
-                    three = True
-                if step == 2:
-                    tc, Yc, fnc = cur_t, cur_Y, fn
-                    have_coarse = True
-                step //= 2
-                new_t = t[::step].copy()
-                cur_Y = hermite_states(cur_t, cur_Y, fn, new_t)
-                cur_t = new_t
-                continue
-            tf, Yf = cur_t, cur_Y
-            fnf = _slopes_of(tf, Yf, phi_max, l_star, ln_p)
-        elif stage == _WHOLE:
-            if status != OK:
-                return (NEWTON_FAILED, status, niter, False, np.inf, np.inf, cur_t, cur_Y,
-                        empty_y, tc, Yc, fnc, empty_t)
-            tf, Yf = cur_t, cur_Y
-            fnf = _slopes_of(tf, Yf, phi_max, l_star, ln_p)
-            stage = _HALF
-            cur_t = tf[::2].copy()
-            cur_Y = Yf[::2].copy()
-            continue
-        elif stage == _HALF:
-            if status == OK:
-                tc, Yc = cur_t, cur_Y
-                fnc = _slopes_of(tc, Yc, phi_max, l_star, ln_p)
-                have_coarse = True
-        else:  # _REFINE
-            if status != OK:
-                return (NEWTON_FAILED, status, niter, True, np.inf, np.inf, cur_t, cur_Y,
-                        empty_y, tc, Yc, fnc, empty_t)
-            fnr = _slopes_of(cur_t, cur_Y, phi_max, l_star, ln_p)
-            bound_phi, bound_q = phi_error_bound(tf, Yf, fnf, cur_t, cur_Y, fnr, tc, Yc,
-                                                 fnc, phi_max, have_coarse)
-            tc, Yc, fnc = tf, Yf, fnf
-            tf, Yf, fnf = cur_t, cur_Y, fnr
-            refined = True
-            break
-        if have_coarse:
-            bound_phi, bound_q = phi_error_bound(tc, Yc, fnc, tf, Yf, fnf, t2, Y2, fn2,
-                                                 phi_max, three)
-        if max(bound_phi, bound_q) <= tol:
-            break
+    if have_coarse:
+        bound_phi, bound_q = phi_error_bound(tc, Yc, fnc, tf, Yf, fnf, t2, Y2, fn2, phi_max,
+                                             three)
+    refined = False
+    if not max(bound_phi, bound_q) <= tol:
         # one refinement, from the first solution: it becomes the coarse solve
-        stage = _REFINE
-        cur_t = np.empty(2 * tf.size - 1)
-        for i in range(tf.size - 1):
-            cur_t[2 * i] = tf[i]
-            cur_t[2 * i + 1] = 0.5 * (tf[i] + tf[i + 1])
-        cur_t[-1] = tf[-1]
-        cur_Y = hermite_states(tf, Yf, fnf, cur_t)
+        tr = np.empty(2 * tf.size - 1)
+        tr[::2] = tf
+        tr[1::2] = 0.5 * (tf[:-1] + tf[1:])
+        Yr = hermite_states(tf, Yf, fnf, tr)
+        status, more, _ = phi_newton(tr, Yr, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar)
+        niter += more
+        if status != OK:
+            return (NEWTON_FAILED, status, niter, True, np.inf, np.inf, tr, Yr, empty_y, tc,
+                    Yc, fnc, empty_t)
+        fnr = _slopes_of(tr, Yr, phi_max, l_star, ln_p)
+        bound_phi, bound_q = phi_error_bound(tf, Yf, fnf, tr, Yr, fnr, tc, Yc, fnc, phi_max,
+                                             have_coarse)
+        tc, Yc, fnc = tf, Yf, fnf
+        tf, Yf, fnf = tr, Yr, fnr
+        refined = True
     rms = np.empty(tf.size - 1)
     scratch = np.empty_like(Yf)
     phi_residuals(tf, Yf, phi_max, l_star, ln_p, rms, scratch)
@@ -1278,7 +1259,7 @@ def _guess_mismatch(ln_eb, phi_max, l_star, deficit):
 def _brent_mismatch(lo, hi, xtol, phi_max, l_star, deficit):
     """The root of :func:`_guess_mismatch` in [lo, hi] (a bracket), by Brent's method as
     scipy's brentq (its C source, the same steps, rtol 4 eps, 100 iterations)."""
-    rtol = 4.0 * 2.220446049250313e-16
+    rtol = 4.0 * np.finfo(np.float64).eps
     xpre = lo
     xcur = hi
     xblk = 0.0
@@ -1436,8 +1417,9 @@ def march_states_y(t, y, logs, yq, log_scale, s0, k2_surface, out):
 @njit(cache=True, nogil=True, error_model="numpy")
 def hermite_coefficients(t, Y, fn, k):
     """The coefficients (4, n - 1, k), in scipy PPoly's layout for axis 1, of the C1
-    cubics through the first k states of a solution (t, Y, fn) (solve_bvp's
-    ``create_spline``, the same operations in the same order)."""
+    cubics through the first k states of a solution (t, Y, fn): the interpolant of
+    solve_bvp's ``create_spline``, whose formulas group the terms otherwise (so the last
+    bits may differ from it)."""
     m = t.size - 1
     c = np.empty((4, m, k))
     for i in range(m):

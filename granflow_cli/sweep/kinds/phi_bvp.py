@@ -186,8 +186,8 @@ class PhiBvp(Kind):
 #: docs/bvp.md section 10).
 FAST_GIL_SHARE = 0.4
 
-#: Estimated seconds of solving per task of the fast solver (~3.5 ms an entry by the cost
-#: model with the full velocity: about 40 entries a task), so that the single writer
+#: Estimated seconds of solving per task of the fast solver (~2 ms an entry by the cost
+#: model with the full velocity: MAX_BLOCK entries a task), so that the single writer
 #: caches and writes once per block, not once per solve: each task's dask round trip and
 #: cache file cost the main process ~10 ms, which two worker processes on two cores
 #: share the cores with (at 0.03 s a task, 64 % of two cores on a 60 x 60 map; at 0.15 s,
