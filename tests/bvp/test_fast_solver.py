@@ -179,3 +179,33 @@ def test_compiled_blended_guess_matches_the_numpy_one():
     delta = layer_thickness_estimate(alpha, 0.01, phi_max)
     np.testing.assert_allclose(kernels.blended_guess(t, alpha, phi_max, delta),
                                blended_guess(t, alpha, phi_max, 0.01), rtol=1e-9, atol=1e-9)
+
+
+def test_compiled_guess_of_alpha_is_brentq_on_the_python_mismatch():
+    # the kernel is a twin of guess._explicit_deficit and layer_thickness_estimate with
+    # scipy's brentq: the same root, to the rounding of the two mismatch functions
+    from scipy.optimize import brentq
+
+    from granflow_cli.bvp.guess import _explicit_deficit, guess_alpha, layer_thickness_estimate
+    from granflow_cli.model.closures import phi_bar, phi_max
+
+    def reference(pm, pb, l_star):
+        def mismatch(ln_eb):
+            alpha, d0 = _explicit_deficit(np.exp(ln_eb), pm)
+            return d0 + pm * layer_thickness_estimate(alpha, l_star, pm) - (pm - pb)
+        ln_eb = brentq(mismatch, np.log(1e-14), np.log(0.5 * pm), xtol=1e-10)
+        return _explicit_deficit(np.exp(ln_eb), pm)[0]
+
+    checked = 0
+    for theta in (18.5, 21.0, 30.0, 45.0, 55.0):
+        pm, pb = float(phi_max(theta)), float(phi_bar(theta))
+        for l_star in (1e-3, 1e-2, 0.1, 1.0, 10.0):
+            got = guess_alpha(pm, pb, l_star)
+            assert abs(got / reference(pm, pb, l_star) - 1.0) < 1e-12, (theta, l_star)
+            checked += 1
+    assert checked == 25
+    # the large-l* branch: the layer alone holds the deficit
+    pm, pb = float(phi_max(30.0)), float(phi_bar(30.0))
+    big = 1e6
+    assert guess_alpha(pm, pb, big) == pytest.approx(
+        ((pm - pb) / pm) ** 3 * pm**4 / (112.0 * big**2), rel=1e-14)
