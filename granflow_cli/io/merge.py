@@ -23,7 +23,7 @@ from granflow_cli.wording import plural
 
 from .errors import UserError, dump_toml
 from .schema import COMPRESSIONS, FileSchema, VariableSpec
-from .messages import entry_lines
+from .messages import coords_of, entry_lines
 from .slabs import flat_slabs
 from .reader import task_errors
 from .writer import ResultWriter
@@ -263,8 +263,7 @@ def _merged_messages(parts, flag):
     (:mod:`granflow_cli.io.messages`)."""
     not_computed = _not_computed_value(parts[0][flag])
     dims = parts[0][flag].dims
-    coords = [np.asarray(parts[0][d].values) if d in parts[0].coords
-              else np.arange(parts[0].sizes[d]) for d in dims]
+    coords = coords_of(parts[0], dims)
     lines = None
     for part in parts:
         if "messages" not in part[flag].attrs:  # no entry of this shard has a text

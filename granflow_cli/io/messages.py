@@ -63,6 +63,13 @@ def sparse_lines(dims, coords, flat, texts):
                      for i, index in zip(order.tolist(), zip(*(a.tolist() for a in indices))))
 
 
+def coords_of(ds, dims):
+    """The coordinates :func:`entry_lines` reads a flag's lines by, from an xarray Dataset
+    ``ds``: a 1-D array per dim, a dim's indices where it has no coordinate variable."""
+    return [np.asarray(ds[d].values) if d in ds.coords else np.arange(ds.sizes[d])
+            for d in dims]
+
+
 def entry_lines(text, dims, coords):
     """``[(flat index, line), ...]`` of a ``messages`` attribute of a flag over ``dims``
     (``coords``: a 1-D array per dim; a dim without a coordinate variable, its indices),

@@ -13,7 +13,7 @@ from granflow_cli.glossary import NUMERIC_ATTRS, REGIME_FLAGS, RENAMED
 from granflow_cli.wording import plural
 
 from .errors import UserError
-from .messages import entry_lines, text_of
+from .messages import coords_of, entry_lines, text_of
 
 def _flag_variables(ds):
     """The CF flag variables of a file (any version's names), in file order."""
@@ -261,8 +261,7 @@ def messages(ds, flag):
     if text is None:
         return None
     variable = ds[flag]
-    coords = [np.asarray(ds[d].values) if d in ds.coords else np.arange(ds.sizes[d])
-              for d in variable.dims]
+    coords = coords_of(ds, variable.dims)
     out = np.full(int(np.prod(variable.shape)), "", dtype=object)
     for flat, line in entry_lines(text, variable.dims, coords):
         out[flat] = text_of(line)
