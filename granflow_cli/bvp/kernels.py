@@ -15,7 +15,10 @@ problems at once.  docs/bvp.md section 10 describes the scheme; in short:
   so that ``tol`` means what it means for the scipy solver.
 * **velocity**: the linear system ``(W, V, U)_t = A(t) (W, V, U)``, ``V = s dW/ds``,
   ``U = int_0^s W ds``, marched by the same Hermite-Simpson scheme (a 3 x 3 solve a step)
-  on sub-steps of the phi mesh, rescaled as it grows so that nothing overflows.
+  on sub-steps of the phi mesh while w > 0; past a first zero (a flow reversal), the
+  exponential w < 0 branch in the form ``(W/V, ln|V|, U/V)`` by 3-stage Radau IIA, whose
+  steps follow the variation of the coefficient rather than its size, and in which the
+  growth is a logarithm, so that nothing overflows.
 
 Every kernel is deterministic and works on one problem: a result does not depend on what
 else is solved in the same process, batch or thread.  They use numpy's error model: a
@@ -58,8 +61,34 @@ CHORD_CONTRACTION = 0.2
 NEWTON_STALL = 1e-7
 #: Iterations before a solve is declared not converged (measured: 5-9).
 NEWTON_MAX_ITER = 40
-#: Rescale the velocity state when |W| or |V| exceeds this (overflow guard on w < 0).
+#: Rescale the velocity state when |W| or |V| exceeds this (overflow guard).
 RESCALE_ABOVE = 1e100
+#: Radau IIA, 3 stages (order 5, stage order 3, L-stable): the nodes and the matrix
+#: (Hairer & Wanner, Solving ODEs II, table IV.5.6), for the w < 0 branch.
+_R6 = math.sqrt(6.0)
+RADAU_C = np.array([(4.0 - _R6) / 10.0, (4.0 + _R6) / 10.0, 1.0])
+RADAU_A = np.array([
+    [(88.0 - 7.0 * _R6) / 360.0, (296.0 - 169.0 * _R6) / 1800.0, (-2.0 + 3.0 * _R6) / 225.0],
+    [(296.0 + 169.0 * _R6) / 1800.0, (88.0 + 7.0 * _R6) / 360.0, (-2.0 - 3.0 * _R6) / 225.0],
+    [(16.0 - _R6) / 36.0, (16.0 + _R6) / 36.0, 1.0 / 9.0]])
+#: Newton on the stages stops at a step below this relative to them (2-4 iterations).
+RADAU_NEWTON_TOL = 1e-14
+RADAU_NEWTON_MAX = 30
+#: The w < 0 branch after its zero: sigma relaxes from 0 to its slow manifold (~1/sqrt(q),
+#: q = s^2 k_-^2) over a few 1/sqrt(q), and the steps must resolve that.  A step taken
+#: at a distance tau past the zero is at most RADAU_FIRST kh_max / sqrt(1 + q) times
+#: exp(sqrt(q) tau / RADAU_RELAX): the transient's derivatives decay like
+#: exp(-2 sqrt(q) tau), so this keeps each step's error at about the first one's, in ~30
+#: steps.  A transient step that would leave less than RADAU_MERGE of itself before a
+#: sub-step's end goes to it.
+RADAU_FIRST = 2.0
+RADAU_RELAX = 3.0
+RADAU_RELAX_CAP = 50.0
+RADAU_MERGE = 0.5
+#: The transient's steps are at least this times the zero's sub-step, and at most
+#: RADAU_TRANSIENT_STEPS of them end between sub-steps (room in the outputs).
+RADAU_FIRST_FLOOR = 1e-6
+RADAU_TRANSIENT_STEPS = 100
 
 #: Relative accuracy of a mesh node's position (a node only has to be where it is, the
 #: same every time: 1e-10 of t takes 2-3 Newton steps a node, 1e-13 took 4-5).
@@ -729,11 +758,159 @@ def surface_sk2(c, knots, t, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, 
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _solve3(m, b):
+    """b <- m^-1 b for a 3 x 3 m (Gaussian elimination with partial pivoting; m is
+    overwritten).  Returns False if m is singular."""
+    for col in range(3):
+        p = col
+        for r in range(col + 1, 3):
+            if abs(m[r, col]) > abs(m[p, col]):
+                p = r
+        if m[p, col] == 0.0:
+            return False
+        if p != col:
+            for j in range(3):
+                m[col, j], m[p, j] = m[p, j], m[col, j]
+            b[col], b[p] = b[p], b[col]
+        for r in range(col + 1, 3):
+            f = m[r, col] / m[col, col]
+            for j in range(col, 3):
+                m[r, j] -= f * m[col, j]
+            b[r] -= f * b[col]
+    for r in range(2, -1, -1):
+        acc = b[r]
+        for j in range(r + 1, 3):
+            acc -= m[r, j] * b[j]
+        b[r] = acc / m[r, r]
+    return True
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _reversed_step(ta, h, sigma, lam, zeta, qa, q, m, b, S):
+    """One Radau IIA step (3 stages, order 5, L-stable) of the w < 0 branch in the form
+    ``sigma = W/V``, ``lam = ln|V|``, ``zeta = U/V``:
+
+    ``sigma_t = 1 - sigma - q sigma^2``, ``lam_t = 1 + q sigma``,
+    ``zeta_t = e^t sigma - (1 + q sigma) zeta``  (q = s^2 k_-^2 at the stages, ``q``).
+
+    sigma's stages by Newton (from the slow manifold ``1 - sigma - q sigma^2 = 0`` when the
+    step is stiff, from an Euler step otherwise), then lam by the stages' quadrature and
+    zeta's linear stages.  Returns (sigma, lam, zeta) at ta + h and whether Newton
+    converged; ``m``, ``b``, ``S`` are work arrays (3 x 3, 3, 3)."""
+    if h * (1.0 + 2.0 * qa * sigma) > 1.0:
+        for i in range(3):
+            S[i] = 2.0 / (1.0 + math.sqrt(1.0 + 4.0 * q[i]))
+    else:
+        f0 = 1.0 - sigma - qa * sigma * sigma
+        for i in range(3):
+            S[i] = sigma + RADAU_C[i] * h * f0
+    converged = False
+    last = math.inf
+    for _ in range(RADAU_NEWTON_MAX):
+        for i in range(3):
+            acc = 0.0
+            for j in range(3):
+                acc += RADAU_A[i, j] * (1.0 - S[j] - q[j] * S[j] * S[j])
+                m[i, j] = h * RADAU_A[i, j] * (1.0 + 2.0 * q[j] * S[j])
+            m[i, i] += 1.0
+            b[i] = S[i] - sigma - h * acc
+        if not _solve3(m, b):
+            break
+        size = 0.0
+        scale = 0.0
+        for i in range(3):
+            S[i] -= b[i]
+            size = max(size, abs(b[i]))
+            scale = max(scale, abs(S[i]))
+        if not size <= last and size > RADAU_NEWTON_TOL * scale:
+            break        # diverging (or NaN) before reaching the tolerance
+        if size <= RADAU_NEWTON_TOL * scale:
+            converged = True
+            break
+        last = size
+    lam1 = lam
+    for j in range(3):
+        lam1 += h * RADAU_A[2, j] * (1.0 + q[j] * S[j])
+    for i in range(3):
+        acc = 0.0
+        for j in range(3):
+            g = 1.0 + q[j] * S[j]
+            m[i, j] = h * RADAU_A[i, j] * g
+            acc += RADAU_A[i, j] * math.exp(ta + RADAU_C[j] * h) * S[j]
+        m[i, i] += 1.0
+        b[i] = zeta + h * acc
+    if not _solve3(m, b):
+        converged = False
+    return S[2], lam1, b[2], converged
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def reversed_march(c, knots, k, t, sigma, lam, zeta, n_sub, h_scale, ln_kappa,
+                   ln_kappa_minus, pressure_term, ln_alpha, phi_max, t_out, y_out, log_out,
+                   branch_out, q_out, n_out):
+    """The w < 0 branch of a reversing flow from its first zero (t in phi interval k) to
+    the base, by :func:`_reversed_step` on ``n_sub`` equal sub-steps of each phi interval.
+
+    From the zero the steps start at ``h_scale / sqrt(1 + q)`` and grow as sigma's
+    relaxation from 0 to its slow manifold (``~1/sqrt(q)``) decays (RADAU_RELAX), until
+    the sub-steps take over: after it the steps follow the variation of q, not sqrt(q)
+    (the linear form needs ``sqrt(q) h`` small: 30 000-42 000 steps at l* = 1e-3).  Each point is stored as ``(W, V, U) = (-sigma, -1, -zeta)`` at the scale
+    ``exp(lam)`` (V < 0 on this branch), with branch -1 and its q in ``q_out``.
+    Returns (points used, status)."""
+    m = np.empty((3, 3))
+    b = np.empty(3)
+    S = np.empty(3)
+    q = np.empty(3)
+    n_knots = knots.size
+    qa = _sk2(c, knots, k, t, -1, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha,
+              phi_max)
+    q_out[n_out - 1] = qa
+    t_zero = t
+    h_floor = RADAU_FIRST_FLOOR * (knots[k + 1] - knots[k]) / n_sub
+    for kk in range(k, n_knots - 1):
+        hk = (knots[kk + 1] - knots[kk]) / n_sub
+        for j in range(n_sub):
+            g = knots[kk + 1] if j == n_sub - 1 else knots[kk] + (j + 1) * hk
+            while t < g:
+                h = g - t
+                root_q = math.sqrt(qa)
+                h_trans = max(h_floor, h_scale / math.sqrt(1.0 + qa) * math.exp(
+                    min(root_q * (t - t_zero) / RADAU_RELAX, RADAU_RELAX_CAP)))
+                if h_trans < h and g - t - h_trans > RADAU_MERGE * h_trans:
+                    h = h_trans
+                for i in range(3):
+                    q[i] = _sk2(c, knots, kk, t + RADAU_C[i] * h, -1, ln_kappa,
+                                ln_kappa_minus, pressure_term, ln_alpha, phi_max)
+                sigma, lam, zeta, ok = _reversed_step(t, h, sigma, lam, zeta, qa, q, m, b,
+                                                      S)
+                if not ok or not (math.isfinite(sigma) and math.isfinite(lam)
+                                  and math.isfinite(zeta)):
+                    return n_out, NOT_CONVERGED if math.isfinite(lam) else NOT_FINITE
+                if n_out == t_out.size:
+                    return n_out, NOT_CONVERGED
+                t = g if h == g - t else t + h
+                qa = q[2]
+                t_out[n_out] = t
+                y_out[n_out, 0] = -sigma
+                y_out[n_out, 1] = -1.0
+                y_out[n_out, 2] = -zeta
+                log_out[n_out] = lam
+                branch_out[n_out] = -1
+                q_out[n_out] = qa
+                n_out += 1
+    return n_out, OK
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def march_substeps(c, knots, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, phi_max,
                    kh_max, min_substeps):
-    """Sub-steps of each phi interval for :func:`velocity_march`: at least
-    ``min_substeps``, and enough that ``sqrt(s^2 k^2)`` times the step in t stays below
-    ``kh_max`` on either branch at both ends (the larger coefficient decides)."""
+    """Sub-steps of each phi interval for the w > 0 branch of :func:`velocity_march`: at
+    least ``min_substeps``, and enough that ``sqrt(s^2 k^2)`` times the step in t stays
+    below ``kh_max`` on either branch at both ends (the larger coefficient decides).
+
+    The w < 0 branch's coefficient counts too: an error dt in the first zero's position
+    is an error of about ``sqrt(s^2 k_-^2) dt`` relative in everything below it (at
+    theta = 21 deg, where k_- = 14 k, u(1) was 4e-7 off with k alone at l* = 1e-3)."""
     m = knots.size - 1
     out = np.empty(m, dtype=np.int64)
     q_prev = 0.0
@@ -751,19 +928,24 @@ def march_substeps(c, knots, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, 
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
-                   ln_alpha, phi_max, s0, k2_surface, t_out, y_out, log_out, branch_out):
+def velocity_march(c, knots, substeps, reversed_substeps, kh_max, ln_kappa,
+                   ln_kappa_minus, pressure_term, ln_alpha, phi_max, s0, k2_surface, t_out,
+                   y_out, log_out, branch_out, q_out):
     """March (W, V, U) from the truncation s0 to the base on sub-steps of the phi mesh.
 
-    ``substeps[k]`` sub-intervals of phi interval k.  Start from the series
-    ``w = s - k^2(1) s^3/6``.  At the first sign change of W the zero is located on the
-    step's cubic Hermite interpolant (bisection) and the march restarts there on the
-    w < 0 branch (w, w', U continuous).  The state is divided by its size whenever |W|
-    or |V| passes RESCALE_ABOVE, the logarithm of the factor kept in ``log_out``.
+    ``substeps[k]`` Hermite-Simpson sub-intervals of phi interval k on the w > 0 branch,
+    from the series ``w = s - k^2(1) s^3/6``.  At the first sign change of W the zero is
+    located on the step's cubic Hermite interpolant (bisection), the step is redone to
+    it, and :func:`reversed_march` takes the w < 0 branch from there (w, w', U
+    continuous) on ``reversed_substeps`` sub-steps an interval, its first step
+    ``RADAU_FIRST kh_max / sqrt(1 + q)``.  On w > 0 the state is divided by its size
+    whenever |W| or |V| passes RESCALE_ABOVE, the logarithm of the factor kept in
+    ``log_out``.
 
     Outputs (allocated by the caller, one row per point): ``t_out``, ``y_out`` (W, V, U
-    at the scale ``exp(log_out)``), ``branch_out`` (+1, -1, and -2 at the first zero).
-    Returns (points used, t of the first zero or NaN, status).
+    at the scale ``exp(log_out)``), ``branch_out`` (+1, -1, and -2 at the first zero),
+    ``q_out`` (``s^2 k_-^2`` at the points of the w < 0 branch, the zero included; 0 on
+    w > 0).  Returns (points used, t of the first zero or NaN, status).
     """
     y = np.empty(3)
     y1 = np.empty(3)
@@ -771,17 +953,14 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
     y[0] = s0 - k2_surface * s0**3 / 6.0
     y[1] = s0 - k2_surface * s0**3 / 2.0
     y[2] = s0 * s0 / 2.0 - k2_surface * s0**4 / 24.0
-    branch = 1
     log_scale = 0.0
     t_out[0] = t
     y_out[0, :] = y
     log_out[0] = 0.0
     branch_out[0] = 1
+    q_out[0] = 0.0
     n_out = 1
-    t_zero = np.nan
-    t_last = np.nan
-    q_last = 0.0
-    branch_last = 0
+    qa = 0.0
     m = knots.size - 1
     for k in range(m):
         ta_k = knots[k]
@@ -791,28 +970,18 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
         for j in range(n_sub):
             ta = ta_k + j * hk
             tb = tb_k if j == n_sub - 1 else ta + hk
-            if tb <= t:
-                continue
-            if ta < t:
-                ta = t          # the partial step after a zero
             h = tb - ta
-            sign = 1.0 if branch > 0 else -1.0
-            if ta == t_last and branch == branch_last:
-                qa = q_last     # the previous step's end (the same point and branch)
-            else:
-                qa = sign * _sk2(c, knots, k, ta, branch, ln_kappa, ln_kappa_minus,
-                                 pressure_term, ln_alpha, phi_max)
-            qm = sign * _sk2(c, knots, k, ta + 0.5 * h, branch, ln_kappa, ln_kappa_minus,
-                             pressure_term, ln_alpha, phi_max)
-            qb = sign * _sk2(c, knots, k, tb, branch, ln_kappa, ln_kappa_minus,
-                             pressure_term, ln_alpha, phi_max)
-            t_last = tb
-            q_last = qb
-            branch_last = branch
+            if n_out == 1:
+                qa = _sk2(c, knots, k, ta, 1, ln_kappa, ln_kappa_minus, pressure_term,
+                          ln_alpha, phi_max)
+            qm = _sk2(c, knots, k, ta + 0.5 * h, 1, ln_kappa, ln_kappa_minus,
+                      pressure_term, ln_alpha, phi_max)
+            qb = _sk2(c, knots, k, tb, 1, ln_kappa, ln_kappa_minus, pressure_term,
+                      ln_alpha, phi_max)
             _hs_step(y, y1, ta, h, qa, qm, qb)
             if not (math.isfinite(y1[0]) and math.isfinite(y1[1]) and math.isfinite(y1[2])):
-                return n_out, t_zero, NOT_FINITE
-            if branch > 0 and y1[0] <= 0.0 < y[0]:
+                return n_out, np.nan, NOT_FINITE
+            if y1[0] <= 0.0 < y[0]:
                 # the zero of the cubic Hermite interpolant of W (W_t = V) in [ta, tb]
                 lo = 0.0
                 hi = 1.0
@@ -823,7 +992,6 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
                     else:
                         hi = u
                 tz = ta + 0.5 * (lo + hi) * h
-                # redo the step to the zero exactly, then continue on the w < 0 branch
                 hz = tz - ta
                 if hz > 0.0:
                     qz = _sk2(c, knots, k, tz, 1, ln_kappa, ln_kappa_minus, pressure_term,
@@ -831,66 +999,66 @@ def velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus, pressure_term,
                     qmz = _sk2(c, knots, k, ta + 0.5 * hz, 1, ln_kappa, ln_kappa_minus,
                                pressure_term, ln_alpha, phi_max)
                     _hs_step(y, y1, ta, hz, qa, qmz, qz)
+                else:
+                    y1[:] = y
                 y1[0] = 0.0
-                t_zero = tz
-                t = tz
-                y[:] = y1
-                branch = -1
-                t_out[n_out] = t
-                y_out[n_out, :] = y
+                t_out[n_out] = tz
+                y_out[n_out, :] = y1
                 log_out[n_out] = log_scale
                 branch_out[n_out] = -2      # the zero: the last point of branch +1 too
                 n_out += 1
-                # the rest of this sub-step on the w < 0 branch
-                h = tb - t
-                if h <= 0.0:
-                    continue
-                qa = -_sk2(c, knots, k, t, -1, ln_kappa, ln_kappa_minus, pressure_term,
-                           ln_alpha, phi_max)
-                qm = -_sk2(c, knots, k, t + 0.5 * h, -1, ln_kappa, ln_kappa_minus,
-                           pressure_term, ln_alpha, phi_max)
-                qb = -_sk2(c, knots, k, tb, -1, ln_kappa, ln_kappa_minus, pressure_term,
-                           ln_alpha, phi_max)
-                _hs_step(y, y1, t, h, qa, qm, qb)
+                n_out, status = reversed_march(
+                    c, knots, k, tz, 0.0, math.log(abs(y1[1])) + log_scale, y1[2] / y1[1],
+                    reversed_substeps, RADAU_FIRST * kh_max,
+                    ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, phi_max, t_out,
+                    y_out, log_out, branch_out, q_out, n_out)
+                return n_out, tz, status
             y[:] = y1
-            t = tb
+            qa = qb
             size = max(abs(y[0]), abs(y[1]))
             if size > RESCALE_ABOVE:
                 y[0] /= size
                 y[1] /= size
                 y[2] /= size
                 log_scale += math.log(size)
-            t_out[n_out] = t
+            t_out[n_out] = tb
             y_out[n_out, :] = y
             log_out[n_out] = log_scale
-            branch_out[n_out] = branch
+            branch_out[n_out] = 1
+            q_out[n_out] = 0.0
             n_out += 1
-    return n_out, t_zero, OK
+    return n_out, np.nan, OK
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def velocity_collocation(c, knots, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha,
                          phi_max, s0, kh_max, min_substeps):
-    """:func:`velocity_march` on the sub-steps of :func:`march_substeps`, from the surface
-    series with the ``k^2(1)`` of :func:`surface_sk2`, in one call.
+    """:func:`velocity_march` on the sub-steps of :func:`march_substeps` (w > 0) and
+    ``max(1, min_substeps // 2)`` sub-steps an interval on w < 0, from the surface series
+    with the ``k^2(1)`` of :func:`surface_sk2`, in one call.
 
-    Returns (t, (W, V, U), log scale, branch) at the points used, t of the first zero or
-    NaN, status, and ``k^2(1)``.
+    Returns (t, (W, V, U), log scale, branch, q) at the points used, t of the first zero
+    or NaN, status, and ``k^2(1)``.
     """
     k2 = surface_sk2(c, knots, math.log(s0), ln_kappa, ln_kappa_minus, pressure_term,
                      ln_alpha, phi_max) / s0**2
     substeps = march_substeps(c, knots, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha,
                               phi_max, kh_max, min_substeps)
-    size = substeps.sum() + 3
+    reversed_substeps = max(1, min_substeps // 2)
+    # w > 0 takes at least as many points an interval as w < 0; the zero, the start and
+    # the transient's steps between the w < 0 sub-steps come on top
+    size = substeps.sum() + 3 + RADAU_TRANSIENT_STEPS
     t_out = np.empty(size)
     y_out = np.empty((size, 3))
     log_out = np.empty(size)
     branch_out = np.empty(size, dtype=np.int64)
-    n_out, t_zero, status = velocity_march(c, knots, substeps, ln_kappa, ln_kappa_minus,
-                                           pressure_term, ln_alpha, phi_max, s0, k2, t_out,
-                                           y_out, log_out, branch_out)
-    return (t_out[:n_out], y_out[:n_out], log_out[:n_out], branch_out[:n_out], t_zero,
-            status, k2)
+    q_out = np.empty(size)
+    n_out, t_zero, status = velocity_march(c, knots, substeps, reversed_substeps, kh_max,
+                                           ln_kappa, ln_kappa_minus, pressure_term,
+                                           ln_alpha, phi_max, s0, k2, t_out, y_out,
+                                           log_out, branch_out, q_out)
+    return (t_out[:n_out], y_out[:n_out], log_out[:n_out], branch_out[:n_out],
+            q_out[:n_out], t_zero, status, k2)
 
 
 # --------------------------------------------------------------------------------------
@@ -1371,47 +1539,70 @@ def blended_guess(t, alpha_star, phi_max, delta):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def march_states(t, y, logs, tq, log_scale, out):
-    """(w, dw/ds, U) e^{-log_scale} at ``tq`` from the points of :func:`velocity_march`:
-    the C1 cubics of W (slope V) and U (slope s W) in t, each point's state at its own
-    scale ``exp(logs)``; dw/ds is the derivative of W's cubic over s.  Into ``out``."""
-    n = t.size
-    for q in range(tq.size):
-        x = tq[q]
+def _reversed_form(y, logs, q, i, t):
+    """(sigma, lam, zeta) of point i and their t-derivatives (the equations of
+    :func:`_reversed_step`), from its stored (W, V, U) at the scale exp(logs[i])."""
+    sigma = y[i, 0] / y[i, 1]
+    lam = math.log(abs(y[i, 1])) + logs[i]
+    zeta = y[i, 2] / y[i, 1]
+    g = 1.0 + q[i] * sigma
+    return sigma, lam, zeta, 1.0 - sigma - q[i] * sigma * sigma, g, math.exp(t) * sigma - g * zeta
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def march_states(t, y, logs, q, branch, tq, log_scale, out):
+    """(w, dw/ds, U) e^{-log_scale} at ``tq`` from the points of :func:`velocity_march`,
+    each point's state at its own scale ``exp(logs)``.  Into ``out``.
+
+    On the w > 0 branch: the C1 cubics of W (slope V) and U (slope s W) in t, and dw/ds
+    the derivative of W's cubic over s.  On a step of the w < 0 branch (branch -1 at its
+    end): the C1 cubics of sigma, lam = ln|V| and zeta (:func:`_reversed_step`), so that
+    a step over which w grows by many e-folds is interpolated in the form it was marched
+    in; then V = -e^lam, W = sigma V, U = zeta V and dw/ds = V/s."""
+    for p in range(tq.size):
+        x = tq[p]
         i = _interval(t, x)
         ta = t[i]
         tb = t[i + 1]
         h = tb - ta
         u = (x - ta) / h
+        if branch[i + 1] == -1:
+            sa, la, za, fsa, fla, fza = _reversed_form(y, logs, q, i, ta)
+            sb, lb, zb, fsb, flb, fzb = _reversed_form(y, logs, q, i + 1, tb)
+            v = -math.exp(_hermite(la, lb, fla, flb, h, u) - log_scale)
+            out[p, 0] = _hermite(sa, sb, fsa, fsb, h, u) * v
+            out[p, 1] = v / math.exp(x)
+            out[p, 2] = _hermite(za, zb, fza, fzb, h, u) * v
+            continue
         fa = math.exp(logs[i] - log_scale)
         fb = math.exp(logs[i + 1] - log_scale)
         wa, va, ua = y[i, 0] * fa, y[i, 1] * fa, y[i, 2] * fa
         wb, vb, ub = y[i + 1, 0] * fb, y[i + 1, 1] * fb, y[i + 1, 2] * fb
-        out[q, 0] = _hermite(wa, wb, va, vb, h, u)
-        out[q, 2] = _hermite(ua, ub, math.exp(ta) * wa, math.exp(tb) * wb, h, u)
-        out[q, 1] = _hermite_slope(wa, wb, va, vb, h, u) / math.exp(x)
+        out[p, 0] = _hermite(wa, wb, va, vb, h, u)
+        out[p, 2] = _hermite(ua, ub, math.exp(ta) * wa, math.exp(tb) * wb, h, u)
+        out[p, 1] = _hermite_slope(wa, wb, va, vb, h, u) / math.exp(x)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def march_states_y(t, y, logs, yq, log_scale, s0, k2_surface, out):
+def march_states_y(t, y, logs, q, branch, yq, log_scale, s0, k2_surface, out):
     """:func:`march_states` at heights ``yq`` (s = 1 - y clipped to [0, 1]), with the
     surface series ``w = s - k^2(1) s^3/6`` below the march's first point s0.  Into
     ``out``."""
     f = math.exp(-log_scale)
     one = np.empty(1)
     row = np.empty((1, 3))
-    for q in range(yq.size):
-        s = min(max(1.0 - yq[q], 0.0), 1.0)
+    for p in range(yq.size):
+        s = min(max(1.0 - yq[p], 0.0), 1.0)
         if s < s0:
-            out[q, 0] = f * (s - k2_surface * s**3 / 6.0)
-            out[q, 1] = f * (1.0 - k2_surface * s**2 / 2.0)
-            out[q, 2] = f * (s**2 / 2.0 - k2_surface * s**4 / 24.0)
+            out[p, 0] = f * (s - k2_surface * s**3 / 6.0)
+            out[p, 1] = f * (1.0 - k2_surface * s**2 / 2.0)
+            out[p, 2] = f * (s**2 / 2.0 - k2_surface * s**4 / 24.0)
         else:
             one[0] = math.log(s)
-            march_states(t, y, logs, one, log_scale, row)
-            out[q, 0] = row[0, 0]
-            out[q, 1] = row[0, 1]
-            out[q, 2] = row[0, 2]
+            march_states(t, y, logs, q, branch, one, log_scale, row)
+            out[p, 0] = row[0, 0]
+            out[p, 1] = row[0, 1]
+            out[p, 2] = row[0, 2]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

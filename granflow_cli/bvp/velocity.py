@@ -26,6 +26,13 @@ p_c (0/0 at the surface, cancellation in the plateau).
 
 Methods.
 
+* ``"collocation"`` (the default): compiled (:mod:`granflow_cli.bvp.kernels`).  The same
+  state in ``t = ln s`` by Hermite-Simpson on sub-steps of the phi mesh while w > 0;
+  from the first zero, the w < 0 branch in the form ``(sigma = W/V, ln|V|, U/V)``, which
+  is regular at the zero (V < 0 there), by 3-stage Radau IIA (order 5, L-stable) on a
+  few sub-steps an interval, after a transient that resolves sigma's relaxation to
+  ``~1/(s k_-)``: its steps follow how the coefficient varies, not its size
+  (docs/bvp.md section 10).
 * ``"fast"``: ``t = ln s``, ``s = 1 - y``, state ``(w, s dw/ds, int_0^s w ds)``:
   ``w_t = v``, ``v_t = v -+ s^2 k^2 w``, ``U_t = s w``, started at the solver's smallest
   ``s0`` from the series ``w = s - k^2(1) s^3/6``, integrated by DOP853 (the Dormand-Prince
@@ -83,6 +90,8 @@ COLLOCATION_SUBSTEPS = 6
 #: rounding for the profile), so that an L2 norm on it does not evaluate (12) 12 times
 #: per sub-step.
 MESH_EVERY = 10
+#: ... and cuts each step of its w < 0 branch where ln|w| grows by this.
+MESH_GROWTH = 0.5
 #: Most steps of the fast method before it gives up (NOT_CONVERGED).
 MAX_STEPS = 200_000
 
@@ -565,7 +574,7 @@ class DenseVelocity:
 def _collocation(coef, s0, kh_max=COLLOCATION_KH, min_substeps=COLLOCATION_SUBSTEPS):
     """(states, zero, failure, stats, k2(1)): the compiled march of
     :func:`granflow_cli.bvp.kernels.velocity_collocation` on the phi mesh."""
-    t, y, logs, branch, t_zero, status, k2 = kernels.velocity_collocation(
+    t, y, logs, branch, q, t_zero, status, k2 = kernels.velocity_collocation(
         coef.dense.c, coef.knots, coef.ln_kappa, coef.ln_kappa_minus, coef.pressure_term,
         coef._ln_alpha, coef.dense.phi_max, float(s0), float(kh_max), int(min_substeps))
     stats = dict(nfev=0, n_steps=int(t.size - 1), n_rejected=0)
@@ -573,33 +582,55 @@ def _collocation(coef, s0, kh_max=COLLOCATION_KH, min_substeps=COLLOCATION_SUBST
     if math.isfinite(t_zero):
         k = int(np.flatnonzero(branch == -2)[0])
         zero = (t_zero, tuple(y[k] * math.exp(logs[k])))
-    failure = None if status == kernels.OK else "a collocation step is not finite"
-    return _MarchStates(t, y, logs, branch == 1), zero, failure, stats, float(k2)
+    failure = None
+    if status == kernels.NOT_FINITE:
+        failure = "a collocation step is not finite"
+    elif status != kernels.OK:
+        failure = "a step of the w < 0 branch did not converge"
+    return _MarchStates(t, y, logs, q, branch), zero, failure, stats, float(k2)
 
 
 class _MarchStates:
     """The states of the collocation method, ``(w, dw/ds, U) e^{-log_scale}`` at heights
     (:meth:`states_y`, which :class:`DenseVelocity` calls in place of a ``states(s,
-    log_scale)``): the C1 cubics of W (slope V) and U (slope s W) through the march's
-    points in t."""
+    log_scale)``): through the march's points in t, the C1 cubics of W (slope V) and U
+    (slope s W) on w > 0, of (W/V, ln|V|, U/V) on w < 0 (kernels.march_states)."""
 
-    def __init__(self, t, y, logs, positive):
+    def __init__(self, t, y, logs, q, branch):
         self.t = t
         self.y = y
         self.logs = logs
-        self.positive = positive
+        self.q = q
+        self.branch = branch
         end = y[-1, 0]
         # the natural scale of a reversing flow: ln|w| at the base (0 otherwise)
         self.log_scale = (float(math.log(abs(end)) + logs[-1])
-                          if not positive[-1] and end != 0.0 else float(logs[-1]))
+                          if branch[-1] != 1 and end != 0.0 else float(logs[-1]))
 
     def states_y(self, y, log_scale, s0, k2_surface):
         """The states at heights y, the surface series below s0 included, in one kernel
         (:meth:`DenseVelocity._states` in numpy: ~50 us a call)."""
         out = np.empty((y.size, 3))
-        kernels.march_states_y(self.t, self.y, self.logs, y, float(log_scale), float(s0),
-                               float(k2_surface), out)
+        kernels.march_states_y(self.t, self.y, self.logs, self.q, self.branch, y,
+                               float(log_scale), float(s0), float(k2_surface), out)
         return out
+
+    def mesh_s(self, t_nodes):
+        """s of the break points for L2 norms: every MESH_EVERY-th point of the w > 0
+        march (sqrt(s^2 k^2) dt <= 0.5 between them), the w < 0 steps cut where ln|V|
+        grows by MESH_GROWTH, and the phi nodes."""
+        positive = self.branch != -1
+        t_pos = self.t[positive][::MESH_EVERY]
+        ends = np.flatnonzero(~positive)
+        # ln|V| at both ends (a step's start may be the zero, stored in the linear form)
+        grow = self.logs[ends] - self.logs[ends - 1] - np.log(np.abs(self.y[ends - 1, 1]))
+        pieces = np.maximum(1, np.ceil(grow / MESH_GROWTH)).astype(np.int64)
+        starts = self.t[ends - 1]
+        steps = self.t[ends] - starts
+        idx = np.repeat(np.arange(ends.size), pieces)
+        within = np.arange(idx.size) - np.repeat(np.cumsum(pieces) - pieces, pieces) + 1
+        t_neg = starts[idx] + steps[idx] * within / pieces[idx]
+        return np.concatenate((np.exp(t_pos), np.exp(t_neg), np.exp(t_nodes)))
 
 
 # --------------------------------------------------------------------------------------
@@ -937,9 +968,8 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
     phi_s_nodes = np.exp(dense.t_nodes)
     if method == "collocation":
         states, zero, failure, stats, k2 = _collocation(coef, s0, kh_max, min_substeps)
-        # every MESH_EVERY-th march point (sqrt(s^2 k^2) dt <= 0.5 between them) and the
-        # phi nodes: what an L2 norm on the profile needs of the sub-steps
-        mesh_s = functools.partial(_march_mesh_s, states.t, dense.t_nodes)
+        # what an L2 norm on the profile needs of the march's points
+        mesh_s = functools.partial(states.mesh_s, dense.t_nodes)
         log_scale = states.log_scale
     elif method == "fast":
         segments, zero, failure, stats, k2 = _fast(coef, s0, rtol)
@@ -989,11 +1019,6 @@ def solve_full_velocity(solution, theta, mu_s, *, y, surface="finite_curvature",
         monotone=True, first_zero=np.nan, status=int(Status.VALID),
         message=f"valid: monotone, ratio u'(0)/u''(1) = {ratio:.10g}{cond}",
         wall_time=time.perf_counter() - start, dense=dv, **base)
-
-
-def _march_mesh_s(t_march, t_nodes):
-    """s of every MESH_EVERY-th march point and of the phi nodes."""
-    return np.concatenate((np.exp(t_march[::MESH_EVERY]), np.exp(t_nodes)))
 
 
 def _y_mesh(mesh_s):
