@@ -702,18 +702,20 @@ def _ppoly_value(c, knots, k, state, t):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _sk2(c, knots, k, t, branch, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, phi_max):
-    """``s^2 k^2`` (branch +1) or ``s^2 k_-^2`` (branch -1) at t in phi interval k, from
-    the phi solve's third state ln(M/Pi) (docs/model.md section 7)."""
-    lw = _ppoly_value(c, knots, k, 2, t) + 2.0 * t
-    if branch > 0:
-        return math.exp(min(ln_kappa + lw, EXP_CAP))
-    out = math.exp(min(ln_kappa_minus + lw, EXP_CAP))
-    if pressure_term > 0.0:
-        xi = _ppoly_value(c, knots, k, 0, t)
+def _sk2(c, knots, k, t, ln_kappa_b, pressure_b, ln_alpha, phi_max):
+    """``s^2 k^2`` at t in phi interval k, from the phi solve's third state ln(M/Pi)
+    (docs/model.md section 7): on the w > 0 branch with ``(ln_kappa_b, pressure_b) =
+    (ln kappa, 0)``; on w < 0 with ``(ln kappa_-, 2 p_c(1)/l*^2)``, the surface pressure's
+    term added.  (The branch is given by these floats, not by a +-1: numba compiles a
+    function again for each literal integer it is called with.)"""
+    h = t - knots[k]
+    lw = (((c[0, k, 2] * h + c[1, k, 2]) * h + c[2, k, 2]) * h + c[3, k, 2]) + 2.0 * t
+    out = math.exp(min(ln_kappa_b + lw, EXP_CAP))
+    if pressure_b > 0.0:
+        xi = ((c[0, k, 0] * h + c[1, k, 0]) * h + c[2, k, 0]) * h + c[3, k, 0]
         ln_pi = (ln_alpha + 2.0 * (math.log(phi_max) + log_sigmoid(xi))
                  - 5.0 * (math.log(phi_max) + log_sigmoid(-xi)))
-        out += pressure_term * math.exp(min(2.0 * t - ln_pi, EXP_CAP))
+        out += pressure_b * math.exp(min(2.0 * t - ln_pi, EXP_CAP))
     return out
 
 
@@ -753,35 +755,30 @@ def _hs_step(y0, y1, ta, h, qa, qm, qb):
 @njit(cache=True, nogil=True, error_model="numpy")
 def surface_sk2(c, knots, t, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, phi_max):
     """``s^2 k^2`` of the w > 0 branch at t in the first phi interval (the truncation)."""
-    return _sk2(c, knots, 0, t, 1, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha,
-                phi_max)
+    return _sk2(c, knots, 0, t, ln_kappa, 0.0, ln_alpha, phi_max)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _solve3(m, b):
-    """b <- m^-1 b for a 3 x 3 m (Gaussian elimination with partial pivoting; m is
-    overwritten).  Returns False if m is singular."""
-    for col in range(3):
-        p = col
-        for r in range(col + 1, 3):
-            if abs(m[r, col]) > abs(m[p, col]):
-                p = r
-        if m[p, col] == 0.0:
-            return False
-        if p != col:
-            for j in range(3):
-                m[col, j], m[p, j] = m[p, j], m[col, j]
-            b[col], b[p] = b[p], b[col]
-        for r in range(col + 1, 3):
-            f = m[r, col] / m[col, col]
-            for j in range(col, 3):
-                m[r, j] -= f * m[col, j]
-            b[r] -= f * b[col]
-    for r in range(2, -1, -1):
-        acc = b[r]
-        for j in range(r + 1, 3):
-            acc -= m[r, j] * b[j]
-        b[r] = acc / m[r, r]
+    """b <- m^-1 b for a 3 x 3 m, by its adjugate (m = I + h A D with Radau's A and a
+    positive diagonal D: far from singular, and no pivoting to compile).  Returns False
+    if m is singular."""
+    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
+    c01 = m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]
+    c02 = m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]
+    det = m[0, 0] * c00 + m[1, 0] * c01 + m[2, 0] * c02
+    if det == 0.0 or not math.isfinite(det):
+        return False
+    c10 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
+    c11 = m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]
+    c12 = m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]
+    c20 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
+    c21 = m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]
+    c22 = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    b0, b1, b2 = b[0], b[1], b[2]
+    b[0] = (c00 * b0 + c01 * b1 + c02 * b2) / det
+    b[1] = (c10 * b0 + c11 * b1 + c12 * b2) / det
+    b[2] = (c20 * b0 + c21 * b1 + c22 * b2) / det
     return True
 
 
@@ -854,16 +851,16 @@ def reversed_march(c, knots, k, t, sigma, lam, zeta, n_sub, h_scale, ln_kappa,
     From the zero the steps start at ``h_scale / sqrt(1 + q)`` and grow as sigma's
     relaxation from 0 to its slow manifold (``~1/sqrt(q)``) decays (RADAU_RELAX), until
     the sub-steps take over: after it the steps follow the variation of q, not sqrt(q)
-    (the linear form needs ``sqrt(q) h`` small: 30 000-42 000 steps at l* = 1e-3).  Each point is stored as ``(W, V, U) = (-sigma, -1, -zeta)`` at the scale
-    ``exp(lam)`` (V < 0 on this branch), with branch -1 and its q in ``q_out``.
+    (the linear form needs ``sqrt(q) h`` small: 30 000-42 000 steps at l* = 1e-3).
+    Each point is stored as ``(W, V, U) = (-sigma, -1, -zeta)`` at the scale ``exp(lam)``
+    (V < 0 on this branch), with branch -1 and its q in ``q_out``.
     Returns (points used, status)."""
     m = np.empty((3, 3))
     b = np.empty(3)
     S = np.empty(3)
     q = np.empty(3)
     n_knots = knots.size
-    qa = _sk2(c, knots, k, t, -1, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha,
-              phi_max)
+    qa = _sk2(c, knots, k, t, ln_kappa_minus, pressure_term, ln_alpha, phi_max)
     q_out[n_out - 1] = qa
     t_zero = t
     h_floor = RADAU_FIRST_FLOOR * (knots[k + 1] - knots[k]) / n_sub
@@ -879,8 +876,8 @@ def reversed_march(c, knots, k, t, sigma, lam, zeta, n_sub, h_scale, ln_kappa,
                 if h_trans < h and g - t - h_trans > RADAU_MERGE * h_trans:
                     h = h_trans
                 for i in range(3):
-                    q[i] = _sk2(c, knots, kk, t + RADAU_C[i] * h, -1, ln_kappa,
-                                ln_kappa_minus, pressure_term, ln_alpha, phi_max)
+                    q[i] = _sk2(c, knots, kk, t + RADAU_C[i] * h, ln_kappa_minus,
+                                pressure_term, ln_alpha, phi_max)
                 sigma, lam, zeta, ok = _reversed_step(t, h, sigma, lam, zeta, qa, q, m, b,
                                                       S)
                 if not ok or not (math.isfinite(sigma) and math.isfinite(lam)
@@ -916,10 +913,8 @@ def march_substeps(c, knots, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, 
     q_prev = 0.0
     for k in range(m + 1):
         j = min(k, m - 1)
-        q = max(_sk2(c, knots, j, knots[k], 1, ln_kappa, ln_kappa_minus, pressure_term,
-                     ln_alpha, phi_max),
-                _sk2(c, knots, j, knots[k], -1, ln_kappa, ln_kappa_minus, pressure_term,
-                     ln_alpha, phi_max))
+        q = max(_sk2(c, knots, j, knots[k], ln_kappa, 0.0, ln_alpha, phi_max),
+                _sk2(c, knots, j, knots[k], ln_kappa_minus, pressure_term, ln_alpha, phi_max))
         if k > 0:
             n = math.ceil(math.sqrt(max(q_prev, q)) * (knots[k] - knots[k - 1]) / kh_max)
             out[k - 1] = max(min_substeps, n)
@@ -972,12 +967,9 @@ def velocity_march(c, knots, substeps, reversed_substeps, kh_max, ln_kappa,
             tb = tb_k if j == n_sub - 1 else ta + hk
             h = tb - ta
             if n_out == 1:
-                qa = _sk2(c, knots, k, ta, 1, ln_kappa, ln_kappa_minus, pressure_term,
-                          ln_alpha, phi_max)
-            qm = _sk2(c, knots, k, ta + 0.5 * h, 1, ln_kappa, ln_kappa_minus,
-                      pressure_term, ln_alpha, phi_max)
-            qb = _sk2(c, knots, k, tb, 1, ln_kappa, ln_kappa_minus, pressure_term,
-                      ln_alpha, phi_max)
+                qa = _sk2(c, knots, k, ta, ln_kappa, 0.0, ln_alpha, phi_max)
+            qm = _sk2(c, knots, k, ta + 0.5 * h, ln_kappa, 0.0, ln_alpha, phi_max)
+            qb = _sk2(c, knots, k, tb, ln_kappa, 0.0, ln_alpha, phi_max)
             _hs_step(y, y1, ta, h, qa, qm, qb)
             if not (math.isfinite(y1[0]) and math.isfinite(y1[1]) and math.isfinite(y1[2])):
                 return n_out, np.nan, NOT_FINITE
@@ -994,10 +986,8 @@ def velocity_march(c, knots, substeps, reversed_substeps, kh_max, ln_kappa,
                 tz = ta + 0.5 * (lo + hi) * h
                 hz = tz - ta
                 if hz > 0.0:
-                    qz = _sk2(c, knots, k, tz, 1, ln_kappa, ln_kappa_minus, pressure_term,
-                              ln_alpha, phi_max)
-                    qmz = _sk2(c, knots, k, ta + 0.5 * hz, 1, ln_kappa, ln_kappa_minus,
-                               pressure_term, ln_alpha, phi_max)
+                    qz = _sk2(c, knots, k, tz, ln_kappa, 0.0, ln_alpha, phi_max)
+                    qmz = _sk2(c, knots, k, ta + 0.5 * hz, ln_kappa, 0.0, ln_alpha, phi_max)
                     _hs_step(y, y1, ta, hz, qa, qmz, qz)
                 else:
                     y1[:] = y
@@ -1546,7 +1536,8 @@ def _reversed_form(y, logs, q, i, t):
     lam = math.log(abs(y[i, 1])) + logs[i]
     zeta = y[i, 2] / y[i, 1]
     g = 1.0 + q[i] * sigma
-    return sigma, lam, zeta, 1.0 - sigma - q[i] * sigma * sigma, g, math.exp(t) * sigma - g * zeta
+    return (sigma, lam, zeta, 1.0 - sigma - q[i] * sigma * sigma, g,
+            math.exp(t) * sigma - g * zeta)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
