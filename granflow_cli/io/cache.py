@@ -21,7 +21,12 @@ from pathlib import Path
 import numpy as np
 
 #: Bump when the layout of entries changes, to ignore old entries.
-CACHE_FORMAT = 4
+CACHE_FORMAT = 5
+#: An entry's numeric arrays of one dtype above this many bytes (the dense phi solutions
+#: of a block of entries: ~3 MB) are a raw ``.npy`` beside it, written part by part:
+#: inside the ``.npz`` they were joined, copied into the zip and CRC'd, ~2 s of the
+#: single writer's time on an 80 x 80 map.
+RAW_ABOVE = 1 << 16
 #: Names inside an entry: arrays that are not numbers, the numeric arrays packed one flat
 #: array per dtype, and one JSON text with the entry's format, key, texts, blob names and
 #: the index of the packed arrays.
@@ -41,37 +46,55 @@ def cache_key(kind, settings, arrays):
 
 
 def _packed(arrays):
-    """The members of an entry for ``arrays`` and the index of the packed ones: numeric
-    arrays concatenated into one flat array per dtype, indexed by (name, dtype, offset,
-    shape), the others as members of their own.  An ``.npz`` member costs ~40 us to
-    write: an entry of a numerical phi solve has 20 arrays, most of them one number, and
-    the texts, key and format were 5 members more (1.06 ms a save as 25 members, 0.68 ms
-    with the arrays packed, 0.49 ms with the rest in one JSON member; measured on the same
-    loaded 2-core machine)."""
+    """The members of an entry for ``arrays``, the numeric ones grouped by dtype, and the
+    index of the grouped ones: numeric arrays are stored as one flat array per dtype,
+    indexed by (name, dtype, offset, shape), the others as members of their own.  An
+    ``.npz`` member costs ~40 us to write: an entry of a numerical phi solve has 20
+    arrays, most of them one number, and the texts, key and format were 5 members more
+    (1.06 ms a save as 25 members, 0.68 ms with the arrays packed, 0.49 ms with the rest
+    in one JSON member; measured on the same loaded 2-core machine).
+
+    Returns (non-numeric members, {dtype: [flat arrays]}, index)."""
     groups, index, content = {}, [], {}
     for name, value in arrays.items():
         array = np.asarray(value)
         if array.dtype.kind not in "biuf":
             content[_ARRAY + name] = array
             continue
-        parts = groups.setdefault(array.dtype.str, [])
-        offset = sum(part.size for part in parts)
-        parts.append(array.ravel())
-        index.append([name, array.dtype.str, offset, list(array.shape)])
-    for dtype, parts in groups.items():
-        content[_PACKED + dtype] = np.concatenate(parts)
-    return content, index
+        parts = groups.setdefault(array.dtype.str, [0])
+        index.append([name, array.dtype.str, parts[0], list(array.shape)])
+        parts[0] += array.size
+        parts.append(np.ascontiguousarray(array).ravel())
+    return content, {dtype: parts[1:] for dtype, parts in groups.items()}, index
 
 
-def _unpacked(entry, index):
-    """The numeric arrays of an entry read with ``np.load`` (the inverse of :func:`_packed`)."""
+def _raw_name(dtype):
+    """The name of the raw ``.npy`` beside an entry that holds its packed arrays of a
+    dtype (:data:`RAW_ABOVE`)."""
+    return _PACKED + np.dtype(dtype).name
+
+
+def _write_npy(path, dtype, parts):
+    """A 1-D ``.npy`` of ``dtype`` at ``path``, its parts written one after the other
+    (no copy to join them)."""
+    size = sum(part.size for part in parts) if dtype != "|u1" else sum(map(len, parts))
+    with open(path, "wb") as handle:
+        np.lib.format.write_array_header_1_0(
+            handle, {"descr": dtype, "fortran_order": False, "shape": (size,)})
+        for part in parts:
+            handle.write(part)
+
+
+def _unpacked(packed, index):
+    """The numeric arrays of an entry from its flat array per dtype (``packed``: dtype ->
+    array, or a mapping that reads it on first use; the inverse of :func:`_packed`)."""
     out = {}
-    packed = {}
+    flat = {}
     for name, dtype, offset, shape in index:
-        if dtype not in packed:
-            packed[dtype] = entry[_PACKED + dtype]
+        if dtype not in flat:
+            flat[dtype] = packed[dtype]
         size = int(np.prod(shape, dtype=np.int64))
-        out[name] = packed[dtype][offset:offset + size].reshape(shape).copy()
+        out[name] = flat[dtype][offset:offset + size].reshape(shape).copy()
     return out
 
 
@@ -110,26 +133,34 @@ class ChunkCache:
         A blob is its own ``.npy`` beside the entry (a 1-D uint8 array, its parts written
         one after the other): no copy to join them, and no zip CRC over megabytes (saving
         8 MiB of chunks inside the ``.npz`` took ~50 ms a task, most of a large sweep's
-        writing).  The ``.npz`` is renamed into place last, so it exists only when
-        everything of the entry is complete.
+        writing).  So are the packed numeric arrays of a dtype above RAW_ABOVE bytes.  The
+        ``.npz`` is renamed into place last, so it exists only when everything of the
+        entry is complete.
         """
         self.directory.mkdir(parents=True, exist_ok=True)
         final = self.path(kind, key)
         suffix = f".{os.getpid()}.tmp"
-        for name, parts in (blobs or {}).items():
+
+        def side_file(name, dtype, parts):
             blob = self._blob(kind, key, name)
             temp = blob.with_name(f".{blob.name}{suffix}")
-            size = sum(len(part) for part in parts)
-            with open(temp, "wb") as handle:
-                np.lib.format.write_array_header_1_0(
-                    handle, {"descr": "|u1", "fortran_order": False, "shape": (size,)})
-                for part in parts:
-                    handle.write(part)
+            _write_npy(temp, dtype, parts)
             os.replace(temp, blob)
+
+        for name, parts in (blobs or {}).items():
+            side_file(name, "|u1", parts)
         temp = final.with_name(f".{final.name}{suffix}")
-        content, index = _packed(arrays)
+        content, groups, index = _packed(arrays)
+        raw = []
+        for dtype, parts in groups.items():
+            if sum(part.nbytes for part in parts) > RAW_ABOVE:
+                side_file(_raw_name(dtype), dtype, parts)
+                raw.append(dtype)
+            else:
+                content[_PACKED + dtype] = np.concatenate(parts)
         content[_META] = np.array(json.dumps({
             "format": CACHE_FORMAT, "key": key, "index": index, "blobs": sorted(blobs or {}),
+            "raw": raw,
             "texts": {name: str(value) for name, value in (texts or {}).items()}}))
         # zipfile seeks back over each member's header: in a real file every seek is a
         # flush and a system call (an entry of 21 small arrays, with the rename: 1.06-1.26
@@ -153,7 +184,12 @@ class ChunkCache:
                 if meta["format"] != CACHE_FORMAT or meta["key"] != key:
                     raise ValueError("another format or key")
                 arrays = {n[len(_ARRAY):]: entry[n] for n in entry.files if n.startswith(_ARRAY)}
-                arrays.update(_unpacked(entry, meta["index"]))
+                packed = {dtype[len(_PACKED):]: entry[dtype] for dtype in entry.files
+                          if dtype.startswith(_PACKED)}
+                for dtype in meta["raw"]:
+                    packed[dtype] = np.load(self._blob(kind, key, _raw_name(dtype)),
+                                            allow_pickle=False)
+                arrays.update(_unpacked(packed, meta["index"]))
                 texts = meta["texts"]
                 blobs = meta["blobs"]
             for name in blobs:

@@ -38,5 +38,26 @@ def test_damaged_entry_is_dropped_not_trusted(tmp_path):
     assert not cache.path("points", "abc").exists()
 
 
+def test_large_arrays_go_to_a_raw_file_beside_the_entry_and_come_back_bit_for_bit(tmp_path):
+    from granflow_cli.io.cache import RAW_ABOVE
+
+    cache = ChunkCache(tmp_path / "c")
+    rng = np.random.default_rng(5)
+    big = rng.normal(size=(4, RAW_ABOVE // 16, 3))       # 1.5 RAW_ABOVE of float64
+    arrays = {"dense_c": big, "alpha_star": np.asarray(1e-9), "n": np.arange(3),
+              "strided": big[:, ::7, 1]}
+    cache.save("phi", "k1", arrays)
+    side = sorted(p.name for p in (tmp_path / "c").glob("phi-k1.*.npy"))
+    assert side == ["phi-k1.p_float64.npy"]        # the int64 group is small: in the .npz
+    loaded, _ = cache.load("phi", "k1")
+    for name in arrays:
+        assert loaded[name].dtype == arrays[name].dtype
+        np.testing.assert_array_equal(loaded[name], arrays[name])
+    assert cache.entry_size(cache.path("phi", "k1")) > big.nbytes
+    # an entry whose raw file is gone is recomputed, not trusted
+    (tmp_path / "c" / "phi-k1.p_float64.npy").unlink()
+    assert cache.load("phi", "k1") is None and not cache.has("phi", "k1")
+
+
 def test_cache_dir_is_next_to_the_output(tmp_path):
     assert cache_dir_for(tmp_path / "out.nc") == tmp_path / "out.nc.cache"
