@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kernels
+from .solution import HermiteCubics
 
 #: Nodes of the first mesh at tol 1e-6, and how the count scales with tol: the error falls
 #: like h^4 (docs/bvp.md section 10), so n ~ tol^(-1/4); rounded to 4k + 1 nodes.
@@ -83,12 +84,12 @@ def initial_nodes(s0, delta, l_star, n):
 @dataclass
 class CollocationResult:
     """What the package reads of a solve: solve_bvp's names (``p = [ln alpha*]``), and
-    the solution's C1 cubics as ``cubics`` = (c, x), PPoly's arrays (:func:`cubics`)."""
+    the solution's C1 cubics as ``cubics``, a :class:`HermiteCubics` (:func:`cubics`)."""
 
     x: np.ndarray
     y: np.ndarray
     p: np.ndarray
-    cubics: tuple
+    cubics: HermiteCubics
     status: int
     message: str
     niter: int
@@ -101,7 +102,7 @@ class CollocationResult:
     coarse_x: np.ndarray = None
     coarse_y: np.ndarray = None
     coarse_p: np.ndarray = None
-    coarse_cubics: tuple = None
+    coarse_cubics: HermiteCubics = None
 
     @property
     def sol(self):
@@ -109,20 +110,20 @@ class CollocationResult:
         the fast path itself never imports scipy.interpolate (~0.25 s of start-up)."""
         from scipy.interpolate import PPoly
 
-        c, x = self.cubics
-        return PPoly.construct_fast(c, x, extrapolate=True, axis=1)
+        return PPoly.construct_fast(self.cubics.coefficients(), self.cubics.t,
+                                    extrapolate=True, axis=1)
 
 
 def hermite_cubics(t, Y, fn):
     """The C1 cubic through the first three states of ``Y`` (n, 4) with slopes ``fn``
-    (n, 4) at the nodes t, the interpolant solve_bvp returns (``create_spline``): (c, t),
-    c (4, n - 1, 3) in scipy PPoly's layout for axis 1."""
-    return kernels.hermite_coefficients(t, Y, fn, 3), t
+    (n, 4) at the nodes t, the interpolant solve_bvp returns (``create_spline``), as a
+    :class:`~granflow_cli.bvp.solution.HermiteCubics`."""
+    return HermiteCubics(t, np.ascontiguousarray(Y[:, :3]), np.ascontiguousarray(fn[:, :3]))
 
 
 def cubics(res):
-    """(c, x) of a solve's C1 cubics: the fast solver's own, or the PPoly of a solve_bvp
-    result."""
+    """A solve's C1 cubics: the fast solver's own :class:`HermiteCubics`, or the arrays
+    ``(c, x)`` of a solve_bvp result's PPoly."""
     own = getattr(res, "cubics", None)
     return own if own is not None else (res.sol.c, res.sol.x)
 

@@ -3,10 +3,26 @@
 import math
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from . import kernels
+
+
+class HermiteCubics(NamedTuple):
+    """The C1 cubics through the states ``y`` (n, 3) with slopes ``yp`` (n, 3) in t at the
+    nodes ``t`` (n,): the fast solver's interpolant (solve_bvp's construction).  A solution
+    travels and is cached as these values, half the bytes of the cubics' coefficients,
+    which :meth:`coefficients` makes again bit for bit."""
+
+    t: np.ndarray
+    y: np.ndarray
+    yp: np.ndarray
+
+    def coefficients(self):
+        """The coefficients (4, n - 1, 3), in scipy PPoly's layout for axis 1."""
+        return kernels.hermite_coefficients(self.t, self.y, self.yp, 3)
 
 
 class DensePhi:
@@ -31,11 +47,15 @@ class DensePhi:
     """
 
     def __init__(self, sol, t_nodes, phi_max, alpha_star, l_star, s0, c1, c3, p_surface=0.0):
-        """``sol``: the cubics, a scipy PPoly with axis 1 (solve_bvp's) or its arrays
-        ``(c, x)`` (the fast solver's)."""
-        if isinstance(sol, tuple):
+        """``sol``: the cubics, a scipy PPoly with axis 1 (solve_bvp's), its arrays
+        ``(c, x)``, or a :class:`HermiteCubics` (the fast solver's)."""
+        self._hermite = None
+        self._sol = None
+        if isinstance(sol, HermiteCubics):
+            c, x = sol.coefficients(), sol.t
+            self._hermite = sol
+        elif isinstance(sol, tuple):
             c, x = sol
-            self._sol = None
         else:
             c, x = sol.c, sol.x
             self._sol = sol
@@ -65,22 +85,30 @@ class DensePhi:
         return self._sol
 
     def to_arrays(self):
-        """The solution as plain arrays (for a cache entry or a transfer): the cubics'
-        coefficients and breakpoints, the mesh and the scalars; :meth:`from_arrays`
-        inverts."""
-        return {"c": self.c, "x": self.knots, "axis": np.asarray(1),
-                "t_nodes": self.t_nodes,
+        """The solution as plain arrays (for a cache entry or a transfer): ``cubics``, the
+        nodes' states and slopes (n, 6) of a fast solve or the coefficients (4, n - 1, 3)
+        of a PPoly, whose breakpoints are the mesh ``t_nodes`` on every path; and
+        ``params``, the scalars.  :meth:`from_arrays` inverts, bit for bit."""
+        if not np.array_equal(self.knots, self.t_nodes):
+            raise ValueError("the cubics' breakpoints are not the mesh t_nodes: to_arrays "
+                             "keeps only the mesh")
+        cubics = (self.c if self._hermite is None
+                  else np.concatenate((self._hermite.y, self._hermite.yp), axis=1))
+        return {"cubics": cubics, "t_nodes": self.t_nodes,
                 "params": np.array([getattr(self, name) for name in self._PARAMS])}
 
     @classmethod
     def from_arrays(cls, arrays):
         """The :class:`DensePhi` of :meth:`to_arrays`' output, bit for bit."""
-        if int(arrays.get("axis", 1)) != 1:
-            raise ValueError(f"cubics with axis {int(arrays['axis'])}: the states must be "
-                             "axis 1")
         params = dict(zip(cls._PARAMS, (float(v) for v in arrays["params"])))
-        return cls((np.asarray(arrays["c"]), np.asarray(arrays["x"])), arrays["t_nodes"],
-                   **params)
+        cubics = np.asarray(arrays["cubics"], float)
+        t = np.ascontiguousarray(arrays["t_nodes"], float)
+        if cubics.ndim == 2:
+            sol = HermiteCubics(t, np.ascontiguousarray(cubics[:, :3]),
+                                np.ascontiguousarray(cubics[:, 3:]))
+        else:
+            sol = (cubics, t)
+        return cls(sol, t, **params)
 
     def states_t(self, t):
         """phi, d phi/dy and p_c at t = ln(1 - y) >= ln s0 (arrays)."""

@@ -264,7 +264,7 @@ VELOCITY_ENTRY_INPUTS = PHI_ENTRY_INPUTS + ("y_m",)
 #: The arrays of a DensePhi (:meth:`~granflow_cli.bvp.DensePhi.to_arrays`), and the
 #: prefixes of a result's names for the solution and for the coarse solve its bounds
 #: compare with.
-DENSE_NAMES = ("c", "x", "axis", "t_nodes", "params")
+DENSE_NAMES = ("cubics", "t_nodes", "params")
 DENSE, DENSE_COARSE = "dense_", "dense_coarse_"
 _MAX_NDIM = 3
 

@@ -136,6 +136,22 @@ def _ln_abs_u1(full):
     return full.dense.log_scale + math.log(abs(full.dense.U_total_scaled))
 
 
+@pytest.mark.parametrize("solver", ["fast", "scipy"])
+def test_a_dense_phi_travels_as_arrays_bit_for_bit(solver):
+    from granflow_cli.bvp import DensePhi
+
+    pm, pb = fits(30.0)
+    sol = solve_phi(pm, pb, 0.01, y=Y_GRID, tol=1e-6, solver=solver)
+    arrays = sol.dense.to_arrays()
+    back = DensePhi.from_arrays(arrays)
+    y = np.linspace(0.0, 1.0, 1001)
+    assert back.c.tobytes() == sol.dense.c.tobytes()
+    assert back.evaluate(y)[0].tobytes() == sol.dense.evaluate(y)[0].tobytes()
+    n = sol.dense.t_nodes.size
+    # the fast solver's as its nodes' states and slopes: half the coefficients' bytes
+    assert arrays["cubics"].shape == ((n, 6) if solver == "fast" else (4, n - 1, 3))
+
+
 def test_band_lu_solves_like_scipy():
     rng = np.random.default_rng(3)
     n, kl, ku = 40, kernels.KL, kernels.KU

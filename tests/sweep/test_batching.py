@@ -155,12 +155,13 @@ def test_a_block_packs_each_entrys_dense_phi_and_unpacks_it_bit_for_bit():
 
     rng = np.random.default_rng(3)
 
-    def dense(m):
-        return {"dense_c": rng.normal(size=(4, m, 3)), "dense_x": rng.normal(size=m + 1),
-                "dense_axis": np.asarray(1), "dense_t_nodes": rng.normal(size=m + 1),
-                "dense_params": rng.normal(size=8)}
+    def dense(m, ppoly=False):
+        # the fast solver's nodes' values (m + 1, 6), or a PPoly's coefficients (4, m, 3)
+        cubics = rng.normal(size=(4, m, 3) if ppoly else (m + 1, 6))
+        return {"dense_cubics": cubics, "dense_t_nodes": rng.normal(size=m + 1),
+                "dense_params": rng.normal(size=7)}
 
-    entries = [dense(5), {}, dense(9), dense(2), {}]
+    entries = [dense(5), {}, dense(9, ppoly=True), dense(2), {}]
     back = unpacked_dense(packed_dense(entries), len(entries))
     assert [bool(b) for b in back] == [bool(e) for e in entries]
     for entry, again in zip(entries, back):
