@@ -16,6 +16,7 @@ Run: ``python -m granflow_cli.bench.fast [--quick]``.  Other processes on the ma
 times noisy: compare ratios within one run.
 """
 
+import math
 import sys
 
 import numpy as np
@@ -88,8 +89,9 @@ def velocity_rows(thetas, l_stars, repeats):
                 theta=theta, l_star=l_star, verdict="monotone" if monotone else "reverses",
                 same_verdict=bool(fast.monotone == ref.monotone),
                 ratio_rel_error=abs(fast.ratio / ref.ratio - 1.0) if monotone else np.nan,
-                u1_rel_error=(abs(fast.u_surface / ref.u_surface - 1.0)
-                              if np.isfinite(ref.u_surface) else np.nan),
+                # through ln|u(1)|: u(1) itself exceeds float64 at l* = 1e-3
+                u1_rel_error=abs(math.expm1(fast.log_abs_u_surface
+                                            - ref.log_abs_u_surface)),
                 first_zero_error=(abs(fast.first_zero - ref.first_zero) if not monotone
                                   else np.nan),
                 steps=int(fast.n_steps), ms=1e3 * seconds, reference_ms=1e3 * t_ref,

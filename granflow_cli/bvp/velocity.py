@@ -865,6 +865,16 @@ class FullVelocitySolution:
         """True when status is VALID (0)."""
         return self.status == Status.VALID
 
+    @property
+    def log_abs_u_surface(self):
+        """ln|u(1)|: finite also where u(1) exceeds float64 (a reversing flow's w < 0
+        branch grows to ~e^1500 at l* = 1e-3); NaN without a profile."""
+        if self.dense is None:
+            return np.nan
+        dense = self.dense
+        return (math.log(abs(dense.scale)) + dense.log_scale
+                + math.log(abs(dense.U_total_scaled)))
+
 
 def _validate(solution, theta, mu_s, y, surface, gamma_s_prime, rtol, method):
     try:

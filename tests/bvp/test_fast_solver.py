@@ -125,15 +125,10 @@ def test_velocity_march_agrees_with_the_chebyshev_reference(pairs, theta, l_star
         assert abs(fast.first_zero - ref.first_zero) < 1e-6
         # u(1) within 1e-8 relative, as ln|u(1)| (beyond float64 at l* = 1e-3: e^1500);
         # measured 3e-10-3.2e-9 (the linear march of the w < 0 branch: 8e-8-1.9e-6)
-        assert abs(_ln_abs_u1(fast) - _ln_abs_u1(ref)) < 1e-8
+        assert abs(fast.log_abs_u_surface - ref.log_abs_u_surface) < 1e-8
     finite = np.isfinite(ref.u_normalized)
     # measured at most 1.1e-8
     assert np.max(np.abs(fast.u_normalized[finite] - ref.u_normalized[finite])) < 1e-7
-
-
-def _ln_abs_u1(full):
-    """ln|u(1)| of a full-velocity solution, finite where u(1) itself exceeds float64."""
-    return full.dense.log_scale + math.log(abs(full.dense.U_total_scaled))
 
 
 @pytest.mark.parametrize("solver", ["fast", "scipy"])

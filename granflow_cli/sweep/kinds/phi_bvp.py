@@ -96,10 +96,10 @@ class PhiBvp(Kind):
         tightens, and the full velocity (DOP853) about as much again (12 theta x 8 l* in
         0.01..10, synchronous: 19 ms the phi, 20 ms the velocity).  The fast solver:
         ~1.1 ms, its node count growing like tol^(-1/4), and ~0.9 ms for the velocity with
-        its bound and (12)'s comparison (a 30 x 20 map, l* 0.01..10, in one process), more
-        below l* = 0.01, where its steps follow the growth of the reversed flow (3.5-5.8 ms
-        at l* = 1e-3).  fixed_alpha is a search over ~6 solves (docs/bvp.md sections 7, 8,
-        10)."""
+        its bound and (12)'s comparison (a 30 x 20 map, l* 0.01..10, in one process),
+        about the same at l* = 1e-3 (a reversed flow's w < 0 branch takes steps that follow
+        its coefficient's variation, not its size).  fixed_alpha is a search over ~6
+        solves (docs/bvp.md sections 7, 8, 10)."""
         return sum(self._entry_cost(plan, i) for i in range(start, stop))
 
     def _entry_cost(self, plan, index):
@@ -111,8 +111,7 @@ class PhiBvp(Kind):
             cost = 0.02 * small_l * (1e-6 / settings.tol) ** 0.1 * (2.0 if full else 1.0)
         else:
             tol = phi_tolerance(plan.config)
-            steps = max(1.0, (0.01 / l_star) ** 0.75)
-            cost = 0.0011 * (1e-6 / tol) ** 0.25 + (0.0009 * steps if full else 0.0)
+            cost = 0.0011 * (1e-6 / tol) ** 0.25 + (0.0009 if full else 0.0)
         return cost * (6.0 if settings.mode == "fixed_alpha" else 1.0)
 
     def inputs(self, plan, start, stop, upstream):
