@@ -79,9 +79,11 @@ RADAU_NEWTON_MAX = 30
 #: at a distance tau past the zero is at most RADAU_FIRST kh_max / sqrt(1 + q) times
 #: exp(sqrt(q) tau / RADAU_RELAX): the transient's derivatives decay like
 #: exp(-2 sqrt(q) tau), so this keeps each step's error at about the first one's, in ~30
-#: steps.  A transient step that would leave less than RADAU_MERGE of itself before a
-#: sub-step's end goes to it.
-RADAU_FIRST = 2.0
+#: steps (RADAU_FIRST = 2 left u(1) 6.7e-9 from the reference at theta 21 deg, l* =
+#: 0.01, where the zero lies deep in the layer; 1: 2.8e-9, for ~10 steps more).  A
+#: transient step that would leave less than RADAU_MERGE of itself before a sub-step's
+#: end goes to it.
+RADAU_FIRST = 1.0
 RADAU_RELAX = 3.0
 RADAU_RELAX_CAP = 50.0
 RADAU_MERGE = 0.5
