@@ -1043,10 +1043,12 @@ def march_steps(rtol):
     (None: the defaults, COLLOCATION_KH and COLLOCATION_SUBSTEPS).
 
     Chosen so that the march's own error stays below rtol / 10 on the phi mesh the solver
-    uses at tol = rtol (measured over 25 (theta, l*) with l* 1e-3 to 10 and theta to 50
-    deg, against the march with 8 times the steps: at tol 1e-3 with (0.2, 3) the ratio's
-    error is 9.8e-6 and u's 7e-6; at 1e-6 and 1e-9 with the defaults, u's is 1.5e-8 and
-    8.8e-11; docs/bvp.md section 11).  Looser steps below rtol = 1e-6 are not taken: the
+    uses at tol = rtol (measured over 30 (theta, l*) with l* 1e-3 to 10 and theta 21 to
+    50 deg, against the march with 8 times the steps: at tol 1e-3 with (0.2, 3), u/u(1)'s
+    error is 1.0e-5, the ratio's 6.7e-7 and ln u(1)'s 9.9e-7; at 1e-6 with the defaults,
+    1.1e-8, 2.6e-9 and 3.0e-9; docs/bvp.md section 11).  The w < 0 branch takes
+    ``min_substeps // 2`` sub-steps an interval (kernels.velocity_collocation).  Looser
+    steps below rtol = 1e-6 are not taken: the
     phi mesh refines with tol, and the defaults cost little there; nor looser than (0.2,
     3): with (0.4, 2) the bound's coarse march (steps of 0.8) is too far from the
     asymptotic rate, and u's bound fell to 0.6 of its error at l* = 3e-3."""

@@ -61,3 +61,23 @@ def test_the_march_loosens_with_rtol_and_keeps_the_defaults_below_1e_6():
     steps = [march_steps(r) for r in (1e-6, 1e-5, 1e-4, 1e-3, 1e-1)]
     assert all(a[0] <= b[0] and a[1] >= b[1] for a, b in zip(steps, steps[1:]))
     assert march_steps(1e-3) == march_steps(1e-1) == (0.2, 3)
+
+
+@pytest.mark.parametrize("rtol", [1e-3, 1e-6])
+@pytest.mark.parametrize("theta, l_star", [(21.0, 0.01), (30.0, 1e-3), (50.0, 1.0),
+                                           (21.0, 1.0)])
+def test_the_march_keeps_its_own_error_below_a_tenth_of_rtol(theta, l_star, rtol):
+    """march_steps(rtol) against the march with 8 times the steps on the same phi (at
+    tol = rtol): u/u(1), ln u(1) and, where monotone, the ratio (measured on 30 (theta,
+    l*): at most 1.0e-5 at rtol 1e-3, 1.1e-8 at 1e-6).  Three of these flows reverse (at
+    theta 21 deg, l* 0.01, deep in the layer), one is monotone."""
+    solution = solve_phi(float(phi_max(theta)), float(phi_bar(theta)), l_star, y=Y, tol=rtol)
+    kh, substeps = march_steps(rtol)
+    full = solve_full_velocity(solution, theta, MU_S, y=Y, kh_max=kh, min_substeps=substeps)
+    fine = solve_full_velocity(solution, theta, MU_S, y=Y, kh_max=kh / 8,
+                               min_substeps=8 * substeps)
+    assert full.monotone == fine.monotone == (l_star == 1.0 and theta == 21.0)
+    assert np.max(np.abs(full.u_normalized - fine.u_normalized)) < rtol / 10
+    assert abs(full.log_abs_u_surface - fine.log_abs_u_surface) < rtol / 10
+    if full.monotone:
+        assert abs(full.ratio / fine.ratio - 1.0) < rtol / 10
