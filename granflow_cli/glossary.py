@@ -244,7 +244,8 @@ FULL_VELOCITY_BVP = (
            "(docs/bvp.md section 11); NaN for a reversing flow."),
     _bound("u_full_bvp_error_bound", "error bound of u_full_bvp relative to u(1)",
            "A-posteriori bound of max over y of |u_full_bvp - exact| / |u_full_bvp(1)|, "
-           "made as ratio_full_bvp_error_bound's (docs/bvp.md section 11)."),
+           "made as ratio_full_bvp_error_bound's from the differences of u/u(1) and of "
+           "ln|u(1)| (docs/bvp.md section 11)."),
     Entry("full_first_zero_bvp", "", "1", "height of the first zero of u' of the full model",
           "Where u' first vanishes inside (0, 1): a flow reversal; NaN for a monotone flow."),
     Entry("surface_traction_bvp", "", "1", "shear traction at the free surface",

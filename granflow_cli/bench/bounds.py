@@ -113,14 +113,19 @@ def _errors(host, out, ref, full_ref, theta):
     alpha = float(host["alpha_star"][0])
     eta_ref = eta_bvp(theta, MU_S, ref, float(phi_bar(theta)))[0]
     ratio = float(out["ratio_full_bvp"][0])
-    u = out["u_full_bvp_normalized"][0]
+    u = out["u_full_bvp"][0]
+    # u against the reference relative to |u(1)|, as its bound; u/u(1) where u itself
+    # exceeds float64 (NaN in the file: only its shape is there to be wrong)
+    u_error = _max_abs((u - full_ref.u) / abs(full_ref.u_surface))
+    if not np.isfinite(u_error):
+        u_error = _max_abs(out["u_full_bvp_normalized"][0] - full_ref.u_normalized)
     return {
         "phi_bvp": phi_error,
         "alpha_star": abs(alpha / ref.alpha_star - 1.0),
         "eta_bvp": abs(float(out["eta_bvp"][0]) / eta_ref - 1.0),
         "ratio_full_bvp": (abs(ratio / full_ref.ratio - 1.0)
                            if full_ref.monotone and np.isfinite(ratio) else np.nan),
-        "u_full_bvp": _max_abs(u - full_ref.u_normalized),
+        "u_full_bvp": u_error,
     }
 
 

@@ -510,6 +510,13 @@ class DenseVelocity:
         """U(1) e^{-log_scale}: the u/u(1) scale."""
         return float(self._states(np.array([0.0]), self.log_scale)[0, 2])
 
+    @property
+    def log_abs_u_surface(self):
+        """ln|u(1)|: finite also where u(1) exceeds float64 (a reversing flow's w < 0
+        branch grows to ~e^1500 at l* = 1e-3)."""
+        return (math.log(abs(self.scale)) + self.log_scale
+                + math.log(abs(self.U_total_scaled)))
+
     def _states(self, y, log_scale):
         compiled = getattr(self._states_at_s, "states_y", None)
         if compiled is not None:
@@ -867,13 +874,8 @@ class FullVelocitySolution:
 
     @property
     def log_abs_u_surface(self):
-        """ln|u(1)|: finite also where u(1) exceeds float64 (a reversing flow's w < 0
-        branch grows to ~e^1500 at l* = 1e-3); NaN without a profile."""
-        if self.dense is None:
-            return np.nan
-        dense = self.dense
-        return (math.log(abs(dense.scale)) + dense.log_scale
-                + math.log(abs(dense.U_total_scaled)))
+        """ln|u(1)| (:attr:`DenseVelocity.log_abs_u_surface`); NaN without a profile."""
+        return np.nan if self.dense is None else self.dense.log_abs_u_surface
 
 
 def _validate(solution, theta, mu_s, y, surface, gamma_s_prime, rtol, method):
@@ -1110,8 +1112,10 @@ def velocity_bounds(solution, full, theta, mu_s, *, y, gamma_s_prime=-1.0,
     # rounding: a march of n steps loses ~n eps
     floor = full.n_steps * np.finfo(float).eps
     with np.errstate(invalid="ignore", divide="ignore"):
-        u = float(np.nanmax(np.abs(u_normalized - full.u_normalized),
-                            initial=0.0)) / BOUND_DIVISOR + floor
+        # u relative to |u(1)|: its shape u/u(1), and its scale u(1) (at gamma_s')
+        scale = abs(dense.log_abs_u_surface - full.log_abs_u_surface)
+        u = (float(np.nanmax(np.abs(u_normalized - full.u_normalized), initial=0.0))
+             + scale) / BOUND_DIVISOR + floor
         ratio = (abs(-w_base / full.ratio - 1.0) / BOUND_DIVISOR + floor
                  if full.monotone and monotone else (np.inf if full.monotone else np.nan))
     return VelocityBounds(ratio, u if same else np.inf, same)

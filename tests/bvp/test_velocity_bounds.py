@@ -36,7 +36,12 @@ def test_the_velocity_bounds_hold_and_are_within_100x(theta, l_star, tol, kh):
     full = solve_full_velocity(solution, theta, MU_S, y=Y, **steps)
     bounds = velocity_bounds(solution, full, theta, MU_S, y=Y, **steps)
     assert full.monotone == full_ref.monotone and bounds.same_verdict
-    u_error = np.max(np.abs(full.u_normalized - full_ref.u_normalized))
+    # u relative to |u(1)|: its shape u/u(1) and its scale u(1), which the phi's error
+    # moves most in a reversing flow (2.3e-7 at l* = 0.01, tol 1e-6, where u/u(1) is
+    # within 2.8e-9: a bound of u/u(1) alone, as before, did not hold for u)
+    shape_error = np.max(np.abs(full.u_normalized - full_ref.u_normalized))
+    u_error = np.max(np.abs(full.u - full_ref.u)) / abs(full_ref.u_surface)
+    assert shape_error <= bounds.u
     assert u_error <= bounds.u <= 100.0 * u_error
     if full_ref.monotone:
         ratio_error = abs(full.ratio / full_ref.ratio - 1.0)
