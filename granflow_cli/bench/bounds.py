@@ -7,7 +7,9 @@ phi, then the full velocity with its bounds and, with rtol, the escalation of an
 above it) and compared with the second methods: solve_bvp at tol 1e-10 for phi, alpha*
 and eta_bvp (where it runs away, at l* = 1e-3, the fast solver refined to tol 1e-13 or
 1e-12 and checked against solve_bvp at 1e-9: :func:`reference_phi`; column
-``fast_refs``), and the piecewise-Chebyshev velocity on that phi for ratio_full_bvp and u.
+``fast_refs``), and the piecewise-Chebyshev velocity on that phi for ratio_full_bvp and u
+(u itself relative to |u(1)|, where it does not exceed float64; u/u(1) everywhere, against
+the same bound).
 
 One row per (rtol, output): the entries, those valid (their flag), the time per entry
 (phi and velocity, bounds included), the largest error where valid, how many valid
@@ -47,7 +49,9 @@ REFERENCE_TOL = 1e-10
 #: first its own check accepts: its bound on alpha* is then ~3e-15 (1e-13), ~3e-14 (1e-12,
 #: where 1e-13 is below its rounding floor: theta 20.5 deg at l* 2.8e-3, 23.6 deg at 1e-3).
 FALLBACK_TOLS = (1e-13, 1e-12)
-OUTPUTS = ("phi_bvp", "alpha_star", "eta_bvp", "ratio_full_bvp", "u_full_bvp")
+#: u_full_bvp_normalized (u/u(1)) shares u_full_bvp's bound, which holds both.
+OUTPUTS = ("phi_bvp", "alpha_star", "eta_bvp", "ratio_full_bvp", "u_full_bvp",
+           "u_full_bvp_normalized")
 
 
 def references(thetas, l_stars):
@@ -113,12 +117,10 @@ def _errors(host, out, ref, full_ref, theta):
     alpha = float(host["alpha_star"][0])
     eta_ref = eta_bvp(theta, MU_S, ref, float(phi_bar(theta)))[0]
     ratio = float(out["ratio_full_bvp"][0])
+    # u against the reference relative to |u(1)|, as its bound (NaN where u exceeds
+    # float64, as in the file: the row of u/u(1) covers those entries)
     u = out["u_full_bvp"][0]
-    # u against the reference relative to |u(1)|, as its bound; u/u(1) where u itself
-    # exceeds float64 (NaN in the file: only its shape is there to be wrong)
     u_error = _max_abs((u - full_ref.u) / abs(full_ref.u_surface))
-    if not np.isfinite(u_error):
-        u_error = _max_abs(out["u_full_bvp_normalized"][0] - full_ref.u_normalized)
     return {
         "phi_bvp": phi_error,
         "alpha_star": abs(alpha / ref.alpha_star - 1.0),
@@ -126,6 +128,8 @@ def _errors(host, out, ref, full_ref, theta):
         "ratio_full_bvp": (abs(ratio / full_ref.ratio - 1.0)
                            if full_ref.monotone and np.isfinite(ratio) else np.nan),
         "u_full_bvp": u_error,
+        "u_full_bvp_normalized": _max_abs(out["u_full_bvp_normalized"][0]
+                                          - full_ref.u_normalized),
     }
 
 
@@ -160,7 +164,8 @@ def run(quick=False):
                       "alpha_star": host["alpha_star_error_bound"][0],
                       "eta_bvp": out["eta_bvp_error_bound"][0],
                       "ratio_full_bvp": out["ratio_full_bvp_error_bound"][0],
-                      "u_full_bvp": out["u_full_bvp_error_bound"][0]}
+                      "u_full_bvp": out["u_full_bvp_error_bound"][0],
+                      "u_full_bvp_normalized": out["u_full_bvp_error_bound"][0]}
             for name in OUTPUTS:
                 records[name].append((errors[name], float(bounds[name]),
                                       _valid(host, out, name),

@@ -724,8 +724,8 @@ def _sk2(c, knots, k, t, ln_kappa_b, pressure_b, ln_alpha, phi_max):
 @njit(cache=True, nogil=True, error_model="numpy")
 def _hs_step(y0, y1, ta, h, qa, qm, qb):
     """One Hermite-Simpson step of (W, V, U)_t = A (W, V, U), A = [[0, 1, 0], [-q, 1, 0],
-    [e^t, 0, 0]], from y0 at ta to y1 at ta + h (q = s^2 k^2 at the ends and midpoint;
-    for the w < 0 branch q is negated by the caller).
+    [e^t, 0, 0]], from y0 at ta to y1 at ta + h (q = s^2 k^2 at the ends and midpoint):
+    the w > 0 branch.
 
     The scheme's linear system ``(I - h/6 A_b - h/3 A_m + h^2/12 A_m A_b) y1 =
     (I + h/6 A_a + h/3 A_m + h^2/12 A_m A_a) y0`` written out for this A: U does not feed
