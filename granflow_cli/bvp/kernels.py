@@ -85,6 +85,7 @@ RADAU_NEWTON_MAX = 30
 #: end goes to it.
 RADAU_FIRST = 1.0
 RADAU_RELAX = 3.0
+#: (the growth factor's exponent is capped here: far past the zero the sub-steps decide)
 RADAU_RELAX_CAP = 50.0
 RADAU_MERGE = 0.5
 #: The transient's steps are at least this times the zero's sub-step, and at most
