@@ -77,7 +77,7 @@ def _raw_name(dtype):
 def _write_npy(path, dtype, parts):
     """A 1-D ``.npy`` of ``dtype`` at ``path``, its parts written one after the other
     (no copy to join them)."""
-    size = sum(part.size for part in parts) if dtype != "|u1" else sum(map(len, parts))
+    size = sum(memoryview(part).nbytes for part in parts) // np.dtype(dtype).itemsize
     with open(path, "wb") as handle:
         np.lib.format.write_array_header_1_0(
             handle, {"descr": dtype, "fortran_order": False, "shape": (size,)})
@@ -87,14 +87,11 @@ def _write_npy(path, dtype, parts):
 
 def _unpacked(packed, index):
     """The numeric arrays of an entry from its flat array per dtype (``packed``: dtype ->
-    array, or a mapping that reads it on first use; the inverse of :func:`_packed`)."""
+    array; the inverse of :func:`_packed`)."""
     out = {}
-    flat = {}
     for name, dtype, offset, shape in index:
-        if dtype not in flat:
-            flat[dtype] = packed[dtype]
         size = int(np.prod(shape, dtype=np.int64))
-        out[name] = flat[dtype][offset:offset + size].reshape(shape).copy()
+        out[name] = packed[dtype][offset:offset + size].reshape(shape).copy()
     return out
 
 
