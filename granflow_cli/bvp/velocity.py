@@ -513,9 +513,11 @@ class DenseVelocity:
     @property
     def log_abs_u_surface(self):
         """ln|u(1)|: finite also where u(1) exceeds float64 (a reversing flow's w < 0
-        branch grows to ~e^1500 at l* = 1e-3)."""
-        return (math.log(abs(self.scale)) + self.log_scale
-                + math.log(abs(self.U_total_scaled)))
+        branch grows to ~e^1500 at l* = 1e-3); -inf where u(1) = 0 and NaN where it is
+        NaN, never an exception (a bound made from it is then infinite or NaN)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return float(np.log(abs(self.scale)) + self.log_scale
+                         + np.log(abs(self.U_total_scaled)))
 
     def _states(self, y, log_scale):
         compiled = getattr(self._states_at_s, "states_y", None)
