@@ -470,7 +470,9 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
                 alpha *= BACKTRACK_TAU
         if not finite:
             return NOT_FINITE, iteration, last
-        Y[:, :] = trial
+        for i in range(n):
+            for k in range(4):
+                Y[i, k] = trial[i, k]
         F, F_trial = F_trial, F
         ab, ab_trial = ab_trial, ab         # ab_trial now holds the factors just used
         last = 0.0
@@ -696,6 +698,11 @@ def explicit_xi(s, alpha_star, phi_max):
 # The full velocity on the phi mesh
 # --------------------------------------------------------------------------------------
 
+#: The columns of the phi states [xi, dxi/dt, ln(M/Pi)] in the cubics, as np.int64: a
+#: literal integer argument would have numba compile the callee once for each value.
+XI, Z, LN_MASS = np.int64(0), np.int64(1), np.int64(2)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _ppoly_value(c, knots, k, state, t):
     """Value of state ``state`` of a PPoly with coefficients c (4, m, n_states) on
@@ -758,7 +765,7 @@ def _hs_step(y0, y1, ta, h, qa, qm, qb):
 @njit(cache=True, nogil=True, error_model="numpy")
 def surface_sk2(c, knots, t, ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, phi_max):
     """``s^2 k^2`` of the w > 0 branch at t in the first phi interval (the truncation)."""
-    return _sk2(c, knots, 0, t, ln_kappa, 0.0, ln_alpha, phi_max)
+    return _sk2(c, knots, np.int64(0), t, ln_kappa, 0.0, ln_alpha, phi_max)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -953,7 +960,8 @@ def velocity_march(c, knots, substeps, reversed_substeps, kh_max, ln_kappa,
     y[2] = s0 * s0 / 2.0 - k2_surface * s0**4 / 24.0
     log_scale = 0.0
     t_out[0] = t
-    y_out[0, :] = y
+    for j in range(3):
+        y_out[0, j] = y[j]
     log_out[0] = 0.0
     branch_out[0] = 1
     q_out[0] = 0.0
@@ -993,10 +1001,12 @@ def velocity_march(c, knots, substeps, reversed_substeps, kh_max, ln_kappa,
                     qmz = _sk2(c, knots, k, ta + 0.5 * hz, ln_kappa, 0.0, ln_alpha, phi_max)
                     _hs_step(y, y1, ta, hz, qa, qmz, qz)
                 else:
-                    y1[:] = y
+                    for i in range(3):
+                        y1[i] = y[i]
                 y1[0] = 0.0
                 t_out[n_out] = tz
-                y_out[n_out, :] = y1
+                for i in range(3):
+                    y_out[n_out, i] = y1[i]
                 log_out[n_out] = log_scale
                 branch_out[n_out] = -2      # the zero: the last point of branch +1 too
                 n_out += 1
@@ -1006,7 +1016,8 @@ def velocity_march(c, knots, substeps, reversed_substeps, kh_max, ln_kappa,
                     ln_kappa, ln_kappa_minus, pressure_term, ln_alpha, phi_max, t_out,
                     y_out, log_out, branch_out, q_out, n_out)
                 return n_out, tz, status
-            y[:] = y1
+            for i in range(3):
+                y[i] = y1[i]
             qa = qb
             size = max(abs(y[0]), abs(y[1]))
             if size > RESCALE_ABOVE:
@@ -1015,7 +1026,8 @@ def velocity_march(c, knots, substeps, reversed_substeps, kh_max, ln_kappa,
                 y[2] /= size
                 log_scale += math.log(size)
             t_out[n_out] = tb
-            y_out[n_out, :] = y
+            for i in range(3):
+                y_out[n_out, i] = y[i]
             log_out[n_out] = log_scale
             branch_out[n_out] = 1
             q_out[n_out] = 0.0
@@ -1082,7 +1094,7 @@ def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
     fall = -np.inf
     finite = True
     kink = math.log(length) if length > 0.0 else np.nan
-    previous = _phi_of_xi(_ppoly_value(c, knots, 0, 0, knots[0]), phi_max)
+    previous = _phi_of_xi(_ppoly_value(c, knots, np.int64(0), XI, knots[0]), phi_max)
     # phi and s at the GL points of the interval: the L2 pass reuses them where the
     # interval holds no kink
     phi_g = np.empty(gl_x.size)
@@ -1094,7 +1106,7 @@ def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
         half = 0.5 * (b - a)
         for g in range(gl_x.size):
             t = a + half * (1.0 + gl_x[g])
-            phi = _phi_of_xi(_ppoly_value(c, knots, k, 0, t), phi_max)
+            phi = _phi_of_xi(_ppoly_value(c, knots, k, XI, t), phi_max)
             s_g[g] = math.exp(t)
             phi_g[g] = phi
             mass += half * gl_w[g] * phi * s_g[g]
@@ -1104,7 +1116,7 @@ def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
             hi = max(hi, phi)
             fall = max(fall, previous - phi)
             previous = phi
-        phi = _phi_of_xi(_ppoly_value(c, knots, k, 0, b), phi_max)
+        phi = _phi_of_xi(_ppoly_value(c, knots, k, XI, b), phi_max)
         lo = min(lo, phi)
         hi = max(hi, phi)
         fall = max(fall, previous - phi)
@@ -1124,7 +1136,7 @@ def phi_quadrature(c, knots, phi_max, gl_x, gl_w, length, slope):
                 for g in range(gl_x.size):
                     t = pa + ph * (1.0 + gl_x[g])
                     s = math.exp(t)
-                    phi = _phi_of_xi(_ppoly_value(c, knots, k, 0, t), phi_max)
+                    phi = _phi_of_xi(_ppoly_value(c, knots, k, XI, t), phi_max)
                     asym = phi_max if s >= length else slope * s
                     l2 += ph * gl_w[g] * (phi - asym) ** 2 * s
     if not length > 0.0:
@@ -1153,9 +1165,9 @@ def _dense_phi_at_t(c, knots, t, phi_max, ln_alpha, p_surface, out, q):
     """phi, d phi/dy and p_c at t = ln s of the C1 cubics ``c`` (4, m, 3) (PPoly's
     layout, extrapolated past its ends) into out[:, q]."""
     k = _interval(knots, t)
-    xi = _ppoly_value(c, knots, k, 0, t)
-    z = _ppoly_value(c, knots, k, 1, t)
-    w = _ppoly_value(c, knots, k, 2, t)
+    xi = _ppoly_value(c, knots, k, XI, t)
+    z = _ppoly_value(c, knots, k, Z, t)
+    w = _ppoly_value(c, knots, k, LN_MASS, t)
     ln_m = math.log(phi_max)
     ln_phi = ln_m + log_sigmoid(xi)
     ln_e = ln_m + log_sigmoid(-xi)
@@ -1196,14 +1208,14 @@ def half_value_t(c, knots):
     that brackets it; NaN when no interval does."""
     m = knots.size - 1
     for k in range(m):
-        xa = _ppoly_value(c, knots, k, 0, knots[k])
-        xb = _ppoly_value(c, knots, k, 0, knots[k + 1])
+        xa = _ppoly_value(c, knots, k, XI, knots[k])
+        xb = _ppoly_value(c, knots, k, XI, knots[k + 1])
         if xa < 0.0 <= xb:
             lo = knots[k]
             hi = knots[k + 1]
             for _ in range(80):
                 mid = 0.5 * (lo + hi)
-                if _ppoly_value(c, knots, k, 0, mid) < 0.0:
+                if _ppoly_value(c, knots, k, XI, mid) < 0.0:
                     lo = mid
                 else:
                     hi = mid
@@ -1364,14 +1376,18 @@ def phi_collocation(t, Y_start, first, tol, bc_kind, s0, phi_max, l_star, ln_p, 
     bound_phi = np.inf
     bound_q = np.inf
     if have_coarse:
+        # bool(): a flag that is False on one path reaches the call as a literal, which
+        # numba would compile the bound for separately
         bound_phi, bound_q = phi_error_bound(tc, Yc, fnc, tf, Yf, fnf, t2, Y2, fn2, phi_max,
-                                             three)
+                                             bool(three))
     refined = False
     if not max(bound_phi, bound_q) <= tol:
         # one refinement, from the first solution: it becomes the coarse solve
         tr = np.empty(2 * tf.size - 1)
-        tr[::2] = tf
-        tr[1::2] = 0.5 * (tf[:-1] + tf[1:])
+        for i in range(tf.size):
+            tr[2 * i] = tf[i]
+        for i in range(tf.size - 1):
+            tr[2 * i + 1] = 0.5 * (tf[i] + tf[i + 1])
         Yr = hermite_states(tf, Yf, fnf, tr)
         status, more, _ = phi_newton(tr, Yr, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar)
         niter += more
@@ -1380,7 +1396,7 @@ def phi_collocation(t, Y_start, first, tol, bc_kind, s0, phi_max, l_star, ln_p, 
                     Yc, fnc, empty_t)
         fnr = _slopes_of(tr, Yr, phi_max, l_star, ln_p)
         bound_phi, bound_q = phi_error_bound(tf, Yf, fnf, tr, Yr, fnr, tc, Yc, fnc, phi_max,
-                                             have_coarse)
+                                             bool(have_coarse))
         tc, Yc, fnc = tf, Yf, fnf
         tf, Yf, fnf = tr, Yr, fnr
         refined = True
