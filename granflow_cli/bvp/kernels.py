@@ -392,7 +392,8 @@ def _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_ba
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _all_finite(a):
-    for v in a.ravel():
+    """Whether every element of the 1-D array ``a`` is finite."""
+    for v in a:
         if not math.isfinite(v):
             return False
     return True
@@ -426,7 +427,8 @@ def phi_newton(t, Y, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar):
     last = np.inf
     _residual(t, Y, F, fn, fm, ym, bc_kind, s0, phi_max, l_star, ln_p, ln_phi_bar, ab)
     for iteration in range(1, NEWTON_MAX_ITER + 1):
-        if not (_all_finite(F) and _all_finite(ab)):
+        # ab as its flat view: _all_finite has one signature, 1-D
+        if not (_all_finite(F) and _all_finite(ab.reshape(ab.size))):
             return NOT_FINITE, iteration, last
         if band_lu(ab, KL, KU, ipiv) != 0:
             return SINGULAR, iteration, last

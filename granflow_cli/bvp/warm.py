@@ -1,10 +1,18 @@
 """Compile the fast solver's kernels, or load them from numba's on-disk cache.
 
 numba compiles :mod:`granflow_cli.bvp.kernels` on first use and caches the machine code
-beside the source (``__pycache__``): about 25 s once after an install (``make setup``
-does it), then well under a second for every later process.  :func:`compile_kernels`
-runs one small phi solve and one velocity solve, so that every kernel and every type
-signature a sweep uses is compiled (or loaded) before the first task.
+beside the source (``__pycache__``): once after an install (``make setup`` does it),
+then well under a second for every later process.  :func:`compile_kernels` runs one
+small phi solve and one velocity solve, so that every kernel and every type signature a
+sweep uses is compiled (or loaded) before the first task.
+
+An empty cache is filled by two processes side by side (:data:`HALVES`, through dask's
+process scheduler): the phi solve's kernels in one, the full velocity's in the other, on
+a solve_bvp phi, which needs none of the phi solve's own kernels.  numba compiles one
+function at a time in a process, so this is the one way to use both cores: 16-18 s
+instead of 23-24 s (docs/bvp.md section 10).  Kernels both halves reach are compiled
+in both, for one signature each: every kernel has a single signature (a test checks
+it), so two processes writing a kernel's cache entry write the same entry.
 
 ``python -m granflow_cli.bvp.warm`` compiles them and prints how long it took.
 """
@@ -23,6 +31,13 @@ ENTRY_POINTS = (kernels.phi_newton, kernels.phi_slopes, kernels.phi_residuals,
                 kernels.dense_phi_states_t, kernels.velocity_collocation,
                 kernels.march_states_y)
 
+#: What each process of a side-by-side compile solves (:func:`compile_half`).
+HALVES = ("phi", "velocity")
+
+#: The sample problem: theta = 25 deg with the fits (8) (phi_max 0.6029, phi_bar
+#: 0.5872), l* = 0.01, on 5 points of y.
+_SAMPLE = dict(phi_max=0.6029, phi_bar=0.5872, l_star=0.01, theta=25.0, mu_s=0.38)
+
 
 def cached():
     """Whether numba's cache holds every entry point for the current source.
@@ -36,21 +51,57 @@ def cached():
         return True
 
 
-def compile_kernels():
-    """Compile (or load) every kernel by one small solve of each kind; seconds taken."""
+def _solve_sample(solver, velocity):
+    """Solve the sample problem's phi with ``solver``, and with ``velocity`` its full
+    velocity by collocation."""
     from .api import solve_phi
     from .velocity import solve_full_velocity
 
-    started = time.perf_counter()
     y = np.linspace(0.0, 1.0, 5)
-    # theta = 25 deg with the fits (8): phi_max 0.6029, phi_bar 0.5872
-    solution = solve_phi(0.6029, 0.5872, 0.01, y=y)
-    solve_full_velocity(solution, 25.0, 0.38, y=y, method="collocation")
+    s = _SAMPLE
+    solution = solve_phi(s["phi_max"], s["phi_bar"], s["l_star"], y=y, solver=solver)
+    if velocity:
+        solve_full_velocity(solution, s["theta"], s["mu_s"], y=y, method="collocation")
+
+
+def compile_half(half):
+    """Compile (or load) one of :data:`HALVES`: ``"phi"``, the fast phi solve and its
+    validation; ``"velocity"``, the full velocity by collocation on a phi from solve_bvp
+    (the velocity's kernels take the same arrays from either solver)."""
+    if half not in HALVES:
+        raise ValueError(f"no half {half!r}: one of {HALVES}")
+    _solve_sample("fast" if half == "phi" else "scipy", velocity=half == "velocity")
+
+
+def compile_side_by_side():
+    """Fill numba's cache with :data:`HALVES` in two processes at once."""
+    import dask
+
+    try:
+        # chunksize 1: one half to each process (dask hands a process 6 tasks at a time)
+        dask.compute(*[dask.delayed(compile_half, pure=False)(half) for half in HALVES],
+                     scheduler="processes", num_workers=len(HALVES), chunksize=1)
+    except Exception:
+        # no child processes here (a daemonic worker, a sandbox): compile_kernels then
+        # compiles everything in this process, as it would without this step
+        pass
+
+
+def compile_kernels(side_by_side=False):
+    """Compile (or load) every kernel by one small solve of each kind; seconds taken.
+
+    ``side_by_side``: where the cache lacks an entry point, fill it first by
+    :func:`compile_side_by_side` (for the main process of a sweep and for ``make setup``;
+    a sweep's workers only load what the main process compiled)."""
+    started = time.perf_counter()
+    if side_by_side and not cached():
+        compile_side_by_side()
+    _solve_sample("fast", velocity=True)
     return time.perf_counter() - started
 
 
 if __name__ == "__main__":
     was_cached = cached()
-    seconds = compile_kernels()
+    seconds = compile_kernels(side_by_side=True)
     print(f"granflow kernels {'loaded from the cache' if was_cached else 'compiled'} "
           f"in {seconds:.1f} s")

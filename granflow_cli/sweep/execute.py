@@ -417,7 +417,8 @@ def uses_kernels(plan):
 
 def prepare_kernels(plan):
     """Compile (or load) the fast solver's kernels here, before any task, where the plan
-    has fast numerical solves: once after an install that takes ~25 s, and says so."""
+    has fast numerical solves: once after an install that takes 16-18 s (two processes
+    side by side, :func:`granflow_cli.bvp.warm.compile_side_by_side`), and says so."""
     if not uses_kernels(plan):
         return
     # imported here for start-up time: numba loads in ~0.4 s, which a sweep without
@@ -426,5 +427,5 @@ def prepare_kernels(plan):
 
     if not warm.cached():
         print("granflow: compiling the numerical kernels (once after an install, about "
-              "25 s)", file=sys.stderr, flush=True)
-    warm.compile_kernels()
+              "20 s)", file=sys.stderr, flush=True)
+    warm.compile_kernels(side_by_side=True)
