@@ -217,55 +217,71 @@ def _solve_case(name, template, schedulers, workers, repeat, **fields):
     return rows
 
 
-def _pool_solves(n_theta, workers, pool_kind="processes"):
-    """Seconds of the bvp case's phi solves without dask: one after the other in this
-    process, and in a pool of ``workers``: ``"processes"``, fresh ``multiprocessing``
-    processes (each, and this one, warmed by one solve), or ``"threads"``, a
-    ``concurrent.futures`` thread pool in this process."""
-    from concurrent.futures import ThreadPoolExecutor
-    from multiprocessing import get_context
-
+def _pool_works(text):
+    """The task arguments of a config's phi solves (with the kinds that run inside them,
+    the full velocity), built as the run loop builds them: ``tasks.run_chain``'s work."""
+    from granflow_cli.sweep import tasks
     from granflow_cli.sweep.config import parse_config
     from granflow_cli.sweep.plan import make_plan, unit_inputs
 
-    plan = make_plan(parse_config(_config(BVP, "synchronous", workers, n_theta=n_theta)))
-    inputs = [unit_inputs(plan, "phi_bvp", i) for i in range(len(plan.ranges["phi_bvp"]))]
-    parts = [inputs[i::workers] for i in range(workers)]
+    plan = make_plan(parse_config(text))
+    kinds = [k for k in plan.kinds if k.key == "phi_bvp" or k.inside == "phi_bvp"]
+    return [{"members": [(k.key, getattr(tasks, k.solve), unit_inputs(plan, k.key, i))
+                         for k in kinds]}
+            for i in range(len(plan.ranges["phi_bvp"]))]
+
+
+def _pool_solves(text, workers, pool_kind="processes"):
+    """Seconds of a config's solves without dask (:func:`_pool_works`), nothing written:
+    one after the other in this process, and in a pool of ``workers``: ``"processes"``,
+    fresh ``multiprocessing`` processes (each, and this one, warmed by one task), or
+    ``"threads"``, a ``concurrent.futures`` thread pool in this process."""
+    from concurrent.futures import ThreadPoolExecutor
+    from multiprocessing import get_context
+
+    works = _pool_works(text)
+    parts = [works[i::workers] for i in range(workers)]
     pool = get_context("spawn").Pool(workers) if pool_kind == "processes" \
         else ThreadPoolExecutor(workers)
     with pool:
-        list(pool.map(_solve_all, [inputs[:1]] * workers))
-        _solve_all(inputs[:1])  # warmed as the pool's workers are
+        list(pool.map(_solve_all, [works[:1]] * workers))
+        _solve_all(works[:1])  # warmed as the pool's workers are
         started = time.perf_counter()
-        _solve_all(inputs)
+        _solve_all(works)
         alone = time.perf_counter() - started
         started = time.perf_counter()
         list(pool.map(_solve_all, parts))
-        return alone, time.perf_counter() - started
+        return alone, time.perf_counter() - started, _n_solves(works)
 
 
-def _solve_all(inputs):
-    from granflow_cli.sweep.tasks import solve_phi_block
+def _n_solves(works):
+    """The phi solves of :func:`_pool_works`' tasks."""
+    return sum(w["members"][0][2]["stop"] - w["members"][0][2]["start"] for w in works)
 
-    for block in inputs:
-        solve_phi_block(block)
+
+def _solve_all(works):
+    from granflow_cli.sweep.tasks import run_chain
+
+    for work in works:
+        run_chain(work)
 
 
 #: The rows of :func:`_pool_row`: the pool, and its name in the table.
 POOLS = {"processes": "multiprocessing, no dask", "threads": "thread pool, no dask"}
 
 
-def _pool_row(n_theta, workers, repeat, pool_kind="processes"):
-    """The machine's own ceiling for the bvp case: the solves in a plain pool of
-    ``pool_kind`` (:data:`POOLS`), median of ``repeat``, efficiency as the sweep's.  The
-    thread pool's is the ceiling of any threads scheduler: the solves hold the GIL."""
-    runs = sorted((_pool_solves(n_theta, workers, pool_kind) for _ in range(repeat)),
+def _pool_row(name, text, workers, repeat, pool_kind="processes"):
+    """The machine's own ceiling for a solve case (``text``, its config): the solves in a
+    plain pool of ``pool_kind`` (:data:`POOLS`), median of ``repeat``, efficiency as the
+    sweep's.  The thread pool's is the ceiling of any threads scheduler where the solves
+    hold the GIL."""
+    runs = sorted((_pool_solves(text, workers, pool_kind) for _ in range(repeat)),
                   key=lambda r: r[1])
-    alone, pooled = runs[len(runs) // 2]
-    return {"case": f"bvp {n_theta} theta", "scheduler": POOLS[pool_kind],
-            "slots": workers, "distinct_solves": n_theta, "phase_s": round(pooled, 3),
-            "runs": repeat, "efficiency_%": round(_efficiency(alone, workers, pooled), 1),
-            "efficiency_range": _spread([_efficiency(a, workers, p) for a, p in runs])}
+    alone, pooled, n_solves = runs[len(runs) // 2]
+    return {"case": name, "scheduler": POOLS[pool_kind], "slots": workers,
+            "distinct_solves": n_solves, "phase_s": round(pooled, 3), "runs": repeat,
+            "efficiency_%": round(_efficiency(alone, workers, pooled), 1),
+            "efficiency_range": _spread([_efficiency(a, workers, p) for a, p, _ in runs])}
 
 
 def _median_row(rows):
@@ -311,7 +327,9 @@ def run(quick=False, workers=2, sizes=None, memory=True, repeat=3, cases=CASES):
     if "bvp" in cases:
         rows += _solve_case(f"bvp {n_bvp} theta", BVP, schedulers, workers, solve_repeat,
                             n_theta=n_bvp)
-        rows += [_pool_row(n_bvp, workers, solve_repeat, kind) for kind in POOLS]
+        text = _config(BVP, "synchronous", workers, n_theta=n_bvp)
+        rows += [_pool_row(f"bvp {n_bvp} theta", text, workers, solve_repeat, kind)
+                 for kind in POOLS]
     n_map = (6, 4) if quick else (30, 20)
     if "map" in cases:
         rows += _solve_case(f"map {n_map[0]}x{n_map[1]} full", MAP, schedulers, workers,
@@ -326,8 +344,13 @@ def run(quick=False, workers=2, sizes=None, memory=True, repeat=3, cases=CASES):
         # enough solves for >= 10 s on one worker, so that start-up does not decide the
         # parallel efficiency of the fast solves (60 x 60 took 7.5 s at 2.1 ms an entry)
         n_large = (20, 10) if quick else (80, 80)
-        rows += _solve_case(f"map {n_large[0]}x{n_large[1]} full", MAP, schedulers, workers,
-                            solve_repeat, n_theta=n_large[0], n_l=n_large[1], solver="fast")
+        name = f"map {n_large[0]}x{n_large[1]} full"
+        rows += _solve_case(name, MAP, schedulers, workers, solve_repeat, n_theta=n_large[0],
+                            n_l=n_large[1], solver="fast")
+        # what the machine allows these solves on 2 processes, nothing written
+        text = _config(MAP, "synchronous", workers, n_theta=n_large[0], n_l=n_large[1],
+                       solver="fast")
+        rows.append(_pool_row(name, text, workers, solve_repeat))
     if memory and "memory" in cases:
         for row in memory_bench.run(quick=quick, sizes=sizes):
             rows.append({"case": f"memory {row['points']} pts", "scheduler": row["scheduler"],

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 #: Bump when the layout of entries changes, to ignore old entries.
-CACHE_FORMAT = 5
+CACHE_FORMAT = 6
 #: An entry's numeric arrays of one dtype above this many bytes (the dense phi solutions
 #: of a block of entries: ~3 MB) are a raw ``.npy`` beside it, written part by part:
 #: inside the ``.npz`` they were joined, copied into the zip and CRC'd, ~2 s of the
@@ -123,9 +123,10 @@ class ChunkCache:
     def _blob(self, kind, key, name):
         return self.directory / f"{kind}-{key}.{name}.npy"
 
-    def save(self, kind, key, arrays, texts=None, blobs=None):
+    def save(self, kind, key, arrays, texts=None, blobs=None, stashed=()):
         """Store ``arrays`` (name -> ndarray), ``texts`` (name -> str) and ``blobs`` (name ->
-        list of bytes, e.g. a profile's encoded storage chunks) atomically.
+        list of bytes, e.g. a profile's encoded storage chunks) atomically; ``stashed``:
+        names of arrays the task wrote beside the entry itself (:meth:`stash`).
 
         A blob is its own ``.npy`` beside the entry (a 1-D uint8 array, its parts written
         one after the other): no copy to join them, and no zip CRC over megabytes (saving
@@ -157,7 +158,7 @@ class ChunkCache:
                 content[_PACKED + dtype] = np.concatenate(parts)
         content[_META] = np.array(json.dumps({
             "format": CACHE_FORMAT, "key": key, "index": index, "blobs": sorted(blobs or {}),
-            "raw": raw,
+            "raw": raw, "stashed": sorted(stashed),
             "texts": {name: str(value) for name, value in (texts or {}).items()}}))
         # zipfile seeks back over each member's header: in a real file every seek is a
         # flush and a system call (an entry of 21 small arrays, with the rename: 1.06-1.26
@@ -168,6 +169,23 @@ class ChunkCache:
             handle.write(buffer.getbuffer())
         os.replace(temp, final)
         return final
+
+    def stash(self, kind, key, name, array):
+        """Write ``array`` beside the entry ``(kind, key)`` before the entry exists: run in
+        the task, by a worker that shares this folder, so that the array does not travel
+        to the single writer (the dense phi solutions of a block: ~1.3 MB of a 64-entry
+        task, 7 % of the 80 x 80 map's parallel phase on 2 processes).  The entry, saved
+        later with ``stashed=[name, ...]``, reads it back; an entry whose stashed array is
+        missing (a worker on another file system) is recomputed.  Atomic: written under a
+        unique temporary name and renamed."""
+        import uuid
+
+        self.directory.mkdir(parents=True, exist_ok=True)
+        blob = self._blob(kind, key, name)
+        temp = blob.with_name(f".{blob.name}.{uuid.uuid4().hex}.tmp")
+        with open(temp, "wb") as handle:
+            np.save(handle, np.asarray(array), allow_pickle=False)
+        os.replace(temp, blob)
 
     def load(self, kind, key):
         """``(arrays, texts)`` of an entry (its blobs among the arrays, as uint8 arrays), or
@@ -189,7 +207,7 @@ class ChunkCache:
                 arrays.update(_unpacked(packed, meta["index"]))
                 texts = meta["texts"]
                 blobs = meta["blobs"]
-            for name in blobs:
+            for name in blobs + meta["stashed"]:
                 arrays[name] = np.load(self._blob(kind, key, name), allow_pickle=False)
             return arrays, texts
         except Exception:  # a damaged entry is recomputed, never trusted

@@ -367,9 +367,12 @@ def _task_or_cached(plan, host, index, members, cache, writer, stats, bar, upstr
         return None
     cost = host.cost(plan, start, stop)
     task = Task(host.key, index, start, stop, tuple(todo), cost)
-    return task, tasks.run_chain, {
-        "members": [(k, getattr(tasks, BY_KEY[k].solve), i) for k, i, _, _, _ in todo],
-        "host": host_result}
+    work = {"members": [(k, getattr(tasks, BY_KEY[k].solve), i) for k, i, _, _, _ in todo],
+            "host": host_result}
+    if any(BY_KEY[k].stashed for k, _, _, _, _ in todo):
+        work["stash"] = {"directory": str(cache.directory),
+                         "keys": [key for _, _, key, _, _ in todo]}
+    return task, tasks.run_chain, work
 
 
 def _handle(task, result, error, plan, cache, writer, stats, upstream):

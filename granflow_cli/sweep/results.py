@@ -196,13 +196,14 @@ def save_entry(cache, kind, key, result):
         arrays[_OFFSETS + name] = np.array([offset for offset, _ in chunks], dtype=np.int64)
         arrays[_SIZES + name] = np.array([len(data) for _, data in chunks], dtype=np.int64)
     for name, value in result.items():
-        if name in kind.derived or name in encoded or name in ("chunks", "error"):
+        if name in kind.derived or name in encoded or name in ("chunks", "error", "stashed"):
             continue
         if isinstance(value, np.ndarray) and value.dtype == object:
             texts[name] = "\x1e".join(str(v) for v in value.ravel())
         elif isinstance(value, np.ndarray):
             arrays[name] = value
-    cache.save(kind.key, key, arrays, texts=texts, blobs=blobs)
+    cache.save(kind.key, key, arrays, texts=texts, blobs=blobs,
+               stashed=result.get("stashed", ()))
 
 
 def write_result(writer, plan, kind, start, stop, result):

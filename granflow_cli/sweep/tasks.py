@@ -146,7 +146,35 @@ def run_chain(work):
         results.append(result)
         if host is None:
             host = result
+    stash = work.get("stash")
+    if stash is not None:
+        for (kind, _, _), key, result in zip(work["members"], stash["keys"], results):
+            stash_arrays(stash["directory"], kind, key, result)
     return results
+
+
+def stash_arrays(directory, kind, key, result):
+    """Write the ``stashed`` arrays of a kind's ``result`` beside its cache entry
+    ``(kind, key)`` in ``directory`` (:meth:`granflow_cli.io.cache.ChunkCache.stash`),
+    here in the task; they leave the result, which names them in ``result["stashed"]``.
+    Where the folder cannot be written they stay (and travel to the writer); a result
+    with an error is not cached, so it keeps them too."""
+    from granflow_cli.io.cache import ChunkCache
+
+    from .kinds import BY_KEY
+
+    names = [name for name in BY_KEY[kind].stashed if name in result]
+    if not names or "error" in result:
+        return
+    cache = ChunkCache(directory)
+    try:
+        for name in names:
+            cache.stash(kind, key, name, result[name])
+    except OSError:
+        return
+    for name in names:
+        del result[name]
+    result["stashed"] = names
 
 
 def run_batch(items):

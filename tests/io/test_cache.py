@@ -61,3 +61,17 @@ def test_large_arrays_go_to_a_raw_file_beside_the_entry_and_come_back_bit_for_bi
 
 def test_cache_dir_is_next_to_the_output(tmp_path):
     assert cache_dir_for(tmp_path / "out.nc") == tmp_path / "out.nc.cache"
+
+
+def test_a_stashed_array_comes_back_with_its_entry_and_its_loss_means_a_recompute(tmp_path):
+    cache = ChunkCache(tmp_path / "c")
+    dense = np.random.default_rng(1).normal(size=5000)
+    cache.stash("phi", "k1", "dense_values", dense)  # by the task, before the entry exists
+    assert not cache.has("phi", "k1")
+    cache.save("phi", "k1", {"alpha_star": np.asarray(1e-9)}, stashed=["dense_values"])
+    loaded, _ = cache.load("phi", "k1")
+    np.testing.assert_array_equal(loaded["dense_values"], dense)
+    assert cache.entry_size(cache.path("phi", "k1")) > dense.nbytes
+    # a worker that wrote it on another file system: the entry is recomputed
+    (tmp_path / "c" / "phi-k1.dense_values.npy").unlink()
+    assert cache.load("phi", "k1") is None and not cache.has("phi", "k1")

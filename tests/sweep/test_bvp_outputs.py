@@ -14,7 +14,8 @@ from granflow_cli.sweep import tasks
 from granflow_cli.sweep.kinds import kind
 from granflow_cli.sweep.config import parse_config
 from granflow_cli.sweep.execute import run_sweep
-from granflow_cli.sweep.plan import make_plan
+from granflow_cli.sweep.plan import make_plan, unit_inputs
+from granflow_cli.sweep.results import entry_result, save_entry
 
 from ..results import data_of
 
@@ -133,6 +134,36 @@ def test_a_resume_writes_the_same_values_and_an_older_cache_entry_is_solved_agai
     assert stats.tasks_computed == 1 and stats.tasks_from_cache == 1
     for name in NEW:
         np.testing.assert_array_equal(again[name].values, first[name].values)
+
+
+def test_a_phi_task_writes_its_dense_solutions_beside_its_cache_entry(tmp_path):
+    """The dense solutions (only tasks read them) do not travel to the writer: the task
+    writes them into the cache folder and its result names them; the entry the writer
+    then saves reads them back bit for bit.  Where the folder cannot be written, they
+    travel in the result as before."""
+    plan = make_plan(parse_config(REGULAR))
+    phi = kind("phi_bvp")
+    work = {"members": [("phi_bvp", tasks.solve_phi_block, unit_inputs(plan, "phi_bvp", 0))]}
+    alone = tasks.run_chain(work)[0]
+    names = [n for n in phi.stashed if n in alone]
+    assert names == ["dense_values", "dense_coarse_values"]
+    folder = tmp_path / "c"
+    result = tasks.run_chain(dict(work, stash={"directory": str(folder), "keys": ["k"]}))[0]
+    assert result["stashed"] == names and not set(names) & set(result)
+    cache = ChunkCache(folder)
+    save_entry(cache, phi, "k", result)
+    back = entry_result(phi, cache.load("phi_bvp", "k"))
+    for name, value in result.items():
+        if isinstance(value, np.ndarray) and value.dtype != object:
+            np.testing.assert_array_equal(back[name], value)
+    for name in names:  # the solves are deterministic: the same bits as the first run's
+        np.testing.assert_array_equal(back[name], alone[name])
+    (tmp_path / "file").write_text("")
+    unwritable = {"directory": str(tmp_path / "file" / "c"), "keys": ["k"]}
+    kept = tasks.run_chain(dict(work, stash=unwritable))[0]
+    assert "stashed" not in kept
+    for name in names:
+        np.testing.assert_array_equal(kept[name], alone[name])
 
 
 def test_a_failed_solve_has_nan_outputs():

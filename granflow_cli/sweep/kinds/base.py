@@ -43,6 +43,10 @@ class Kind:
     shared = ()
     #: outputs the writer derives from others (u / u(1)): not cached
     derived = {}
+    #: large arrays of its results that only tasks read (the dense phi solutions): the
+    #: task writes them beside its cache entry itself, and they do not travel to the
+    #: single writer (:func:`granflow_cli.sweep.tasks.stash_arrays`)
+    stashed = ()
     #: outputs written only when ``output.variables`` names them: a reader derives them
     #: for free (u_normalized is u / u(1)), and per point they double the bytes to write
     on_request = ()

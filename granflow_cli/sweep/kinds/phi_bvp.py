@@ -1,8 +1,10 @@
 """Solve kind ``phi_bvp``: the numerical phi of (4a)+(1b)+(2), one solve per (theta, l*).
 
 Only inclinations with a compressible solution are solved (the others carry the closure
-regime as their flag).  The task returns the dense solution too (``dense_*`` arrays), so
-that the full velocity on this phi can run in the same task, or later from the cache.
+regime as their flag).  The task makes the dense solution too (``dense_*`` arrays), so
+that the full velocity on this phi can run in the same task, or later from the cache: the
+task writes those beside its cache entry itself (``stashed``), and they do not travel to
+the single writer.
 """
 
 import math
@@ -31,6 +33,8 @@ class PhiBvp(Kind):
     status = "phi_bvp_status"
     gil_share = 1.0
     trailing = {"phi_bvp": ("y",)}
+    #: the packed dense solutions, fine and coarse (tasks.packed_dense): ~21 kB an entry
+    stashed = ("dense_values", "dense_coarse_values")
     code = ("granflow_cli.bvp", "granflow_cli.model.closures", "granflow_cli.model.phi",
             "granflow_cli.model.status", "granflow_cli.sweep.tasks")
     solve = "solve_phi_block"  #: granflow_cli.sweep.tasks.solve_phi_block
