@@ -19,6 +19,7 @@ velocity.  A task that raises becomes ``task_error`` entries with its error text
 sweep goes on.  Schedulers and lost workers: :mod:`granflow_cli.sweep.executors`.
 """
 
+import os
 import signal
 import sys
 import time
@@ -370,7 +371,8 @@ def _task_or_cached(plan, host, index, members, cache, writer, stats, bar, upstr
     work = {"members": [(k, getattr(tasks, BY_KEY[k].solve), i) for k, i, _, _, _ in todo],
             "host": host_result}
     if any(BY_KEY[k].stashed for k, _, _, _, _ in todo):
-        work["stash"] = {"directory": str(cache.directory),
+        # absolute: a worker of a cluster runs in another working folder
+        work["stash"] = {"directory": os.path.abspath(cache.directory),
                          "keys": [key for _, _, key, _, _ in todo]}
     return task, tasks.run_chain, work
 

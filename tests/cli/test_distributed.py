@@ -73,14 +73,20 @@ def test_distributed_two_workers_equals_local_run(cli, tmp_path, two_workers):
     (tmp_path / "s.toml").write_text(CONFIG)
     local = cli("sweep", "s.toml", "-o", "local.nc", "--scheduler", "synchronous", "--quiet")
     assert local.exit_code == 0, local.output
-    remote = cli("sweep", "s.toml", "-o", "remote.nc", "--scheduler", "distributed",
-                 "--address", two_workers.scheduler_address)
+    command = ("sweep", "s.toml", "-o", "remote.nc", "--scheduler", "distributed",
+               "--address", two_workers.scheduler_address, "--keep-cache")
+    remote = cli(*command)
     assert remote.exit_code == 0, remote.output
     assert "scheduler distributed" in remote.stdout and "3 numerical phi solves" in remote.stdout
     with xr.open_dataset(tmp_path / "remote.nc") as ds:
         assert ds.attrs["run_slots"] == 2 and ds.attrs["run_scheduler"] == "distributed"
         assert ds.attrs["run_tasks"] == 11  # 8 point chunks + 3 numerical phi solves
     xr.testing.assert_identical(data_of(tmp_path / "local.nc", without_wall_time=True), data_of(tmp_path / "remote.nc", without_wall_time=True))
+    # the workers (in another working folder) wrote the phi tasks' dense solutions into
+    # this run's cache: a rerun finds every task there
+    again = cli(*command, "--overwrite")
+    assert again.exit_code == 0, again.output
+    assert ": 0 computed" in again.stdout, again.stdout
 
 
 def test_the_full_model_on_a_distributed_cluster_equals_a_local_run(cli, tmp_path,
