@@ -6,8 +6,8 @@ then well under a second for every later process.  :func:`compile_kernels` runs 
 small phi solve and one velocity solve, so that every kernel and every type signature a
 sweep uses is compiled (or loaded) before the first task.
 
-An empty cache is filled by two processes side by side (:data:`HALVES`, through dask's
-process scheduler): the phi solve's kernels in one, the full velocity's in the other, on
+An empty cache is filled by two processes side by side (:data:`HALVES`, two fresh
+interpreters): the phi solve's kernels in one, the full velocity's in the other, on
 a solve_bvp phi, which needs none of the phi solve's own kernels.  numba compiles one
 function at a time in a process, so this is the one way to use both cores: 16-18 s
 instead of 23-24 s (docs/bvp.md section 10).  Kernels both halves reach are compiled
@@ -74,17 +74,35 @@ def compile_half(half):
 
 
 def compile_side_by_side():
-    """Fill numba's cache with :data:`HALVES` in two processes at once."""
-    import dask
+    """Fill numba's cache with :data:`HALVES` in two fresh interpreters at once
+    (``python -m granflow_cli.bvp.warm --half NAME``), and wait for both.
 
+    Fresh interpreters, not a process pool: a pool's spawned child imports the caller's
+    ``__main__`` again, and a user's script without a ``__main__`` guard would run its
+    sweep a second time there.  A half that cannot start or fails costs nothing:
+    :func:`compile_kernels` then compiles what is missing in this process."""
+    import os
+    import site
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    # the children import this granflow_cli, wherever this process found it (a site
+    # folder they search anyway is not put before the standard library)
+    root = str(Path(__file__).resolve().parents[2])
+    env = dict(os.environ)
+    sites = {str(Path(p).resolve())
+             for p in site.getsitepackages() + [site.getusersitepackages()]}
+    if root not in sites:
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
     try:
-        # chunksize 1: one half to each process (dask hands a process 6 tasks at a time)
-        dask.compute(*[dask.delayed(compile_half, pure=False)(half) for half in HALVES],
-                     scheduler="processes", num_workers=len(HALVES), chunksize=1)
-    except Exception:
-        # no child processes here (a daemonic worker, a sandbox): compile_kernels then
-        # compiles everything in this process, as it would without this step
-        pass
+        children = [subprocess.Popen([sys.executable, "-m", "granflow_cli.bvp.warm",
+                                      "--half", half], env=env, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.DEVNULL) for half in HALVES]
+    except OSError:  # no child processes here (a sandbox)
+        return
+    for child in children:
+        child.wait()
 
 
 def compile_kernels(side_by_side=False):
@@ -100,8 +118,23 @@ def compile_kernels(side_by_side=False):
     return time.perf_counter() - started
 
 
-if __name__ == "__main__":
+def main(argv=None):
+    """``python -m granflow_cli.bvp.warm``: compile (or load) every kernel and say how long
+    it took; ``--half NAME``: one of :data:`HALVES` only, silently (a child of
+    :func:`compile_side_by_side`)."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m granflow_cli.bvp.warm")
+    parser.add_argument("--half", choices=HALVES)
+    args = parser.parse_args(argv)
+    if args.half:
+        compile_half(args.half)
+        return
     was_cached = cached()
     seconds = compile_kernels(side_by_side=True)
     print(f"granflow kernels {'loaded from the cache' if was_cached else 'compiled'} "
           f"in {seconds:.1f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -58,13 +58,24 @@ print(json.dumps({name: len(f.signatures) for name, f in vars(kernels).items()
 def test_the_side_by_side_compile_fills_the_cache_for_the_sweeps_path(tmp_path):
     """After :func:`warm.compile_side_by_side` in an empty cache, a new process finds
     every entry point there for every signature the sweep's path calls (no cache miss),
-    and its solve gives the bits of this process's."""
-    _python("""
-import json
+    and its solve gives the bits of this process's.  It is called from a script without
+    a ``__main__`` guard, as users write them: the script runs once (a spawned pool's
+    child would import it again, and run it a second time)."""
+    runs = tmp_path / "runs.txt"
+    script = tmp_path / "unguarded.py"
+    script.write_text(f"""
 from granflow_cli.bvp import warm
+with open({str(runs)!r}, "a") as f:
+    f.write("ran\\n")
 warm.compile_side_by_side()
-print(json.dumps(warm.cached()))
-""", tmp_path)
+print(warm.cached())
+""")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    done = subprocess.run([sys.executable, str(script)], env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert runs.read_text().splitlines() == ["ran"]
+    assert done.stdout.split() == ["True"]
     out = _python("""
 import json
 from granflow_cli.bvp import warm
@@ -74,6 +85,6 @@ warm.compile_kernels()
 misses = {k.py_func.__name__: len(k.stats.cache_misses) for k in warm.ENTRY_POINTS
           if k.stats.cache_misses}
 print(json.dumps({"misses": misses, "sample": [float(v) for v in sample]}))
-""", tmp_path)
+""", tmp_path / "cache")
     assert out["misses"] == {}
     np.testing.assert_array_equal(out["sample"], _sample_here())
