@@ -74,13 +74,14 @@ def _raw_name(dtype):
     return _PACKED + np.dtype(dtype).name
 
 
-def _write_npy(path, dtype, parts):
-    """A 1-D ``.npy`` of ``dtype`` at ``path``, its parts written one after the other
-    (no copy to join them)."""
+def _write_npy(path, dtype, parts, shape=None):
+    """A ``.npy`` of ``dtype`` at ``path``, its parts written one after the other (no
+    copy to join them); 1-D unless ``shape`` (C order) is given."""
     size = sum(memoryview(part).nbytes for part in parts) // np.dtype(dtype).itemsize
     with open(path, "wb") as handle:
         np.lib.format.write_array_header_1_0(
-            handle, {"descr": dtype, "fortran_order": False, "shape": (size,)})
+            handle, {"descr": dtype, "fortran_order": False,
+                     "shape": (size,) if shape is None else tuple(shape)})
         for part in parts:
             handle.write(part)
 
@@ -137,22 +138,14 @@ class ChunkCache:
         """
         self.directory.mkdir(parents=True, exist_ok=True)
         final = self.path(kind, key)
-        suffix = f".{os.getpid()}.tmp"
-
-        def side_file(name, dtype, parts):
-            blob = self._blob(kind, key, name)
-            temp = blob.with_name(f".{blob.name}{suffix}")
-            _write_npy(temp, dtype, parts)
-            os.replace(temp, blob)
-
         for name, parts in (blobs or {}).items():
-            side_file(name, "|u1", parts)
-        temp = final.with_name(f".{final.name}{suffix}")
+            self._side_file(kind, key, name, "|u1", parts)
+        temp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
         content, groups, index = _packed(arrays)
         raw = []
         for dtype, parts in groups.items():
             if sum(part.nbytes for part in parts) > RAW_ABOVE:
-                side_file(_raw_name(dtype), dtype, parts)
+                self._side_file(kind, key, _raw_name(dtype), dtype, parts)
                 raw.append(dtype)
             else:
                 content[_PACKED + dtype] = np.concatenate(parts)
@@ -176,15 +169,20 @@ class ChunkCache:
         to the single writer (the dense phi solutions of a block: ~1.3 MB of a 64-entry
         task, 7 % of the 80 x 80 map's parallel phase on 2 processes).  The entry, saved
         later with ``stashed=[name, ...]``, reads it back; an entry whose stashed array is
-        missing (a worker on another file system) is recomputed.  Atomic: written under a
-        unique temporary name and renamed."""
+        missing (a worker on another file system) is recomputed."""
+        self.directory.mkdir(parents=True, exist_ok=True)
+        array = np.ascontiguousarray(array)
+        self._side_file(kind, key, name, array.dtype.str, [array.ravel()], array.shape)
+
+    def _side_file(self, kind, key, name, dtype, parts, shape=None):
+        """A ``.npy`` beside the entry (:func:`_write_npy`), atomically: written under a
+        unique temporary name (a worker on another host may write beside this process)
+        and renamed."""
         import uuid
 
-        self.directory.mkdir(parents=True, exist_ok=True)
         blob = self._blob(kind, key, name)
         temp = blob.with_name(f".{blob.name}.{uuid.uuid4().hex}.tmp")
-        with open(temp, "wb") as handle:
-            np.save(handle, np.asarray(array), allow_pickle=False)
+        _write_npy(temp, dtype, parts, shape)
         os.replace(temp, blob)
 
     def load(self, kind, key):
