@@ -38,12 +38,20 @@ LOW_LEVEL_LOG_LENGTH = 20
 #: held 2 MiB of the heap's peak of a 3e6-point threads sweep, memray); the tick (a
 #: health measure of the event loop, 20 ms) at 1 s; the system monitor (the dashboard's
 #: CPU and memory plots) at 10 s; the memory monitor, which pauses or restarts a worker
-#: over its memory limit, at 1 s instead of 0.1 s.
+#: over its memory limit, at 1 s instead of 0.1 s.  And the worker processes keep glibc's
+#: own malloc tuning: dask sets ``MALLOC_TRIM_THRESHOLD_=65536`` in a nanny's worker, which
+#: fixes the thresholds glibc otherwise raises after large frees, so the heap top is given
+#: back and faulted in again around every solve's arrays: 300 phi and velocity solves took
+#: 8-20 % more CPU (0.43-0.47 s against 0.39-0.40 s, 40 % more page faults, one process),
+#: and the 80 x 80 map on 2 processes ran at 78-92 % efficiency (median ~85 %) with it,
+#: 88-93 % (median ~91 %) without, in six interleaved rounds.  A value the user sets in
+#: the environment is still passed on (dask's None means: not set by dask).
 CLUSTER_CONFIG = {"distributed.admin.low-level-log-length": LOW_LEVEL_LOG_LENGTH,
                   "distributed.worker.profile.enabled": False,
                   "distributed.admin.tick.interval": "1s",
                   "distributed.admin.system-monitor.interval": "10s",
-                  "distributed.worker.memory.monitor-interval": "1s"}
+                  "distributed.worker.memory.monitor-interval": "1s",
+                  "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 #: How long closing may take when a signal stops the run [s] (the target: stopped in 2 s).
 STOP_TIMEOUT = 0.5
 #: Estimated work [s] up to which short tasks travel to a worker together, as one dask

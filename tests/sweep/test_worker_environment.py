@@ -1,0 +1,26 @@
+"""The worker processes of a local cluster run with glibc's own malloc tuning: dask's
+``MALLOC_TRIM_THRESHOLD_`` made every solve fault its arrays' pages in again (8-20 % more
+CPU), unless the user sets it."""
+
+import os
+
+from granflow_cli.sweep.config import parse_config
+from granflow_cli.sweep.executors import executor_for
+
+CONFIG = "[sweep]\ntheta = [24.0]\n[compute]\nscheduler = \"processes\"\nworkers = 1\n"
+
+
+def _workers_value(name):
+    compute = parse_config(CONFIG).compute
+    with executor_for(compute, n_tasks=2) as executor:
+        return set(executor.client.run(os.environ.get, name).values())
+
+
+def test_local_workers_keep_glibcs_malloc_thresholds(monkeypatch):
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    assert _workers_value("MALLOC_TRIM_THRESHOLD_") == {None}
+
+
+def test_a_users_own_malloc_setting_reaches_the_workers(monkeypatch):
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "1048576")
+    assert _workers_value("MALLOC_TRIM_THRESHOLD_") == {"1048576"}
