@@ -94,19 +94,30 @@ def cluster_class(scheduler):
     return PBSCluster
 
 
+#: The first line of every worker job's script: its nanny leaves glibc's malloc tuning to
+#: glibc, as on a local cluster (``executors.CLUSTER_CONFIG``: dask's
+#: ``MALLOC_TRIM_THRESHOLD_=65536`` cost the solves 8-20 % more CPU).  dask reads a
+#: ``DASK_*`` variable as config and merges the dict into its defaults; a user's own
+#: ``MALLOC_TRIM_THRESHOLD_``, exported to the job, still wins, as do their prologue's
+#: lines, which come after.
+KEEP_MALLOC_TUNING = \
+    "export DASK_DISTRIBUTED__NANNY__PRE_SPAWN_ENVIRON=\"{'MALLOC_TRIM_THRESHOLD_': None}\""
+
+
 def job_options(compute, default_workers, log_directory=None):
     """The keyword arguments of a dask-jobqueue job (and cluster) from [compute].
 
     ``cores`` per job (default: ``workers``, else ``default_workers``), ``memory`` (2 GB a
     core), ``processes`` = ``workers`` (1), ``walltime``, ``queue``, ``account``,
-    ``job_extra_directives``, ``job_script_prologue``, ``interface``, and the logs in
-    ``log_directory`` (None: where the batch system puts them).
+    ``job_extra_directives``, ``job_script_prologue`` (after :data:`KEEP_MALLOC_TUNING`),
+    ``interface``, and the logs in ``log_directory`` (None: where the batch system puts
+    them).
     """
     cores = compute.cores or compute.workers or default_workers
     options = {"cores": cores, "memory": compute.memory or f"{2 * cores}GB",
                "processes": compute.workers or 1, "job_name": JOB_NAME,
                "job_extra_directives": list(compute.job_extra_directives),
-               "job_script_prologue": list(compute.job_script_prologue),
+               "job_script_prologue": [KEEP_MALLOC_TUNING, *compute.job_script_prologue],
                "interface": compute.interface, "log_directory": log_directory}
     for key in ("walltime", "queue", "account"):
         if getattr(compute, key) is not None:

@@ -3,6 +3,7 @@ bytes as a synchronous run, every slot asked for counted, the [compute] job opti
 job, a cancelled worker job survived and reported, every job lost stopping the sweep in
 bounded time with a resume of identical data, and a refused job reported at once."""
 
+import os
 import subprocess
 import sys
 import time
@@ -114,7 +115,9 @@ job_extra_directives = ["--comment=granflow-test"]
     assert not list(tmp_path.glob("slurm-*.out"))
 
 
-def test_the_executor_counts_the_slots_asked_for_before_any_job_starts(tmp_path):
+def test_the_executor_counts_the_slots_asked_for_before_any_job_starts(tmp_path,
+                                                                       monkeypatch):
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)  # sbatch exports it
     compute = parse_config(LONG.replace("cores = 1", "cores = 3"),
                            output_path=str(tmp_path / "x.nc")).compute
     with executor_for(compute, 10, log_directory=str(tmp_path / "logs")) as executor:
@@ -122,6 +125,10 @@ def test_the_executor_counts_the_slots_asked_for_before_any_job_starts(tmp_path)
         assert executor.window == 12
         executor.client.wait_for_workers(2, timeout=60)
         assert list(executor.results(iter([]))) == []
+        # the job's nanny kept glibc's malloc tuning (batch.KEEP_MALLOC_TUNING)
+        # (a lambda: it reads the worker's os.environ, not a pickled copy of this one's)
+        values = executor.client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+        assert set(values.values()) == {None}
     assert not job_ids("granflow-worker")  # closing cancelled the jobs
 
 

@@ -13,7 +13,9 @@ CONFIG = "[sweep]\ntheta = [24.0]\n[compute]\nscheduler = \"processes\"\nworkers
 def _workers_value(name):
     compute = parse_config(CONFIG).compute
     with executor_for(compute, n_tasks=2) as executor:
-        return set(executor.client.run(os.environ.get, name).values())
+        # a lambda travels by value and reads the worker's own os.environ (the bound
+        # method os.environ.get would carry this process's environment with it)
+        return set(executor.client.run(lambda: os.environ.get(name)).values())
 
 
 def test_local_workers_keep_glibcs_malloc_thresholds(monkeypatch):
