@@ -60,9 +60,14 @@ STOP_TIMEOUT = 0.5
 #: the full velocity (600 tasks) ran at 66 % parallel efficiency one task at a time and
 #: 70-80 % in batches of up to 0.2 s (processes, two runs of 3 rounds; 0.4 s was no
 #: better beyond the noise); 40 phi solves at 62 % alone and 67-79 % batched
-#: (docs/report.md has the latest).  Short enough that an interrupt loses at most this
-#: much finished work per worker.
-BATCH_SECONDS = 0.2
+#: (docs/report.md has the latest).  Once the solves got fast, the 80 x 80 map's 100
+#: tasks of 0.13 s made 50 dask tasks at 0.2 s: its two-process phase took 7.14-7.27 s
+#: at 0.2 s, 6.94-7.13 s at 0.5 s and 6.86-7.05 s at 1 s (88-90, 90-93 and 90-94 %
+#: efficiency; six interleaved rounds in quiet minutes, each in this order; four more in
+#: the reverse order: 6.82-7.13 s at 1 s against 7.08-7.31 s at 0.2 s).
+#: Smaller maps do not reach it (the work left decides, :data:`BATCH_SHARE`).  Short
+#: enough that an interrupt loses at most this much finished work per worker.
+BATCH_SECONDS = 1.0
 #: Batches shrink as the work left does (guided self-scheduling): at most this fraction
 #: of the estimated work left per slot, so that the last batches are short and the
 #: workers finish together.
