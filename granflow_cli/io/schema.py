@@ -16,9 +16,9 @@ from granflow_cli import glossary
 #: Filter pipelines every NetCDF-4 and HDF5 reader has without plugins: name ->
 #: (shuffle, zlib level or None).  Measured on the profiles u of a sweep (4096 points,
 #: n_y = 201; ``python -m granflow_cli.bench.engine --case codecs``, docs/report.md
-#: benchmark rows `codecs`): shuffle + zlib 1 shrinks them 1.34x at 32 us per point,
-#: zlib 1 alone 1.08x at 50.8 us, no filter 1x at 0.16 us -- while C and u themselves
-#: cost 50 us per point (row `analytic 120000 pts`, synchronous).
+#: benchmark rows `codecs`): shuffle + zlib 1 shrinks them 1.34x at 28.7 us per point,
+#: zlib 1 alone 1.08x at 46.1 us, no filter 1x at 0.14 us -- while C and u themselves
+#: cost 42 us per point (row `analytic 120000 pts`, synchronous).
 COMPRESSIONS = {"none": (False, None), "zlib1": (False, 1), "zlib4": (False, 4),
                 "zlib9": (False, 9), "shuffle+zlib1": (True, 1), "shuffle+zlib4": (True, 4),
                 "shuffle+zlib9": (True, 9)}

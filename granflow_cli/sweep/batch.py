@@ -96,7 +96,7 @@ def cluster_class(scheduler):
 
 #: The first line of every worker job's script: its nanny leaves glibc's malloc tuning to
 #: glibc, as on a local cluster (``executors.CLUSTER_CONFIG``: dask's
-#: ``MALLOC_TRIM_THRESHOLD_=65536`` cost the solves 8-20 % more CPU).  dask reads a
+#: ``MALLOC_TRIM_THRESHOLD_=65536`` cost the solves 7-20 % more CPU).  dask reads a
 #: ``DASK_*`` variable as config and merges the dict into its defaults; a user's own
 #: ``MALLOC_TRIM_THRESHOLD_``, exported to the job, still wins, as do their prologue's
 #: lines, which come after.

@@ -42,7 +42,7 @@ LOW_LEVEL_LOG_LENGTH = 20
 #: own malloc tuning: dask sets ``MALLOC_TRIM_THRESHOLD_=65536`` in a nanny's worker, which
 #: fixes the thresholds glibc otherwise raises after large frees, so the heap top is given
 #: back and faulted in again around every solve's arrays: 300 phi and velocity solves took
-#: 8-20 % more CPU (0.43-0.47 s against 0.39-0.40 s, 40 % more page faults, one process),
+#: 7-20 % more CPU (0.43-0.47 s against 0.39-0.40 s, 40 % more page faults, one process),
 #: and the 80 x 80 map on 2 processes ran at 78-92 % efficiency (median ~85 %) with it,
 #: 88-93 % (median ~91 %) without, in six interleaved rounds.  A value the user sets in
 #: the environment is still passed on (dask's None means: not set by dask).

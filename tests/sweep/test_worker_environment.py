@@ -1,6 +1,6 @@
-"""The worker processes of a local cluster run with glibc's own malloc tuning: dask's
-``MALLOC_TRIM_THRESHOLD_`` made every solve fault its arrays' pages in again (8-20 % more
-CPU), unless the user sets it."""
+"""The worker processes of a local cluster keep glibc's own malloc tuning unless the user
+sets ``MALLOC_TRIM_THRESHOLD_``: dask's value made every solve fault its arrays' pages in
+again (7-20 % more CPU)."""
 
 import os
 

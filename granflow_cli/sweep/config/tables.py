@@ -16,7 +16,7 @@ from .schema import number, string
 # -- the one list of each choice in the code base ------------------------------------------
 SCHEDULERS = ("threads", "processes", "synchronous", "distributed", "slurm", "pbs")
 #: Local scheduler used when [compute] scheduler is absent, for numpy work (the analytic
-#: points: 1.2e5 at n_y = 201 in 5.25 s on threads, 8.67 s on processes, 2 cores;
+#: points: 1.2e5 at n_y = 201 in 4.07 s on threads, 5.31 s on processes, 2 cores;
 #: docs/report.md, benchmark row `analytic 120000 pts`): numpy
 #: releases the GIL, and threads save the process start-up and the transfer of results.
 #: Solves that hold the GIL move to processes or to this process

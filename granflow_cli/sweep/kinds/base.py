@@ -53,7 +53,7 @@ class Kind:
     code = ()
     #: Share of its solves' time that holds the GIL: 1 where the solver runs in Python
     #: (scipy's solve_bvp, an ODE integrator's steps), so that such solves go to processes
-    #: (a 30 x 20 map of solve_bvp and DOP853 solves: 29.4 s in one process, 22.3 s
+    #: (a 30 x 20 map of solve_bvp and DOP853 solves: 25.1 s in one process, 16.2 s
     #: on processes; docs/report.md, benchmark rows `map 30x20 full, scipy`); 0 for numpy work.
     gil_share = 0.0
 
