@@ -125,8 +125,8 @@ def test_the_executor_counts_the_slots_asked_for_before_any_job_starts(tmp_path,
         assert executor.window == 12
         executor.client.wait_for_workers(2, timeout=60)
         assert list(executor.results(iter([]))) == []
-        # the job's nanny kept glibc's malloc tuning (batch.KEEP_MALLOC_TUNING)
-        # (a lambda: it reads the worker's os.environ, not a pickled copy of this one's)
+        # the job's nanny kept glibc's malloc tuning (batch.KEEP_MALLOC_TUNING); a lambda
+        # reads the worker's own os.environ, not a pickled copy of this process's
         values = executor.client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
         assert set(values.values()) == {None}
     assert not job_ids("granflow-worker")  # closing cancelled the jobs
