@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	PYTHONWARNINGS=ignore $(BIN)/python -m pip install --quiet -e '.[test]'
-	# compile the fast solver's kernels into numba's cache now (16-18 s in two processes, once)
+	# compile the fast solver's kernels into numba's cache now (12-16 s in two processes, once)
 	$(BIN)/python -m granflow_cli.bvp.warm
 	touch $(STAMP)
 

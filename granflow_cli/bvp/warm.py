@@ -9,7 +9,7 @@ sweep uses is compiled (or loaded) before the first task.
 An empty cache is filled by two processes side by side (:data:`HALVES`, two fresh
 interpreters): the phi solve's kernels in one, the full velocity's in the other, on
 a solve_bvp phi, which needs none of the phi solve's own kernels.  numba compiles one
-function at a time in a process, so this is the one way to use both cores: 16-18 s
+function at a time in a process, so this is the one way to use both cores: 14-16 s
 instead of 23-24 s (docs/bvp.md section 10).  Kernels both halves reach are compiled
 in both, for one signature each: every kernel has a single signature (a test checks
 it), so two processes writing a kernel's cache entry write the same entry.

@@ -422,7 +422,7 @@ def uses_kernels(plan):
 
 def prepare_kernels(plan):
     """Compile (or load) the fast solver's kernels here, before any task, where the plan
-    has fast numerical solves: once after an install that takes 16-18 s (two processes
+    has fast numerical solves: once after an install that takes 14-16 s (two processes
     side by side, :func:`granflow_cli.bvp.warm.compile_side_by_side`), and says so."""
     if not uses_kernels(plan):
         return
